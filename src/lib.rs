@@ -1,0 +1,28 @@
+//! phrit: a parametric hand model with an implicit template (PHRIT), in Rust.
+//!
+//! Data flows one way: keypoints → [`skeleton`] (frames, θ, bone features) → deformation
+//! ([`lbs`] for the baseline) → [`mesh`] → [`export`].
+//!
+//! Modules:
+//! - [`hand`]: left/right and the mirror between them.
+//! - [`skeleton`]: the 21-keypoint skeleton, bone frames, part LCS, θ and bone features.
+//! - [`geometry`]: triangle-mesh primitives (closest points, rays, normals, welding).
+//! - [`template`]: the bundled WebXR hand and the generic skinned-glTF importer.
+//! - [`lbs`]: the rigid-part linear-blend-skinning baseline.
+//! - [`mesh`]: posed render meshes.
+//! - [`pose_file`]: keypoint JSON files.
+//! - [`export`]: glTF/GLB and OBJ writers, with atomic writes.
+
+pub mod export;
+pub mod geometry;
+pub mod hand;
+pub mod lbs;
+pub mod mesh;
+pub mod pose_file;
+pub mod skeleton;
+pub mod template;
+
+// --- Exports
+pub use hand::Hand;
+pub use skeleton::{KeypointOrder, Skeleton, SkeletonError};
+pub use template::Template;

@@ -1,0 +1,331 @@
+//! The generic skinned-glTF hand importer (see [`super::names`] for the accepted joint names).
+
+use glam::{Mat4, Vec2, Vec3};
+
+use super::names::{self, JointRole};
+use super::{PartWeights, RenderMesh, Template, TemplateError};
+use crate::geometry::{TriMesh, weld};
+use crate::hand::Hand;
+use crate::skeleton::topology::KEYPOINT_NAMES;
+use crate::skeleton::{Finger, NUM_KEYPOINTS, NUM_PARTS, Skeleton};
+
+/// Largest template file accepted (64 MiB: a hand needs far less).
+pub const MAX_TEMPLATE_BYTES: u64 = 64 << 20;
+/// Render vertices closer than this are welded into one geometry vertex (m).
+const WELD_TOLERANCE_M: f32 = 1e-6;
+
+/// Options for [`import_gltf`].
+#[derive(Clone, Debug, Default)]
+pub struct ImportOptions {
+    /// Which hand the file holds; `None` reads it from the joint names (default right).
+    pub hand: Option<Hand>,
+}
+
+/// Imports a skinned glTF/GLB hand from a file.
+pub fn import_gltf(
+    path: &std::path::Path,
+    options: &ImportOptions,
+) -> Result<Template, TemplateError> {
+    let name = path.display().to_string();
+    let meta = std::fs::metadata(path).map_err(|source| TemplateError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    if meta.len() > MAX_TEMPLATE_BYTES {
+        return Err(TemplateError::TooLarge {
+            path: name,
+            bytes: meta.len(),
+            limit: MAX_TEMPLATE_BYTES,
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|source| TemplateError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    import_gltf_slice(&bytes, &name, options)
+}
+
+/// Imports a skinned glTF/GLB hand from bytes; `name` labels errors. External buffer URIs are
+/// not followed (only GLB and embedded data URIs are read).
+pub fn import_gltf_slice(
+    bytes: &[u8],
+    name: &str,
+    options: &ImportOptions,
+) -> Result<Template, TemplateError> {
+    let invalid = |message: String| TemplateError::Invalid {
+        path: name.to_string(),
+        message,
+    };
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| TemplateError::Gltf {
+        path: name.to_string(),
+        message: e.to_string(),
+    })?;
+    let buffers = load_buffers(&gltf).map_err(invalid)?;
+    let doc = &gltf.document;
+
+    let node = doc
+        .nodes()
+        .find(|n| n.mesh().is_some() && n.skin().is_some())
+        .ok_or_else(|| invalid("no skinned mesh: a template needs a mesh node with a skin".into()))?;
+    let (Some(mesh), Some(skin)) = (node.mesh(), node.skin()) else {
+        return Err(invalid("no skinned mesh".into()));
+    };
+
+    // Joint roles and side, from the names.
+    let joints: Vec<gltf::Node> = skin.joints().collect();
+    let mut roles = Vec::with_capacity(joints.len());
+    let mut named_side = None;
+    for j in &joints {
+        let jname = j.name().unwrap_or("");
+        named_side = named_side.or(names::normalize(jname).1);
+        roles.push(names::role(jname));
+    }
+    let hand = options.hand.or(named_side).unwrap_or(Hand::Right);
+
+    // Rest joint positions from the inverse bind matrices (bind pose, mesh space).
+    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
+    let ibms: Vec<Mat4> = skin
+        .reader(get)
+        .read_inverse_bind_matrices()
+        .ok_or_else(|| invalid("the skin has no inverse bind matrices".into()))?
+        .map(|m| Mat4::from_cols_array_2d(&m))
+        .collect();
+    if ibms.len() != joints.len() {
+        return Err(invalid(format!(
+            "the skin has {} joints but {} inverse bind matrices",
+            joints.len(),
+            ibms.len()
+        )));
+    }
+    let mut joint_pos = Vec::with_capacity(ibms.len());
+    for (k, m) in ibms.iter().enumerate() {
+        if m.determinant().abs() < 1e-12 || !m.is_finite() {
+            return Err(invalid(format!("inverse bind matrix {k} is singular or non-finite")));
+        }
+        joint_pos.push(hand.mirror_point(m.inverse().w_axis.truncate()));
+    }
+
+    // Keypoints 0..21 from the roles; tips come later from the surface.
+    let mut kp: [Option<Vec3>; NUM_KEYPOINTS] = [None; NUM_KEYPOINTS];
+    let mut tip_joint: [Option<Vec3>; 5] = [None; 5];
+    for (k, role) in roles.iter().enumerate() {
+        match role {
+            Some(JointRole::Wrist) => kp[0] = Some(joint_pos[k]),
+            Some(JointRole::Joint(f, j)) => kp[f.keypoint(*j)] = Some(joint_pos[k]),
+            Some(JointRole::Tip(f)) => tip_joint[f.index()] = Some(joint_pos[k]),
+            _ => {}
+        }
+    }
+    let missing: Vec<&str> = (0..NUM_KEYPOINTS)
+        .filter(|&i| kp[i].is_none() && !is_tip(i))
+        .map(|i| KEYPOINT_NAMES[i])
+        .collect();
+    if !missing.is_empty() {
+        return Err(TemplateError::MissingJoints {
+            path: name.to_string(),
+            missing: missing.join(", "),
+        });
+    }
+
+    let render = read_mesh(&mesh, &buffers, &roles, hand).map_err(invalid)?;
+    let (positions, render_to_geometry) = weld(&render.0.positions, WELD_TOLERANCE_M);
+    let triangles: Vec<[u32; 3]> = render
+        .0
+        .triangles
+        .iter()
+        .map(|t| t.map(|i| render_to_geometry[i as usize]))
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .collect();
+    let geometry = TriMesh {
+        positions,
+        triangles,
+    };
+    // Average the weights of render vertices that weld together.
+    let mut weights = vec![[0.0f32; NUM_PARTS]; geometry.positions.len()];
+    let mut counts = vec![0u32; geometry.positions.len()];
+    for (r, &g) in render_to_geometry.iter().enumerate() {
+        for (w, v) in weights[g as usize].iter_mut().zip(render.1[r]) {
+            *w += v;
+        }
+        counts[g as usize] += 1;
+    }
+    for (w, &c) in weights.iter_mut().zip(&counts) {
+        let s: f32 = w.iter().sum();
+        if c == 0 || s <= 0.0 {
+            return Err(invalid("a vertex has no skin weight".into()));
+        }
+        w.iter_mut().for_each(|v| *v /= s);
+    }
+    for p in 0..NUM_PARTS {
+        if !weights.iter().any(|w| w[p] > 0.5) {
+            return Err(invalid(format!(
+                "not a hand: no vertex is mainly skinned to part {}",
+                crate::skeleton::topology::PART_NAMES[p]
+            )));
+        }
+    }
+
+    // Tips: where the distal bone's axis leaves the mesh, cast from the DIP joint.
+    for f in Finger::ALL {
+        let dip = kp[f.keypoint(2)].unwrap_or_default();
+        let pip = kp[f.keypoint(1)].unwrap_or_default();
+        let toward = tip_joint[f.index()].unwrap_or(dip + (dip - pip));
+        let dir = (toward - dip).try_normalize().ok_or_else(|| {
+            invalid(format!("not a hand: the {} distal bone has zero length", f.name()))
+        })?;
+        let t = geometry.ray_cast(dip, dir).ok_or_else(|| {
+            invalid(format!(
+                "not a hand: the {} finger's distal axis never leaves the mesh",
+                f.name()
+            ))
+        })?;
+        kp[f.keypoint(3)] = Some(dip + dir * t);
+    }
+    let rest_kp: [Vec3; NUM_KEYPOINTS] = std::array::from_fn(|i| kp[i].unwrap_or_default());
+    let rest = Skeleton::new(rest_kp, Hand::Right).map_err(|source| TemplateError::BadSkeleton {
+        path: name.to_string(),
+        source,
+    })?;
+
+    Ok(Template {
+        name: name.to_string(),
+        render: render.0,
+        geometry,
+        render_to_geometry,
+        weights,
+        rest,
+    })
+}
+
+fn is_tip(i: usize) -> bool {
+    i > 0 && i % 4 == 0
+}
+
+/// Loads the GLB blob and any base64 data-URI buffers.
+fn load_buffers(gltf: &gltf::Gltf) -> Result<Vec<Vec<u8>>, String> {
+    let mut out = Vec::new();
+    for b in gltf.document.buffers() {
+        let data = match b.source() {
+            gltf::buffer::Source::Bin => gltf
+                .blob
+                .clone()
+                .ok_or_else(|| "buffer refers to a missing GLB binary chunk".to_string())?,
+            gltf::buffer::Source::Uri(uri) => {
+                let Some(rest) = uri.strip_prefix("data:") else {
+                    return Err(format!("external buffer {uri:?} is not supported: use a .glb or embedded buffers"));
+                };
+                let b64 = rest
+                    .split_once(";base64,")
+                    .ok_or_else(|| "data URI is not base64".to_string())?
+                    .1;
+                use base64::Engine;
+                base64::engine::general_purpose::STANDARD
+                    .decode(b64)
+                    .map_err(|e| format!("bad base64 buffer: {e}"))?
+            }
+        };
+        if data.len() < b.length() {
+            return Err(format!(
+                "buffer {} holds {} bytes but declares {}",
+                b.index(),
+                data.len(),
+                b.length()
+            ));
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// Reads and concatenates the mesh's triangle primitives, mapping joint weights to parts.
+/// Positions and normals are mirrored into right-hand space (with the winding flipped).
+fn read_mesh(
+    mesh: &gltf::Mesh,
+    buffers: &[Vec<u8>],
+    roles: &[Option<JointRole>],
+    hand: Hand,
+) -> Result<(RenderMesh, Vec<PartWeights>), String> {
+    let mut out = RenderMesh::default();
+    let mut weights: Vec<PartWeights> = Vec::new();
+    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
+    for prim in mesh.primitives() {
+        if prim.mode() != gltf::mesh::Mode::Triangles {
+            return Err(format!("primitive {} is not a triangle list", prim.index()));
+        }
+        let r = prim.reader(get);
+        let base = out.positions.len() as u32;
+        let pos: Vec<Vec3> = r
+            .read_positions()
+            .ok_or("a primitive has no POSITION")?
+            .map(|p| hand.mirror_point(Vec3::from(p)))
+            .collect();
+        let n = pos.len();
+        if pos.iter().any(|p| !p.is_finite()) {
+            return Err("non-finite vertex position".into());
+        }
+        let normals: Vec<Vec3> = match r.read_normals() {
+            Some(it) => it.map(|v| hand.mirror_point(Vec3::from(v))).collect(),
+            None => vec![Vec3::ZERO; n],
+        };
+        let uvs: Vec<Vec2> = match r.read_tex_coords(0) {
+            Some(t) => t.into_f32().map(Vec2::from).collect(),
+            None => vec![Vec2::ZERO; n],
+        };
+        let joints: Vec<[u16; 4]> = r
+            .read_joints(0)
+            .ok_or("the mesh has no JOINTS_0 skin attribute")?
+            .into_u16()
+            .collect();
+        let wts: Vec<[f32; 4]> = r
+            .read_weights(0)
+            .ok_or("the mesh has no WEIGHTS_0 skin attribute")?
+            .into_f32()
+            .collect();
+        if normals.len() != n || uvs.len() != n || joints.len() != n || wts.len() != n {
+            return Err("vertex attributes have different counts".into());
+        }
+        for (j, w) in joints.iter().zip(&wts) {
+            let mut pw = [0.0f32; NUM_PARTS];
+            for k in 0..4 {
+                let role = roles
+                    .get(j[k] as usize)
+                    .ok_or_else(|| format!("JOINTS_0 refers to joint {} beyond the skin", j[k]))?;
+                if !w[k].is_finite() || w[k] < 0.0 {
+                    return Err("invalid skin weight".into());
+                }
+                // Joints outside the hand (a forearm, say) count as palm.
+                pw[role.map_or(0, JointRole::part)] += w[k];
+            }
+            weights.push(pw);
+        }
+        let idx: Vec<u32> = match r.read_indices() {
+            Some(i) => i.into_u32().collect(),
+            None => (0..n as u32).collect(),
+        };
+        if idx.len() % 3 != 0 {
+            return Err("index count is not a multiple of 3".into());
+        }
+        for t in idx.chunks_exact(3) {
+            if t.iter().any(|&i| i as usize >= n) {
+                return Err("a triangle index is out of range".into());
+            }
+            let tri = [t[0] + base, t[1] + base, t[2] + base];
+            out.triangles.push(if hand.flips_winding() {
+                [tri[0], tri[2], tri[1]]
+            } else {
+                tri
+            });
+        }
+        out.positions.extend(pos);
+        out.normals.extend(normals);
+        out.uvs.extend(uvs);
+    }
+    if out.triangles.is_empty() {
+        return Err("the mesh has no triangles".into());
+    }
+    // Fill in missing normals from the geometry.
+    if out.normals.iter().any(|n| n.length_squared() < 0.5) {
+        out.normals = crate::geometry::vertex_normals(&out.positions, &out.triangles);
+    }
+    Ok((out, weights))
+}
