@@ -1,1 +1,177 @@
+//! Writers for posed meshes: glTF 2.0 (`.glb` binary and `.gltf` with embedded buffers), static
+//! or skinned with the 16-part skeleton, and Wavefront OBJ with MTL and a copy of the texture.
+//! Every write is atomic (temporary file, then rename).
 
+mod atomic;
+mod gltf;
+mod obj;
+mod skin;
+
+pub use atomic::{write_all_atomic, write_atomic};
+pub use skin::{ExportSkin, skin_for};
+
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use crate::template::RenderMesh;
+
+/// Why an export failed. Nothing is left at the destination when it does.
+#[derive(Debug, Error)]
+pub enum ExportError {
+    /// The destination's extension is not one we write.
+    #[error("{path}: unknown output format (use .glb, .gltf or .obj)")]
+    UnknownFormat {
+        /// The destination.
+        path: PathBuf,
+    },
+    /// Writing failed.
+    #[error("{path}: cannot write: {source}")]
+    Io {
+        /// The destination.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The texture file is unusable.
+    #[error("{path}: not a PNG or JPEG texture: {message}")]
+    BadTexture {
+        /// The texture file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The mesh is unusable (empty, non-finite, or inconsistent with its skin).
+    #[error("cannot export: {0}")]
+    BadMesh(String),
+}
+
+/// A base-colour texture to embed or copy.
+#[derive(Clone, Debug)]
+pub struct Texture {
+    /// The encoded image (PNG or JPEG).
+    pub bytes: Vec<u8>,
+    /// True for PNG, false for JPEG.
+    pub is_png: bool,
+    /// Image width and height in pixels.
+    pub size: (u32, u32),
+}
+
+impl Texture {
+    /// Reads and checks a PNG or JPEG file.
+    pub fn from_file(path: &Path) -> Result<Texture, ExportError> {
+        let bytes = std::fs::read(path).map_err(|source| ExportError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Texture::from_bytes(bytes).map_err(|message| ExportError::BadTexture {
+            path: path.to_path_buf(),
+            message,
+        })
+    }
+
+    /// Checks encoded PNG or JPEG bytes (format and dimensions).
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<Texture, String> {
+        let format = image::guess_format(&bytes).map_err(|e| e.to_string())?;
+        let is_png = match format {
+            image::ImageFormat::Png => true,
+            image::ImageFormat::Jpeg => false,
+            other => return Err(format!("{other:?} images are not supported")),
+        };
+        let reader = image::ImageReader::with_format(std::io::Cursor::new(&bytes), format);
+        let size = reader.into_dimensions().map_err(|e| e.to_string())?;
+        Ok(Texture {
+            bytes,
+            is_png,
+            size,
+        })
+    }
+
+    /// The MIME type.
+    pub fn mime(&self) -> &'static str {
+        if self.is_png { "image/png" } else { "image/jpeg" }
+    }
+
+    /// The usual file extension.
+    pub fn extension(&self) -> &'static str {
+        if self.is_png { "png" } else { "jpg" }
+    }
+}
+
+/// Everything an export needs: the world-space mesh, an optional skin and texture.
+#[derive(Clone, Debug)]
+pub struct ExportMesh<'a> {
+    /// The mesh to write.
+    pub mesh: &'a RenderMesh,
+    /// The skeleton and weights for a skinned glTF (ignored by OBJ).
+    pub skin: Option<&'a ExportSkin>,
+    /// The base-colour texture.
+    pub texture: Option<&'a Texture>,
+}
+
+/// Output formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Binary glTF.
+    Glb,
+    /// JSON glTF with embedded (data URI) buffers.
+    Gltf,
+    /// Wavefront OBJ + MTL.
+    Obj,
+}
+
+impl Format {
+    /// The format implied by a path's extension.
+    pub fn from_path(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "glb" => Some(Format::Glb),
+            "gltf" => Some(Format::Gltf),
+            "obj" => Some(Format::Obj),
+            _ => None,
+        }
+    }
+}
+
+/// Writes `export` to `path` in the format its extension names. Returns the files written.
+pub fn export(path: &Path, export: &ExportMesh) -> Result<Vec<PathBuf>, ExportError> {
+    let format = Format::from_path(path).ok_or_else(|| ExportError::UnknownFormat {
+        path: path.to_path_buf(),
+    })?;
+    check_mesh(export)?;
+    let io = |source| ExportError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    match format {
+        Format::Glb | Format::Gltf => {
+            let bytes = gltf::encode(export, format == Format::Glb)?;
+            write_atomic(path, &bytes).map_err(io)?;
+            Ok(vec![path.to_path_buf()])
+        }
+        Format::Obj => obj::write(path, export).map_err(io),
+    }
+}
+
+fn check_mesh(export: &ExportMesh) -> Result<(), ExportError> {
+    let m = export.mesh;
+    let n = m.positions.len();
+    if n == 0 || m.triangles.is_empty() {
+        return Err(ExportError::BadMesh("the mesh is empty".into()));
+    }
+    if m.normals.len() != n || m.uvs.len() != n {
+        return Err(ExportError::BadMesh("vertex attribute counts differ".into()));
+    }
+    if m.positions.iter().chain(&m.normals).any(|p| !p.is_finite()) || m.uvs.iter().any(|u| !u.is_finite()) {
+        return Err(ExportError::BadMesh("the mesh has non-finite values".into()));
+    }
+    if m.triangles.iter().flatten().any(|&i| i as usize >= n) {
+        return Err(ExportError::BadMesh("a triangle index is out of range".into()));
+    }
+    if let Some(s) = export.skin
+        && (s.joints.len() != n || s.weights.len() != n)
+    {
+        return Err(ExportError::BadMesh("skin weights do not match the vertices".into()));
+    }
+    Ok(())
+}

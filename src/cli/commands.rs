@@ -1,0 +1,178 @@
+//! The commands' implementations.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use phrit::export::{self, ExportMesh, Texture};
+use phrit::pose_file::{self, Units};
+use phrit::skeleton::kinematics::NamedPose;
+use phrit::skeleton::topology::{BONES, KEYPOINT_NAMES, NUM_BONES, PART_NAMES, bone_name};
+use phrit::skeleton::{NUM_PARTS, Skeleton};
+use phrit::template::{ImportOptions, import_gltf};
+use phrit::{Hand, Template, lbs};
+use serde_json::json;
+
+use super::{Cli, Command, TemplateArgs};
+
+/// Runs one parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Template {
+            out,
+            hand,
+            order,
+            units,
+            preset,
+            template,
+        } => {
+            let t = load_template(&template)?;
+            let kp = match preset {
+                Some(name) => preset_skeleton(&t, &name)?.keypoints().to_owned(),
+                None => *t.rest.keypoints(),
+            };
+            let kp = kp.map(|p| hand.mirror_point(p));
+            let units = match units.as_str() {
+                "cm" => Units::Cm,
+                "mm" => Units::Mm,
+                _ => Units::M,
+            };
+            pose_file::write(&out, &kp, hand, order, units)
+                .with_context(|| format!("{}: cannot write", out.display()))?;
+            Ok(())
+        }
+        Command::Skeleton {
+            keypoints,
+            hand,
+            out,
+        } => {
+            let skel = read_skeleton(&keypoints, hand)?;
+            let text = serde_json::to_string_pretty(&skeleton_json(&skel))?;
+            if let Some(out) = out {
+                export::write_atomic(&out, format!("{text}\n").as_bytes())
+                    .with_context(|| format!("{}: cannot write", out.display()))?;
+            }
+            println!("{text}");
+            Ok(())
+        }
+        Command::Pose {
+            keypoints,
+            preset,
+            out,
+            hand,
+            lbs: _,
+            skinned,
+            texture,
+            template,
+        } => {
+            if export::Format::from_path(&out).is_none() {
+                bail!("{}: unknown output format (use .glb, .gltf or .obj)", out.display());
+            }
+            let t = load_template(&template)?;
+            let skel = match (keypoints, preset) {
+                (Some(k), _) => read_skeleton(&k, hand)?,
+                (None, Some(name)) => {
+                    let s = preset_skeleton(&t, &name)?;
+                    let hand = hand.unwrap_or(Hand::Right);
+                    Skeleton::new(s.keypoints().map(|p| hand.mirror_point(p)), hand)?
+                }
+                (None, None) => bail!("give --keypoints FILE or --preset NAME"),
+            };
+            let texture = texture.as_deref().map(Texture::from_file).transpose()?;
+            let mesh = lbs::pose(&t, &skel);
+            let skin = skinned.then(|| export::skin_for(&t, &skel));
+            export::export(
+                &out,
+                &ExportMesh {
+                    mesh: &mesh,
+                    skin: skin.as_ref(),
+                    texture: texture.as_ref(),
+                },
+            )?;
+            Ok(())
+        }
+        Command::Presets => {
+            for p in NamedPose::ALL {
+                println!("{}", p.name());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn load_template(args: &TemplateArgs) -> Result<Template> {
+    Ok(match &args.template {
+        Some(path) => import_gltf(
+            path,
+            &ImportOptions {
+                hand: args.template_hand,
+            },
+        )?,
+        None => Template::bundled()?,
+    })
+}
+
+fn preset_skeleton(t: &Template, name: &str) -> Result<Skeleton> {
+    let preset = NamedPose::from_name(name).with_context(|| {
+        let names: Vec<&str> = NamedPose::ALL.iter().map(|p| p.name()).collect();
+        format!("unknown preset {name:?} (expected one of {})", names.join(", "))
+    })?;
+    Ok(preset.skeleton(&t.rest)?)
+}
+
+fn read_skeleton(path: &Path, hand: Option<Hand>) -> Result<Skeleton> {
+    let file = pose_file::read(path)?;
+    let hand = match (hand, file.hand) {
+        (Some(h), Some(f)) if h != f => {
+            tracing::warn!("{}: the file says {f} hand; using --hand {h}", path.display());
+            h
+        }
+        (Some(h), _) => h,
+        (None, f) => f.unwrap_or_default(),
+    };
+    Skeleton::new(file.keypoints, hand).with_context(|| format!("{}", path.display()))
+}
+
+fn skeleton_json(s: &Skeleton) -> serde_json::Value {
+    let v = |p: glam::Vec3| [p.x, p.y, p.z];
+    let features = s.bone_features();
+    let parts: Vec<_> = (0..NUM_PARTS)
+        .map(|p| {
+            let w = s.world_from_lcs(p);
+            json!({
+                "part": p,
+                "name": PART_NAMES[p],
+                "origin": v(w.translation.into()),
+                "x_axis": v(w.matrix3.x_axis.into()),
+                "y_axis": v(w.matrix3.y_axis.into()),
+                "z_axis": v(w.matrix3.z_axis.into()),
+                "theta": s.theta(p),
+                "local_lengths": features.local[p],
+            })
+        })
+        .collect();
+    let lengths = s.bone_lengths();
+    let bones: Vec<_> = (0..NUM_BONES)
+        .map(|b| {
+            let a = s.bone_angles(b);
+            json!({
+                "name": bone_name(b),
+                "from": KEYPOINT_NAMES[BONES[b].0],
+                "to": KEYPOINT_NAMES[BONES[b].1],
+                "length": lengths[b],
+                "flexion": a.flexion,
+                "abduction": a.abduction,
+            })
+        })
+        .collect();
+    json!({
+        "hand": s.hand().name(),
+        "units": "m",
+        "angles": "radians",
+        "frames": "world_from_lcs: columns are the LCS axes in world space",
+        "parts": parts,
+        "bones": bones,
+        "spread": s.spread(),
+        "arch": s.arch(),
+        "bone_lengths": lengths,
+    })
+}

@@ -1,0 +1,98 @@
+//! Command-line interface definitions and dispatch.
+
+mod commands;
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use phrit::skeleton::KeypointOrder;
+use phrit::Hand;
+
+pub use commands::run;
+
+/// PHRIT: a parametric hand model with an implicit template.
+#[derive(Debug, Parser)]
+#[command(name = "phrit", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Options shared by commands that use a template.
+#[derive(Debug, Args, Clone)]
+pub struct TemplateArgs {
+    /// A skinned glTF/GLB hand to use instead of the bundled WebXR template (WebXR- or
+    /// MANO-style joint names).
+    #[arg(long, value_name = "FILE")]
+    pub template: Option<PathBuf>,
+    /// Which hand the --template file holds (default: from its joint names, else right).
+    #[arg(long, value_name = "left|right")]
+    pub template_hand: Option<Hand>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Write the template's rest keypoints as a pose file.
+    Template {
+        /// Output pose file (.json).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Hand to write (left is the mirror image).
+        #[arg(long, default_value = "right", value_name = "left|right")]
+        hand: Hand,
+        /// Keypoint order of the file.
+        #[arg(long, default_value = "mediapipe", value_name = "mediapipe|biomech|mano")]
+        order: KeypointOrder,
+        /// Units of the file.
+        #[arg(long, default_value = "m", value_parser = ["m", "cm", "mm"])]
+        units: String,
+        /// Write a named preset pose instead of the rest pose (see `phrit presets`).
+        #[arg(long, value_name = "NAME")]
+        preset: Option<String>,
+        #[command(flatten)]
+        template: TemplateArgs,
+    },
+    /// Print the skeleton's part LCS, local poses θ and bone lengths as JSON.
+    Skeleton {
+        /// Input pose file.
+        #[arg(long, value_name = "FILE")]
+        keypoints: PathBuf,
+        /// Override the file's hand.
+        #[arg(long, value_name = "left|right")]
+        hand: Option<Hand>,
+        /// Also write the JSON to this file.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+    /// Pose the hand and write the mesh (.glb, .gltf or .obj).
+    Pose {
+        /// Input pose file (or use --preset).
+        #[arg(long, value_name = "FILE", required_unless_present = "preset")]
+        keypoints: Option<PathBuf>,
+        /// A named preset pose on the template's skeleton instead of a pose file.
+        #[arg(long, value_name = "NAME", conflicts_with = "keypoints")]
+        preset: Option<String>,
+        /// Output mesh: .glb, .gltf or .obj (with .mtl).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Override the pose file's hand.
+        #[arg(long, value_name = "left|right")]
+        hand: Option<Hand>,
+        /// Use the LBS baseline (currently the only poser: no learned model is bundled yet).
+        #[arg(long)]
+        lbs: bool,
+        /// Write a skinned glTF with the 16-part skeleton (joints, inverse bind matrices,
+        /// weights).
+        #[arg(long)]
+        skinned: bool,
+        /// Base-colour texture (PNG or JPEG) to embed or copy.
+        #[arg(long, value_name = "FILE")]
+        texture: Option<PathBuf>,
+        #[command(flatten)]
+        template: TemplateArgs,
+    },
+    /// List the named preset poses.
+    Presets,
+}

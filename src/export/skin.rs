@@ -1,0 +1,79 @@
+//! The 16-part skeleton of a skinned export: one joint per part, placed at the part's proximal
+//! joint (the wrist for the palm) and oriented like the part's LCS, so that rotating a joint in
+//! Blender bends the finger at its knuckle.
+
+use glam::Affine3A;
+
+use crate::skeleton::topology::{BONES, PART_NAMES, part_bone, part_finger};
+use crate::skeleton::{NUM_PARTS, Skeleton};
+use crate::template::Template;
+
+/// A skeleton and per-vertex weights for a skinned glTF. The bind pose is the exported pose.
+#[derive(Clone, Debug)]
+pub struct ExportSkin {
+    /// Joint names (the part names).
+    pub names: Vec<String>,
+    /// Parent of each joint (`None` for the root).
+    pub parents: Vec<Option<usize>>,
+    /// `world_from_joint` of each joint in the exported pose (rigid).
+    pub world_from_joint: Vec<Affine3A>,
+    /// Per render vertex, up to four joint indices.
+    pub joints: Vec<[u16; 4]>,
+    /// Per render vertex, the matching weights (summing to 1).
+    pub weights: Vec<[f32; 4]>,
+}
+
+/// The parent part of part `p` in the export hierarchy.
+pub fn part_parent(p: usize) -> Option<usize> {
+    match part_finger(p) {
+        None => None,
+        Some((_, 0)) => Some(0),
+        Some(_) => Some(p - 1),
+    }
+}
+
+/// Builds the export skin of `template` posed on `skeleton`, with the template's part weights
+/// reduced to the four largest per vertex and renormalised.
+pub fn skin_for(template: &Template, skeleton: &Skeleton) -> ExportSkin {
+    let world_from_joint = (0..NUM_PARTS)
+        .map(|p| {
+            let lcs = skeleton.world_from_lcs(p);
+            let proximal = if p == 0 { 0 } else { BONES[part_bone(p)].0 };
+            Affine3A::from_mat3_translation(lcs.matrix3.into(), skeleton.keypoints()[proximal])
+        })
+        .collect();
+    let (joints, weights) = template
+        .render_to_geometry
+        .iter()
+        .map(|&g| top4(&template.weights[g as usize]))
+        .unzip();
+    ExportSkin {
+        names: PART_NAMES.iter().map(|s| s.to_string()).collect(),
+        parents: (0..NUM_PARTS).map(part_parent).collect(),
+        world_from_joint,
+        joints,
+        weights,
+    }
+}
+
+/// The four largest weights and their parts, renormalised so that they sum to 1 in f32 (the
+/// largest absorbs the rounding). Unused slots are joint 0 with weight 0.
+pub fn top4(w: &[f32; NUM_PARTS]) -> ([u16; 4], [f32; 4]) {
+    let mut order: Vec<usize> = (0..NUM_PARTS).collect();
+    order.sort_by(|&a, &b| w[b].total_cmp(&w[a]));
+    let mut joints = [0u16; 4];
+    let mut weights = [0.0f32; 4];
+    for k in 0..4 {
+        if w[order[k]] > 0.0 {
+            joints[k] = order[k] as u16;
+            weights[k] = w[order[k]];
+        }
+    }
+    let sum: f32 = weights.iter().sum();
+    if sum <= 0.0 {
+        return ([0; 4], [1.0, 0.0, 0.0, 0.0]);
+    }
+    weights.iter_mut().for_each(|v| *v /= sum);
+    weights[0] = 1.0 - weights[1..].iter().sum::<f32>();
+    (joints, weights)
+}
