@@ -1,17 +1,19 @@
 //! The 16-part skeleton of a skinned export: one joint per part, placed at the part's proximal
 //! joint (the wrist for the palm) and oriented like the part's LCS, so that rotating a joint in
-//! Blender bends the finger at its knuckle.
+//! Blender bends the finger at its knuckle. Five unweighted leaf joints mark the fingertips, so
+//! bones have tails. Joints carry MANO-style names (`wrist`, `thumb1`, ..., `pinky3`, tips
+//! `thumb4`, ..., `pinky4`), so a skinned export imports again as a template.
 
 use glam::Affine3A;
 
-use crate::skeleton::topology::{BONES, PART_NAMES, part_bone, part_finger};
-use crate::skeleton::{NUM_PARTS, Skeleton};
+use crate::skeleton::topology::{BONES, part_bone, part_finger};
+use crate::skeleton::{Finger, NUM_PARTS, Skeleton};
 use crate::template::Template;
 
 /// A skeleton and per-vertex weights for a skinned glTF. The bind pose is the exported pose.
 #[derive(Clone, Debug)]
 pub struct ExportSkin {
-    /// Joint names (the part names).
+    /// Joint names, MANO-style (see [`joint_name`]).
     pub names: Vec<String>,
     /// Parent of each joint (`None` for the root).
     pub parents: Vec<Option<usize>>,
@@ -21,6 +23,14 @@ pub struct ExportSkin {
     pub joints: Vec<[u16; 4]>,
     /// Per render vertex, the matching weights (summing to 1).
     pub weights: Vec<[f32; 4]>,
+}
+
+/// The MANO-style name of part `p`'s joint: `wrist` for the palm, else `<finger><level + 1>`.
+pub fn joint_name(p: usize) -> String {
+    match part_finger(p) {
+        None => "wrist".into(),
+        Some((f, level)) => format!("{}{}", f.name(), level + 1),
+    }
 }
 
 /// The parent part of part `p` in the export hierarchy.
@@ -35,21 +45,33 @@ pub fn part_parent(p: usize) -> Option<usize> {
 /// Builds the export skin of `template` posed on `skeleton`, with the template's part weights
 /// reduced to the four largest per vertex and renormalised.
 pub fn skin_for(template: &Template, skeleton: &Skeleton) -> ExportSkin {
-    let world_from_joint = (0..NUM_PARTS)
+    let mut world_from_joint: Vec<Affine3A> = (0..NUM_PARTS)
         .map(|p| {
             let lcs = skeleton.world_from_lcs(p);
             let proximal = if p == 0 { 0 } else { BONES[part_bone(p)].0 };
             Affine3A::from_mat3_translation(lcs.matrix3.into(), skeleton.keypoints()[proximal])
         })
         .collect();
+    let mut names: Vec<String> = (0..NUM_PARTS).map(joint_name).collect();
+    let mut parents: Vec<Option<usize>> = (0..NUM_PARTS).map(part_parent).collect();
+    for f in Finger::ALL {
+        let distal = 3 + 3 * f.index();
+        let lcs = skeleton.world_from_lcs(distal);
+        world_from_joint.push(Affine3A::from_mat3_translation(
+            lcs.matrix3.into(),
+            skeleton.keypoints()[f.keypoint(3)],
+        ));
+        names.push(format!("{}4", f.name()));
+        parents.push(Some(distal));
+    }
     let (joints, weights) = template
         .render_to_geometry
         .iter()
         .map(|&g| top4(&template.weights[g as usize]))
         .unzip();
     ExportSkin {
-        names: PART_NAMES.iter().map(|s| s.to_string()).collect(),
-        parents: (0..NUM_PARTS).map(part_parent).collect(),
+        names,
+        parents,
         world_from_joint,
         joints,
         weights,
