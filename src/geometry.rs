@@ -192,7 +192,10 @@ mod tests {
             closest_point_on_triangle(Vec3::new(0.2, 0.2, 1.0), a, b, c),
             Vec3::new(0.2, 0.2, 0.0)
         );
-        assert_relative_eq!(closest_point_on_triangle(Vec3::new(-1.0, -1.0, 0.0), a, b, c), a);
+        assert_relative_eq!(
+            closest_point_on_triangle(Vec3::new(-1.0, -1.0, 0.0), a, b, c),
+            a
+        );
         assert_relative_eq!(
             closest_point_on_triangle(Vec3::new(1.0, 1.0, 0.0), a, b, c),
             Vec3::new(0.5, 0.5, 0.0)

@@ -71,7 +71,9 @@ impl std::str::FromStr for Hand {
         match s.to_ascii_lowercase().as_str() {
             "right" | "r" => Ok(Hand::Right),
             "left" | "l" => Ok(Hand::Left),
-            other => Err(format!("unknown hand {other:?} (expected \"left\" or \"right\")")),
+            other => Err(format!(
+                "unknown hand {other:?} (expected \"left\" or \"right\")"
+            )),
         }
     }
 }

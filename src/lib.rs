@@ -13,6 +13,8 @@
 //! - [`pose_file`]: keypoint JSON files.
 //! - [`export`]: glTF/GLB and OBJ writers, with atomic writes.
 
+#![warn(missing_docs)]
+
 pub mod export;
 pub mod geometry;
 pub mod hand;

@@ -95,7 +95,8 @@ pub fn parse(text: &str, name: &str) -> Result<PoseFile, PoseFileError> {
         path: name.to_string(),
         problem,
     };
-    let value: Value = serde_json::from_str(text).map_err(|e| err(format!("not valid JSON: {e}")))?;
+    let value: Value =
+        serde_json::from_str(text).map_err(|e| err(format!("not valid JSON: {e}")))?;
     let (points, order, units, hand) = match &value {
         Value::Array(_) => (&value, KeypointOrder::Mediapipe, Units::M, None),
         Value::Object(map) => {
@@ -122,7 +123,9 @@ pub fn parse(text: &str, name: &str) -> Result<PoseFile, PoseFileError> {
                 Some("cm") => Units::Cm,
                 Some("mm") => Units::Mm,
                 Some(other) => {
-                    return Err(err(format!("unknown units {other:?} (expected m, cm or mm)")));
+                    return Err(err(format!(
+                        "unknown units {other:?} (expected m, cm or mm)"
+                    )));
                 }
             };
             let hand = text_field("hand")?
@@ -141,13 +144,12 @@ pub fn parse(text: &str, name: &str) -> Result<PoseFile, PoseFileError> {
         }
     };
     let Value::Array(rows) = points else {
-        return Err(err("\"keypoints\" must be an array of 21 [x, y, z] points".into()));
+        return Err(err(
+            "\"keypoints\" must be an array of 21 [x, y, z] points".into()
+        ));
     };
     if rows.len() != NUM_KEYPOINTS {
-        return Err(err(format!(
-            "expected 21 keypoints, found {}",
-            rows.len()
-        )));
+        return Err(err(format!("expected 21 keypoints, found {}", rows.len())));
     }
     let mut pts = [Vec3::ZERO; NUM_KEYPOINTS];
     for (i, row) in rows.iter().enumerate() {

@@ -26,13 +26,27 @@ fn skinned_export_imports_again_as_a_mano_style_template() {
     let skin = export::skin_for(&t, &t.rest);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("rest.glb");
-    export::export(&path, &ExportMesh { mesh: &mesh, skin: Some(&skin), texture: None }).unwrap();
+    export::export(
+        &path,
+        &ExportMesh {
+            mesh: &mesh,
+            skin: Some(&skin),
+            texture: None,
+        },
+    )
+    .unwrap();
 
     let back = import_gltf(&path, &ImportOptions::default()).unwrap();
     assert_eq!(back.render.positions.len(), 1360);
     assert_eq!(back.geometry.positions.len(), 1159);
     assert!(back.geometry.is_watertight());
-    for (i, (a, b)) in back.rest.keypoints().iter().zip(t.rest.keypoints()).enumerate() {
+    for (i, (a, b)) in back
+        .rest
+        .keypoints()
+        .iter()
+        .zip(t.rest.keypoints())
+        .enumerate()
+    {
         let tol = 1e-5;
         assert!(a.distance(*b) < tol, "keypoint {i}: {a} vs {b}");
     }
@@ -45,11 +59,27 @@ fn skinned_export_imports_again_as_a_mano_style_template() {
 
 #[test]
 fn left_hand_files_are_mirrored_into_right_hands() {
-    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/template/generic-hand-left.glb")).unwrap();
-    let left = import_gltf_slice(&bytes, "left.glb", &ImportOptions { hand: Some(Hand::Left) }).unwrap();
+    let bytes = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/template/generic-hand-left.glb"
+    ))
+    .unwrap();
+    let left = import_gltf_slice(
+        &bytes,
+        "left.glb",
+        &ImportOptions {
+            hand: Some(Hand::Left),
+        },
+    )
+    .unwrap();
     let right = common::template();
     assert!(left.geometry.is_watertight());
-    for (a, b) in left.rest.bone_lengths().iter().zip(right.rest.bone_lengths()) {
+    for (a, b) in left
+        .rest
+        .bone_lengths()
+        .iter()
+        .zip(right.rest.bone_lengths())
+    {
         // The left file is a separate rig: its index MCP sits 3.4 mm further out.
         assert!((a - b).abs() < 0.004, "bone lengths {a} vs {b}");
     }
@@ -72,14 +102,22 @@ fn missing_joints_are_named() {
     assert!(matches!(e, TemplateError::MissingJoints { .. }));
     let msg = e.to_string();
     assert!(msg.starts_with("custom.glb: not a hand"), "{msg}");
-    assert!(msg.contains("thumb_ip") && msg.contains("index_pip"), "{msg}");
+    assert!(
+        msg.contains("thumb_ip") && msg.contains("index_pip"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn prefixed_webxr_names_are_accepted() {
     let edited = edit_glb_json(phrit::template::BUNDLED_GLB, |j| {
         let mut j = j;
-        for name in ["wrist", "thumb-metacarpal", "index-finger-phalanx-proximal", "pinky-finger-tip"] {
+        for name in [
+            "wrist",
+            "thumb-metacarpal",
+            "index-finger-phalanx-proximal",
+            "pinky-finger-tip",
+        ] {
             j = j.replace(&format!("\"{name}\""), &format!("\"b_r_{name}\""));
         }
         j
@@ -92,7 +130,10 @@ fn prefixed_webxr_names_are_accepted() {
 fn unusable_files_give_clear_errors() {
     let opts = ImportOptions::default();
     let e = import_gltf_slice(b"definitely not gltf", "junk.glb", &opts).unwrap_err();
-    assert!(matches!(e, TemplateError::Gltf { .. }) && e.to_string().starts_with("junk.glb: "), "{e}");
+    assert!(
+        matches!(e, TemplateError::Gltf { .. }) && e.to_string().starts_with("junk.glb: "),
+        "{e}"
+    );
     let bytes = phrit::template::BUNDLED_GLB;
     let e = import_gltf_slice(&bytes[..bytes.len() / 2], "half.glb", &opts).unwrap_err();
     assert!(e.to_string().starts_with("half.glb: "), "{e}");
@@ -102,28 +143,62 @@ fn unusable_files_give_clear_errors() {
     let mesh = lbs::rest_mesh(&t, Hand::Right);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("static.glb");
-    export::export(&path, &ExportMesh { mesh: &mesh, skin: None, texture: None }).unwrap();
+    export::export(
+        &path,
+        &ExportMesh {
+            mesh: &mesh,
+            skin: None,
+            texture: None,
+        },
+    )
+    .unwrap();
     let e = import_gltf(&path, &opts).unwrap_err();
     assert!(e.to_string().contains("no skinned mesh"), "{e}");
 
     // Every vertex skinned to the palm: not a hand.
     let mut skin = export::skin_for(&t, &t.rest);
     skin.joints.iter_mut().for_each(|j| *j = [0; 4]);
-    skin.weights.iter_mut().for_each(|w| *w = [1.0, 0.0, 0.0, 0.0]);
+    skin.weights
+        .iter_mut()
+        .for_each(|w| *w = [1.0, 0.0, 0.0, 0.0]);
     let path = dir.path().join("blob.glb");
-    export::export(&path, &ExportMesh { mesh: &mesh, skin: Some(&skin), texture: None }).unwrap();
+    export::export(
+        &path,
+        &ExportMesh {
+            mesh: &mesh,
+            skin: Some(&skin),
+            texture: None,
+        },
+    )
+    .unwrap();
     let e = import_gltf(&path, &opts).unwrap_err();
-    assert!(e.to_string().contains("not a hand: no vertex is mainly skinned to part thumb0"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("not a hand: no vertex is mainly skinned to part thumb0"),
+        "{e}"
+    );
 
     // Joints collapsed onto one point: the skeleton is invalid.
     let mut skin = export::skin_for(&t, &t.rest);
-    skin.world_from_joint.iter_mut().for_each(|m| m.translation = glam::Vec3A::ZERO);
+    skin.world_from_joint
+        .iter_mut()
+        .for_each(|m| m.translation = glam::Vec3A::ZERO);
     let path = dir.path().join("collapsed.glb");
-    export::export(&path, &ExportMesh { mesh: &mesh, skin: Some(&skin), texture: None }).unwrap();
+    export::export(
+        &path,
+        &ExportMesh {
+            mesh: &mesh,
+            skin: Some(&skin),
+            texture: None,
+        },
+    )
+    .unwrap();
     let e = import_gltf(&path, &opts).unwrap_err();
     assert!(e.to_string().contains("not a hand"), "{e}");
 
     let e = import_gltf(std::path::Path::new("/nonexistent.glb"), &opts).unwrap_err();
-    assert!(e.to_string().starts_with("/nonexistent.glb: cannot read"), "{e}");
+    assert!(
+        e.to_string().starts_with("/nonexistent.glb: cannot read"),
+        "{e}"
+    );
 }
-

@@ -3,12 +3,12 @@
 mod common;
 
 use common::*;
+use phrit::Hand;
 use phrit::geometry::TriMesh;
 use phrit::lbs;
 use phrit::mesh;
-use phrit::skeleton::kinematics::NamedPose;
 use phrit::skeleton::Skeleton;
-use phrit::Hand;
+use phrit::skeleton::kinematics::NamedPose;
 use proptest::prelude::*;
 
 fn posed_geometry(t: &phrit::Template, s: &Skeleton) -> TriMesh {
@@ -47,7 +47,12 @@ fn fingertips_stay_on_the_surface_for_sample_poses() {
     ] {
         let s = pose.skeleton(&t.rest).unwrap();
         let d = max_tip_distance(&t, &s);
-        assert!(d < 0.003, "{}: a fingertip is {:.2} mm off the surface", pose.name(), d * 1e3);
+        assert!(
+            d < 0.003,
+            "{}: a fingertip is {:.2} mm off the surface",
+            pose.name(),
+            d * 1e3
+        );
         let m = lbs::pose(&t, &s);
         assert!(m.positions.iter().chain(&m.normals).all(|v| v.is_finite()));
     }
@@ -63,7 +68,10 @@ fn left_hand_is_the_mirror_of_the_right() {
         assert!(Hand::Left.mirror_point(*a).distance(*b) < 1e-6);
     }
     for (a, b) in r.normals.iter().zip(&l.normals) {
-        assert!(Hand::Left.mirror_point(*a).distance(*b) < 1e-5, "normals mirror too");
+        assert!(
+            Hand::Left.mirror_point(*a).distance(*b) < 1e-5,
+            "normals mirror too"
+        );
     }
     // Winding is flipped so that the left hand's normals still point outwards: the signed
     // volume stays positive.

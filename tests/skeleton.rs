@@ -6,10 +6,12 @@ mod common;
 use approx::assert_relative_eq;
 use common::*;
 use glam::{Mat3, Vec3};
+use phrit::Hand;
 use phrit::skeleton::kinematics::{Articulation, NamedPose, forward};
 use phrit::skeleton::topology::{NUM_PARTS, theta_dim};
-use phrit::skeleton::{KeypointOrder, NUM_KEYPOINTS, Skeleton, SkeletonError, keypoints_from_slice};
-use phrit::Hand;
+use phrit::skeleton::{
+    KeypointOrder, NUM_KEYPOINTS, Skeleton, SkeletonError, keypoints_from_slice,
+};
 use proptest::prelude::*;
 
 fn assert_theta_close(a: &Skeleton, b: &Skeleton, eps: f32) {
@@ -24,7 +26,9 @@ fn assert_theta_close(a: &Skeleton, b: &Skeleton, eps: f32) {
 
 fn rotation_angle(a: Mat3, b: Mat3) -> f32 {
     let r = a.transpose() * b;
-    ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5).clamp(-1.0, 1.0).acos()
+    ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5)
+        .clamp(-1.0, 1.0)
+        .acos()
 }
 
 proptest! {
@@ -138,7 +142,10 @@ fn frames_are_continuous_along_a_smooth_path() {
         if let Some(p) = &prev {
             for part in 0..NUM_PARTS {
                 let jump = rotation_angle(p.lcs(part).rotation, skel.lcs(part).rotation);
-                assert!(jump < 0.05, "part {part} frame jumps {jump} rad at step {k}");
+                assert!(
+                    jump < 0.05,
+                    "part {part} frame jumps {jump} rad at step {k}"
+                );
             }
         }
         prev = Some(skel);
@@ -153,14 +160,21 @@ fn rest_skeleton_has_expected_layout() {
     let kp = s.hand_points();
     let palm = s.palm_rotation();
     assert_relative_eq!(palm.z_axis, (kp[9] - kp[0]).normalize(), epsilon = 1e-6);
-    assert!(palm.x_axis.dot(kp[1] - kp[17]) > 0.0, "x points towards the thumb");
+    assert!(
+        palm.x_axis.dot(kp[1] - kp[17]) > 0.0,
+        "x points towards the thumb"
+    );
     // LCS origins at bone midpoints; finger LCS z along the bone.
     for p in 1..NUM_PARTS {
         let lcs = s.lcs(p);
         let b = p + 4;
         let (i, j) = phrit::skeleton::topology::BONES[b];
         assert_relative_eq!(lcs.origin, 0.5 * (kp[i] + kp[j]), epsilon = 1e-6);
-        assert_relative_eq!(lcs.rotation.z_axis, (kp[j] - kp[i]).normalize(), epsilon = 1e-5);
+        assert_relative_eq!(
+            lcs.rotation.z_axis,
+            (kp[j] - kp[i]).normalize(),
+            epsilon = 1e-5
+        );
     }
     // Natural spreads are positive, as in Hand-BMC.
     assert!(s.spread().iter().all(|&a| a > 0.0), "{:?}", s.spread());
@@ -193,20 +207,31 @@ fn degenerate_input_gives_typed_errors() {
     assert!(matches!(err(k), SkeletonError::CollinearPalmarBones { .. }));
 
     // All points on one line.
-    let line: [Vec3; NUM_KEYPOINTS] = std::array::from_fn(|i| Vec3::X * (0.01 * i as f32 + 0.05 * (i > 0) as i32 as f32));
+    let line: [Vec3; NUM_KEYPOINTS] =
+        std::array::from_fn(|i| Vec3::X * (0.01 * i as f32 + 0.05 * (i > 0) as i32 as f32));
     assert!(Skeleton::new(line, Hand::Right).is_err());
 
     for scale in [1e-6f32, 1e6] {
         let k = kp.map(|p| p * scale);
-        assert!(matches!(err(k), SkeletonError::AbsurdScale { .. }), "scale {scale}");
+        assert!(
+            matches!(err(k), SkeletonError::AbsurdScale { .. }),
+            "scale {scale}"
+        );
     }
     // A palm folded flat on itself around the middle finger: the ring palmar bone along the
     // index one makes the two planes beside the middle bone cancel.
     let mut k = kp;
     k[13] = k[0] + (k[5] - k[0]) * 0.95;
-    assert!(matches!(err(k), SkeletonError::FoldedPalm { finger: "middle" }), "{:?}", err(k));
+    assert!(
+        matches!(err(k), SkeletonError::FoldedPalm { finger: "middle" }),
+        "{:?}",
+        err(k)
+    );
 
-    assert!(matches!(keypoints_from_slice(&kp[..20]), Err(SkeletonError::WrongCount { found: 20 })));
+    assert!(matches!(
+        keypoints_from_slice(&kp[..20]),
+        Err(SkeletonError::WrongCount { found: 20 })
+    ));
     assert!(keypoints_from_slice(&kp).is_ok());
     // Messages name the problem.
     let mut k = kp;

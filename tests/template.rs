@@ -10,7 +10,10 @@ fn bundled_template_views() {
     assert_eq!(t.geometry.positions.len(), 1159);
     assert_eq!(t.render.triangles.len(), 2314);
     assert_eq!(t.render_to_geometry.len(), 1360);
-    assert!(t.geometry.is_watertight(), "welded template must be watertight");
+    assert!(
+        t.geometry.is_watertight(),
+        "welded template must be watertight"
+    );
     for (r, &g) in t.render_to_geometry.iter().enumerate() {
         assert_eq!(t.render.positions[r], t.geometry.positions[g as usize]);
     }
@@ -38,6 +41,10 @@ fn tips_lie_on_the_surface_at_real_lengths() {
     }
     for f in [Finger::Index, Finger::Middle, Finger::Ring] {
         let distal = kp[f.keypoint(3)].distance(kp[f.keypoint(2)]);
-        assert!((0.018..0.027).contains(&distal), "{} DIP→tip {distal}", f.name());
+        assert!(
+            (0.018..0.027).contains(&distal),
+            "{} DIP→tip {distal}",
+            f.name()
+        );
     }
 }

@@ -65,7 +65,10 @@ pub fn run(cli: Cli) -> Result<()> {
             template,
         } => {
             if export::Format::from_path(&out).is_none() {
-                bail!("{}: unknown output format (use .glb, .gltf or .obj)", out.display());
+                bail!(
+                    "{}: unknown output format (use .glb, .gltf or .obj)",
+                    out.display()
+                );
             }
             let t = load_template(&template)?;
             let skel = match (keypoints, preset) {
@@ -114,7 +117,10 @@ fn load_template(args: &TemplateArgs) -> Result<Template> {
 fn preset_skeleton(t: &Template, name: &str) -> Result<Skeleton> {
     let preset = NamedPose::from_name(name).with_context(|| {
         let names: Vec<&str> = NamedPose::ALL.iter().map(|p| p.name()).collect();
-        format!("unknown preset {name:?} (expected one of {})", names.join(", "))
+        format!(
+            "unknown preset {name:?} (expected one of {})",
+            names.join(", ")
+        )
     })?;
     Ok(preset.skeleton(&t.rest)?)
 }
@@ -123,7 +129,10 @@ fn read_skeleton(path: &Path, hand: Option<Hand>) -> Result<Skeleton> {
     let file = pose_file::read(path)?;
     let hand = match (hand, file.hand) {
         (Some(h), Some(f)) if h != f => {
-            tracing::warn!("{}: the file says {f} hand; using --hand {h}", path.display());
+            tracing::warn!(
+                "{}: the file says {f} hand; using --hand {h}",
+                path.display()
+            );
             h
         }
         (Some(h), _) => h,

@@ -5,8 +5,8 @@ mod commands;
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-use phrit::skeleton::KeypointOrder;
 use phrit::Hand;
+use phrit::skeleton::KeypointOrder;
 
 pub use commands::run;
 
@@ -43,7 +43,11 @@ pub enum Command {
         #[arg(long, default_value = "right", value_name = "left|right")]
         hand: Hand,
         /// Keypoint order of the file.
-        #[arg(long, default_value = "mediapipe", value_name = "mediapipe|biomech|mano")]
+        #[arg(
+            long,
+            default_value = "mediapipe",
+            value_name = "mediapipe|biomech|mano"
+        )]
         order: KeypointOrder,
         /// Units of the file.
         #[arg(long, default_value = "m", value_parser = ["m", "cm", "mm"])]

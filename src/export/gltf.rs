@@ -19,8 +19,12 @@ struct BufferBuilder {
 }
 
 impl BufferBuilder {
-    fn push(&mut self, bytes: &[u8], target: Option<json::buffer::Target>) -> json::Index<json::buffer::View> {
-        while self.data.len() % 4 != 0 {
+    fn push(
+        &mut self,
+        bytes: &[u8],
+        target: Option<json::buffer::Target>,
+    ) -> json::Index<json::buffer::View> {
+        while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
         let view = json::buffer::View {
@@ -92,12 +96,28 @@ pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError>
     };
     let target = Some(json::buffer::Target::ArrayBuffer);
 
-    let lo = m.positions.iter().fold(glam::Vec3::INFINITY, |a, &p| a.min(p));
-    let hi = m.positions.iter().fold(glam::Vec3::NEG_INFINITY, |a, &p| a.max(p));
+    let lo = m
+        .positions
+        .iter()
+        .fold(glam::Vec3::INFINITY, |a, &p| a.min(p));
+    let hi = m
+        .positions
+        .iter()
+        .fold(glam::Vec3::NEG_INFINITY, |a, &p| a.max(p));
     let v = buf.push(bytemuck::cast_slice(&m.positions), target);
-    let pos = root.push(accessor(v, n, C::F32, T::Vec3, Some((lo.to_array().into(), hi.to_array().into()))));
+    let pos = root.push(accessor(
+        v,
+        n,
+        C::F32,
+        T::Vec3,
+        Some((lo.to_array().into(), hi.to_array().into())),
+    ));
     // Unit normals are required; an isolated vertex without one gets +z.
-    let normals: Vec<glam::Vec3> = m.normals.iter().map(|v| v.try_normalize().unwrap_or(glam::Vec3::Z)).collect();
+    let normals: Vec<glam::Vec3> = m
+        .normals
+        .iter()
+        .map(|v| v.try_normalize().unwrap_or(glam::Vec3::Z))
+        .collect();
     let v = buf.push(bytemuck::cast_slice(&normals), target);
     let nrm = root.push(accessor(v, n, C::F32, T::Vec3, None));
     let v = buf.push(bytemuck::cast_slice(&m.uvs), target);
@@ -126,14 +146,18 @@ pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError>
     }
 
     let indices: Vec<u32> = m.triangles.iter().flatten().copied().collect();
-    let v = buf.push(bytemuck::cast_slice(&indices), Some(json::buffer::Target::ElementArrayBuffer));
+    let v = buf.push(
+        bytemuck::cast_slice(&indices),
+        Some(json::buffer::Target::ElementArrayBuffer),
+    );
     let idx = root.push(accessor(v, indices.len(), C::U32, T::Scalar, None));
 
     let mut material = json::Material {
         name: Some("skin".into()),
         ..Default::default()
     };
-    material.pbr_metallic_roughness.base_color_factor = json::material::PbrBaseColorFactor([0.87, 0.72, 0.63, 1.0]);
+    material.pbr_metallic_roughness.base_color_factor =
+        json::material::PbrBaseColorFactor([0.87, 0.72, 0.63, 1.0]);
     material.pbr_metallic_roughness.metallic_factor = json::material::StrengthFactor(0.0);
     material.pbr_metallic_roughness.roughness_factor = json::material::StrengthFactor(0.6);
     if let Some(tex) = export.texture {
@@ -174,7 +198,8 @@ pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError>
             extensions: None,
             extras: Default::default(),
         });
-        material.pbr_metallic_roughness.base_color_factor = json::material::PbrBaseColorFactor([1.0; 4]);
+        material.pbr_metallic_roughness.base_color_factor =
+            json::material::PbrBaseColorFactor([1.0; 4]);
         material.pbr_metallic_roughness.base_color_texture = Some(json::texture::Info {
             index: texture,
             tex_coord: 0,
@@ -230,9 +255,12 @@ pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError>
                 root.nodes[first as usize + k].children = Some(children);
             }
         }
-        let joints: Vec<json::Index<json::Node>> =
-            (0..skin.names.len()).map(|k| json::Index::new(first + k as u32)).collect();
-        let root_joint = (0..skin.names.len()).find(|&k| skin.parents[k].is_none()).unwrap_or(0);
+        let joints: Vec<json::Index<json::Node>> = (0..skin.names.len())
+            .map(|k| json::Index::new(first + k as u32))
+            .collect();
+        let root_joint = (0..skin.names.len())
+            .find(|&k| skin.parents[k].is_none())
+            .unwrap_or(0);
         let skin_index = root.push(json::Skin {
             extensions: None,
             extras: Default::default(),
@@ -254,7 +282,7 @@ pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError>
     });
     root.scene = Some(scene);
 
-    while buf.data.len() % 4 != 0 {
+    while !buf.data.len().is_multiple_of(4) {
         buf.data.push(0);
     }
     root.buffer_views = buf.views;

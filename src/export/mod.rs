@@ -89,7 +89,11 @@ impl Texture {
 
     /// The MIME type.
     pub fn mime(&self) -> &'static str {
-        if self.is_png { "image/png" } else { "image/jpeg" }
+        if self.is_png {
+            "image/png"
+        } else {
+            "image/jpeg"
+        }
     }
 
     /// The usual file extension.
@@ -160,18 +164,28 @@ fn check_mesh(export: &ExportMesh) -> Result<(), ExportError> {
         return Err(ExportError::BadMesh("the mesh is empty".into()));
     }
     if m.normals.len() != n || m.uvs.len() != n {
-        return Err(ExportError::BadMesh("vertex attribute counts differ".into()));
+        return Err(ExportError::BadMesh(
+            "vertex attribute counts differ".into(),
+        ));
     }
-    if m.positions.iter().chain(&m.normals).any(|p| !p.is_finite()) || m.uvs.iter().any(|u| !u.is_finite()) {
-        return Err(ExportError::BadMesh("the mesh has non-finite values".into()));
+    if m.positions.iter().chain(&m.normals).any(|p| !p.is_finite())
+        || m.uvs.iter().any(|u| !u.is_finite())
+    {
+        return Err(ExportError::BadMesh(
+            "the mesh has non-finite values".into(),
+        ));
     }
     if m.triangles.iter().flatten().any(|&i| i as usize >= n) {
-        return Err(ExportError::BadMesh("a triangle index is out of range".into()));
+        return Err(ExportError::BadMesh(
+            "a triangle index is out of range".into(),
+        ));
     }
     if let Some(s) = export.skin
         && (s.joints.len() != n || s.weights.len() != n)
     {
-        return Err(ExportError::BadMesh("skin weights do not match the vertices".into()));
+        return Err(ExportError::BadMesh(
+            "skin weights do not match the vertices".into(),
+        ));
     }
     Ok(())
 }

@@ -19,7 +19,9 @@ pub fn write(path: &Path, export: &ExportMesh) -> std::io::Result<Vec<PathBuf>> 
         .texture
         .map(|t| format!("{stem}_albedo.{}", t.extension()));
 
-    let mut mtl = String::from("# phrit hand material\nnewmtl skin\nKa 0 0 0\nKs 0.04 0.04 0.04\nNs 40\nillum 2\n");
+    let mut mtl = String::from(
+        "# phrit hand material\nnewmtl skin\nKa 0 0 0\nKs 0.04 0.04 0.04\nNs 40\nillum 2\n",
+    );
     match &tex_name {
         Some(name) => {
             let _ = writeln!(mtl, "Kd 1 1 1\nmap_Kd {name}");
@@ -29,7 +31,11 @@ pub fn write(path: &Path, export: &ExportMesh) -> std::io::Result<Vec<PathBuf>> 
 
     let m = export.mesh;
     let mut obj = String::with_capacity(m.positions.len() * 100);
-    let _ = writeln!(obj, "# phrit {}\nmtllib {mtl_name}\no hand", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(
+        obj,
+        "# phrit {}\nmtllib {mtl_name}\no hand",
+        env!("CARGO_PKG_VERSION")
+    );
     for p in &m.positions {
         let _ = writeln!(obj, "v {} {} {}", p.x, p.y, p.z);
     }

@@ -48,7 +48,9 @@ pub enum SkeletonError {
         b: String,
     },
     /// The palm folds back on itself so that a finger's plane normal cancels out.
-    #[error("the palm is folded flat on itself around the {finger} finger: its plane normal is undefined")]
+    #[error(
+        "the palm is folded flat on itself around the {finger} finger: its plane normal is undefined"
+    )]
     FoldedPalm {
         /// Finger name.
         finger: &'static str,

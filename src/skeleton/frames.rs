@@ -82,7 +82,13 @@ mod tests {
 
     #[test]
     fn angles_round_trip_and_child_z_is_bone() {
-        for &(f, a) in &[(0.3f32, 0.1f32), (-0.5, -0.2), (1.5, 0.4), (2.5, -0.6), (0.0, 0.0)] {
+        for &(f, a) in &[
+            (0.3f32, 0.1f32),
+            (-0.5, -0.2),
+            (1.5, 0.4),
+            (2.5, -0.6),
+            (0.0, 0.0),
+        ] {
             let ang = JointAngles {
                 flexion: f,
                 abduction: a,

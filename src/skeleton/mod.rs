@@ -64,11 +64,9 @@ pub struct Skeleton {
 
 /// Converts a slice of points into the fixed-size array, or a [`SkeletonError::WrongCount`].
 pub fn keypoints_from_slice(points: &[Vec3]) -> Result<[Vec3; NUM_KEYPOINTS], SkeletonError> {
-    points
-        .try_into()
-        .map_err(|_| SkeletonError::WrongCount {
-            found: points.len(),
-        })
+    points.try_into().map_err(|_| SkeletonError::WrongCount {
+        found: points.len(),
+    })
 }
 
 impl Skeleton {

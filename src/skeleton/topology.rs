@@ -121,7 +121,11 @@ pub fn finger_bone(f: Finger, level: usize) -> usize {
 /// The bone whose frame and origin define part `p`: the middle palmar bone for the palm,
 /// otherwise the part's own finger bone.
 pub fn part_bone(p: usize) -> usize {
-    if p == 0 { palmar_bone(Finger::Middle) } else { p + 4 }
+    if p == 0 {
+        palmar_bone(Finger::Middle)
+    } else {
+        p + 4
+    }
 }
 
 /// The part a bone belongs to: 0 (the palm) for the five palmar bones, `b - 4` otherwise.

@@ -42,7 +42,9 @@ pub enum TemplateError {
         message: String,
     },
     /// Required hand joints are missing from the skin.
-    #[error("{path}: not a hand: the skin lacks joints for {missing} (see the README for the accepted WebXR and MANO-style names)")]
+    #[error(
+        "{path}: not a hand: the skin lacks joints for {missing} (see the README for the accepted WebXR and MANO-style names)"
+    )]
     MissingJoints {
         /// The file.
         path: String,

@@ -66,7 +66,9 @@ pub fn import_gltf_slice(
     let node = doc
         .nodes()
         .find(|n| n.mesh().is_some() && n.skin().is_some())
-        .ok_or_else(|| invalid("no skinned mesh: a template needs a mesh node with a skin".into()))?;
+        .ok_or_else(|| {
+            invalid("no skinned mesh: a template needs a mesh node with a skin".into())
+        })?;
     let (Some(mesh), Some(skin)) = (node.mesh(), node.skin()) else {
         return Err(invalid("no skinned mesh".into()));
     };
@@ -100,7 +102,9 @@ pub fn import_gltf_slice(
     let mut joint_pos = Vec::with_capacity(ibms.len());
     for (k, m) in ibms.iter().enumerate() {
         if m.determinant().abs() < 1e-12 || !m.is_finite() {
-            return Err(invalid(format!("inverse bind matrix {k} is singular or non-finite")));
+            return Err(invalid(format!(
+                "inverse bind matrix {k} is singular or non-finite"
+            )));
         }
         joint_pos.push(hand.mirror_point(m.inverse().w_axis.truncate()));
     }
@@ -171,7 +175,10 @@ pub fn import_gltf_slice(
         let pip = kp[f.keypoint(1)].unwrap_or_default();
         let toward = tip_joint[f.index()].unwrap_or(dip + (dip - pip));
         let dir = (toward - dip).try_normalize().ok_or_else(|| {
-            invalid(format!("not a hand: the {} distal bone has zero length", f.name()))
+            invalid(format!(
+                "not a hand: the {} distal bone has zero length",
+                f.name()
+            ))
         })?;
         let t = geometry.ray_cast(dip, dir).ok_or_else(|| {
             invalid(format!(
@@ -182,10 +189,11 @@ pub fn import_gltf_slice(
         kp[f.keypoint(3)] = Some(dip + dir * t);
     }
     let rest_kp: [Vec3; NUM_KEYPOINTS] = std::array::from_fn(|i| kp[i].unwrap_or_default());
-    let rest = Skeleton::new(rest_kp, Hand::Right).map_err(|source| TemplateError::BadSkeleton {
-        path: name.to_string(),
-        source,
-    })?;
+    let rest =
+        Skeleton::new(rest_kp, Hand::Right).map_err(|source| TemplateError::BadSkeleton {
+            path: name.to_string(),
+            source,
+        })?;
 
     Ok(Template {
         name: name.to_string(),
@@ -198,7 +206,7 @@ pub fn import_gltf_slice(
 }
 
 fn is_tip(i: usize) -> bool {
-    i > 0 && i % 4 == 0
+    i > 0 && i.is_multiple_of(4)
 }
 
 /// Loads the GLB blob and any base64 data-URI buffers.
@@ -212,7 +220,9 @@ fn load_buffers(gltf: &gltf::Gltf) -> Result<Vec<Vec<u8>>, String> {
                 .ok_or_else(|| "buffer refers to a missing GLB binary chunk".to_string())?,
             gltf::buffer::Source::Uri(uri) => {
                 let Some(rest) = uri.strip_prefix("data:") else {
-                    return Err(format!("external buffer {uri:?} is not supported: use a .glb or embedded buffers"));
+                    return Err(format!(
+                        "external buffer {uri:?} is not supported: use a .glb or embedded buffers"
+                    ));
                 };
                 let b64 = rest
                     .split_once(";base64,")
@@ -302,7 +312,7 @@ fn read_mesh(
             Some(i) => i.into_u32().collect(),
             None => (0..n as u32).collect(),
         };
-        if idx.len() % 3 != 0 {
+        if !idx.len().is_multiple_of(3) {
             return Err("index count is not a multiple of 3".into());
         }
         for t in idx.chunks_exact(3) {

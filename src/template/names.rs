@@ -151,7 +151,10 @@ mod tests {
     #[test]
     fn webxr_names() {
         assert_eq!(role("wrist"), Some(JointRole::Wrist));
-        assert_eq!(role("thumb-metacarpal"), Some(JointRole::Joint(Finger::Thumb, 0)));
+        assert_eq!(
+            role("thumb-metacarpal"),
+            Some(JointRole::Joint(Finger::Thumb, 0))
+        );
         assert_eq!(
             role("index-finger-phalanx-intermediate"),
             Some(JointRole::Joint(Finger::Index, 1))
@@ -161,7 +164,10 @@ mod tests {
             Some(JointRole::Metacarpal(Finger::Pinky))
         );
         assert_eq!(role("ring-finger-tip"), Some(JointRole::Tip(Finger::Ring)));
-        assert_eq!(role("b_r_middle-finger-phalanx-distal"), Some(JointRole::Joint(Finger::Middle, 2)));
+        assert_eq!(
+            role("b_r_middle-finger-phalanx-distal"),
+            Some(JointRole::Joint(Finger::Middle, 2))
+        );
     }
 
     #[test]
@@ -169,7 +175,10 @@ mod tests {
         assert_eq!(role("index1"), Some(JointRole::Joint(Finger::Index, 0)));
         assert_eq!(role("Thumb3"), Some(JointRole::Joint(Finger::Thumb, 2)));
         assert_eq!(role("little_2"), Some(JointRole::Joint(Finger::Pinky, 1)));
-        assert_eq!(role("mixamorig:RightHandIndex4"), Some(JointRole::Tip(Finger::Index)));
+        assert_eq!(
+            role("mixamorig:RightHandIndex4"),
+            Some(JointRole::Tip(Finger::Index))
+        );
         assert_eq!(role("middle_tip"), Some(JointRole::Tip(Finger::Middle)));
         assert_eq!(role("elbow"), None);
         assert_eq!(normalize("L_index1").1, Some(Hand::Left));

@@ -1,0 +1,198 @@
+//! The `phrit` binary: commands, outputs, exit codes and one-line errors with no files left.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn phrit(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_phrit"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run phrit")
+}
+
+fn assert_fails(out: &Output, needle: &str) {
+    assert!(!out.status.success(), "expected failure");
+    let err = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "one-line error, got {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(err.contains(needle), "{err:?} lacks {needle:?}");
+}
+
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn template_skeleton_and_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(
+        phrit(&["template", "--out", "rest.json"], d)
+            .status
+            .success()
+    );
+    let out = phrit(&["skeleton", "--keypoints", "rest.json"], d);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let parts = v["parts"].as_array().unwrap();
+    assert_eq!(parts.len(), 16);
+    assert_eq!(parts[0]["theta"].as_array().unwrap().len(), 17);
+    assert_eq!(parts[1]["theta"].as_array().unwrap().len(), 4);
+    assert_eq!(parts[3]["theta"].as_array().unwrap().len(), 2);
+    assert_eq!(v["bone_lengths"].as_array().unwrap().len(), 20);
+
+    for out_name in ["hand.glb", "hand.gltf", "hand.obj"] {
+        let o = phrit(
+            &[
+                "pose",
+                "--keypoints",
+                "rest.json",
+                "--out",
+                out_name,
+                "--skinned",
+            ],
+            d,
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(
+        files(d),
+        ["hand.glb", "hand.gltf", "hand.mtl", "hand.obj", "rest.json"]
+    );
+    let (doc, _, _) = gltf::import(d.join("hand.glb")).unwrap();
+    assert_eq!(doc.skins().next().unwrap().joints().count(), 21);
+
+    // Left hands, presets and other orders/units.
+    assert!(
+        phrit(
+            &[
+                "template",
+                "--out",
+                "left.json",
+                "--hand",
+                "left",
+                "--order",
+                "mano",
+                "--units",
+                "mm"
+            ],
+            d
+        )
+        .status
+        .success()
+    );
+    let text = std::fs::read_to_string(d.join("left.json")).unwrap();
+    assert!(text.contains("\"order\": \"mano\"") && text.contains("\"hand\": \"left\""));
+    assert!(
+        phrit(
+            &["pose", "--keypoints", "left.json", "--out", "left.glb"],
+            d
+        )
+        .status
+        .success()
+    );
+    assert!(
+        phrit(
+            &[
+                "pose", "--preset", "fist", "--hand", "left", "--out", "fist.glb"
+            ],
+            d
+        )
+        .status
+        .success()
+    );
+    let presets = phrit(&["presets"], d);
+    assert!(String::from_utf8_lossy(&presets.stdout).contains("thumbs-up"));
+}
+
+#[test]
+fn bad_input_fails_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(
+        phrit(&["template", "--out", "rest.json"], d)
+            .status
+            .success()
+    );
+
+    assert_fails(
+        &phrit(&["pose", "--keypoints", "nope.json", "--out", "a.glb"], d),
+        "nope.json: cannot read",
+    );
+    std::fs::write(d.join("bad.json"), "{\"keypoints\": [[0, 0, 0]]}").unwrap();
+    assert_fails(
+        &phrit(&["pose", "--keypoints", "bad.json", "--out", "a.glb"], d),
+        "bad.json: expected 21 keypoints, found 1",
+    );
+    let rest = std::fs::read_to_string(d.join("rest.json")).unwrap();
+    let lines: Vec<&str> = rest.lines().collect();
+    // Make the index PIP coincide with the MCP: a zero-length bone.
+    let mut broken = lines.clone();
+    broken[11] = lines[10];
+    std::fs::write(d.join("zero.json"), broken.join("\n")).unwrap();
+    assert_fails(
+        &phrit(&["skeleton", "--keypoints", "zero.json"], d),
+        "zero length",
+    );
+    assert_fails(
+        &phrit(&["pose", "--keypoints", "rest.json", "--out", "a.stl"], d),
+        "unknown output format",
+    );
+    std::fs::write(d.join("tex.png"), "not a png").unwrap();
+    assert_fails(
+        &phrit(
+            &[
+                "pose",
+                "--keypoints",
+                "rest.json",
+                "--out",
+                "a.glb",
+                "--texture",
+                "tex.png",
+            ],
+            d,
+        ),
+        "tex.png: not a PNG or JPEG",
+    );
+    assert_fails(
+        &phrit(&["pose", "--preset", "wave", "--out", "a.glb"], d),
+        "unknown preset \"wave\"",
+    );
+    assert_fails(
+        &phrit(
+            &["pose", "--keypoints", "rest.json", "--out", "no/dir/a.glb"],
+            d,
+        ),
+        "cannot write",
+    );
+    assert_fails(
+        &phrit(
+            &[
+                "pose",
+                "--keypoints",
+                "rest.json",
+                "--out",
+                "a.glb",
+                "--template",
+                "rest.json",
+            ],
+            d,
+        ),
+        "rest.json: not a valid glTF",
+    );
+    assert_eq!(
+        files(d),
+        ["bad.json", "rest.json", "tex.png", "zero.json"],
+        "no output left behind"
+    );
+
+    let usage = phrit(&["pose", "--out", "a.glb"], d);
+    assert_eq!(usage.status.code(), Some(2), "usage errors exit 2");
+}
