@@ -3,6 +3,9 @@
 //! watertightness check. Triangles are counter-clockwise seen from outside, so face normals
 //! `(b - a) × (c - a)` point outwards.
 
+pub mod bvh;
+pub mod subdivide;
+
 use std::collections::HashMap;
 
 use glam::Vec3;

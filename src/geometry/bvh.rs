@@ -1,0 +1,290 @@
+//! An axis-aligned bounding-box tree over a triangle mesh, for closest-point queries (V2S
+//! metrics, correspondences) and ray casts on meshes with 10⁵ triangles or more.
+//!
+//! Written here rather than taken from parry3d: it is short, works on our `glam` types
+//! directly, and avoids a second linear-algebra stack.
+
+use glam::Vec3;
+
+use super::{TriMesh, closest_point_on_triangle, ray_triangle};
+
+/// Largest number of triangles in a leaf.
+const LEAF_SIZE: usize = 4;
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    min: Vec3,
+    max: Vec3,
+    /// For a leaf, the first index into `order`; otherwise the left child, whose sibling is
+    /// `first + 1`.
+    first: u32,
+    /// Triangle count for a leaf, 0 for an inner node.
+    count: u32,
+}
+
+/// The closest surface point to a query.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClosestPoint {
+    /// The point on the surface.
+    pub point: Vec3,
+    /// The triangle it lies on.
+    pub triangle: u32,
+    /// Its distance to the query.
+    pub distance: f32,
+}
+
+/// A bounding-volume hierarchy over a mesh it owns.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    mesh: TriMesh,
+    nodes: Vec<Node>,
+    order: Vec<u32>,
+}
+
+fn distance_sq_to_box(p: Vec3, min: Vec3, max: Vec3) -> f32 {
+    let d = (min - p).max(Vec3::ZERO).max(p - max);
+    d.length_squared()
+}
+
+impl Bvh {
+    /// Builds the tree (median split on the longest axis of the centroids).
+    pub fn new(mesh: TriMesh) -> Bvh {
+        let n = mesh.triangles.len();
+        let centroids: Vec<Vec3> = (0..n)
+            .map(|t| {
+                let [a, b, c] = mesh.corners(t);
+                (a + b + c) / 3.0
+            })
+            .collect();
+        let mut bvh = Bvh {
+            nodes: Vec::with_capacity(2 * n / LEAF_SIZE + 1),
+            order: (0..n as u32).collect(),
+            mesh,
+        };
+        if n > 0 {
+            bvh.nodes.push(Node {
+                min: Vec3::ZERO,
+                max: Vec3::ZERO,
+                first: 0,
+                count: 0,
+            });
+            bvh.build(0, 0, n, &centroids);
+        }
+        bvh
+    }
+
+    fn bounds(&self, start: usize, end: usize) -> (Vec3, Vec3) {
+        let mut lo = Vec3::INFINITY;
+        let mut hi = Vec3::NEG_INFINITY;
+        for &t in &self.order[start..end] {
+            for p in self.mesh.corners(t as usize) {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        (lo, hi)
+    }
+
+    fn build(&mut self, node: usize, start: usize, end: usize, centroids: &[Vec3]) {
+        let (min, max) = self.bounds(start, end);
+        self.nodes[node].min = min;
+        self.nodes[node].max = max;
+        if end - start <= LEAF_SIZE {
+            self.nodes[node].first = start as u32;
+            self.nodes[node].count = (end - start) as u32;
+            return;
+        }
+        let extent = max - min;
+        let axis = if extent.x >= extent.y && extent.x >= extent.z {
+            0
+        } else if extent.y >= extent.z {
+            1
+        } else {
+            2
+        };
+        let mid = (start + end) / 2;
+        self.order[start..end].select_nth_unstable_by(mid - start, |&a, &b| {
+            centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+        });
+        let left = self.nodes.len();
+        for _ in 0..2 {
+            self.nodes.push(Node {
+                min: Vec3::ZERO,
+                max: Vec3::ZERO,
+                first: 0,
+                count: 0,
+            });
+        }
+        self.nodes[node].first = left as u32;
+        self.build(left, start, mid, centroids);
+        self.build(left + 1, mid, end, centroids);
+    }
+
+    /// The mesh the tree was built on.
+    pub fn mesh(&self) -> &TriMesh {
+        &self.mesh
+    }
+
+    /// The closest point on the mesh to `p`, or `None` for an empty mesh or a non-finite query.
+    pub fn closest_point(&self, p: Vec3) -> Option<ClosestPoint> {
+        if self.nodes.is_empty() || !p.is_finite() {
+            return None;
+        }
+        let mut best = ClosestPoint {
+            point: Vec3::ZERO,
+            triangle: 0,
+            distance: f32::INFINITY,
+        };
+        let mut best_sq = f32::INFINITY;
+        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        stack.push(0);
+        while let Some(i) = stack.pop() {
+            let node = self.nodes[i as usize];
+            if distance_sq_to_box(p, node.min, node.max) >= best_sq {
+                continue;
+            }
+            if node.count > 0 {
+                let first = node.first as usize;
+                for &t in &self.order[first..first + node.count as usize] {
+                    let [a, b, c] = self.mesh.corners(t as usize);
+                    let q = closest_point_on_triangle(p, a, b, c);
+                    let d = q.distance_squared(p);
+                    if d < best_sq {
+                        best_sq = d;
+                        best = ClosestPoint {
+                            point: q,
+                            triangle: t,
+                            distance: 0.0,
+                        };
+                    }
+                }
+            } else {
+                // Visit the nearer child first so that pruning bites early.
+                let (l, r) = (node.first, node.first + 1);
+                let dl = {
+                    let n = self.nodes[l as usize];
+                    distance_sq_to_box(p, n.min, n.max)
+                };
+                let dr = {
+                    let n = self.nodes[r as usize];
+                    distance_sq_to_box(p, n.min, n.max)
+                };
+                if dl < dr {
+                    stack.push(r);
+                    stack.push(l);
+                } else {
+                    stack.push(l);
+                    stack.push(r);
+                }
+            }
+        }
+        best.distance = best_sq.sqrt();
+        best.distance.is_finite().then_some(best)
+    }
+
+    /// Distance from `p` to the surface (infinity for an empty mesh).
+    pub fn distance(&self, p: Vec3) -> f32 {
+        self.closest_point(p).map_or(f32::INFINITY, |c| c.distance)
+    }
+
+    /// Nearest hit of the ray `origin + t dir` (t > 0), as (t, triangle).
+    pub fn ray_cast(&self, origin: Vec3, dir: Vec3) -> Option<(f32, u32)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let inv = dir.recip();
+        let mut best: Option<(f32, u32)> = None;
+        let mut stack = vec![0u32];
+        while let Some(i) = stack.pop() {
+            let node = self.nodes[i as usize];
+            // Slab test; NaNs from 0 * inf compare false and keep the node (conservative).
+            let t0 = (node.min - origin) * inv;
+            let t1 = (node.max - origin) * inv;
+            let tmin = t0.min(t1).max_element().max(0.0);
+            let tmax = t0.max(t1).min_element();
+            let limit = best.map_or(f32::INFINITY, |b| b.0);
+            if tmin > tmax || tmin > limit {
+                continue;
+            }
+            if node.count > 0 {
+                let first = node.first as usize;
+                for &t in &self.order[first..first + node.count as usize] {
+                    let [a, b, c] = self.mesh.corners(t as usize);
+                    if let Some(d) = ray_triangle(origin, dir, a, b, c)
+                        && best.is_none_or(|b| d < b.0)
+                    {
+                        best = Some((d, t));
+                    }
+                }
+            } else {
+                stack.push(node.first);
+                stack.push(node.first + 1);
+            }
+        }
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere(n: usize) -> TriMesh {
+        // A UV sphere of radius 1.
+        let mut positions = vec![Vec3::Y, -Vec3::Y];
+        for i in 1..n {
+            let th = std::f32::consts::PI * i as f32 / n as f32;
+            for j in 0..2 * n {
+                let ph = std::f32::consts::PI * j as f32 / n as f32;
+                positions.push(Vec3::new(
+                    th.sin() * ph.cos(),
+                    th.cos(),
+                    th.sin() * ph.sin(),
+                ));
+            }
+        }
+        let ring = |i: usize, j: usize| (2 + (i - 1) * 2 * n + j % (2 * n)) as u32;
+        let mut triangles = Vec::new();
+        for j in 0..2 * n {
+            triangles.push([0, ring(1, j + 1), ring(1, j)]);
+            triangles.push([1, ring(n - 1, j), ring(n - 1, j + 1)]);
+            for i in 1..n - 1 {
+                triangles.push([ring(i, j), ring(i, j + 1), ring(i + 1, j)]);
+                triangles.push([ring(i, j + 1), ring(i + 1, j + 1), ring(i + 1, j)]);
+            }
+        }
+        TriMesh {
+            positions,
+            triangles,
+        }
+    }
+
+    #[test]
+    fn matches_brute_force() {
+        let mesh = sphere(16);
+        let bvh = Bvh::new(mesh.clone());
+        for k in 0..200 {
+            let f = k as f32;
+            let p = Vec3::new(
+                (f * 0.37).sin() * 2.0,
+                (f * 0.71).cos() * 1.5,
+                (f * 0.13).sin(),
+            );
+            let brute = mesh.distance_to(p);
+            let fast = bvh.distance(p);
+            assert!((brute - fast).abs() < 1e-6, "{p}: {brute} vs {fast}");
+            let dir = (-p).normalize();
+            let hit_b = mesh.ray_cast(p, dir);
+            let hit_f = bvh.ray_cast(p, dir).map(|h| h.0);
+            assert_eq!(hit_b.is_some(), hit_f.is_some());
+            if let (Some(a), Some(b)) = (hit_b, hit_f) {
+                assert!((a - b).abs() < 1e-6);
+            }
+        }
+        assert!(
+            Bvh::new(TriMesh::default())
+                .closest_point(Vec3::ZERO)
+                .is_none()
+        );
+    }
+}
