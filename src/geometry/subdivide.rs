@@ -4,8 +4,6 @@
 
 use std::collections::HashMap;
 
-use glam::Vec3;
-
 use super::TriMesh;
 
 /// One output vertex as a weighted sum of input vertices (weights sum to 1).
@@ -142,6 +140,7 @@ pub fn mean_edge_length(mesh: &TriMesh) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::Vec3;
 
     fn tetra() -> TriMesh {
         TriMesh {
