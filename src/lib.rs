@@ -15,12 +15,15 @@
 
 #![warn(missing_docs)]
 
+pub mod data;
 pub mod export;
 pub mod geometry;
 pub mod hand;
 pub mod lbs;
 pub mod mesh;
+pub mod metrics;
 pub mod pose_file;
+pub mod render;
 pub mod skeleton;
 pub mod template;
 

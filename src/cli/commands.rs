@@ -93,6 +93,7 @@ pub fn run(cli: Cli) -> Result<()> {
             )?;
             Ok(())
         }
+        Command::Data { command } => super::data::run(command),
         Command::Presets => {
             for p in NamedPose::ALL {
                 println!("{}", p.name());

@@ -1,6 +1,7 @@
 //! Command-line interface definitions and dispatch.
 
 mod commands;
+mod data;
 
 use std::path::PathBuf;
 
@@ -99,4 +100,102 @@ pub enum Command {
     },
     /// List the named preset poses.
     Presets,
+    /// Synthetic and real scan datasets.
+    Data {
+        /// What to do with data.
+        #[command(subcommand)]
+        command: DataCommand,
+    },
+}
+
+/// The `data` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum DataCommand {
+    /// Generate a synthetic scan set.
+    Synth {
+        /// Output folder.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Number of identities (about 31:9 train:test).
+        #[arg(long, default_value_t = 40)]
+        identities: usize,
+        /// Number of poses (neutral, ten named poses, then random ones).
+        #[arg(long, default_value_t = 60)]
+        poses: usize,
+        /// Random seed; the same seed gives byte-identical output.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Surface points per scan.
+        #[arg(long, default_value_t = 100_000)]
+        points: usize,
+        /// Scanner noise along the normals, standard deviation in mm.
+        #[arg(long, default_value_t = 0.0)]
+        noise_mm: f32,
+        /// Occlusion holes per scan.
+        #[arg(long, default_value_t = 0)]
+        holes: usize,
+        /// Loop subdivision levels of the template (3: about 74k vertices).
+        #[arg(long, default_value_t = 3)]
+        levels: usize,
+        /// Keep every scan in the hand's own frame instead of a random placement.
+        #[arg(long)]
+        no_placement: bool,
+    },
+    /// List the scans of a dataset.
+    List {
+        /// Dataset folder.
+        dir: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export a scan's ground-truth mesh (and its keypoints) for a look.
+    Show {
+        /// Dataset folder.
+        dir: PathBuf,
+        /// Scan id (see `phrit data list`).
+        scan: String,
+        /// Output mesh (.glb, .gltf or .obj).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Also write the scan's keypoints as a pose file.
+        #[arg(long, value_name = "FILE")]
+        keypoints_out: Option<PathBuf>,
+    },
+    /// Write a scan's point cloud with normals and part labels as PLY.
+    ExportScan {
+        /// Dataset folder.
+        dir: PathBuf,
+        /// Scan id.
+        scan: String,
+        /// Output PLY.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+    /// Report the dataset's accuracy floor: LBS error against the ground truth and the
+    /// template's distance from the canonical ground truth.
+    Stats {
+        /// Dataset folder.
+        #[arg(long, value_name = "DIR")]
+        data: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Measure at most this many scans (evenly spread).
+        #[arg(long)]
+        max_scans: Option<usize>,
+    },
+    /// Render a scan's ground truth next to the LBS baseline and their difference (PNG).
+    Render {
+        /// Dataset folder.
+        dir: PathBuf,
+        /// Scan id.
+        scan: String,
+        /// Output PNG.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Size of each panel in pixels.
+        #[arg(long, default_value_t = 400)]
+        size: u32,
+    },
 }

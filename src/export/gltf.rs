@@ -120,13 +120,15 @@ pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError>
         .collect();
     let v = buf.push(bytemuck::cast_slice(&normals), target);
     let nrm = root.push(accessor(v, n, C::F32, T::Vec3, None));
-    let v = buf.push(bytemuck::cast_slice(&m.uvs), target);
-    let uv = root.push(accessor(v, n, C::F32, T::Vec2, None));
 
     let mut attributes = BTreeMap::new();
     attributes.insert(Valid(json::mesh::Semantic::Positions), pos);
     attributes.insert(Valid(json::mesh::Semantic::Normals), nrm);
-    attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), uv);
+    if !m.uvs.is_empty() {
+        let v = buf.push(bytemuck::cast_slice(&m.uvs), target);
+        let uv = root.push(accessor(v, n, C::F32, T::Vec2, None));
+        attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), uv);
+    }
 
     let mut ibm_accessor = None;
     if let Some(skin) = export.skin {

@@ -163,9 +163,14 @@ fn check_mesh(export: &ExportMesh) -> Result<(), ExportError> {
     if n == 0 || m.triangles.is_empty() {
         return Err(ExportError::BadMesh("the mesh is empty".into()));
     }
-    if m.normals.len() != n || m.uvs.len() != n {
+    if m.normals.len() != n || (m.uvs.len() != n && !m.uvs.is_empty()) {
         return Err(ExportError::BadMesh(
             "vertex attribute counts differ".into(),
+        ));
+    }
+    if m.uvs.is_empty() && export.texture.is_some() {
+        return Err(ExportError::BadMesh(
+            "a texture needs UVs, and this mesh has none".into(),
         ));
     }
     if m.positions.iter().chain(&m.normals).any(|p| !p.is_finite())

@@ -48,7 +48,11 @@ pub fn write(path: &Path, export: &ExportMesh) -> std::io::Result<Vec<PathBuf>> 
     obj.push_str("usemtl skin\n");
     for t in &m.triangles {
         let [a, b, c] = t.map(|i| i + 1);
-        let _ = writeln!(obj, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}");
+        if m.uvs.is_empty() {
+            let _ = writeln!(obj, "f {a}//{a} {b}//{b} {c}//{c}");
+        } else {
+            let _ = writeln!(obj, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}");
+        }
     }
 
     let mut files: Vec<(PathBuf, &[u8])> = Vec::new();

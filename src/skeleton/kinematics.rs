@@ -83,7 +83,20 @@ pub enum NamedPose {
 
 /// Per finger: MCP flexion, MCP abduction, PIP flexion, DIP flexion (degrees, added to the rest
 /// pose). For the thumb the four values are CMC flexion, CMC abduction, MCP flexion, IP flexion.
-type Deltas = [[f32; 4]; 5];
+pub type Deltas = [[f32; 4]; 5];
+
+/// Applies joint-angle deltas (degrees, see [`Deltas`]) to an articulation.
+pub fn apply_deltas(rest: &Articulation, d: &Deltas) -> Articulation {
+    let mut art = *rest;
+    for (f, fd) in d.iter().enumerate() {
+        let a = &mut art.angles[f];
+        a[0].flexion += fd[0].to_radians();
+        a[0].abduction += fd[1].to_radians();
+        a[1].flexion += fd[2].to_radians();
+        a[2].flexion += fd[3].to_radians();
+    }
+    art
+}
 
 impl NamedPose {
     /// All presets.
@@ -123,7 +136,8 @@ impl NamedPose {
         NamedPose::ALL.into_iter().find(|p| p.name() == name)
     }
 
-    fn deltas(self) -> Deltas {
+    /// This preset's joint-angle deltas from the rest pose.
+    pub fn deltas(self) -> Deltas {
         const CLOSED: [f32; 4] = [85.0, 0.0, 100.0, 65.0];
         const STRAIGHT: [f32; 4] = [0.0; 4];
         const THUMB_ACROSS: [f32; 4] = [35.0, -20.0, 35.0, 40.0];
@@ -186,16 +200,7 @@ impl NamedPose {
 
     /// This preset's articulation, as deltas applied to a rest articulation.
     pub fn articulation(self, rest: &Articulation) -> Articulation {
-        let d = self.deltas();
-        let mut art = *rest;
-        for (f, fd) in d.iter().enumerate() {
-            let a = &mut art.angles[f];
-            a[0].flexion += fd[0].to_radians();
-            a[0].abduction += fd[1].to_radians();
-            a[1].flexion += fd[2].to_radians();
-            a[2].flexion += fd[3].to_radians();
-        }
-        art
+        apply_deltas(rest, &self.deltas())
     }
 
     /// World keypoints of this preset on `rest`'s palm and bone lengths.

@@ -1,0 +1,240 @@
+//! The `phrit data` commands.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use glam::Vec3;
+use phrit::data::disk::{DiskDataset, write_synthetic};
+use phrit::data::stats::dataset_stats;
+use phrit::data::synth::{SynthConfig, Synthesizer};
+use phrit::data::{ScanSource, ply};
+use phrit::export::{self, ExportMesh};
+use phrit::geometry::bvh::Bvh;
+use phrit::render::{Paint, View, grid, render};
+use phrit::template::RenderMesh;
+use phrit::{Hand, KeypointOrder, Skeleton, Template, lbs, mesh, pose_file};
+
+use super::DataCommand;
+
+/// Runs a `data` subcommand.
+pub fn run(cmd: DataCommand) -> Result<()> {
+    match cmd {
+        DataCommand::Synth {
+            out,
+            identities,
+            poses,
+            seed,
+            points,
+            noise_mm,
+            holes,
+            levels,
+            no_placement,
+        } => {
+            if identities == 0 || poses == 0 {
+                bail!("--identities and --poses must be at least 1");
+            }
+            if !(noise_mm.is_finite() && noise_mm >= 0.0) {
+                bail!("--noise-mm must be a non-negative number");
+            }
+            if levels > 4 {
+                bail!("--levels above 4 would need gigabytes per scan");
+            }
+            let config = SynthConfig {
+                identities,
+                poses,
+                seed,
+                points,
+                levels,
+                noise_mm,
+                holes,
+                random_placement: !no_placement,
+            };
+            let start = std::time::Instant::now();
+            let synth = Synthesizer::new(config, Template::bundled()?)?;
+            let bar = indicatif::ProgressBar::new(synth.metas().len() as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} scans, {elapsed} (eta {eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            let index = write_synthetic(&synth, &out, &|| bar.inc(1))?;
+            bar.finish_and_clear();
+            eprintln!(
+                "wrote {} scans of {} identities to {} in {:.1} s",
+                index.scans.len(),
+                identities,
+                out.display(),
+                start.elapsed().as_secs_f32()
+            );
+            Ok(())
+        }
+        DataCommand::List { dir, json } => {
+            let ds = DiskDataset::open(&dir)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(ds.metas())?);
+            } else {
+                println!(
+                    "{:<12} {:<6} {:>8} {:>5} {:<14} flexed",
+                    "id", "split", "identity", "pose", "pose name"
+                );
+                for m in ds.metas() {
+                    println!(
+                        "{:<12} {:<6} {:>8} {:>5} {:<14} {}",
+                        m.id,
+                        m.split.name(),
+                        m.identity,
+                        m.pose,
+                        m.pose_name,
+                        if m.flexed { "yes" } else { "no" }
+                    );
+                }
+            }
+            Ok(())
+        }
+        DataCommand::Show {
+            dir,
+            scan,
+            out,
+            keypoints_out,
+        } => {
+            let (ds, i) = open_scan(&dir, &scan)?;
+            let s = ds.load(i)?;
+            let Some(gt) = &s.mesh else {
+                bail!("{}: scan {scan} has no ground-truth mesh", dir.display());
+            };
+            let m = RenderMesh {
+                normals: gt.vertex_normals(),
+                positions: gt.positions.clone(),
+                uvs: Vec::new(),
+                triangles: gt.triangles.clone(),
+            };
+            if let Some(k) = keypoints_out {
+                pose_file::write(
+                    &k,
+                    &s.keypoints,
+                    Hand::Right,
+                    KeypointOrder::Mediapipe,
+                    pose_file::Units::M,
+                )
+                .with_context(|| format!("{}: cannot write", k.display()))?;
+            }
+            export::export(
+                &out,
+                &ExportMesh {
+                    mesh: &m,
+                    skin: None,
+                    texture: None,
+                },
+            )?;
+            Ok(())
+        }
+        DataCommand::ExportScan { dir, scan, out } => {
+            let (ds, i) = open_scan(&dir, &scan)?;
+            let s = ds.load(i)?;
+            ply::write_file(&out, &ply::encode_points(&s.points, &s.normals, &s.labels))?;
+            Ok(())
+        }
+        DataCommand::Stats {
+            data,
+            json,
+            max_scans,
+        } => {
+            let ds = DiskDataset::open(&data)?;
+            let t = Template::bundled()?;
+            let canonical = ds.canonical()?.with_context(|| {
+                format!(
+                    "{}: the dataset has no canonical ground truth",
+                    data.display()
+                )
+            })?;
+            let stats = dataset_stats(&t, &ds, &canonical, max_scans)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&stats)?);
+            } else {
+                println!("scans measured            {}", stats.scans);
+                println!("flexed scans              {}", stats.flexed_scans);
+                println!(
+                    "LBS V2S, flexed poses     {:.3} mm",
+                    stats.lbs_v2s_mm_flexed
+                );
+                println!("LBS V2S, all poses        {:.3} mm", stats.lbs_v2s_mm_all);
+                println!(
+                    "LBS V2S, neutral poses    {:.3} mm",
+                    stats.lbs_v2s_mm_neutral
+                );
+                println!(
+                    "template V2S, canonical   {:.3} mm",
+                    stats.template_v2s_mm_canonical
+                );
+                println!("fewest points in a scan   {}", stats.min_points);
+            }
+            Ok(())
+        }
+        DataCommand::Render {
+            dir,
+            scan,
+            out,
+            size,
+        } => {
+            let (ds, i) = open_scan(&dir, &scan)?;
+            let s = ds.load(i)?;
+            let Some(gt) = &s.mesh else {
+                bail!("{}: scan {scan} has no ground-truth mesh", dir.display());
+            };
+            let t = Template::bundled()?;
+            let skel = Skeleton::new(s.keypoints, Hand::Right)?;
+            let lbs_mesh = mesh::geometry_view(&t, &lbs::pose_geometry(&t, &skel), Hand::Right);
+            let bvh = Bvh::new(lbs_mesh.clone());
+            let dist: Vec<f32> = gt.positions.iter().map(|&p| bvh.distance(p)).collect();
+            let palm = skel.palm_rotation();
+            let views = [
+                View {
+                    forward: -palm.y_axis,
+                    up: palm.z_axis,
+                },
+                View {
+                    forward: palm.y_axis,
+                    up: palm.z_axis,
+                },
+            ];
+            let frame: Vec<Vec3> = gt.positions.clone();
+            let rows: Vec<_> = views
+                .iter()
+                .map(|&v| {
+                    vec![
+                        render(gt, Paint::Solid([222, 184, 160]), v, size, Some(&frame)),
+                        render(
+                            &lbs_mesh,
+                            Paint::Solid([170, 190, 220]),
+                            v,
+                            size,
+                            Some(&frame),
+                        ),
+                        render(gt, Paint::Heat(&dist, 0.004), v, size, Some(&frame)),
+                    ]
+                })
+                .collect();
+            let img = grid(&rows);
+            let mut bytes = Vec::new();
+            img.write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )?;
+            export::write_atomic(&out, &bytes)
+                .with_context(|| format!("{}: cannot write", out.display()))?;
+            Ok(())
+        }
+    }
+}
+
+fn open_scan(dir: &Path, scan: &str) -> Result<(DiskDataset, usize)> {
+    let ds = DiskDataset::open(dir)?;
+    let i = ds.find(scan).with_context(|| {
+        format!(
+            "{}: no scan {scan:?} (see `phrit data list`)",
+            dir.display()
+        )
+    })?;
+    Ok((ds, i))
+}
