@@ -22,6 +22,7 @@ pub mod hand;
 pub mod lbs;
 pub mod mesh;
 pub mod metrics;
+pub mod model;
 pub mod pose_file;
 pub mod render;
 pub mod skeleton;

@@ -201,7 +201,23 @@ fn bad_input_fails_cleanly() {
 fn data_commands() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = phrit(&["data", "synth", "--out", "ds", "--identities", "2", "--poses", "5", "--points", "3000", "--levels", "2"], d);
+    let o = phrit(
+        &[
+            "data",
+            "synth",
+            "--out",
+            "ds",
+            "--identities",
+            "2",
+            "--poses",
+            "5",
+            "--points",
+            "3000",
+            "--levels",
+            "2",
+        ],
+        d,
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let list = phrit(&["data", "list", "ds", "--json"], d);
     let v: serde_json::Value = serde_json::from_slice(&list.stdout).unwrap();
@@ -211,23 +227,62 @@ fn data_commands() {
     let table = String::from_utf8_lossy(&phrit(&["data", "list", "ds"], d).stdout).into_owned();
     assert!(table.contains(&id) && table.contains("flexed"));
 
-    let o = phrit(&["data", "show", "ds", &id, "--out", "gt.glb", "--keypoints-out", "k.json"], d);
+    let o = phrit(
+        &[
+            "data",
+            "show",
+            "ds",
+            &id,
+            "--out",
+            "gt.glb",
+            "--keypoints-out",
+            "k.json",
+        ],
+        d,
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(gltf::import(d.join("gt.glb")).is_ok());
-    assert!(phrit(&["pose", "--keypoints", "k.json", "--out", "lbs.glb"], d).status.success());
-    assert!(phrit(&["data", "export-scan", "ds", &id, "--out", "scan.ply"], d).status.success());
+    assert!(
+        phrit(&["pose", "--keypoints", "k.json", "--out", "lbs.glb"], d)
+            .status
+            .success()
+    );
+    assert!(
+        phrit(&["data", "export-scan", "ds", &id, "--out", "scan.ply"], d)
+            .status
+            .success()
+    );
     let ply = phrit::data::ply::read(&d.join("scan.ply")).unwrap();
     assert_eq!(ply.positions.len(), 3000);
     assert!(ply.normals.is_some() && ply.labels.is_some());
     let stats = phrit(&["data", "stats", "--data", "ds", "--json"], d);
     let v: serde_json::Value = serde_json::from_slice(&stats.stdout).unwrap();
-    for key in ["lbs_v2s_mm_flexed", "lbs_v2s_mm_all", "template_v2s_mm_canonical"] {
+    for key in [
+        "lbs_v2s_mm_flexed",
+        "lbs_v2s_mm_all",
+        "template_v2s_mm_canonical",
+    ] {
         assert!(v.get(key).is_some(), "stats lack {key}");
     }
-    assert!(phrit(&["data", "render", "ds", &id, "--out", "cmp.png", "--size", "64"], d).status.success());
+    assert!(
+        phrit(
+            &[
+                "data", "render", "ds", &id, "--out", "cmp.png", "--size", "64"
+            ],
+            d
+        )
+        .status
+        .success()
+    );
     assert_eq!(image::open(d.join("cmp.png")).unwrap().width(), 3 * 64);
 
-    assert_fails(&phrit(&["data", "show", "ds", "nope", "--out", "x.glb"], d), "no scan \"nope\"");
-    assert_fails(&phrit(&["data", "list", "missing"], d), "dataset.json: cannot read");
+    assert_fails(
+        &phrit(&["data", "show", "ds", "nope", "--out", "x.glb"], d),
+        "no scan \"nope\"",
+    );
+    assert_fails(
+        &phrit(&["data", "list", "missing"], d),
+        "dataset.json: cannot read",
+    );
     assert!(!d.join("x.glb").exists());
 }

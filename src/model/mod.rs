@@ -1,0 +1,11 @@
+//! The PHRIT model's networks and objective, in burn (training framework): RefNet (canonical
+//! SDF), per-part DeformNets and InvDeformNets with deformation skip connections, and the seven
+//! loss terms. Input Jacobians are computed in forward mode ([`mlp`]).
+
+pub mod deform;
+pub mod losses;
+pub mod mlp;
+pub mod refnet;
+
+pub use deform::{DeformNet, DeformNetConfig};
+pub use refnet::{RefNet, RefNetConfig};
