@@ -27,6 +27,7 @@ pub mod pose_file;
 pub mod render;
 pub mod skeleton;
 pub mod template;
+pub mod train;
 
 // --- Exports
 pub use hand::Hand;

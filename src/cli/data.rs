@@ -238,3 +238,67 @@ fn open_scan(dir: &Path, scan: &str) -> Result<(DiskDataset, usize)> {
     })?;
     Ok((ds, i))
 }
+
+/// `phrit train`.
+#[allow(clippy::too_many_arguments)]
+pub fn train(
+    data: &Path,
+    out: &Path,
+    steps: usize,
+    resume: bool,
+    checkpoint_every: usize,
+    no_norm_loss: bool,
+    no_skip: bool,
+    dense_mano: bool,
+) -> Result<()> {
+    use phrit::train::{TrainConfig, TrainState};
+    let ds = DiskDataset::open(data)?.with_meshes(false);
+    let identities = {
+        let mut ids: Vec<usize> = ds
+            .metas()
+            .iter()
+            .filter(|m| m.split == phrit::data::Split::Train)
+            .map(|m| m.identity)
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids.len()
+    };
+    let config_path = out.join("config.json");
+    let mut config = if resume && config_path.exists() {
+        serde_json::from_slice::<TrainConfig>(&std::fs::read(&config_path)?)
+            .with_context(|| format!("{}: not a training config", config_path.display()))?
+    } else {
+        let mut c = TrainConfig::new(identities, steps);
+        let mut model = c.model_config()?;
+        model.no_skip = no_skip;
+        c.model = serde_json::to_value(&model)?;
+        let mut w = c.loss_weights()?;
+        if no_norm_loss {
+            w.norm = 0.0;
+        }
+        c.weights = serde_json::to_value(&w)?;
+        if dense_mano {
+            c.sizes.registration = Template::bundled()?.geometry.positions.len();
+        }
+        c.checkpoint_every = checkpoint_every.max(1);
+        c
+    };
+    config.steps = steps;
+    let bar = indicatif::ProgressBar::new(steps as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {elapsed}<{eta} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let state: TrainState =
+        phrit::train::train(&ds, out, &config, resume, None, &mut |step, v| {
+            bar.set_position(step as u64);
+            bar.set_message(format!(
+            "total {:.4} sdf {:.5} norm {:.3} cyc {:.5} mano {:.5} regu {:.3} off {:.3} igr {:.3}",
+            v.total, v.sdf, v.norm, v.cycle, v.mano, v.regu, v.off_surface, v.igr
+        ));
+        })?;
+    bar.finish();
+    eprintln!("trained to step {} into {}", state.step, out.display());
+    Ok(())
+}

@@ -100,6 +100,33 @@ pub enum Command {
     },
     /// List the named preset poses.
     Presets,
+    /// Train a PHRIT model on a dataset (resumable).
+    Train {
+        /// Dataset folder (see `phrit data synth`).
+        #[arg(long, value_name = "DIR")]
+        data: PathBuf,
+        /// Model folder: config, weights, optimiser state, loss log.
+        #[arg(long, value_name = "MODEL_DIR")]
+        out: PathBuf,
+        /// Total optimisation steps.
+        #[arg(long, default_value_t = 20_000)]
+        steps: usize,
+        /// Continue from the folder's last checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Steps between checkpoints.
+        #[arg(long, default_value_t = 100)]
+        checkpoint_every: usize,
+        /// Ablation: drop E_norm (w_n = 0).
+        #[arg(long)]
+        no_norm_loss: bool,
+        /// Ablation: a holistic DeformNet with the same total depth.
+        #[arg(long)]
+        no_skip: bool,
+        /// Ablation: dense template supervision (E_mano on every registered vertex).
+        #[arg(long)]
+        dense_mano: bool,
+    },
     /// Synthetic and real scan datasets.
     Data {
         /// What to do with data.

@@ -160,6 +160,7 @@ pub struct DiskDataset {
     index: DatasetIndex,
     metas: Vec<ScanMeta>,
     template: Template,
+    meshes: bool,
 }
 
 impl DiskDataset {
@@ -212,7 +213,14 @@ impl DiskDataset {
             metas: index.scans.iter().map(|e| e.meta.clone()).collect(),
             index,
             template,
+            meshes: true,
         })
+    }
+
+    /// Whether [`ScanSource::load`] reads the ground-truth meshes (training needs none).
+    pub fn with_meshes(mut self, meshes: bool) -> DiskDataset {
+        self.meshes = meshes;
+        self
     }
 
     /// The parsed index.
@@ -424,8 +432,8 @@ impl ScanSource for DiskDataset {
             _ => labels_from_registration(t, &registration, &points),
         };
         let mesh = match &entry.mesh {
-            Some(rel) => Some(read_mesh(&at(rel))?),
-            None => None,
+            Some(rel) if self.meshes => Some(read_mesh(&at(rel))?),
+            _ => None,
         };
         Ok(Scan {
             meta: entry.meta.clone(),

@@ -27,13 +27,31 @@ pub struct LossWeights {
     /// w_I, E_IGR.
     #[config(default = 1.0)]
     pub igr: f64,
-    /// α of E_O (≫ 1; per metre here, as distances are in metres).
+    /// α of E_O (≫ 1; per metre, as the SDF is in metres).
     #[config(default = 1000.0)]
     pub alpha: f64,
+    /// The unit (m) in which the distance-valued terms E_SDF, E_cycle and E_mano are measured.
+    /// Millimetres make them commensurate with the unitless E_norm under the paper's weights;
+    /// in metres they are a thousand times weaker and correspondences drift.
+    #[config(default = 0.001)]
+    pub length_unit_m: f64,
 }
 
+/// Squared norms below this are lifted to it before the square root, whose derivative is
+/// infinite at 0 (a new model's cycle error is exactly 0).
+const NORM_EPS: f64 = 1e-12;
+
 fn row_norm(x: Tensor<2>) -> Tensor<2> {
-    x.powf_scalar(2.0).sum_dim(1).sqrt()
+    (x.powf_scalar(2.0).sum_dim(1) + NORM_EPS).sqrt()
+}
+
+/// Per-row Euclidean distances between two point sets, safe to differentiate at 0.
+///
+/// # Shapes
+/// - `a`, `b`: `[n, k]` → `[n]`
+pub fn distances(a: Tensor<2>, b: Tensor<2>) -> Tensor<1> {
+    let n = a.dims()[0];
+    row_norm(a - b).reshape([n])
 }
 
 /// Eq. 3, E_SDF = ‖f(T_i⁻¹ · g_i⁻¹(x))‖: the canonical SDF at surface points pulled back

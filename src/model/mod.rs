@@ -5,7 +5,9 @@
 pub mod deform;
 pub mod losses;
 pub mod mlp;
+pub mod phrit;
 pub mod refnet;
 
 pub use deform::{DeformNet, DeformNetConfig};
+pub use phrit::{Phrit, PhritConfig};
 pub use refnet::{RefNet, RefNetConfig};

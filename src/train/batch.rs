@@ -1,0 +1,152 @@
+//! Training batches, built on the CPU from scans: surface points and normals grouped by part
+//! and expressed in each part's deformed LCS, registered template vertices (for E_mano) in the
+//! deformed LCS with their canonical targets, per-scan θ and bone lengths, and canonical-space
+//! samples for the regularisers (E_O, E_IGR).
+
+use glam::Vec3;
+use rand::Rng;
+
+use crate::Hand;
+use crate::data::Scan;
+use crate::geometry::bvh::Bvh;
+use crate::skeleton::{NUM_PARTS, Skeleton, SkeletonError};
+use crate::template::Template;
+
+/// One part's points in a batch.
+#[derive(Clone, Debug, Default)]
+pub struct PartPoints {
+    /// Surface points in the part's deformed LCS (m).
+    pub x: Vec<[f32; 3]>,
+    /// Their normals in the same LCS.
+    pub normals: Vec<[f32; 3]>,
+    /// Which scan of the batch each point comes from.
+    pub scan: Vec<i32>,
+    /// Registered template vertices in the deformed LCS.
+    pub reg_x: Vec<[f32; 3]>,
+    /// Their template (canonical) positions in the canonical LCS.
+    pub reg_y: Vec<[f32; 3]>,
+    /// Scan of each registered vertex.
+    pub reg_scan: Vec<i32>,
+}
+
+/// A CPU-side batch.
+#[derive(Clone, Debug)]
+pub struct Batch {
+    /// Per part.
+    pub parts: Vec<PartPoints>,
+    /// θ per part, per scan (rows of `theta_dim(p)`).
+    pub theta: Vec<Vec<Vec<f32>>>,
+    /// Bone lengths per scan (m).
+    pub lengths: Vec<[f32; 20]>,
+    /// Shape-code row of each scan.
+    pub codes: Vec<i32>,
+    /// Canonical-space samples for E_IGR.
+    pub domain: Vec<[f32; 3]>,
+    /// Those of them far from the surface (for E_O).
+    pub off_surface: Vec<[f32; 3]>,
+}
+
+/// Sizes of a batch.
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+pub struct BatchSizes {
+    /// Surface points per scan.
+    pub points: usize,
+    /// Registered template vertices per scan.
+    pub registration: usize,
+    /// Canonical-domain samples.
+    pub domain: usize,
+}
+
+fn arr(v: Vec3) -> [f32; 3] {
+    v.to_array()
+}
+
+/// Canonical samples: half near the template surface (±8 mm), half uniform in its bounding box
+/// grown by 2 cm. Samples more than 4 mm from the template surface count as off-surface.
+pub fn domain_samples(
+    template: &Template,
+    bvh: &Bvh,
+    n: usize,
+    rng: &mut impl Rng,
+) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    let pos = &template.geometry.positions;
+    let lo = pos.iter().fold(Vec3::INFINITY, |a, &p| a.min(p)) - 0.02;
+    let hi = pos.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p)) + 0.02;
+    let mut all = Vec::with_capacity(n);
+    let mut off = Vec::new();
+    for k in 0..n {
+        let p = if k % 2 == 0 {
+            let v = pos[rng.random_range(0..pos.len())];
+            v + Vec3::new(
+                rng.random_range(-0.008..0.008),
+                rng.random_range(-0.008..0.008),
+                rng.random_range(-0.008..0.008),
+            )
+        } else {
+            Vec3::new(
+                rng.random_range(lo.x..hi.x),
+                rng.random_range(lo.y..hi.y),
+                rng.random_range(lo.z..hi.z),
+            )
+        };
+        if bvh.distance(p) > 0.004 {
+            off.push(arr(p));
+        }
+        all.push(arr(p));
+    }
+    (all, off)
+}
+
+/// Builds a batch from scans (`codes[s]` is scan `s`'s shape-code row).
+pub fn build(
+    template: &Template,
+    template_bvh: &Bvh,
+    scans: &[Scan],
+    codes: &[i32],
+    sizes: BatchSizes,
+    rng: &mut impl Rng,
+) -> Result<Batch, SkeletonError> {
+    let rest = &template.rest;
+    let parts_of = template.dominant_parts();
+    let mut parts: Vec<PartPoints> = vec![PartPoints::default(); NUM_PARTS];
+    let mut theta = vec![Vec::new(); NUM_PARTS];
+    let mut lengths = Vec::new();
+    for (s, scan) in scans.iter().enumerate() {
+        let skel = Skeleton::new(scan.keypoints, Hand::Right)?;
+        let lcs = skel.all_lcs();
+        for (p, rows) in theta.iter_mut().enumerate() {
+            rows.push(skel.theta(p));
+        }
+        lengths.push(skel.bone_lengths());
+        let to_lcs = |p: usize, v: Vec3| lcs[p].rotation.transpose() * (v - lcs[p].origin);
+        for _ in 0..sizes.points.min(scan.points.len()) {
+            let i = rng.random_range(0..scan.points.len());
+            let p = (scan.labels[i] as usize).min(NUM_PARTS - 1);
+            let part = &mut parts[p];
+            part.x.push(arr(to_lcs(p, scan.points[i])));
+            part.normals
+                .push(arr(lcs[p].rotation.transpose() * scan.normals[i]));
+            part.scan.push(s as i32);
+        }
+        for _ in 0..sizes.registration.min(scan.registration.len()) {
+            let v = rng.random_range(0..scan.registration.len());
+            let p = parts_of[v];
+            let r = rest.lcs(p);
+            let part = &mut parts[p];
+            part.reg_x.push(arr(to_lcs(p, scan.registration[v])));
+            part.reg_y.push(arr(
+                r.rotation.transpose() * (template.geometry.positions[v] - r.origin)
+            ));
+            part.reg_scan.push(s as i32);
+        }
+    }
+    let (domain, off_surface) = domain_samples(template, template_bvh, sizes.domain, rng);
+    Ok(Batch {
+        parts,
+        theta,
+        lengths,
+        codes: codes.to_vec(),
+        domain,
+        off_surface,
+    })
+}

@@ -1,0 +1,164 @@
+//! The trainer on a tiny model and set: every supervised term falls, checkpoints resume to the
+//! same state as an uninterrupted run, and bad weight files give clear errors.
+
+use burn::tensor::Device;
+use phrit::data::synth::{SynthConfig, Synthesizer};
+use phrit::model::{PhritConfig, RefNetConfig};
+use phrit::train::{LossValues, TrainConfig, load_model, train};
+
+/// Reads one loss term.
+type Term = fn(&LossValues) -> f32;
+
+fn tiny_set() -> Synthesizer {
+    let cfg = SynthConfig {
+        identities: 2,
+        poses: 4,
+        points: 3000,
+        levels: 1,
+        ..Default::default()
+    };
+    Synthesizer::new(cfg, phrit::Template::bundled().unwrap()).unwrap()
+}
+
+fn tiny_config(steps: usize) -> TrainConfig {
+    let mut c = TrainConfig::new(2, steps);
+    let model = PhritConfig::new(RefNetConfig::new().with_width(24).with_hidden(2), 2)
+        .with_deform_width(16)
+        .with_deform_stages(2)
+        .with_deform_hidden(1);
+    c.model = serde_json::to_value(&model).unwrap();
+    c.batch_scans = 2;
+    c.sizes.points = 256;
+    c.sizes.registration = 64;
+    c.sizes.domain = 256;
+    c.checkpoint_every = 10;
+    c.log_every = 1;
+    c.lr = 2e-3;
+    c.warmup_steps = 60;
+    c
+}
+
+#[test]
+fn a_tiny_model_learns() {
+    let set = tiny_set();
+    let dir = tempfile::tempdir().unwrap();
+    let mut log: Vec<LossValues> = Vec::new();
+    train(
+        &set,
+        dir.path(),
+        &tiny_config(200),
+        false,
+        None,
+        &mut |_, v| log.push(*v),
+    )
+    .unwrap();
+    let mean = |r: std::ops::Range<usize>, f: Term| {
+        r.clone().map(|i| f(&log[i])).sum::<f32>() / r.len() as f32
+    };
+    let (first, last) = (0..20, 180..200);
+    let terms: [(&str, Term); 5] = [
+        ("total", |v| v.total),
+        ("sdf", |v| v.sdf),
+        ("norm", |v| v.norm),
+        ("mano", |v| v.mano),
+        ("igr", |v| v.igr),
+    ];
+    for (name, f) in terms {
+        let (a, b) = (mean(first.clone(), f), mean(last.clone(), f));
+        println!("{name}: {a} → {b}");
+        assert!(b < a, "{name} did not fall: {a} → {b}");
+    }
+    // E_cycle starts at exactly 0 (g and g⁻¹ both start as the identity) and must stay small.
+    assert!(
+        mean(last.clone(), |v| v.cycle) < 2.0,
+        "cycle error above 2 mm"
+    );
+    let csv = std::fs::read_to_string(dir.path().join("losses.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 201, "a header and one row per step");
+}
+
+#[test]
+fn resume_matches_an_uninterrupted_run() {
+    let set = tiny_set();
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let mut none = |_: usize, _: &LossValues| {};
+    train(&set, a.path(), &tiny_config(20), false, None, &mut none).unwrap();
+    // Run b stops after its checkpoint at step 10 (as if killed there), then resumes.
+    train(&set, b.path(), &tiny_config(20), false, Some(10), &mut none).unwrap();
+    train(&set, b.path(), &tiny_config(20), true, None, &mut none).unwrap();
+    let d = Device::flex();
+    let (ma, _, sa) = load_model(a.path(), &d).unwrap();
+    let (mb, _, sb) = load_model(b.path(), &d).unwrap();
+    assert_eq!(sa.step, 20);
+    assert_eq!(sb.step, 20);
+    let wa = ma
+        .refnet
+        .mlp
+        .output
+        .weight
+        .val()
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap();
+    let wb = mb
+        .refnet
+        .mlp
+        .output
+        .weight
+        .val()
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap();
+    let diff = wa
+        .iter()
+        .zip(&wb)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max);
+    assert!(diff < 1e-5, "resumed weights differ by {diff}");
+    let ca = std::fs::read_to_string(a.path().join("losses.csv")).unwrap();
+    let cb = std::fs::read_to_string(b.path().join("losses.csv")).unwrap();
+    assert_eq!(ca.lines().count(), cb.lines().count());
+}
+
+#[test]
+fn bad_weights_give_clear_errors() {
+    let set = tiny_set();
+    let dir = tempfile::tempdir().unwrap();
+    train(
+        &set,
+        dir.path(),
+        &tiny_config(10),
+        false,
+        None,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let d = Device::flex();
+    assert!(load_model(dir.path(), &d).is_ok());
+    let weights = dir.path().join("model.safetensors");
+    let good = std::fs::read(&weights).unwrap();
+    std::fs::write(&weights, b"garbage").unwrap();
+    let e = load_model(dir.path(), &d).unwrap_err().to_string();
+    assert!(e.contains("model.safetensors"), "{e}");
+    // Weights of a differently shaped model.
+    std::fs::write(&weights, &good).unwrap();
+    let mut cfg: TrainConfig =
+        serde_json::from_slice(&std::fs::read(dir.path().join("config.json")).unwrap()).unwrap();
+    let mut m: PhritConfig = cfg.model_config().unwrap();
+    m.deform_width = 8;
+    cfg.model = serde_json::to_value(&m).unwrap();
+    std::fs::write(
+        dir.path().join("config.json"),
+        serde_json::to_vec(&cfg).unwrap(),
+    )
+    .unwrap();
+    let e = load_model(dir.path(), &d).unwrap_err().to_string();
+    assert!(e.contains("model.safetensors") && e.contains("fit"), "{e}");
+    std::fs::remove_file(&weights).unwrap();
+    assert!(
+        load_model(dir.path(), &d)
+            .unwrap_err()
+            .to_string()
+            .contains("no such file")
+    );
+}
