@@ -162,3 +162,23 @@ fn bad_weights_give_clear_errors() {
             .contains("no such file")
     );
 }
+
+#[test]
+fn resume_without_optimiser_state() {
+    let set = tiny_set();
+    let dir = tempfile::tempdir().unwrap();
+    let mut none = |_: usize, _: &LossValues| {};
+    train(
+        &set,
+        dir.path(),
+        &tiny_config(20),
+        false,
+        Some(10),
+        &mut none,
+    )
+    .unwrap();
+    std::fs::remove_file(dir.path().join("optimizer.bin")).unwrap();
+    let state = train(&set, dir.path(), &tiny_config(20), true, None, &mut none).unwrap();
+    assert_eq!(state.step, 20);
+    assert_eq!(load_model(dir.path(), &Device::flex()).unwrap().2.step, 20);
+}

@@ -94,25 +94,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Data { command } => super::data::run(command),
-        Command::Train {
-            data,
-            out,
-            steps,
-            resume,
-            checkpoint_every,
-            no_norm_loss,
-            no_skip,
-            dense_mano,
-        } => super::data::train(
-            &data,
-            &out,
-            steps,
-            resume,
-            checkpoint_every,
-            no_norm_loss,
-            no_skip,
-            dense_mano,
-        ),
+        Command::Train(args) => super::data::train(&args),
         Command::Presets => {
             for p in NamedPose::ALL {
                 println!("{}", p.name());

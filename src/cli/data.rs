@@ -14,7 +14,7 @@ use phrit::render::{Paint, View, grid, render};
 use phrit::template::RenderMesh;
 use phrit::{Hand, KeypointOrder, Skeleton, Template, lbs, mesh, pose_file};
 
-use super::DataCommand;
+use super::{DataCommand, TrainArgs};
 
 /// Runs a `data` subcommand.
 pub fn run(cmd: DataCommand) -> Result<()> {
@@ -240,19 +240,21 @@ fn open_scan(dir: &Path, scan: &str) -> Result<(DiskDataset, usize)> {
 }
 
 /// `phrit train`.
-#[allow(clippy::too_many_arguments)]
-pub fn train(
-    data: &Path,
-    out: &Path,
-    steps: usize,
-    resume: bool,
-    checkpoint_every: usize,
-    no_norm_loss: bool,
-    no_skip: bool,
-    dense_mano: bool,
-) -> Result<()> {
+pub fn train(args: &TrainArgs) -> Result<()> {
+    let TrainArgs {
+        data,
+        out,
+        steps,
+        resume,
+        checkpoint_every,
+        no_norm_loss,
+        no_skip,
+        dense_mano,
+    } = args;
+    let (steps, resume, checkpoint_every) = (*steps, *resume, *checkpoint_every);
     use phrit::train::{TrainConfig, TrainState};
     let ds = DiskDataset::open(data)?.with_meshes(false);
+    let out = out.as_path();
     let identities = {
         let mut ids: Vec<usize> = ds
             .metas()
@@ -271,14 +273,14 @@ pub fn train(
     } else {
         let mut c = TrainConfig::new(identities, steps);
         let mut model = c.model_config()?;
-        model.no_skip = no_skip;
+        model.no_skip = *no_skip;
         c.model = serde_json::to_value(&model)?;
         let mut w = c.loss_weights()?;
-        if no_norm_loss {
+        if *no_norm_loss {
             w.norm = 0.0;
         }
         c.weights = serde_json::to_value(&w)?;
-        if dense_mano {
+        if *dense_mano {
             c.sizes.registration = Template::bundled()?.geometry.positions.len();
         }
         c.checkpoint_every = checkpoint_every.max(1);

@@ -101,38 +101,42 @@ pub enum Command {
     /// List the named preset poses.
     Presets,
     /// Train a PHRIT model on a dataset (resumable).
-    Train {
-        /// Dataset folder (see `phrit data synth`).
-        #[arg(long, value_name = "DIR")]
-        data: PathBuf,
-        /// Model folder: config, weights, optimiser state, loss log.
-        #[arg(long, value_name = "MODEL_DIR")]
-        out: PathBuf,
-        /// Total optimisation steps.
-        #[arg(long, default_value_t = 20_000)]
-        steps: usize,
-        /// Continue from the folder's last checkpoint.
-        #[arg(long)]
-        resume: bool,
-        /// Steps between checkpoints.
-        #[arg(long, default_value_t = 100)]
-        checkpoint_every: usize,
-        /// Ablation: drop E_norm (w_n = 0).
-        #[arg(long)]
-        no_norm_loss: bool,
-        /// Ablation: a holistic DeformNet with the same total depth.
-        #[arg(long)]
-        no_skip: bool,
-        /// Ablation: dense template supervision (E_mano on every registered vertex).
-        #[arg(long)]
-        dense_mano: bool,
-    },
+    Train(TrainArgs),
     /// Synthetic and real scan datasets.
     Data {
         /// What to do with data.
         #[command(subcommand)]
         command: DataCommand,
     },
+}
+
+/// Options of `phrit train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Dataset folder (see `phrit data synth`).
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+    /// Model folder: config, weights, optimiser state, loss log.
+    #[arg(long, value_name = "MODEL_DIR")]
+    pub out: PathBuf,
+    /// Total optimisation steps (7,200 take about 2 hours on 2 cores).
+    #[arg(long, default_value_t = 7_200)]
+    pub steps: usize,
+    /// Continue from the folder's last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Steps between checkpoints.
+    #[arg(long, default_value_t = 100)]
+    pub checkpoint_every: usize,
+    /// Ablation: drop E_norm (w_n = 0).
+    #[arg(long)]
+    pub no_norm_loss: bool,
+    /// Ablation: a holistic DeformNet with the same total depth.
+    #[arg(long)]
+    pub no_skip: bool,
+    /// Ablation: dense template supervision (E_mano on every registered vertex).
+    #[arg(long)]
+    pub dense_mano: bool,
 }
 
 /// The `data` subcommands.

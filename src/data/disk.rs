@@ -242,15 +242,18 @@ impl DiskDataset {
     }
 }
 
+/// A path's extension in lower case ("" when it has none).
+fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
 /// Reads a triangle mesh from PLY or OBJ.
 pub fn read_mesh(path: &Path) -> Result<TriMesh, DataError> {
     let name = path.display().to_string();
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    let (positions, triangles) = match ext.as_str() {
+    let (positions, triangles) = match extension(path).as_str() {
         "ply" => {
             let d = ply::read(path)?;
             (d.positions, d.triangles)
@@ -371,13 +374,8 @@ impl ScanSource for DiskDataset {
         // Points: a point cloud with normals, or a mesh to sample.
         let points_path = at(&entry.points);
         let pname = points_path.display().to_string();
-        let ext = points_path
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
         let (points, normals, labels) = {
-            let (positions, normals, labels, triangles) = match ext.as_str() {
+            let (positions, normals, labels, triangles) = match extension(&points_path).as_str() {
                 "ply" => {
                     let d = ply::read(&points_path)?;
                     (d.positions, d.normals, d.labels, d.triangles)

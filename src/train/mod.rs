@@ -243,9 +243,19 @@ pub fn train(
         )
         .map_err(|e| file_err(&md.state(), e))?;
         model = load_weights(model, &md.weights())?;
-        let rec = burn::optim::OptimizerRecord::load(md.optimizer())
-            .map_err(|e| file_err(&md.optimizer(), format!("{e:?}")))?;
-        optim = optim.load_record(rec);
+        if md.optimizer().exists() {
+            let rec = burn::optim::OptimizerRecord::load(md.optimizer()).map_err(|e| {
+                file_err(&md.optimizer(), format!("not an optimiser record: {e:?}"))
+            })?;
+            optim = optim.load_record(rec);
+        } else {
+            // A checkpoint copied without its optimiser state (to keep it small) resumes with
+            // fresh Adam moments.
+            tracing::warn!(
+                "{}: missing; resuming with a fresh optimiser state",
+                md.optimizer().display()
+            );
+        }
         start = state.step;
         identities = state.identities;
         truncate_log(&md.losses(), start)?;
