@@ -4,6 +4,7 @@
 //! `(b - a) × (c - a)` point outwards.
 
 pub mod bvh;
+pub mod marching_cubes;
 pub mod subdivide;
 
 use std::collections::HashMap;
