@@ -196,3 +196,68 @@ fn losses_train_through_reverse_mode() {
     let g = w.grad(&grads).expect("the first layer receives a gradient");
     assert!(values(g.abs().sum()).iter().all(|v| *v > 0.0));
 }
+
+#[test]
+fn pulled_back_sdf_gradient_matches_finite_differences() {
+    use phrit::model::PhritConfig;
+    use phrit::train::step::sdf_through_inverse;
+    let d = device();
+    let mut model = PhritConfig::new(RefNetConfig::new().with_width(16).with_hidden(2), 2)
+        .with_deform_width(16)
+        .with_deform_stages(2)
+        .init(&d);
+    let part = 5;
+    for s in &mut model.inverse[part].stages {
+        let [i, o] = s.output.weight.val().dims();
+        s.output.weight = burn::module::Param::from_tensor(normal([i, o], 0.3, &d));
+    }
+    let c = phrit::model::phrit::condition_width(part, 128, 16);
+    let n = 6;
+    let x = points(n, &d);
+    let cond = normal([n, c], 1.0, &d);
+    let scale = Tensor::<1>::from_floats([1.1f32, 0.9, 1.2], &d)
+        .unsqueeze_dim::<2>(0)
+        .repeat_dim(0, n);
+    let rot = glam::Mat3::from_rotation_y(0.7) * glam::Mat3::from_rotation_x(-0.3);
+    let rot_t = Tensor::<1>::from_floats(rot.to_cols_array(), &d).reshape([3, 3]);
+    let origin = Tensor::<1>::from_floats([0.01f32, -0.02, 0.03], &d).unsqueeze_dim::<2>(0);
+    let f = |x: Tensor<2>| {
+        values(
+            sdf_through_inverse(
+                &model,
+                part,
+                x,
+                cond.clone(),
+                scale.clone(),
+                rot_t.clone(),
+                origin.clone(),
+            )
+            .0,
+        )
+    };
+    let (_, grad, _) = sdf_through_inverse(
+        &model,
+        part,
+        x.clone(),
+        cond.clone(),
+        scale.clone(),
+        rot_t.clone(),
+        origin.clone(),
+    );
+    let grad = values(grad);
+    let h = 1e-4f32;
+    for k in 0..3 {
+        let mut e = [0.0f32; 3];
+        e[k] = h;
+        let step = Tensor::<1>::from_floats(e, &d).unsqueeze_dim::<2>(0);
+        let (plus, minus) = (f(x.clone() + step.clone()), f(x.clone() - step));
+        for i in 0..n {
+            let fd = (plus[i] - minus[i]) / (2.0 * h);
+            let g = grad[i * 3 + k];
+            assert!(
+                (fd - g).abs() < 3e-3 * (1.0 + g.abs()),
+                "point {i} axis {k}: fd {fd} vs {g}"
+            );
+        }
+    }
+}

@@ -113,13 +113,15 @@ pub fn loss_igr(grad: Tensor<2>) -> Tensor<1> {
     (row_norm(grad) - 1.0).powf_scalar(2.0).mean()
 }
 
-/// The gradient of f(p(x)) with respect to x, where `p = R y + o` and `y = g⁻¹(x)` has
-/// Jacobian rows `jac` (∂y/∂x_j): ∂f/∂x_j = Σ_m (Rᵀ∇_p f)_m ∂y_m/∂x_j.
+/// The gradient of f(p(x)) with respect to x, where
+/// `∇_y f = M ∇_p f` for the linear map `M` from the SDF's frame to `y` (Rᵀ for `p = R y + o`,
+/// diag(1/s) Rᵀ for `p = R (y / s) + o`), and `y = g⁻¹(x)` has Jacobian rows `jac` (∂y/∂x_j):
+/// ∂f/∂x_j = Σ_m (M ∇_p f)_m ∂y_m/∂x_j.
 ///
 /// # Shapes
-/// - `grad_p`: `[n, 3]`, `rotation_t` (Rᵀ per point): `[n, 3, 3]`, `jac`: `[n, 3, 3]` → `[n, 3]`
-pub fn chain_gradient(grad_p: Tensor<2>, rotation_t: Tensor<3>, jac: Tensor<3>) -> Tensor<2> {
+/// - `grad_p`: `[n, 3]`, `m` (per point): `[n, 3, 3]`, `jac`: `[n, 3, 3]` → `[n, 3]`
+pub fn chain_gradient(grad_p: Tensor<2>, m: Tensor<3>, jac: Tensor<3>) -> Tensor<2> {
     let n = grad_p.dims()[0];
-    let g_y = rotation_t.matmul(grad_p.reshape([n, 3, 1])); // [n, 3, 1]
+    let g_y = m.matmul(grad_p.reshape([n, 3, 1])); // [n, 3, 1]
     jac.matmul(g_y).reshape([n, 3])
 }

@@ -21,9 +21,13 @@ pub struct PartPoints {
     pub normals: Vec<[f32; 3]>,
     /// Which scan of the batch each point comes from.
     pub scan: Vec<i32>,
+    /// The LBS baseline's part scale for each point's scan (see [`crate::lbs::part_scale`]):
+    /// canonical LCS coordinates are scaled by it before the DeformNet, so identity DeformNets
+    /// are exactly the baseline.
+    pub scale: Vec<[f32; 3]>,
     /// Registered template vertices in the deformed LCS.
     pub reg_x: Vec<[f32; 3]>,
-    /// Their template (canonical) positions in the canonical LCS.
+    /// Their template positions in the canonical LCS, scaled by the part scale.
     pub reg_y: Vec<[f32; 3]>,
     /// Scan of each registered vertex.
     pub reg_scan: Vec<i32>,
@@ -119,6 +123,9 @@ pub fn build(
         }
         lengths.push(skel.bone_lengths());
         let to_lcs = |p: usize, v: Vec3| lcs[p].rotation.transpose() * (v - lcs[p].origin);
+        let scales: Vec<Vec3> = (0..NUM_PARTS)
+            .map(|p| crate::lbs::part_scale(p, rest, &skel))
+            .collect();
         for _ in 0..sizes.points.min(scan.points.len()) {
             let i = rng.random_range(0..scan.points.len());
             let p = (scan.labels[i] as usize).min(NUM_PARTS - 1);
@@ -127,6 +134,7 @@ pub fn build(
             part.normals
                 .push(arr(lcs[p].rotation.transpose() * scan.normals[i]));
             part.scan.push(s as i32);
+            part.scale.push(arr(scales[p]));
         }
         for _ in 0..sizes.registration.min(scan.registration.len()) {
             let v = rng.random_range(0..scan.registration.len());
@@ -134,9 +142,9 @@ pub fn build(
             let r = rest.lcs(p);
             let part = &mut parts[p];
             part.reg_x.push(arr(to_lcs(p, scan.registration[v])));
-            part.reg_y.push(arr(
-                r.rotation.transpose() * (template.geometry.positions[v] - r.origin)
-            ));
+            part.reg_y.push(arr(scales[p]
+                * (r.rotation.transpose()
+                    * (template.geometry.positions[v] - r.origin))));
             part.reg_scan.push(s as i32);
         }
     }

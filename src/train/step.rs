@@ -47,6 +47,33 @@ fn scalar(t: &Tensor<1>) -> f32 {
         .unwrap_or(f32::NAN)
 }
 
+/// The canonical SDF at deformed points, f(T_i⁻¹ · s⁻¹ · g_i⁻¹(x)), and its gradient with
+/// respect to x (the quantities of Eq. 3 and 4), with y = g_i⁻¹(x). `rot_t` is the canonical
+/// LCS rotation as the matrix Rᵀ (row-vector form: `p = (y / s) Rᵀ + o`), `scale` the baseline's part
+/// scale per point.
+///
+/// # Shapes
+/// - `x`, `scale`: `[n, 3]`, `cond`: `[n, c]`, `rot_t`: `[3, 3]`, `origin`: `[1, 3]`
+/// - → (`[n, 1]`, `[n, 3]`, `[n, 3]`)
+pub fn sdf_through_inverse(
+    model: &Phrit,
+    part: usize,
+    x: Tensor<2>,
+    cond: Tensor<2>,
+    scale: Tensor<2>,
+    rot_t: Tensor<2>,
+    origin: Tensor<2>,
+) -> (Tensor<2>, Tensor<2>, Tensor<2>) {
+    let n = x.dims()[0];
+    let (y, jac) = model.inverse[part].forward_with_jacobian(x, cond);
+    // Undo the baseline's part scale, then leave the canonical LCS: p = R (y / s) + o.
+    let p_world = (y.clone() / scale.clone()).matmul(rot_t.clone()) + origin;
+    let (sdf, grad_p) = model.refnet.forward_with_gradient(p_world);
+    // ∇_y f = diag(1/s) Rᵀ ∇_p f.
+    let m = rot_t.unsqueeze_dim::<3>(0).repeat_dim(0, n) / scale.reshape([n, 3, 1]);
+    (sdf, chain_gradient(grad_p, m, jac), y)
+}
+
 /// Computes the objective. The template's rest LCS define the canonical frames. Terms without
 /// points in the batch are zero.
 pub fn objective(
@@ -88,12 +115,16 @@ pub fn objective(
             let x = tensor2(&part.x, device);
             let normals = tensor2(&part.normals, device);
             let cond = conds[p].clone().select(0, ints(&part.scan, device));
-            let (y, jac) = model.inverse[p].forward_with_jacobian(x.clone(), cond.clone());
-            let p_world = y.clone().matmul(rot_rows.clone()) + origin.clone();
-            let (sdf, grad_p) = model.refnet.forward_with_gradient(p_world);
-            // ∇_y f = Rᵀ ∇_p f, and `rot_rows` is the matrix Rᵀ.
-            let r_t = rot_rows.clone().unsqueeze_dim::<3>(0).repeat_dim(0, n);
-            let grad_x = chain_gradient(grad_p, r_t, jac);
+            let scale = tensor2(&part.scale, device);
+            let (sdf, grad_x, y) = sdf_through_inverse(
+                model,
+                p,
+                x.clone(),
+                cond.clone(),
+                scale,
+                rot_rows.clone(),
+                origin.clone(),
+            );
             sdf_terms.push(sdf.abs().reshape([n]));
             norm_terms.push(distances(grad_x, normals));
             let cycled = model.deform[p].forward(y, cond);
