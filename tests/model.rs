@@ -261,3 +261,54 @@ fn pulled_back_sdf_gradient_matches_finite_differences() {
         }
     }
 }
+
+#[test]
+fn identity_deformnets_give_exactly_the_lbs_baseline() {
+    use phrit::model::PhritConfig;
+    use phrit::model::infer::{Canonical, pose};
+    use phrit::skeleton::kinematics::NamedPose;
+    let d = device();
+    let model = PhritConfig::new(RefNetConfig::new().with_width(16).with_hidden(2), 2).init(&d);
+    let t = phrit::Template::bundled().unwrap();
+    let canonical = Canonical::template(&t);
+    for preset in [NamedPose::Fist, NamedPose::Spread, NamedPose::Pinch] {
+        // Scaled bones as well: the baseline's part scale is part of both.
+        let mut kp = preset.keypoints(&t.rest);
+        for p in &mut kp {
+            *p *= 1.1;
+        }
+        let s = phrit::Skeleton::new(kp, phrit::Hand::Right).unwrap();
+        let ours = pose(&model, &t, &canonical, &s, &[0.0; 128], &d);
+        let lbs = phrit::lbs::pose_geometry(&t, &s);
+        let worst = ours
+            .iter()
+            .zip(&lbs)
+            .map(|(a, b)| a.distance(*b))
+            .fold(0.0, f32::max);
+        assert!(
+            worst < 2e-6,
+            "{}: {worst} m from the baseline",
+            preset.name()
+        );
+    }
+}
+
+#[test]
+fn extraction_of_a_warmed_up_refnet_is_the_template_shape() {
+    use phrit::model::PhritConfig;
+    use phrit::model::infer::Canonical;
+    let d = device().autodiff();
+    let t = phrit::Template::bundled().unwrap();
+    let mut model = PhritConfig::new(RefNetConfig::new().with_width(64).with_hidden(4), 2).init(&d);
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
+    model.refnet = phrit::train::warmup::warm_up(model.refnet, &t, 150, &mut rng, &d);
+    let c = Canonical::extract(&model, &t, 64, &d);
+    assert!(c.mesh.is_watertight());
+    let bvh = phrit::geometry::bvh::Bvh::new(t.geometry.clone());
+    let v2s = phrit::metrics::v2s(&c.mesh.positions, &bvh);
+    assert!(
+        v2s < 0.004,
+        "extracted surface is {v2s} m from the template"
+    );
+    assert_eq!(c.weights.len(), c.mesh.positions.len());
+}

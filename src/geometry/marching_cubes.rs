@@ -272,6 +272,79 @@ pub fn sample_narrow_band(
     for (&k, v) in wanted.iter().zip(vals) {
         values[k] = v;
     }
+    // Grow the band until no crossing cell touches an unevaluated sample: where the field is
+    // not quite a distance (a network early in training), the coarse test can miss cells.
+    let sample = |k: usize| {
+        let (x, y, z) = (
+            k % dims[0],
+            (k / dims[0]) % dims[1],
+            k / (dims[0] * dims[1]),
+        );
+        lo + Vec3::new(x as f32, y as f32, z as f32) * step
+    };
+    for _ in 0..64 {
+        let mut more = Vec::new();
+        for z in 0..n {
+            for y in 0..n {
+                for x in 0..n {
+                    let ks: [usize; 8] = std::array::from_fn(|i| {
+                        let c = corner(i);
+                        (x + c.x as usize)
+                            + dims[0] * ((y + c.y as usize) + dims[1] * (z + c.z as usize))
+                    });
+                    let v: Vec<f32> = ks.iter().map(|&k| values[k]).collect();
+                    if v.iter().any(|x| x.is_nan()) {
+                        continue;
+                    }
+                    let inside = v.iter().filter(|&&x| x < 0.0).count();
+                    if inside == 0 || inside == 8 {
+                        continue;
+                    }
+                    // A crossing cell: its 26 neighbours' samples must all be known.
+                    for dz in -1i32..=2 {
+                        for dy in -1i32..=2 {
+                            for dx in -1i32..=2 {
+                                let (px, py, pz) = (x as i32 + dx, y as i32 + dy, z as i32 + dz);
+                                if px < 0
+                                    || py < 0
+                                    || pz < 0
+                                    || px > n as i32
+                                    || py > n as i32
+                                    || pz > n as i32
+                                {
+                                    continue;
+                                }
+                                let k =
+                                    px as usize + dims[0] * (py as usize + dims[1] * pz as usize);
+                                if !mark[k] {
+                                    mark[k] = true;
+                                    more.push(k);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if more.is_empty() {
+            break;
+        }
+        let pts: Vec<Vec3> = more.iter().map(|&k| sample(k)).collect();
+        for (&k, v) in more.iter().zip(sdf(&pts)) {
+            values[k] = v;
+        }
+    }
+    // Everything beyond the grid is outside, so surfaces close at its boundary.
+    for k in 0..values.len() {
+        let (x, y, z) = (
+            k % dims[0],
+            (k / dims[0]) % dims[1],
+            k / (dims[0] * dims[1]),
+        );
+        if [x, y, z].iter().any(|&c| c == 0 || c == n) && values[k].is_finite() {
+            values[k] = values[k].abs().max(step * 0.01);
+        }
+    }
     Grid {
         origin: lo,
         step,

@@ -3,6 +3,7 @@
 //! loss terms. Input Jacobians are computed in forward mode ([`mlp`]).
 
 pub mod deform;
+pub mod infer;
 pub mod losses;
 pub mod mlp;
 pub mod phrit;
