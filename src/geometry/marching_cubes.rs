@@ -335,14 +335,14 @@ pub fn sample_narrow_band(
         }
     }
     // Everything beyond the grid is outside, so surfaces close at its boundary.
-    for k in 0..values.len() {
+    for (k, v) in values.iter_mut().enumerate() {
         let (x, y, z) = (
             k % dims[0],
             (k / dims[0]) % dims[1],
             k / (dims[0] * dims[1]),
         );
-        if [x, y, z].iter().any(|&c| c == 0 || c == n) && values[k].is_finite() {
-            values[k] = values[k].abs().max(step * 0.01);
+        if [x, y, z].iter().any(|&c| c == 0 || c == n) && v.is_finite() {
+            *v = v.abs().max(step * 0.01);
         }
     }
     Grid {
