@@ -286,3 +286,116 @@ fn data_commands() {
     );
     assert!(!d.join("x.glb").exists());
 }
+
+#[test]
+fn pose_with_a_trained_model() {
+    use phrit::data::synth::{SynthConfig, Synthesizer};
+    use phrit::model::{PhritConfig, RefNetConfig};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let set = Synthesizer::new(
+        SynthConfig {
+            identities: 2,
+            poses: 3,
+            points: 2000,
+            levels: 1,
+            ..Default::default()
+        },
+        phrit::Template::bundled().unwrap(),
+    )
+    .unwrap();
+    let mut cfg = phrit::train::TrainConfig::new(2, 2);
+    let model = PhritConfig::new(RefNetConfig::new().with_width(32).with_hidden(3), 2)
+        .with_deform_width(8)
+        .with_deform_stages(1);
+    cfg.model = serde_json::to_value(&model).unwrap();
+    cfg.batch_scans = 1;
+    cfg.sizes.points = 64;
+    cfg.sizes.registration = 16;
+    cfg.sizes.domain = 64;
+    cfg.warmup_steps = 80;
+    phrit::train::train(&set, &d.join("m"), &cfg, false, None, &mut |_, _| {}).unwrap();
+
+    let o = phrit(
+        &[
+            "pose",
+            "--preset",
+            "fist",
+            "--model",
+            "m",
+            "--resolution",
+            "40",
+            "--out",
+            "fist.glb",
+            "--skinned",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (doc, _, _) = gltf::import(d.join("fist.glb")).unwrap();
+    assert!(doc.skins().next().is_some());
+    let o = phrit(
+        &[
+            "pose",
+            "--preset",
+            "fist",
+            "--model",
+            "m",
+            "--resolution",
+            "40",
+            "--identity",
+            "1",
+            "--hand",
+            "left",
+            "--out",
+            "left.obj",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_fails(
+        &phrit(
+            &[
+                "pose",
+                "--preset",
+                "fist",
+                "--model",
+                "m",
+                "--identity",
+                "7",
+                "--out",
+                "x.glb",
+            ],
+            d,
+        ),
+        "has 2 training identities",
+    );
+    std::fs::write(d.join("code.json"), "[1, 2, 3]").unwrap();
+    assert_fails(
+        &phrit(
+            &[
+                "pose",
+                "--preset",
+                "fist",
+                "--model",
+                "m",
+                "--shape-code",
+                "code.json",
+                "--out",
+                "x.glb",
+            ],
+            d,
+        ),
+        "expected 128 finite numbers, found 3",
+    );
+    assert_fails(
+        &phrit(
+            &[
+                "pose", "--preset", "fist", "--model", "nope", "--out", "x.glb",
+            ],
+            d,
+        ),
+        "config.json",
+    );
+    assert!(!d.join("x.glb").exists());
+}

@@ -60,6 +60,10 @@ pub fn run(cli: Cli) -> Result<()> {
             out,
             hand,
             lbs: _,
+            model,
+            identity,
+            shape_code,
+            resolution,
             skinned,
             texture,
             template,
@@ -81,8 +85,19 @@ pub fn run(cli: Cli) -> Result<()> {
                 (None, None) => bail!("give --keypoints FILE or --preset NAME"),
             };
             let texture = texture.as_deref().map(Texture::from_file).transpose()?;
-            let mesh = lbs::pose(&t, &skel);
-            let skin = skinned.then(|| export::skin_for(&t, &skel));
+            let (mesh, skin) = match model {
+                None => (
+                    lbs::pose(&t, &skel),
+                    skinned.then(|| export::skin_for(&t, &skel)),
+                ),
+                Some(dir) => {
+                    let code = ShapeChoice {
+                        identity,
+                        file: shape_code,
+                    };
+                    pose_with_model(&dir, &t, &skel, code, resolution, skinned)?
+                }
+            };
             export::export(
                 &out,
                 &ExportMesh {
@@ -186,4 +201,82 @@ fn skeleton_json(s: &Skeleton) -> serde_json::Value {
         "arch": s.arch(),
         "bone_lengths": lengths,
     })
+}
+
+/// Which shape code `phrit pose --model` uses.
+struct ShapeChoice {
+    identity: Option<usize>,
+    file: Option<std::path::PathBuf>,
+}
+
+/// Poses with a trained model through the reference (training-framework) inference.
+fn pose_with_model(
+    dir: &Path,
+    t: &Template,
+    skel: &Skeleton,
+    choice: ShapeChoice,
+    resolution: usize,
+    skinned: bool,
+) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
+    use phrit::model::infer::{Canonical, pose};
+    if !(8..=512).contains(&resolution) {
+        bail!("--resolution must be within 8..=512");
+    }
+    let device = burn::tensor::Device::flex();
+    let (model, config, _) = phrit::train::load_model(dir, &device)?;
+    let latent = config.model_config()?.latent;
+    let codes = model.codes.val();
+    let [rows, _] = codes.dims();
+    let gamma: Vec<f32> = match (choice.identity, choice.file) {
+        (Some(n), _) => {
+            if n >= rows {
+                bail!("--identity {n}: the model has {rows} training identities");
+            }
+            codes
+                .narrow(0, n, 1)
+                .into_data()
+                .try_to_vec::<f32>()
+                .unwrap_or_default()
+        }
+        (None, Some(f)) => {
+            let text = std::fs::read_to_string(&f)
+                .with_context(|| format!("{}: cannot read", f.display()))?;
+            let v: Vec<f32> = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a JSON array of numbers", f.display()))?;
+            if v.len() != latent || v.iter().any(|x| !x.is_finite()) {
+                bail!(
+                    "{}: expected {latent} finite numbers, found {}",
+                    f.display(),
+                    v.len()
+                );
+            }
+            v
+        }
+        (None, None) => codes
+            .mean_dim(0)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap_or_default(),
+    };
+    let canonical = Canonical::extract(&model, t, resolution, &device);
+    if canonical.mesh.triangles.is_empty() {
+        bail!(
+            "{}: the model's canonical surface is empty at resolution {resolution}",
+            dir.display()
+        );
+    }
+    let hand = skel.hand();
+    let posed = pose(&model, t, &canonical, skel, &gamma, &device);
+    let geo = phrit::geometry::TriMesh {
+        positions: posed.iter().map(|&p| hand.mirror_point(p)).collect(),
+        triangles: phrit::mesh::world_triangles(&canonical.mesh.triangles, hand),
+    };
+    let mesh = phrit::template::RenderMesh {
+        normals: geo.vertex_normals(),
+        positions: geo.positions,
+        uvs: Vec::new(),
+        triangles: geo.triangles,
+    };
+    let skin = skinned.then(|| export::skin_from_weights(&canonical.weights, skel));
+    Ok((mesh, skin))
 }

@@ -85,9 +85,26 @@ pub enum Command {
         /// Override the pose file's hand.
         #[arg(long, value_name = "left|right")]
         hand: Option<Hand>,
-        /// Use the LBS baseline (currently the only poser: no learned model is bundled yet).
+        /// Use the LBS baseline (the default until a model is bundled).
         #[arg(long)]
         lbs: bool,
+        /// Pose with a trained PHRIT model folder (see `phrit train`).
+        #[arg(long, value_name = "MODEL_DIR", conflicts_with = "lbs")]
+        model: Option<PathBuf>,
+        /// With --model: the shape code of training identity N (default: the mean code).
+        #[arg(long, value_name = "N", requires = "model")]
+        identity: Option<usize>,
+        /// With --model: a shape code from a JSON array of floats.
+        #[arg(
+            long,
+            value_name = "FILE",
+            requires = "model",
+            conflicts_with = "identity"
+        )]
+        shape_code: Option<PathBuf>,
+        /// With --model: marching-cubes resolution of the canonical mesh.
+        #[arg(long, default_value_t = 128, value_name = "R")]
+        resolution: usize,
         /// Write a skinned glTF with the 16-part skeleton (joints, inverse bind matrices,
         /// weights).
         #[arg(long)]

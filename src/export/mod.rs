@@ -8,7 +8,7 @@ mod obj;
 mod skin;
 
 pub use atomic::{write_all_atomic, write_atomic};
-pub use skin::{ExportSkin, skin_for};
+pub use skin::{ExportSkin, skin_for, skin_from_weights};
 
 use std::path::{Path, PathBuf};
 

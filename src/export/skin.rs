@@ -8,7 +8,7 @@ use glam::Affine3A;
 
 use crate::skeleton::topology::{BONES, part_bone, part_finger};
 use crate::skeleton::{Finger, NUM_PARTS, Skeleton};
-use crate::template::Template;
+use crate::template::{PartWeights, Template};
 
 /// A skeleton and per-vertex weights for a skinned glTF. The bind pose is the exported pose.
 #[derive(Clone, Debug)]
@@ -45,6 +45,16 @@ pub fn part_parent(p: usize) -> Option<usize> {
 /// Builds the export skin of `template` posed on `skeleton`, with the template's part weights
 /// reduced to the four largest per vertex and renormalised.
 pub fn skin_for(template: &Template, skeleton: &Skeleton) -> ExportSkin {
+    let weights: Vec<PartWeights> = template
+        .render_to_geometry
+        .iter()
+        .map(|&g| template.weights[g as usize])
+        .collect();
+    skin_from_weights(&weights, skeleton)
+}
+
+/// Builds an export skin for any mesh from its per-vertex part weights.
+pub fn skin_from_weights(vertex_weights: &[PartWeights], skeleton: &Skeleton) -> ExportSkin {
     let mut world_from_joint: Vec<Affine3A> = (0..NUM_PARTS)
         .map(|p| {
             let lcs = skeleton.world_from_lcs(p);
@@ -64,11 +74,7 @@ pub fn skin_for(template: &Template, skeleton: &Skeleton) -> ExportSkin {
         names.push(format!("{}4", f.name()));
         parents.push(Some(distal));
     }
-    let (joints, weights) = template
-        .render_to_geometry
-        .iter()
-        .map(|&g| top4(&template.weights[g as usize]))
-        .unzip();
+    let (joints, weights) = vertex_weights.iter().map(top4).unzip();
     ExportSkin {
         names,
         parents,
