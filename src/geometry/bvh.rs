@@ -225,6 +225,55 @@ impl Bvh {
     }
 }
 
+impl Bvh {
+    /// Number of crossings of the ray `origin + t dir` (t > 0) with the mesh.
+    pub fn count_hits(&self, origin: Vec3, dir: Vec3) -> usize {
+        if self.nodes.is_empty() {
+            return 0;
+        }
+        let inv = dir.recip();
+        let mut hits = 0;
+        let mut stack = vec![0u32];
+        while let Some(i) = stack.pop() {
+            let node = self.nodes[i as usize];
+            let t0 = (node.min - origin) * inv;
+            let t1 = (node.max - origin) * inv;
+            let tmin = t0.min(t1).max_element().max(0.0);
+            let tmax = t0.max(t1).min_element();
+            if tmin > tmax {
+                continue;
+            }
+            if node.count > 0 {
+                let first = node.first as usize;
+                for &t in &self.order[first..first + node.count as usize] {
+                    let [a, b, c] = self.mesh.corners(t as usize);
+                    if ray_triangle(origin, dir, a, b, c).is_some() {
+                        hits += 1;
+                    }
+                }
+            } else {
+                stack.push(node.first);
+                stack.push(node.first + 1);
+            }
+        }
+        hits
+    }
+
+    /// Whether `p` is inside the (closed) mesh: the parity of a ray's crossings, taken as the
+    /// majority of three rays in skewed directions so that a ray grazing an edge cannot flip it.
+    pub fn contains(&self, p: Vec3) -> bool {
+        const DIRS: [Vec3; 3] = [
+            Vec3::new(0.5773, 0.5774, 0.5774),
+            Vec3::new(-0.6123, 0.3536, 0.7071),
+            Vec3::new(0.2673, -0.8018, 0.5345),
+        ];
+        DIRS.iter()
+            .filter(|&&d| self.count_hits(p, d) % 2 == 1)
+            .count()
+            >= 2
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
