@@ -264,7 +264,7 @@ impl Bvh {
     pub fn contains(&self, p: Vec3) -> bool {
         const DIRS: [Vec3; 3] = [
             Vec3::new(0.5773, 0.5774, 0.5774),
-            Vec3::new(-0.6123, 0.3536, 0.7071),
+            Vec3::new(-0.6124, 0.3535, 0.7072),
             Vec3::new(0.2673, -0.8018, 0.5345),
         ];
         DIRS.iter()
