@@ -16,6 +16,7 @@
 #![warn(missing_docs)]
 
 pub mod data;
+pub mod eval;
 pub mod export;
 pub mod geometry;
 pub mod hand;

@@ -398,4 +398,72 @@ fn pose_with_a_trained_model() {
         "config.json",
     );
     assert!(!d.join("x.glb").exists());
+
+    // Evaluation on a small synthetic set.
+    let o = phrit(
+        &[
+            "data",
+            "synth",
+            "--out",
+            "ds",
+            "--identities",
+            "2",
+            "--poses",
+            "8",
+            "--points",
+            "3000",
+            "--levels",
+            "1",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = phrit(
+        &[
+            "eval",
+            "--model",
+            "m",
+            "--data",
+            "ds",
+            "--resolution",
+            "32",
+            "--fit-steps",
+            "3",
+            "--json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for setting in ["skeleton_only", "fitted_shape"] {
+        for method in ["phrit", "lbs"] {
+            let s = &v[setting][method];
+            for key in [
+                "iou",
+                "chamfer_l1_mm",
+                "normal_consistency",
+                "v2v_recon_to_scan_mm",
+                "v2s_recon_to_scan_mm",
+                "v2v_scan_to_recon_mm",
+                "v2s_scan_to_recon_mm",
+            ] {
+                assert!(
+                    s[key].as_f64().is_some_and(f64::is_finite),
+                    "{setting}.{method}.{key}: {}",
+                    s[key]
+                );
+            }
+        }
+    }
+    // The baseline is a decent hand: high IoU, millimetre-scale distances.
+    let lbs = &v["skeleton_only"]["lbs"];
+    assert!(lbs["iou"].as_f64().unwrap() > 0.7, "{lbs}");
+    assert!(lbs["v2s_scan_to_recon_mm"].as_f64().unwrap() < 5.0, "{lbs}");
+    assert_fails(
+        &phrit(
+            &["eval", "--model", "m", "--data", "ds", "--split", "val"],
+            d,
+        ),
+        "unknown split",
+    );
 }

@@ -110,6 +110,50 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Data { command } => super::data::run(command),
         Command::Train(args) => super::data::train(&args),
+        Command::Eval {
+            model,
+            data,
+            split,
+            resolution,
+            fit_steps,
+            max_scans,
+            json,
+        } => {
+            let split: phrit::data::Split = split.parse().map_err(anyhow::Error::msg)?;
+            let device = burn::tensor::Device::flex().autodiff();
+            let (m, _, _) = phrit::train::load_model(&model, &device)?;
+            let ds = phrit::data::disk::DiskDataset::open(&data)?;
+            let t = Template::bundled()?;
+            let report = phrit::eval::evaluate(
+                &m, &t, &ds, split, resolution, fit_steps, max_scans, &device,
+            )?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                for (name, methods) in [
+                    ("(a) skeleton only", &report.skeleton_only),
+                    ("(b) fitted shape", &report.fitted_shape),
+                ] {
+                    println!("{name}: {} scans", methods.phrit.scans);
+                    println!(
+                        "  method  IoU    CD-L1(mm)  NC     V2V r→s  V2S r→s  V2V s→r  V2S s→r"
+                    );
+                    for (label, s) in [("PHRIT", &methods.phrit), ("LBS", &methods.lbs)] {
+                        println!(
+                            "  {label:<6}  {:.3}  {:>9.3}  {:.3}  {:>7.3}  {:>7.3}  {:>7.3}  {:>7.3}",
+                            s.iou,
+                            s.chamfer_l1_mm,
+                            s.normal_consistency,
+                            s.v2v_recon_to_scan_mm,
+                            s.v2s_recon_to_scan_mm,
+                            s.v2v_scan_to_recon_mm,
+                            s.v2s_scan_to_recon_mm
+                        );
+                    }
+                }
+            }
+            Ok(())
+        }
         Command::Presets => {
             for p in NamedPose::ALL {
                 println!("{}", p.name());

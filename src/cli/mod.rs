@@ -119,6 +119,31 @@ pub enum Command {
     Presets,
     /// Train a PHRIT model on a dataset (resumable).
     Train(TrainArgs),
+    /// Evaluate a model and the LBS baseline on held-out scans (IoU, Chamfer-L1, normal
+    /// consistency, V2V and V2S both ways), skeleton-only and with γ fitted per identity.
+    Eval {
+        /// Model folder.
+        #[arg(long, value_name = "MODEL_DIR")]
+        model: PathBuf,
+        /// Dataset folder.
+        #[arg(long, value_name = "DIR")]
+        data: PathBuf,
+        /// Which split to score (its non-neutral scans).
+        #[arg(long, default_value = "test", value_name = "train|test")]
+        split: String,
+        /// Marching-cubes resolution of the canonical mesh.
+        #[arg(long, default_value_t = 128)]
+        resolution: usize,
+        /// Adam steps fitting γ on each identity's neutral scan.
+        #[arg(long, default_value_t = 100)]
+        fit_steps: usize,
+        /// Score at most this many scans (evenly spread).
+        #[arg(long)]
+        max_scans: Option<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Synthetic and real scan datasets.
     Data {
         /// What to do with data.

@@ -151,10 +151,14 @@ pub fn objective(
     let e_cycle = mean(cycle_terms) * unit;
     let e_mano = mean(mano_terms) * unit;
     let e_regu = loss_regu(gamma);
-    let (_, grad_domain) = model
-        .refnet
-        .forward_with_gradient(tensor2(&batch.domain, device));
-    let e_igr = loss_igr(grad_domain);
+    let e_igr = if batch.domain.is_empty() {
+        Tensor::zeros([1], device)
+    } else {
+        let (_, grad_domain) = model
+            .refnet
+            .forward_with_gradient(tensor2(&batch.domain, device));
+        loss_igr(grad_domain)
+    };
     let e_off = if batch.off_surface.is_empty() {
         Tensor::zeros([1], device)
     } else {
