@@ -56,18 +56,27 @@ fn a_tiny_model_learns() {
         r.clone().map(|i| f(&log[i])).sum::<f32>() / r.len() as f32
     };
     let (first, last) = (0..20, 180..200);
-    let terms: [(&str, Term); 5] = [
+    let terms: [(&str, Term); 4] = [
         ("total", |v| v.total),
         ("sdf", |v| v.sdf),
         ("norm", |v| v.norm),
         ("mano", |v| v.mano),
-        ("igr", |v| v.igr),
     ];
     for (name, f) in terms {
         let (a, b) = (mean(first.clone(), f), mean(last.clone(), f));
         println!("{name}: {a} → {b}");
         assert!(b < a, "{name} did not fall: {a} → {b}");
     }
+    // The regularisers start near their floor (RefNet is warmed up as a distance field): they
+    // must stay there. E_regu grows as the codes learn the identities.
+    assert!(
+        mean(last.clone(), |v| v.igr) < 0.2,
+        "Eikonal term left its floor"
+    );
+    assert!(
+        mean(last.clone(), |v| v.off_surface) < 0.1,
+        "off-surface term left its floor"
+    );
     // E_cycle starts at exactly 0 (g and g⁻¹ both start as the identity) and must stay small.
     assert!(
         mean(last.clone(), |v| v.cycle) < 2.0,

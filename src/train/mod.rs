@@ -230,11 +230,17 @@ pub fn train(
     identities.dedup();
 
     let device = Device::flex().autodiff();
-    // Seeded, so that a run is reproducible and a resumed run matches an uninterrupted one.
-    device.seed(config.seed);
     let model_config = config.model_config()?;
     let weights = config.loss_weights()?;
-    let mut model = model_config.init(&device);
+    // Seeded, so that a run is reproducible and a resumed run matches an uninterrupted one. The
+    // device's generator is process-wide: hold a lock so that concurrent runs (tests) cannot
+    // interleave their draws.
+    static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let mut model = {
+        let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+        device.seed(config.seed);
+        model_config.init(&device)
+    };
     let mut optim: ModuleOptimizer = AdamConfig::new().init();
     let mut start = 0;
     if resume && md.state().exists() {
