@@ -399,6 +399,40 @@ fn pose_with_a_trained_model() {
     );
     assert!(!d.join("x.glb").exists());
 
+    // Textured through the dense correspondence.
+    std::fs::write(d.join("tex.png"), {
+        let img = image::RgbImage::from_pixel(8, 8, image::Rgb([200, 150, 120]));
+        let mut bytes = Vec::new();
+        img.write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .unwrap();
+        bytes
+    })
+    .unwrap();
+    let o = phrit(
+        &[
+            "pose",
+            "--preset",
+            "ok",
+            "--model",
+            "m",
+            "--resolution",
+            "40",
+            "--texture",
+            "tex.png",
+            "--out",
+            "tex.glb",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (doc, _, images) = gltf::import(d.join("tex.glb")).unwrap();
+    assert_eq!(images.len(), 1);
+    let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
+    assert!(prim.get(&gltf::Semantic::TexCoords(0)).is_some());
+
     // Evaluation on a small synthetic set.
     let o = phrit(
         &[

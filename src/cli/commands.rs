@@ -315,12 +315,26 @@ fn pose_with_model(
         positions: posed.iter().map(|&p| hand.mirror_point(p)).collect(),
         triangles: phrit::mesh::world_triangles(&canonical.mesh.triangles, hand),
     };
+    // The render view: template UVs through the dense correspondence, seams split.
+    let view = phrit::model::uv::transfer_uvs(t, &canonical.mesh);
+    let normals = geo.vertex_normals();
     let mesh = phrit::template::RenderMesh {
-        normals: geo.vertex_normals(),
-        positions: geo.positions,
-        uvs: Vec::new(),
-        triangles: geo.triangles,
+        positions: view
+            .source
+            .iter()
+            .map(|&g| geo.positions[g as usize])
+            .collect(),
+        normals: view.source.iter().map(|&g| normals[g as usize]).collect(),
+        uvs: view.uvs,
+        triangles: phrit::mesh::world_triangles(&view.triangles, hand),
     };
-    let skin = skinned.then(|| export::skin_from_weights(&canonical.weights, skel));
+    let skin = skinned.then(|| {
+        let weights: Vec<_> = view
+            .source
+            .iter()
+            .map(|&g| canonical.weights[g as usize])
+            .collect();
+        export::skin_from_weights(&weights, skel)
+    });
     Ok((mesh, skin))
 }

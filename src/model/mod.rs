@@ -8,6 +8,7 @@ pub mod losses;
 pub mod mlp;
 pub mod phrit;
 pub mod refnet;
+pub mod uv;
 
 pub use deform::{DeformNet, DeformNetConfig};
 pub use phrit::{Phrit, PhritConfig};
