@@ -187,13 +187,15 @@ impl Bvh {
         self.closest_point(p).map_or(f32::INFINITY, |c| c.distance)
     }
 
-    /// Nearest hit of the ray `origin + t dir` (t > 0), as (t, triangle).
-    pub fn ray_cast(&self, origin: Vec3, dir: Vec3) -> Option<(f32, u32)> {
+    /// Visits every triangle hit by the ray `origin + t dir` (t > 0) in a node the ray reaches
+    /// before `limit`; `visit(t, triangle)` returns the new limit (the nearest-hit search
+    /// shrinks it, a hit count keeps it infinite).
+    fn traverse_ray(&self, origin: Vec3, dir: Vec3, visit: &mut dyn FnMut(f32, u32) -> f32) {
         if self.nodes.is_empty() {
-            return None;
+            return;
         }
         let inv = dir.recip();
-        let mut best: Option<(f32, u32)> = None;
+        let mut limit = f32::INFINITY;
         let mut stack = vec![0u32];
         while let Some(i) = stack.pop() {
             let node = self.nodes[i as usize];
@@ -202,7 +204,6 @@ impl Bvh {
             let t1 = (node.max - origin) * inv;
             let tmin = t0.min(t1).max_element().max(0.0);
             let tmax = t0.max(t1).min_element();
-            let limit = best.map_or(f32::INFINITY, |b| b.0);
             if tmin > tmax || tmin > limit {
                 continue;
             }
@@ -210,10 +211,8 @@ impl Bvh {
                 let first = node.first as usize;
                 for &t in &self.order[first..first + node.count as usize] {
                     let [a, b, c] = self.mesh.corners(t as usize);
-                    if let Some(d) = ray_triangle(origin, dir, a, b, c)
-                        && best.is_none_or(|b| d < b.0)
-                    {
-                        best = Some((d, t));
+                    if let Some(d) = ray_triangle(origin, dir, a, b, c) {
+                        limit = visit(d, t);
                     }
                 }
             } else {
@@ -221,41 +220,27 @@ impl Bvh {
                 stack.push(node.first + 1);
             }
         }
+    }
+
+    /// Nearest hit of the ray `origin + t dir` (t > 0), as (t, triangle).
+    pub fn ray_cast(&self, origin: Vec3, dir: Vec3) -> Option<(f32, u32)> {
+        let mut best: Option<(f32, u32)> = None;
+        self.traverse_ray(origin, dir, &mut |d, t| {
+            if best.is_none_or(|b| d < b.0) {
+                best = Some((d, t));
+            }
+            best.map_or(f32::INFINITY, |b| b.0)
+        });
         best
     }
-}
 
-impl Bvh {
     /// Number of crossings of the ray `origin + t dir` (t > 0) with the mesh.
     pub fn count_hits(&self, origin: Vec3, dir: Vec3) -> usize {
-        if self.nodes.is_empty() {
-            return 0;
-        }
-        let inv = dir.recip();
         let mut hits = 0;
-        let mut stack = vec![0u32];
-        while let Some(i) = stack.pop() {
-            let node = self.nodes[i as usize];
-            let t0 = (node.min - origin) * inv;
-            let t1 = (node.max - origin) * inv;
-            let tmin = t0.min(t1).max_element().max(0.0);
-            let tmax = t0.max(t1).min_element();
-            if tmin > tmax {
-                continue;
-            }
-            if node.count > 0 {
-                let first = node.first as usize;
-                for &t in &self.order[first..first + node.count as usize] {
-                    let [a, b, c] = self.mesh.corners(t as usize);
-                    if ray_triangle(origin, dir, a, b, c).is_some() {
-                        hits += 1;
-                    }
-                }
-            } else {
-                stack.push(node.first);
-                stack.push(node.first + 1);
-            }
-        }
+        self.traverse_ray(origin, dir, &mut |_, _| {
+            hits += 1;
+            f32::INFINITY
+        });
         hits
     }
 
