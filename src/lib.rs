@@ -12,10 +12,15 @@
 //! - [`mesh`]: posed render meshes.
 //! - [`pose_file`]: keypoint JSON files.
 //! - [`export`]: glTF/GLB and OBJ writers, with atomic writes.
+//! - [`model`]: the PHRIT networks, losses and reference inference (burn).
+//! - [`engine`]: the fast per-frame inference engine (gemm + rayon).
+//! - [`train`], [`eval`], [`data`], [`metrics`], [`render`]: training, evaluation, scans, scores and previews.
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod data;
+pub mod engine;
 pub mod eval;
 pub mod export;
 pub mod geometry;

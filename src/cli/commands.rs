@@ -109,6 +109,13 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Data { command } => super::data::run(command),
+        Command::Bench {
+            model,
+            resolutions,
+            frames,
+            json,
+            out,
+        } => bench(&model, resolutions, frames, json, out.as_deref()),
         Command::Train(args) => super::data::train(&args),
         Command::Eval {
             model,
@@ -337,4 +344,64 @@ fn pose_with_model(
         export::skin_from_weights(&weights, skel)
     });
     Ok((mesh, skin))
+}
+
+/// `phrit bench`.
+fn bench(
+    model: &Path,
+    resolutions: Vec<usize>,
+    frames: usize,
+    json: bool,
+    out: Option<&Path>,
+) -> Result<()> {
+    let device = burn::tensor::Device::flex();
+    let (framework, _, _) = phrit::train::load_model(model, &device)?;
+    let weights = phrit::engine::Weights::load(model)?;
+    let t = Template::bundled()?;
+    let opts = phrit::bench::BenchOptions {
+        resolutions,
+        frames,
+        ..Default::default()
+    };
+    let rows = phrit::bench::run(&weights, &framework, &t, &opts);
+    let text = serde_json::to_string_pretty(&rows)?;
+    if let Some(out) = out {
+        export::write_atomic(out, text.as_bytes())
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    if json {
+        println!("{text}");
+        return Ok(());
+    }
+    let r0 = &rows[0];
+    println!(
+        "machine GEMM rate {:.1} GFLOP/s ({} threads, {:?}); extraction at 256³ {:.0} ms; \
+         drag LOD {} vertices {:.1} ms",
+        r0.gflops_machine,
+        rayon::current_num_threads(),
+        phrit::engine::act::isa(),
+        r0.extract_256_ms,
+        r0.drag_lod_vertices,
+        r0.drag_lod_ms
+    );
+    println!(
+        "{:>5} {:>8} {:>8} {:>9} {:>10} {:>8} {:>8} {:>7} {:>7}",
+        "res", "verts", "pairs", "phrit ms", "burn ms", "x faster", "lbs ms", "GFLOP", "% GEMM"
+    );
+    for r in &rows {
+        println!(
+            "{:>5}{} {:>7} {:>8} {:>9.2} {:>10.1} {:>8.1} {:>8.2} {:>7.3} {:>6.0}%",
+            r.resolution,
+            if r.default { "*" } else { " " },
+            r.vertices,
+            r.pairs,
+            r.phrit_ms,
+            r.framework_ms,
+            r.speedup_vs_framework,
+            r.lbs_ms,
+            r.gflops_needed,
+            100.0 * r.gemm_fraction
+        );
+    }
+    Ok(())
 }

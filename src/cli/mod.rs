@@ -144,6 +144,24 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Time the fast engine against the training framework and LBS (README performance table).
+    Bench {
+        /// Model folder.
+        #[arg(long, value_name = "MODEL_DIR")]
+        model: PathBuf,
+        /// Marching-cubes resolutions to report.
+        #[arg(long, value_delimiter = ',', default_value = "64,128,256")]
+        resolutions: Vec<usize>,
+        /// Frames timed per measurement (the median is reported).
+        #[arg(long, default_value_t = 20)]
+        frames: usize,
+        /// Print JSON (one object per resolution).
+        #[arg(long)]
+        json: bool,
+        /// Also write the JSON here.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
     /// Synthetic and real scan datasets.
     Data {
         /// What to do with data.

@@ -45,10 +45,6 @@ impl Canonical {
         resolution: usize,
         device: &Device,
     ) -> Canonical {
-        let pos = &template.geometry.positions;
-        let lo = pos.iter().fold(Vec3::INFINITY, |a, &p| a.min(p)) - 0.02;
-        let hi = pos.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p)) + 0.02;
-        let size = (hi - lo).max_element();
         let mut sdf = |pts: &[Vec3]| -> Vec<f32> {
             let mut out = Vec::with_capacity(pts.len());
             for chunk in pts.chunks(65_536) {
@@ -65,7 +61,21 @@ impl Canonical {
             out.resize(pts.len(), f32::NAN);
             out
         };
-        let grid = sample_narrow_band(&mut sdf, lo, size, resolution);
+        Canonical::from_sdf(template, resolution, &mut sdf)
+    }
+
+    /// Extracts the zero level set of any canonical SDF (batched: points in, distances out)
+    /// over the template's bounding cube grown by 2 cm, with upsampled weights.
+    pub fn from_sdf(
+        template: &Template,
+        resolution: usize,
+        sdf: &mut dyn FnMut(&[Vec3]) -> Vec<f32>,
+    ) -> Canonical {
+        let pos = &template.geometry.positions;
+        let lo = pos.iter().fold(Vec3::INFINITY, |a, &p| a.min(p)) - 0.02;
+        let hi = pos.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p)) + 0.02;
+        let size = (hi - lo).max_element();
+        let grid = sample_narrow_band(sdf, lo, size, resolution);
         let mesh = marching_cubes(&grid, 0.0);
         let weights = upsample_weights(template, &mesh.positions);
         Canonical { mesh, weights }

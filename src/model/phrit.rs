@@ -75,16 +75,22 @@ impl ModuleMapper for StableIds {
 }
 
 impl PhritConfig {
-    /// Builds the model (DeformNets start as the identity).
-    pub fn init(&self, device: &Device) -> Phrit {
-        let (stages, hidden) = if self.no_skip {
+    /// (stages, hidden layers per stage) of every DeformNet: `--no-skip` folds the stages into
+    /// one of the same total depth.
+    pub fn deform_layout(&self) -> (usize, usize) {
+        if self.no_skip {
             (
                 1,
                 self.deform_hidden * self.deform_stages + self.deform_stages - 1,
             )
         } else {
-            (self.deform_stages, self.deform_hidden)
-        };
+            (self.deform_stages.max(1), self.deform_hidden)
+        }
+    }
+
+    /// Builds the model (DeformNets start as the identity).
+    pub fn init(&self, device: &Device) -> Phrit {
+        let (stages, hidden) = self.deform_layout();
         let net = |p: usize| {
             DeformNetConfig::new(condition_width(p, self.latent, self.bone_features))
                 .with_stages(stages)

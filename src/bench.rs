@@ -1,0 +1,208 @@
+//! `phrit bench`: per-frame timings of the fast engine against the training framework's own
+//! forward pass and plain LBS on the same canonical meshes, the GEMM rate the machine reaches in
+//! the same run, and canonical-mesh extraction time. Every ratio in the README's performance
+//! table comes from one run of this.
+
+use std::time::Instant;
+
+use glam::Vec3;
+use serde::Serialize;
+
+use crate::engine::kernel::matmul_acc;
+use crate::engine::{Engine, Weights, extract_canonical};
+use crate::model::Phrit;
+use crate::skeleton::Skeleton;
+use crate::skeleton::kinematics::NamedPose;
+use crate::template::Template;
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    /// Marching-cubes resolutions to report (the default one is added if missing).
+    pub resolutions: Vec<usize>,
+    /// The resolution of the default canonical mesh.
+    pub default_resolution: usize,
+    /// The studio's drag level of detail.
+    pub drag_resolution: usize,
+    /// Frames timed per measurement (the median is reported).
+    pub frames: usize,
+    /// Frames for the (slow) framework forward.
+    pub framework_frames: usize,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        BenchOptions {
+            resolutions: vec![64, 128, 256],
+            default_resolution: crate::engine::DEFAULT_RESOLUTION,
+            drag_resolution: crate::engine::DRAG_RESOLUTION,
+            frames: 20,
+            framework_frames: 3,
+        }
+    }
+}
+
+/// One row of the report: one canonical-mesh resolution.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    /// Marching-cubes resolution of the canonical mesh.
+    pub resolution: usize,
+    /// Whether this is the default canonical mesh.
+    pub default: bool,
+    /// Canonical vertices.
+    pub vertices: usize,
+    /// (vertex, part) pairs evaluated per frame.
+    pub pairs: usize,
+    /// Fast engine, CPU: ms per frame (DeformNets, transform, blend, normals).
+    pub phrit_ms: f64,
+    /// Fast engine on the GPU (wgpu), when one is present.
+    pub gpu_ms: Option<f64>,
+    /// The training framework's (burn, flex backend) forward pass of the same model, ms.
+    pub framework_ms: f64,
+    /// LBS only (plus normals) on the same mesh, ms.
+    pub lbs_ms: f64,
+    /// GEMM rate this machine reached in this run (GFLOP/s, all cores).
+    pub gflops_machine: f64,
+    /// FLOPs the DeformNets need per frame (GFLOP).
+    pub gflops_needed: f64,
+    /// Achieved DeformNet FLOP rate as a fraction of `gflops_machine`.
+    pub gemm_fraction: f64,
+    /// Engine ms per frame at the studio's drag level of detail.
+    pub drag_lod_ms: f64,
+    /// Vertices of the drag level of detail.
+    pub drag_lod_vertices: usize,
+    /// Canonical-mesh extraction at 256³ (narrow band + marching cubes + weights), ms.
+    pub extract_256_ms: f64,
+    /// Framework ms / engine ms.
+    pub speedup_vs_framework: f64,
+}
+
+/// Median wall time of `f` over `n` runs (after one warm-up run), in ms.
+pub fn median_ms(n: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    let mut t: Vec<f64> = (0..n.max(1))
+        .map(|_| {
+            let s = Instant::now();
+            f();
+            s.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+/// The GEMM rate (GFLOP/s) of the engine's own kernel shape run on every core: blocks of
+/// `[256 × k]·[k × k]` with k = the DeformNets' width, as many blocks as cores × 64.
+pub fn gemm_rate(width: usize) -> f64 {
+    use rayon::prelude::*;
+    let m = crate::engine::kernel::BLOCK;
+    let k = width.max(8);
+    let a: Vec<f32> = (0..m * k).map(|i| (i % 17) as f32 * 0.01).collect();
+    let b: Vec<f32> = (0..k * k).map(|i| (i % 13) as f32 * 0.01).collect();
+    let jobs = rayon::current_num_threads() * 64;
+    let ms = median_ms(5, || {
+        (0..jobs).into_par_iter().for_each_init(
+            || vec![0.0f32; m * k],
+            |c, _| matmul_acc(m, k, k, &a, &b, c),
+        );
+    });
+    let flops = 2.0 * (m * k * k * jobs) as f64;
+    flops / (ms * 1e-3) / 1e9
+}
+
+/// Two skeletons the frames alternate between.
+fn bench_poses(template: &Template) -> [Skeleton; 2] {
+    [NamedPose::Fist, NamedPose::Spread].map(|p| {
+        Skeleton::new(p.keypoints(&template.rest), template.rest.hand())
+            .expect("preset poses are valid skeletons")
+    })
+}
+
+/// Runs the benchmark. `framework` is the same model in burn, for its forward pass.
+pub fn run(
+    weights: &Weights,
+    framework: &Phrit,
+    template: &Template,
+    opts: &BenchOptions,
+) -> Vec<BenchRow> {
+    let device = burn::tensor::Device::flex();
+    let poses = bench_poses(template);
+    let gamma = weights.mean_code();
+    let width = weights
+        .deform
+        .first()
+        .and_then(|s| s.first())
+        .map_or(96, |m| m.width());
+    let gflops_machine = gemm_rate(width);
+    let mut extracted = None;
+    let extract_256_ms = median_ms(2, || {
+        extracted = Some(extract_canonical(weights, template, 256));
+    });
+    let engine_for = |r: usize| {
+        let c = if r == 256 {
+            extracted.clone().expect("extracted above")
+        } else {
+            extract_canonical(weights, template, r)
+        };
+        Engine::new(weights.clone(), &template.rest, c).expect("a consistent model")
+    };
+    let frame_ms = |e: &Engine, n: usize| {
+        let mut k = 0;
+        median_ms(n, || {
+            k += 1;
+            std::hint::black_box(e.pose(&poses[k % 2], &gamma).ok());
+        })
+    };
+    let drag = engine_for(opts.drag_resolution);
+    let drag_lod_ms = frame_ms(&drag, opts.frames);
+    let mut resolutions = opts.resolutions.clone();
+    if !resolutions.contains(&opts.default_resolution) {
+        resolutions.push(opts.default_resolution);
+    }
+    resolutions.sort_unstable();
+    resolutions
+        .into_iter()
+        .map(|r| {
+            let e = engine_for(r);
+            let c = e.canonical();
+            let phrit_ms = frame_ms(&e, opts.frames);
+            let mut k = 0;
+            let framework_ms = median_ms(opts.framework_frames, || {
+                k += 1;
+                let p = crate::model::infer::pose(
+                    framework,
+                    template,
+                    c,
+                    &poses[k % 2],
+                    &gamma,
+                    &device,
+                );
+                std::hint::black_box(crate::geometry::vertex_normals(&p, &c.mesh.triangles));
+            });
+            let lbs_ms = median_ms(opts.frames, || {
+                k += 1;
+                let tr = crate::lbs::part_transforms(&template.rest, &poses[k % 2]);
+                let p: Vec<Vec3> = crate::lbs::blend(&c.mesh.positions, &c.weights, &tr);
+                std::hint::black_box(crate::geometry::vertex_normals(&p, &c.mesh.triangles));
+            });
+            let gflops_needed = e.flops_per_frame() as f64 / 1e9;
+            BenchRow {
+                resolution: r,
+                default: r == opts.default_resolution,
+                vertices: c.mesh.positions.len(),
+                pairs: e.pairs(),
+                phrit_ms,
+                gpu_ms: None,
+                framework_ms,
+                lbs_ms,
+                gflops_machine,
+                gflops_needed,
+                gemm_fraction: gflops_needed / (phrit_ms * 1e-3) / gflops_machine,
+                drag_lod_ms,
+                drag_lod_vertices: drag.canonical().mesh.positions.len(),
+                extract_256_ms,
+                speedup_vs_framework: framework_ms / phrit_ms,
+            }
+        })
+        .collect()
+}
