@@ -108,6 +108,13 @@ fn template_skeleton_and_pose() {
         .status
         .success()
     );
+    // The baseline, and the bundled model deforming the template mesh itself.
+    for extra in [&["--lbs"][..], &["--template-resolution"][..]] {
+        let mut args = vec!["pose", "--preset", "pinch", "--out", "b.obj"];
+        args.extend_from_slice(extra);
+        let o = phrit(&args, d);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
     let presets = phrit(&["presets"], d);
     assert!(String::from_utf8_lossy(&presets.stdout).contains("thumbs-up"));
 }
@@ -243,9 +250,12 @@ fn data_commands() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(gltf::import(d.join("gt.glb")).is_ok());
     assert!(
-        phrit(&["pose", "--keypoints", "k.json", "--out", "lbs.glb"], d)
-            .status
-            .success()
+        phrit(
+            &["pose", "--keypoints", "k.json", "--lbs", "--out", "lbs.glb"],
+            d
+        )
+        .status
+        .success()
     );
     assert!(
         phrit(&["data", "export-scan", "ds", &id, "--out", "scan.ply"], d)

@@ -59,11 +59,12 @@ pub fn run(cli: Cli) -> Result<()> {
             preset,
             out,
             hand,
-            lbs: _,
+            lbs,
             model,
             identity,
             shape_code,
             resolution,
+            template_resolution,
             skinned,
             texture,
             template,
@@ -85,18 +86,18 @@ pub fn run(cli: Cli) -> Result<()> {
                 (None, None) => bail!("give --keypoints FILE or --preset NAME"),
             };
             let texture = texture.as_deref().map(Texture::from_file).transpose()?;
-            let (mesh, skin) = match model {
-                None => (
+            let (mesh, skin) = if lbs {
+                (
                     lbs::pose(&t, &skel),
                     skinned.then(|| export::skin_for(&t, &skel)),
-                ),
-                Some(dir) => {
-                    let code = ShapeChoice {
-                        identity,
-                        file: shape_code,
-                    };
-                    pose_with_model(&dir, &t, &skel, code, resolution, skinned)?
-                }
+                )
+            } else {
+                let code = ShapeChoice {
+                    identity,
+                    file: shape_code,
+                };
+                let resolution = (!template_resolution).then_some(resolution);
+                pose_with_model(model.as_deref(), &t, &skel, code, resolution, skinned)?
             };
             export::export(
                 &out,
@@ -115,7 +116,7 @@ pub fn run(cli: Cli) -> Result<()> {
             frames,
             json,
             out,
-        } => bench(&model, resolutions, frames, json, out.as_deref()),
+        } => bench(model.as_deref(), resolutions, frames, json, out.as_deref()),
         Command::Train(args) => super::data::train(&args),
         Command::Eval {
             model,
@@ -260,36 +261,22 @@ struct ShapeChoice {
     file: Option<std::path::PathBuf>,
 }
 
-/// Poses with a trained model through the reference (training-framework) inference.
+/// Poses with a PHRIT model (the bundled one, or a folder) through the fast engine.
+/// `resolution: None` deforms the template mesh itself.
 fn pose_with_model(
-    dir: &Path,
+    dir: Option<&Path>,
     t: &Template,
     skel: &Skeleton,
     choice: ShapeChoice,
-    resolution: usize,
+    resolution: Option<usize>,
     skinned: bool,
 ) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
-    use phrit::model::infer::{Canonical, pose};
-    if !(8..=512).contains(&resolution) {
-        bail!("--resolution must be within 8..=512");
-    }
-    let device = burn::tensor::Device::flex();
-    let (model, config, _) = phrit::train::load_model(dir, &device)?;
-    let latent = config.model_config()?.latent;
-    let codes = model.codes.val();
-    let [rows, _] = codes.dims();
-    let gamma: Vec<f32> = match (choice.identity, choice.file) {
-        (Some(n), _) => {
-            if n >= rows {
-                bail!("--identity {n}: the model has {rows} training identities");
-            }
-            codes
-                .narrow(0, n, 1)
-                .into_data()
-                .try_to_vec::<f32>()
-                .unwrap_or_default()
-        }
-        (None, Some(f)) => {
+    use phrit::engine::{Engine, LoadedModel};
+    use phrit::model::infer::Canonical;
+    let model = LoadedModel::open(dir)?;
+    let latent = model.weights.latent();
+    let gamma: Vec<f32> = match choice.file {
+        Some(f) => {
             let text = std::fs::read_to_string(&f)
                 .with_context(|| format!("{}: cannot read", f.display()))?;
             let v: Vec<f32> = serde_json::from_str(&text)
@@ -303,21 +290,16 @@ fn pose_with_model(
             }
             v
         }
-        (None, None) => codes
-            .mean_dim(0)
-            .into_data()
-            .try_to_vec::<f32>()
-            .unwrap_or_default(),
+        None => model.gamma(choice.identity)?,
     };
-    let canonical = Canonical::extract(&model, t, resolution, &device);
-    if canonical.mesh.triangles.is_empty() {
-        bail!(
-            "{}: the model's canonical surface is empty at resolution {resolution}",
-            dir.display()
-        );
-    }
+    let canonical = match resolution {
+        Some(r) => model.canonical(t, r)?,
+        None => Canonical::template(t),
+    };
+    let engine = Engine::new(model.weights.clone(), &t.rest, canonical)?;
+    let canonical = engine.canonical();
     let hand = skel.hand();
-    let posed = pose(&model, t, &canonical, skel, &gamma, &device);
+    let posed = engine.pose_positions(skel, &gamma)?;
     let geo = phrit::geometry::TriMesh {
         positions: posed.iter().map(|&p| hand.mirror_point(p)).collect(),
         triangles: phrit::mesh::world_triangles(&canonical.mesh.triangles, hand),
@@ -348,15 +330,23 @@ fn pose_with_model(
 
 /// `phrit bench`.
 fn bench(
-    model: &Path,
+    model: Option<&Path>,
     resolutions: Vec<usize>,
     frames: usize,
     json: bool,
     out: Option<&Path>,
 ) -> Result<()> {
     let device = burn::tensor::Device::flex();
-    let (framework, _, _) = phrit::train::load_model(model, &device)?;
-    let weights = phrit::engine::Weights::load(model)?;
+    let tmp = tempfile::tempdir()?;
+    let dir = match model {
+        Some(d) => d.to_path_buf(),
+        None => {
+            phrit::engine::LoadedModel::write_bundled(tmp.path())?;
+            tmp.path().to_path_buf()
+        }
+    };
+    let (framework, _, _) = phrit::train::load_model(&dir, &device)?;
+    let weights = phrit::engine::Weights::load(&dir)?;
     let t = Template::bundled()?;
     let opts = phrit::bench::BenchOptions {
         resolutions,

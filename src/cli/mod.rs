@@ -85,26 +85,28 @@ pub enum Command {
         /// Override the pose file's hand.
         #[arg(long, value_name = "left|right")]
         hand: Option<Hand>,
-        /// Use the LBS baseline (the default until a model is bundled).
+        /// Use the LBS baseline instead of the PHRIT model.
         #[arg(long)]
         lbs: bool,
-        /// Pose with a trained PHRIT model folder (see `phrit train`).
+        /// A trained PHRIT model folder (see `phrit train`; default: the bundled model).
         #[arg(long, value_name = "MODEL_DIR", conflicts_with = "lbs")]
         model: Option<PathBuf>,
-        /// With --model: the shape code of training identity N (default: the mean code).
-        #[arg(long, value_name = "N", requires = "model")]
+        /// The shape code of training identity N (default: the mean code).
+        #[arg(long, value_name = "N", conflicts_with = "lbs")]
         identity: Option<usize>,
-        /// With --model: a shape code from a JSON array of floats.
+        /// A shape code from a JSON array of floats.
         #[arg(
             long,
             value_name = "FILE",
-            requires = "model",
-            conflicts_with = "identity"
+            conflicts_with_all = ["identity", "lbs"]
         )]
         shape_code: Option<PathBuf>,
-        /// With --model: marching-cubes resolution of the canonical mesh.
-        #[arg(long, default_value_t = 128, value_name = "R")]
+        /// Marching-cubes resolution of the canonical mesh (extracted once, then cached).
+        #[arg(long, default_value_t = phrit::engine::DEFAULT_RESOLUTION, value_name = "R")]
         resolution: usize,
+        /// Deform the template mesh itself instead of RefNet's surface (the paper's "Ours-low").
+        #[arg(long, conflicts_with_all = ["lbs", "resolution"])]
+        template_resolution: bool,
         /// Write a skinned glTF with the 16-part skeleton (joints, inverse bind matrices,
         /// weights).
         #[arg(long)]
@@ -146,9 +148,9 @@ pub enum Command {
     },
     /// Time the fast engine against the training framework and LBS (README performance table).
     Bench {
-        /// Model folder.
+        /// Model folder (default: the bundled model).
         #[arg(long, value_name = "MODEL_DIR")]
-        model: PathBuf,
+        model: Option<PathBuf>,
         /// Marching-cubes resolutions to report.
         #[arg(long, value_delimiter = ',', default_value = "64,128,256")]
         resolutions: Vec<usize>,

@@ -11,6 +11,7 @@
 
 pub mod act;
 pub mod kernel;
+pub mod model;
 pub mod weights;
 
 use std::path::PathBuf;
@@ -25,6 +26,7 @@ use crate::model::phrit::LENGTH_UNIT_M;
 use crate::skeleton::topology::part_bone;
 use crate::skeleton::{NUM_PARTS, Skeleton};
 use kernel::{BLOCK, Scratch, mlp_tail};
+pub use model::LoadedModel;
 pub use weights::{Dense, Mlp, Weights};
 
 /// Marching-cubes resolution of the default canonical mesh.

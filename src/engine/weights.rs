@@ -120,21 +120,48 @@ impl Weights {
     /// Reads a model directory written by `phrit train` (`config.json`, `model.safetensors`).
     pub fn load(dir: &Path) -> Result<Weights, EngineError> {
         let config_path = dir.join("config.json");
-        let text = std::fs::read(&config_path).map_err(|e| file_err(&config_path, e))?;
+        let weights_path = dir.join("model.safetensors");
+        let config = std::fs::read(&config_path).map_err(|e| file_err(&config_path, e))?;
+        let bytes = std::fs::read(&weights_path).map_err(|e| file_err(&weights_path, e))?;
+        Weights::from_bytes(&config, &config_path, &bytes, &weights_path)
+    }
+
+    /// Parses a model's `config.json` text (its `"model"` entry).
+    pub fn parse_config(text: &[u8], path: &Path) -> Result<PhritConfig, EngineError> {
         let value: serde_json::Value =
-            serde_json::from_slice(&text).map_err(|e| file_err(&config_path, e))?;
-        let config: PhritConfig = value
+            serde_json::from_slice(text).map_err(|e| file_err(path, e))?;
+        value
             .get("model")
             .cloned()
-            .ok_or_else(|| file_err(&config_path, "no \"model\" entry"))
-            .and_then(|m| serde_json::from_value(m).map_err(|e| file_err(&config_path, e)))?;
-        Weights::load_safetensors(&dir.join("model.safetensors"), &config)
+            .ok_or_else(|| file_err(path, "no \"model\" entry"))
+            .and_then(|m| serde_json::from_value(m).map_err(|e| file_err(path, e)))
+    }
+
+    /// Builds the weights from a config file's and a safetensors file's contents (the paths
+    /// name them in errors).
+    pub fn from_bytes(
+        config: &[u8],
+        config_path: &Path,
+        safetensors: &[u8],
+        weights_path: &Path,
+    ) -> Result<Weights, EngineError> {
+        let config = Weights::parse_config(config, config_path)?;
+        Weights::from_safetensors(safetensors, weights_path, &config)
     }
 
     /// Reads `model.safetensors` for a model of the given configuration.
     pub fn load_safetensors(path: &Path, config: &PhritConfig) -> Result<Weights, EngineError> {
         let bytes = std::fs::read(path).map_err(|e| file_err(path, e))?;
-        let st = SafeTensors::deserialize(&bytes).map_err(|e| file_err(path, e))?;
+        Weights::from_safetensors(&bytes, path, config)
+    }
+
+    /// Parses safetensors bytes for a model of the given configuration.
+    pub fn from_safetensors(
+        bytes: &[u8],
+        path: &Path,
+        config: &PhritConfig,
+    ) -> Result<Weights, EngineError> {
+        let st = SafeTensors::deserialize(bytes).map_err(|e| file_err(path, e))?;
         let get = |name: &str, shape: &[usize]| -> Result<Vec<f32>, EngineError> {
             let view = st
                 .tensor(name)
