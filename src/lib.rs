@@ -14,10 +14,13 @@
 //! - [`export`]: glTF/GLB and OBJ writers, with atomic writes.
 //! - [`model`]: the PHRIT networks, losses and reference inference (burn).
 //! - [`engine`]: the fast per-frame inference engine (gemm + rayon).
+//! - [`studio`]: the studio's GUI-free core; `app` (feature `gui`): its window.
 //! - [`train`], [`eval`], [`data`], [`metrics`], [`render`]: training, evaluation, scans, scores and previews.
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "gui")]
+pub mod app;
 pub mod bench;
 pub mod data;
 pub mod engine;
@@ -32,6 +35,7 @@ pub mod model;
 pub mod pose_file;
 pub mod render;
 pub mod skeleton;
+pub mod studio;
 pub mod template;
 pub mod train;
 

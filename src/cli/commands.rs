@@ -16,7 +16,30 @@ use super::{Cli, Command, TemplateArgs};
 
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+    let command = cli.command.unwrap_or(Command::Studio {
+        keypoints: None,
+        preset: None,
+        model: None,
+        lbs: false,
+        screenshot: None,
+        exit_after_screenshot: false,
+    });
+    match command {
+        Command::Studio {
+            keypoints,
+            preset,
+            model,
+            lbs,
+            screenshot,
+            exit_after_screenshot,
+        } => studio(phrit_studio_options(
+            keypoints,
+            preset,
+            model,
+            lbs,
+            screenshot,
+            exit_after_screenshot,
+        )),
         Command::Template {
             out,
             hand,
@@ -394,4 +417,58 @@ fn bench(
         );
     }
     Ok(())
+}
+
+/// The studio's start-up options, as the CLI gives them.
+struct StudioArgs {
+    keypoints: Option<std::path::PathBuf>,
+    preset: Option<String>,
+    model: Option<std::path::PathBuf>,
+    lbs: bool,
+    screenshot: Option<std::path::PathBuf>,
+    exit_after_screenshot: bool,
+}
+
+fn phrit_studio_options(
+    keypoints: Option<std::path::PathBuf>,
+    preset: Option<String>,
+    model: Option<std::path::PathBuf>,
+    lbs: bool,
+    screenshot: Option<std::path::PathBuf>,
+    exit_after_screenshot: bool,
+) -> StudioArgs {
+    StudioArgs {
+        keypoints,
+        preset,
+        model,
+        lbs,
+        screenshot,
+        exit_after_screenshot,
+    }
+}
+
+#[cfg(feature = "gui")]
+fn studio(a: StudioArgs) -> Result<()> {
+    let screenshot = a.screenshot.clone();
+    phrit::app::run(phrit::app::StudioOptions {
+        keypoints: a.keypoints,
+        preset: a.preset,
+        model: a.model,
+        lbs: a.lbs,
+        screenshot: a.screenshot,
+        exit_after_screenshot: a.exit_after_screenshot,
+    })
+    .map_err(anyhow::Error::msg)?;
+    if let Some(p) = screenshot
+        && a.exit_after_screenshot
+        && !p.exists()
+    {
+        bail!("{}: the screenshot was not written", p.display());
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "gui"))]
+fn studio(_: StudioArgs) -> Result<()> {
+    bail!("this phrit was built without the studio (cargo feature \"gui\")")
 }

@@ -15,9 +15,9 @@ pub use commands::run;
 #[derive(Debug, Parser)]
 #[command(name = "phrit", version, about, long_about = None)]
 pub struct Cli {
-    /// What to do.
+    /// What to do (no command: open the studio).
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 /// Options shared by commands that use a template.
@@ -35,6 +35,27 @@ pub struct TemplateArgs {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Open PHRIT Studio, the desktop viewer and editor (also: `phrit` with no command).
+    Studio {
+        /// A pose file to open.
+        #[arg(long, value_name = "FILE")]
+        keypoints: Option<PathBuf>,
+        /// Start from a named preset pose.
+        #[arg(long, value_name = "NAME")]
+        preset: Option<String>,
+        /// A trained model folder (default: the bundled model).
+        #[arg(long, value_name = "MODEL_DIR")]
+        model: Option<PathBuf>,
+        /// Start with the LBS baseline.
+        #[arg(long)]
+        lbs: bool,
+        /// Save a PNG screenshot of the window once the hand is shown.
+        #[arg(long, value_name = "FILE")]
+        screenshot: Option<PathBuf>,
+        /// Close the window after writing --screenshot.
+        #[arg(long, requires = "screenshot")]
+        exit_after_screenshot: bool,
+    },
     /// Write the template's rest keypoints as a pose file.
     Template {
         /// Output pose file (.json).

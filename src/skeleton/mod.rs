@@ -9,7 +9,9 @@
 
 mod error;
 pub mod frames;
+pub mod ik;
 pub mod kinematics;
+pub mod limits;
 mod order;
 pub mod topology;
 

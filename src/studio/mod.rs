@@ -1,0 +1,11 @@
+//! PHRIT Studio's core, without GUI dependencies: the orbit camera, the editable session and its
+//! history, the shape space over the learned codes, textures, and the poser that turns the
+//! session into a mesh. The window itself is [`crate::app`] (feature `gui`).
+
+pub mod camera;
+pub mod poser;
+pub mod state;
+
+pub use camera::OrbitCamera;
+pub use poser::{PosedHand, Poser};
+pub use state::{EditMode, History, Mode, RenderMode, Session, ShapeSpace};

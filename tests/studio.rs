@@ -1,0 +1,87 @@
+//! The studio's GUI-free core on the bundled model (poser levels of detail, left hands, the LBS
+//! fallback, the shape space), and, where Xvfb is installed, the real window: start, screenshot,
+//! exit.
+
+use phrit::skeleton::kinematics::NamedPose;
+use phrit::studio::{Poser, ShapeSpace};
+use phrit::{Hand, Template};
+
+#[test]
+fn poser_poses_both_levels_of_detail_and_both_hands() {
+    let t = Template::bundled().unwrap();
+    let model = phrit::engine::LoadedModel::bundled().unwrap();
+    let space = ShapeSpace::from_codes(&model.weights.codes, 10);
+    assert_eq!(space.directions.len(), 10);
+    let gamma = space.code(&[1.0, -1.0], None);
+    let poser = Poser::new(t.clone(), Some(model)).unwrap();
+    let (full, drag) = poser.vertex_counts().unwrap();
+    assert!(full > 3 * drag, "{full} vs {drag}");
+    let kp = NamedPose::Fist.keypoints(&t.rest);
+    let right = poser.pose(&kp, Hand::Right, Some(&gamma), false).unwrap();
+    let coarse = poser.pose(&kp, Hand::Right, Some(&gamma), true).unwrap();
+    assert!(coarse.coarse && !right.coarse);
+    assert!(right.mesh.positions.len() > coarse.mesh.positions.len());
+    for m in [&right.mesh, &coarse.mesh] {
+        assert!(m.positions.iter().all(|p| p.is_finite()));
+        assert_eq!(m.positions.len(), m.uvs.len());
+    }
+    // The left hand is the mirror image.
+    let mirrored = kp.map(|p| Hand::Left.mirror_point(p));
+    let left = poser
+        .pose(&mirrored, Hand::Left, Some(&gamma), false)
+        .unwrap();
+    for (a, b) in left.mesh.positions.iter().zip(&right.mesh.positions) {
+        assert!((Hand::Left.mirror_point(*a) - *b).length() < 1e-5);
+    }
+    // No shape code: the LBS baseline on the template.
+    let lbs = poser.pose(&kp, Hand::Right, None, false).unwrap();
+    assert_eq!(lbs.mesh.positions.len(), t.render.positions.len());
+    // A degenerate skeleton is an error, not a panic.
+    let mut bad = kp;
+    bad[5] = bad[0];
+    assert!(poser.pose(&bad, Hand::Right, Some(&gamma), false).is_err());
+}
+
+#[test]
+fn studio_window_starts_screenshots_and_exits() {
+    let have_xvfb = std::process::Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have_xvfb {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install xvfb (see .ci/run)"
+        );
+        eprintln!("skipped: xvfb-run is not installed");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("studio.png");
+    let xdg = dir.path().join("xdg");
+    std::fs::create_dir(&xdg).unwrap();
+    let out = std::process::Command::new("timeout")
+        .arg("300")
+        .args(["xvfb-run", "-a", "-s", "-screen 0 1024x700x24"])
+        .arg(env!("CARGO_BIN_EXE_phrit"))
+        .args(["studio", "--preset", "peace", "--screenshot"])
+        .arg(&shot)
+        .arg("--exit-after-screenshot")
+        .env("XDG_RUNTIME_DIR", &xdg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&shot).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (1024, 700));
+    // The viewport (centre) shows a lit, skin-coloured hand.
+    let skin = img
+        .enumerate_pixels()
+        .filter(|(x, y, _)| (300..700).contains(x) && (150..550).contains(y))
+        .filter(|(_, _, p)| p[0] > p[1] && p[1] > p[2] && p[0] > 90 && p[0] - p[2] > 30)
+        .count();
+    assert!(skin > 2000, "only {skin} skin-coloured pixels");
+}
