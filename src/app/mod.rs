@@ -847,8 +847,8 @@ impl Studio {
                 }
             });
             egui::Grid::new("lcs").num_columns(2).show(ui, |ui| {
-                for p in 0..NUM_PARTS {
-                    ui.checkbox(&mut self.lcs[p], PART_NAMES[p]);
+                for (p, name) in PART_NAMES.iter().enumerate() {
+                    ui.checkbox(&mut self.lcs[p], *name);
                     if p % 2 == 1 {
                         ui.end_row();
                     }

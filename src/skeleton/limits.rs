@@ -18,7 +18,10 @@ pub struct LimitViolation {
 
 /// Flexion and abduction ranges (degrees) of the joint at the proximal end of finger bone
 /// `level` (MCP, PIP, DIP; for the thumb: CMC, MCP, IP). `None`: not checked.
-fn ranges(f: Finger, level: usize) -> (&'static str, Option<(f32, f32)>, Option<(f32, f32)>) {
+/// A range in degrees, `None` when not checked.
+type Range = Option<(f32, f32)>;
+
+fn ranges(f: Finger, level: usize) -> (&'static str, Range, Range) {
     match (f, level) {
         (Finger::Thumb, 0) => ("CMC", None, None),
         (Finger::Thumb, 1) => ("MCP", Some((-30.0, 90.0)), Some((-25.0, 25.0))),

@@ -219,13 +219,13 @@ fn jacobi_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
                 let t = if theta == 0.0 { 1.0 } else { t };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
+                for row in a.iter_mut() {
+                    let (akp, akq) = (row[p], row[q]);
+                    row[p] = c * akp - s * akq;
+                    row[q] = s * akp + c * akq;
                 }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
+                let (rp, rq) = (a[p].clone(), a[q].clone());
+                for (k, (apk, aqk)) in rp.into_iter().zip(rq).enumerate() {
                     a[p][k] = c * apk - s * aqk;
                     a[q][k] = s * apk + c * aqk;
                 }
@@ -267,7 +267,7 @@ pub fn part_palette() -> [[f32; 3]; 16] {
 pub fn checker_texture(size: u32) -> image::RgbaImage {
     image::RgbaImage::from_fn(size, size, |x, y| {
         let (u, v) = (x as f32 / size as f32, y as f32 / size as f32);
-        let on = ((x * 8 / size) + (y * 8 / size)) % 2 == 0;
+        let on = ((x * 8 / size) + (y * 8 / size)).is_multiple_of(2);
         let (r, g) = ((60.0 + 180.0 * u) as u8, (60.0 + 180.0 * v) as u8);
         if on {
             image::Rgba([r, g, 230, 255])
@@ -399,6 +399,11 @@ mod tests {
         r.add(PathBuf::from("3"));
         assert_eq!(r.0.len(), 10);
         assert_eq!(r.0[0], PathBuf::from("3"));
-        assert_eq!(r.0.iter().filter(|p| **p == PathBuf::from("3")).count(), 1);
+        assert_eq!(
+            r.0.iter()
+                .filter(|p| p.as_path() == std::path::Path::new("3"))
+                .count(),
+            1
+        );
     }
 }
