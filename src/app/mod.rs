@@ -113,6 +113,23 @@ pub struct Studio {
     frames: u64,
     screenshot_rx: Option<mpsc::Receiver<Result<PathBuf, String>>>,
     show_plot: bool,
+    autosaved: Option<(Session, Vec<PathBuf>)>,
+    last_autosave: std::time::Instant,
+}
+
+/// What the studio autosaves (and restores after a crash or restart).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Autosave {
+    session: Session,
+    recent: Vec<PathBuf>,
+}
+
+/// Where the session is autosaved: `$XDG_STATE_HOME/phrit` or `~/.local/state/phrit`.
+fn autosave_path() -> Option<PathBuf> {
+    let base = std::env::var_os("XDG_STATE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/state")))?;
+    Some(base.join("phrit").join("studio-session.json"))
 }
 
 impl Studio {
@@ -163,6 +180,21 @@ impl Studio {
             }
         }
         let mut recent = RecentFiles::default();
+        // Restore the autosaved session when starting without a pose.
+        let restored: Option<Autosave> = autosave_path()
+            .and_then(|p| std::fs::read(p).ok())
+            .and_then(|b| serde_json::from_slice(&b).ok());
+        let mut was_restored = false;
+        if let Some(a) = restored {
+            recent.0 = a.recent;
+            let fits = a.session.shape.len() == session.shape.len()
+                && a.session.keypoints.iter().all(|p| p.is_finite());
+            if opts.keypoints.is_none() && opts.preset.is_none() && fits {
+                session = a.session;
+                was_restored = true;
+                status = status.or(Some(("restored the autosaved session".into(), false)));
+            }
+        }
         if let Some(path) = &opts.keypoints {
             match crate::pose_file::read(path) {
                 Ok(f) => {
@@ -218,8 +250,12 @@ impl Studio {
             frames: 0,
             screenshot_rx: None,
             show_plot: false,
+            autosaved: None,
+            last_autosave: std::time::Instant::now(),
         };
-        s.frame_hand();
+        if !was_restored {
+            s.frame_hand();
+        }
         Ok(s)
     }
 
@@ -1273,6 +1309,31 @@ impl Studio {
         });
     }
 
+    /// Writes the session (pose, shape, view) and recent files every 2 s when they changed.
+    fn autosave(&mut self) {
+        if self.last_autosave.elapsed().as_secs_f32() < 2.0 || self.drag.is_some() {
+            return;
+        }
+        self.last_autosave = std::time::Instant::now();
+        let current = (self.session.clone(), self.recent.0.clone());
+        if self.autosaved.as_ref() == Some(&current) {
+            return;
+        }
+        let Some(path) = autosave_path() else { return };
+        let a = Autosave {
+            session: current.0.clone(),
+            recent: current.1.clone(),
+        };
+        if let Ok(text) = serde_json::to_vec_pretty(&a)
+            && path
+                .parent()
+                .is_some_and(|d| std::fs::create_dir_all(d).is_ok())
+            && export::write_atomic(&path, &text).is_ok()
+        {
+            self.autosaved = Some(current);
+        }
+    }
+
     /// `--screenshot`: once the hand has been drawn for a few frames, capture the window.
     fn automation(&mut self, ctx: &egui::Context) {
         if let Some(rx) = &self.screenshot_rx
@@ -1345,6 +1406,12 @@ impl eframe::App for Studio {
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.central(ui));
         self.automation(&ctx);
+        self.autosave();
+    }
+
+    fn on_exit(&mut self) {
+        self.last_autosave = std::time::Instant::now() - std::time::Duration::from_secs(10);
+        self.autosave();
     }
 }
 

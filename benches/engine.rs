@@ -1,0 +1,45 @@
+//! Criterion benchmarks of the per-frame path on the bundled model: the fast engine at the drag
+//! level of detail and at the default resolution, LBS on the same mesh, RefNet extraction at
+//! 128³, and the engine's GEMM kernel. `phrit bench` reports the README's table (with the
+//! training framework's forward pass beside it); this is the statistically careful view.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use phrit::engine::{DEFAULT_RESOLUTION, DRAG_RESOLUTION, Engine, LoadedModel, extract_canonical};
+use phrit::skeleton::kinematics::NamedPose;
+use phrit::{Skeleton, Template};
+
+fn engine(c: &mut Criterion) {
+    let t = Template::bundled().unwrap();
+    let model = LoadedModel::bundled().unwrap();
+    let gamma = model.weights.mean_code();
+    let s = Skeleton::new(NamedPose::Fist.keypoints(&t.rest), phrit::Hand::Right).unwrap();
+    for (name, r) in [("drag", DRAG_RESOLUTION), ("default", DEFAULT_RESOLUTION)] {
+        let canonical = extract_canonical(&model.weights, &t, r);
+        let e = Engine::new(model.weights.clone(), &t.rest, canonical.clone()).unwrap();
+        c.bench_function(&format!("phrit frame {name} ({r}³)"), |b| {
+            b.iter(|| e.pose(&s, &gamma).unwrap())
+        });
+        c.bench_function(&format!("lbs frame {name} ({r}³)"), |b| {
+            b.iter(|| {
+                let tr = phrit::lbs::part_transforms(&t.rest, &s);
+                let p = phrit::lbs::blend(&canonical.mesh.positions, &canonical.weights, &tr);
+                phrit::geometry::vertex_normals(&p, &canonical.mesh.triangles)
+            })
+        });
+    }
+    let mut g = c.benchmark_group("extraction");
+    g.sample_size(10);
+    g.bench_function("refnet extraction 128³", |b| {
+        b.iter(|| extract_canonical(&model.weights, &t, 128))
+    });
+    g.finish();
+    c.bench_function("gemm 256x96x96", |b| {
+        let a = vec![0.01f32; 256 * 96];
+        let w = vec![0.02f32; 96 * 96];
+        let mut out = vec![0.0f32; 256 * 96];
+        b.iter(|| phrit::engine::kernel::matmul_acc(256, 96, 96, &a, &w, &mut out))
+    });
+}
+
+criterion_group!(benches, engine);
+criterion_main!(benches);
