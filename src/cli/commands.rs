@@ -420,6 +420,7 @@ fn bench(
 }
 
 /// The studio's start-up options, as the CLI gives them.
+#[cfg_attr(not(feature = "gui"), allow(dead_code))]
 struct StudioArgs {
     keypoints: Option<std::path::PathBuf>,
     preset: Option<String>,
