@@ -55,8 +55,10 @@ pub struct BenchRow {
     pub pairs: usize,
     /// Fast engine, CPU: ms per frame (DeformNets, transform, blend, normals).
     pub phrit_ms: f64,
-    /// Fast engine on the GPU (wgpu), when one is present.
+    /// Fast engine on the GPU (wgpu compute), when an adapter is present (ms, with readback).
     pub gpu_ms: Option<f64>,
+    /// The wgpu adapter `gpu_ms` ran on.
+    pub gpu_adapter: Option<String>,
     /// The training framework's (burn, flex backend) forward pass of the same model, ms.
     pub framework_ms: f64,
     /// LBS only (plus normals) on the same mesh, ms.
@@ -166,6 +168,7 @@ pub fn run(
             let e = engine_for(r);
             let c = e.canonical();
             let phrit_ms = frame_ms(&e, opts.frames);
+            let (gpu_ms, gpu_adapter) = gpu_frame_ms(&e, &poses, &gamma, opts.frames);
             let mut k = 0;
             let framework_ms = median_ms(opts.framework_frames, || {
                 k += 1;
@@ -192,7 +195,8 @@ pub fn run(
                 vertices: c.mesh.positions.len(),
                 pairs: e.pairs(),
                 phrit_ms,
-                gpu_ms: None,
+                gpu_ms,
+                gpu_adapter,
                 framework_ms,
                 lbs_ms,
                 gflops_machine,
@@ -205,4 +209,33 @@ pub fn run(
             }
         })
         .collect()
+}
+
+/// Median ms per frame of the wgpu compute path (with readback), and its adapter.
+#[cfg(feature = "gui")]
+fn gpu_frame_ms(
+    e: &Engine,
+    poses: &[Skeleton; 2],
+    gamma: &[f32],
+    frames: usize,
+) -> (Option<f64>, Option<String>) {
+    let Some(g) = crate::engine::gpu::GpuEngine::new(e) else {
+        return (None, None);
+    };
+    let mut k = 0;
+    let ms = median_ms(frames, || {
+        k += 1;
+        std::hint::black_box(g.pose_positions(e, &poses[k % 2], gamma).ok());
+    });
+    (Some(ms), Some(g.adapter.clone()))
+}
+
+#[cfg(not(feature = "gui"))]
+fn gpu_frame_ms(
+    _: &Engine,
+    _: &[Skeleton; 2],
+    _: &[f32],
+    _: usize,
+) -> (Option<f64>, Option<String>) {
+    (None, None)
 }

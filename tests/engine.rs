@@ -176,3 +176,38 @@ fn bad_weights_and_inputs_give_errors() {
     g[3] = f32::NAN;
     assert!(matches!(engine.pose(s, &g), Err(EngineError::Input(_))));
 }
+
+#[cfg(feature = "gui")]
+#[test]
+fn gpu_path_matches_the_cpu_engine() {
+    use phrit::engine::gpu::GpuEngine;
+    let d = Device::flex();
+    let model = random_model(&d);
+    let t = Template::bundled().unwrap();
+    let engine = Engine::new(
+        Weights::from_model(&model),
+        &t.rest,
+        Canonical::template(&t),
+    )
+    .unwrap();
+    let Some(gpu) = GpuEngine::new(&engine) else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI installs Mesa's lavapipe, so wgpu must find an adapter"
+        );
+        eprintln!("skipped: no wgpu adapter");
+        return;
+    };
+    eprintln!("wgpu adapter: {}", gpu.adapter);
+    let gamma: Vec<f32> = (0..128).map(|i| (i as f32 * 0.3).cos() * 0.2).collect();
+    for s in skeletons(&t) {
+        let cpu = engine.pose_positions(&s, &gamma).unwrap();
+        let gpu = gpu.pose_positions(&engine, &s, &gamma).unwrap();
+        let worst = cpu
+            .iter()
+            .zip(&gpu)
+            .map(|(a, b)| a.distance(*b))
+            .fold(0.0f32, f32::max);
+        assert!(worst <= 1e-4, "GPU is {worst} m from the CPU engine");
+    }
+}

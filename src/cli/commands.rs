@@ -398,23 +398,36 @@ fn bench(
         r0.drag_lod_ms
     );
     println!(
-        "{:>5} {:>8} {:>8} {:>9} {:>10} {:>8} {:>8} {:>7} {:>7}",
-        "res", "verts", "pairs", "phrit ms", "burn ms", "x faster", "lbs ms", "GFLOP", "% GEMM"
+        "{:>5} {:>8} {:>8} {:>9} {:>9} {:>10} {:>8} {:>8} {:>7} {:>7}",
+        "res",
+        "verts",
+        "pairs",
+        "phrit ms",
+        "gpu ms",
+        "burn ms",
+        "x faster",
+        "lbs ms",
+        "GFLOP",
+        "% GEMM"
     );
     for r in &rows {
         println!(
-            "{:>5}{} {:>7} {:>8} {:>9.2} {:>10.1} {:>8.1} {:>8.2} {:>7.3} {:>6.0}%",
+            "{:>5}{} {:>7} {:>8} {:>9.2} {:>9} {:>10.1} {:>8.1} {:>8.2} {:>7.3} {:>6.0}%",
             r.resolution,
             if r.default { "*" } else { " " },
             r.vertices,
             r.pairs,
             r.phrit_ms,
+            r.gpu_ms.map_or("-".to_string(), |g| format!("{g:.1}")),
             r.framework_ms,
             r.speedup_vs_framework,
             r.lbs_ms,
             r.gflops_needed,
             100.0 * r.gemm_fraction
         );
+    }
+    if let Some(a) = &r0.gpu_adapter {
+        println!("gpu: {a}");
     }
     Ok(())
 }

@@ -10,6 +10,8 @@
 //! run as GEMMs on blocks of pairs in parallel.
 
 pub mod act;
+#[cfg(feature = "gui")]
+pub mod gpu;
 pub mod kernel;
 pub mod model;
 pub mod weights;
