@@ -458,6 +458,19 @@ impl Studio {
         }
     }
 
+    /// Asks where to export the posed mesh (rfd save dialog), then exports it.
+    fn export_dialog(&mut self) {
+        if let Some(p) = rfd::FileDialog::new()
+            .add_filter("glTF binary", &["glb"])
+            .add_filter("glTF", &["gltf"])
+            .add_filter("Wavefront OBJ", &["obj"])
+            .set_file_name("hand.glb")
+            .save_file()
+        {
+            self.export_mesh(&p);
+        }
+    }
+
     fn save_render(&mut self, path: &Path) {
         let Some(img) = self.viewport.as_ref().and_then(Viewport::read_image) else {
             return self.set_status("no render to save", true);
@@ -603,15 +616,7 @@ impl Studio {
                 ui.separator();
                 if ui.button("Export mesh…").clicked() {
                     ui.close();
-                    if let Some(p) = rfd::FileDialog::new()
-                        .add_filter("glTF binary", &["glb"])
-                        .add_filter("glTF", &["gltf"])
-                        .add_filter("Wavefront OBJ", &["obj"])
-                        .set_file_name("hand.glb")
-                        .save_file()
-                    {
-                        self.export_mesh(&p);
-                    }
+                    self.export_dialog();
                 }
                 if ui.button("Save render as PNG…").clicked() {
                     ui.close();
@@ -902,15 +907,8 @@ impl Studio {
                 });
             ui.checkbox(&mut self.export_skinned, "skinned (glTF)");
             ui.checkbox(&mut self.export_texture, "include texture");
-            if ui.button("Export mesh…").clicked()
-                && let Some(p) = rfd::FileDialog::new()
-                    .add_filter("glTF binary", &["glb"])
-                    .add_filter("glTF", &["gltf"])
-                    .add_filter("Wavefront OBJ", &["obj"])
-                    .set_file_name("hand.glb")
-                    .save_file()
-            {
-                self.export_mesh(&p);
+            if ui.button("Export mesh…").clicked() {
+                self.export_dialog();
             }
             if self.show_plot {
                 ui.separator();
@@ -1230,18 +1228,11 @@ impl Studio {
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
         self.interact(ui, &response, rect);
         self.update_mesh();
-        if self.texture_dirty
-            && let Some(v) = &mut self.viewport
-        {
-            let img = match self.texture {
-                TextureChoice::Checker => checker_texture(512),
-                TextureChoice::Custom => self
-                    .custom_texture
-                    .clone()
-                    .unwrap_or_else(|| skin_texture(512)),
-                TextureChoice::Skin => skin_texture(512),
-            };
-            v.set_texture(&img);
+        if self.texture_dirty {
+            let img = self.current_texture();
+            if let Some(v) = &mut self.viewport {
+                v.set_texture(&img);
+            }
             self.texture_dirty = false;
         }
         let ppp = ui.ctx().pixels_per_point();

@@ -32,14 +32,14 @@ pub fn run(cli: Cli) -> Result<()> {
             lbs,
             screenshot,
             exit_after_screenshot,
-        } => studio(phrit_studio_options(
+        } => studio(StudioArgs {
             keypoints,
             preset,
             model,
             lbs,
             screenshot,
             exit_after_screenshot,
-        )),
+        }),
         Command::Template {
             out,
             hand,
@@ -322,24 +322,10 @@ fn pose_with_model(
     let engine = Engine::new(model.weights.clone(), &t.rest, canonical)?;
     let canonical = engine.canonical();
     let hand = skel.hand();
-    let posed = engine.pose_positions(skel, &gamma)?;
-    let geo = phrit::geometry::TriMesh {
-        positions: posed.iter().map(|&p| hand.mirror_point(p)).collect(),
-        triangles: phrit::mesh::world_triangles(&canonical.mesh.triangles, hand),
-    };
+    let posed = engine.pose(skel, &gamma)?;
     // The render view: template UVs through the dense correspondence, seams split.
     let view = phrit::model::uv::transfer_uvs(t, &canonical.mesh);
-    let normals = geo.vertex_normals();
-    let mesh = phrit::template::RenderMesh {
-        positions: view
-            .source
-            .iter()
-            .map(|&g| geo.positions[g as usize])
-            .collect(),
-        normals: view.source.iter().map(|&g| normals[g as usize]).collect(),
-        uvs: view.uvs,
-        triangles: phrit::mesh::world_triangles(&view.triangles, hand),
-    };
+    let mesh = phrit::studio::poser::render_view(&view, &posed.positions, &posed.normals, hand);
     let skin = skinned.then(|| {
         let weights: Vec<_> = view
             .source
@@ -441,24 +427,6 @@ struct StudioArgs {
     lbs: bool,
     screenshot: Option<std::path::PathBuf>,
     exit_after_screenshot: bool,
-}
-
-fn phrit_studio_options(
-    keypoints: Option<std::path::PathBuf>,
-    preset: Option<String>,
-    model: Option<std::path::PathBuf>,
-    lbs: bool,
-    screenshot: Option<std::path::PathBuf>,
-    exit_after_screenshot: bool,
-) -> StudioArgs {
-    StudioArgs {
-        keypoints,
-        preset,
-        model,
-        lbs,
-        screenshot,
-        exit_after_screenshot,
-    }
 }
 
 #[cfg(feature = "gui")]
