@@ -26,6 +26,7 @@ pub mod data;
 pub mod engine;
 pub mod eval;
 pub mod export;
+pub mod fit;
 pub mod geometry;
 pub mod hand;
 pub mod lbs;

@@ -85,3 +85,69 @@ fn studio_window_starts_screenshots_and_exits() {
         .count();
     assert!(skin > 2000, "only {skin} skin-coloured pixels");
 }
+
+#[test]
+fn studio_fits_a_scan_and_shows_the_error_heat_map() {
+    let have_xvfb = std::process::Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have_xvfb {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install xvfb (see .ci/run)"
+        );
+        eprintln!("skipped: xvfb-run is not installed");
+        return;
+    }
+    use rand::SeedableRng;
+    let t = phrit::Template::bundled().unwrap();
+    let skel = phrit::skeleton::kinematics::NamedPose::Relaxed
+        .skeleton(&t.rest)
+        .unwrap();
+    let scan = phrit::mesh::geometry_view(
+        &t,
+        &phrit::lbs::pose_geometry(&t, &skel),
+        phrit::Hand::Right,
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let zeros = vec![0u8; scan.positions.len()];
+    let (points, normals, labels) =
+        phrit::data::synth::sample_surface(&scan, &zeros, 6000, &mut rng);
+    let dir = tempfile::tempdir().unwrap();
+    let scan_path = dir.path().join("scan.ply");
+    std::fs::write(
+        &scan_path,
+        phrit::data::ply::encode_points(&points, &normals, &labels),
+    )
+    .unwrap();
+    let shot = dir.path().join("fit.png");
+    let xdg = dir.path().join("xdg");
+    std::fs::create_dir(&xdg).unwrap();
+    let out = std::process::Command::new("timeout")
+        .arg("300")
+        .args(["xvfb-run", "-a", "-s", "-screen 0 1024x700x24"])
+        .arg(env!("CARGO_BIN_EXE_phrit"))
+        .args(["studio", "--lbs", "--fit"])
+        .arg(&scan_path)
+        .arg("--screenshot")
+        .arg(&shot)
+        .arg("--exit-after-screenshot")
+        .env("XDG_RUNTIME_DIR", &xdg)
+        .env("XDG_STATE_HOME", dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&shot).unwrap().to_rgb8();
+    // After the fit the hand is drawn as a heat map: blue where it lies on the scan.
+    let blue = img
+        .enumerate_pixels()
+        .filter(|(x, y, _)| (300..760).contains(x) && (100..600).contains(y))
+        .filter(|(_, _, p)| p[2] as i32 > p[0] as i32 + 40)
+        .count();
+    assert!(blue > 2000, "only {blue} heat-map-blue pixels");
+}

@@ -13,10 +13,12 @@ use egui::{Color32, Pos2, Stroke};
 use glam::{Quat, Vec2, Vec3};
 
 use crate::export::{self, ExportMesh, Texture};
+use crate::fit::{Cloud, FitOptions};
 use crate::hand::Hand;
 use crate::skeleton::kinematics::NamedPose;
 use crate::skeleton::topology::{BONES, KEYPOINT_NAMES, PART_NAMES};
 use crate::skeleton::{NUM_KEYPOINTS, NUM_PARTS, Skeleton, ik, limits};
+use crate::studio::fitjob::{FitJob, FitMessage};
 use crate::studio::state::{RecentFiles, checker_texture, part_palette, skin_texture};
 use crate::studio::{
     EditMode, History, Mode, OrbitCamera, PosedHand, Poser, RenderMode, Session, ShapeSpace,
@@ -38,6 +40,8 @@ pub struct StudioOptions {
     pub screenshot: Option<PathBuf>,
     /// Close after the screenshot is written.
     pub exit_after_screenshot: bool,
+    /// A scan to fit at start-up (the screenshot then waits for the fit).
+    pub fit: Option<PathBuf>,
 }
 
 /// Opens the studio window and runs until it is closed.
@@ -115,6 +119,15 @@ pub struct Studio {
     show_plot: bool,
     autosaved: Option<(Session, Vec<PathBuf>)>,
     last_autosave: std::time::Instant,
+    /// The scan loaded for fitting, its file and a subsample of it drawn as dots.
+    scan: Option<(std::sync::Arc<Cloud>, PathBuf, Vec<Vec3>)>,
+    show_scan: bool,
+    /// The fit in progress, the session before it (undo target) and its last progress line.
+    fit: Option<(FitJob, Session, String)>,
+    /// Per-vertex distance to the scan (mm) of the current mesh, for the heat map.
+    heat: Option<Vec<f32>>,
+    /// A scan to fit once the window is up.
+    pending_fit: Option<PathBuf>,
 }
 
 /// What the studio autosaves (and restores after a crash or restart).
@@ -171,6 +184,7 @@ impl Studio {
             hand: Hand::Right,
             shape: vec![0.0; shape_space.directions.len()],
             identity: None,
+            code: None,
             camera: OrbitCamera::default(),
         };
         if let Some(name) = &opts.preset {
@@ -247,11 +261,16 @@ impl Studio {
             export_texture: true,
             screenshot: opts.screenshot,
             exit_after_screenshot: opts.exit_after_screenshot,
+            pending_fit: opts.fit,
             frames: 0,
             screenshot_rx: None,
             show_plot: false,
             autosaved: None,
             last_autosave: std::time::Instant::now(),
+            scan: None,
+            show_scan: true,
+            fit: None,
+            heat: None,
         };
         if !was_restored {
             s.frame_hand();
@@ -265,10 +284,11 @@ impl Studio {
             return None;
         }
         let model = self.poser.model.as_ref()?;
-        let base = self
-            .session
-            .identity
-            .and_then(|i| model.weights.codes.get(i));
+        let base = self.session.code.as_ref().or_else(|| {
+            self.session
+                .identity
+                .and_then(|i| model.weights.codes.get(i))
+        });
         Some(
             self.shape_space
                 .code(&self.session.shape, base.map(Vec::as_slice)),
@@ -339,7 +359,7 @@ impl Studio {
         if !self.dirty {
             return;
         }
-        let coarse = self.drag.is_some();
+        let coarse = self.drag.is_some() || self.fit.is_some();
         let gamma = self.gamma();
         match self.poser.pose(
             &self.session.keypoints,
@@ -349,6 +369,7 @@ impl Studio {
         ) {
             Ok(m) => {
                 self.mesh = Some(m);
+                self.heat = None;
                 if let Some((text, true)) = &self.status
                     && text.starts_with("pose:")
                 {
@@ -502,6 +523,120 @@ impl Studio {
         }
     }
 
+    /// Loads a scan (PLY/OBJ) and fits the hand to it in the background.
+    fn fit_to_scan(&mut self, path: &Path, ctx: &egui::Context) {
+        match Cloud::load(path, 1.0) {
+            Ok(cloud) => {
+                let step = (cloud.points.len() / 4000).max(1);
+                let dots: Vec<Vec3> = cloud.points.iter().step_by(step).copied().collect();
+                self.frame_points(&dots);
+                self.scan = Some((std::sync::Arc::new(cloud), path.to_path_buf(), dots));
+                self.show_scan = true;
+                self.start_fit(ctx);
+            }
+            Err(e) => self.set_status(format!("fit: {e}"), true),
+        }
+    }
+
+    /// Starts a fit of the current hand to the loaded scan, from the current pose when it
+    /// already lies near the scan, else from scratch.
+    fn start_fit(&mut self, ctx: &egui::Context) {
+        let Some((cloud, path, _)) = &self.scan else {
+            return;
+        };
+        if let Some((job, _, _)) = &self.fit {
+            job.cancel();
+        }
+        let near = self.mesh.as_ref().is_some_and(|m| {
+            let d = crate::studio::fitjob::distances_mm(&m.mesh.positions, cloud);
+            d.iter().sum::<f32>() / d.len().max(1) as f32 <= 10.0
+        });
+        let opts = FitOptions {
+            hand: self.session.hand,
+            keypoints: near.then_some(self.session.keypoints),
+            ..Default::default()
+        };
+        let model = match self.mode {
+            Mode::Phrit => self.poser.model.clone(),
+            Mode::Lbs => None,
+        };
+        let ctx2 = ctx.clone();
+        let job = FitJob::start(
+            cloud.clone(),
+            self.poser.template.clone(),
+            model,
+            crate::engine::DRAG_RESOLUTION,
+            opts,
+            Box::new(move || ctx2.request_repaint()),
+        );
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
+        self.fit = Some((job, self.session.clone(), format!("fitting {name}…")));
+    }
+
+    /// Applies the fit thread's messages: live keypoints and γ while it runs; at the end, the
+    /// result as one undoable edit (or the session before the fit, when cancelled or failed).
+    fn poll_fit(&mut self) {
+        let Some((job, _, _)) = &self.fit else { return };
+        for msg in job.poll() {
+            match msg {
+                FitMessage::Progress {
+                    stage,
+                    step,
+                    steps,
+                    energy,
+                    keypoints,
+                    gamma,
+                } => {
+                    self.session.keypoints = keypoints;
+                    if !gamma.is_empty() {
+                        self.session.code = Some(gamma);
+                        self.session.shape = vec![0.0; self.session.shape.len()];
+                    }
+                    self.dirty = true;
+                    if let Some((_, _, line)) = &mut self.fit {
+                        *line = format!("{stage} {}/{steps} · energy {energy:.3}", step + 1);
+                    }
+                }
+                FitMessage::Done(result) => {
+                    let Some((_, before, _)) = self.fit.take() else {
+                        return;
+                    };
+                    match result {
+                        Ok(r) => {
+                            self.session.keypoints = r.keypoints;
+                            if let Some(g) = r.gamma {
+                                self.session.code = Some(g);
+                                self.session.shape = vec![0.0; self.session.shape.len()];
+                            }
+                            self.history.record(before);
+                            self.render_mode = RenderMode::Error;
+                            self.show_scan = false;
+                            self.set_status(
+                                format!(
+                                    "fitted in {:.1} s ({} steps from {}); undo returns to the pose before",
+                                    r.seconds, r.iterations, r.hypothesis
+                                ),
+                                false,
+                            );
+                        }
+                        Err(e) => {
+                            self.session = before;
+                            match e {
+                                None => self.set_status("fit cancelled", false),
+                                Some(e) => self.set_status(format!("fit: {e}"), true),
+                            }
+                        }
+                    }
+                    self.dirty = true;
+                    return;
+                }
+            }
+        }
+    }
+
     fn undo(&mut self) {
         if let Some(s) = self.history.undo(&self.session) {
             self.session = s;
@@ -603,6 +738,31 @@ impl Studio {
                         }
                     }
                 });
+                if ui.button("Fit to scan…").clicked() {
+                    ui.close();
+                    if let Some(p) = rfd::FileDialog::new()
+                        .add_filter("scan", &["ply", "obj"])
+                        .pick_file()
+                    {
+                        let ctx = ui.ctx().clone();
+                        self.fit_to_scan(&p, &ctx);
+                    }
+                }
+                if self.scan.is_some() {
+                    if ui.button("Fit again").clicked() {
+                        ui.close();
+                        let ctx = ui.ctx().clone();
+                        self.start_fit(&ctx);
+                    }
+                    if ui.button("Close scan").clicked() {
+                        ui.close();
+                        self.scan = None;
+                        self.heat = None;
+                        if self.render_mode == RenderMode::Error {
+                            self.render_mode = RenderMode::Shaded;
+                        }
+                    }
+                }
                 if ui.button("Save pose…").clicked() {
                     ui.close();
                     if let Some(p) = rfd::FileDialog::new()
@@ -782,6 +942,7 @@ impl Studio {
                         self.edit(|s| {
                             s.shape = vec![0.0; n];
                             s.identity = None;
+                            s.code = None;
                         });
                     }
                     if ui.button("Random").clicked() {
@@ -806,14 +967,20 @@ impl Studio {
                     .selected_text(current.map_or("mean".into(), |i| format!("#{i}")))
                     .show_ui(ui, |ui| {
                         if ui.selectable_label(current.is_none(), "mean").clicked() {
-                            self.edit(|s| s.identity = None);
+                            self.edit(|s| {
+                                s.identity = None;
+                                s.code = None;
+                            });
                         }
                         for i in 0..n_ids {
                             if ui
                                 .selectable_label(current == Some(i), format!("#{i}"))
                                 .clicked()
                             {
-                                self.edit(|s| s.identity = Some(i));
+                                self.edit(|s| {
+                                    s.identity = Some(i);
+                                    s.code = None;
+                                });
                             }
                         }
                     });
@@ -857,8 +1024,26 @@ impl Studio {
                 (RenderMode::Textured, "textured"),
                 (RenderMode::Parts, "part colours"),
                 (RenderMode::Normals, "normals"),
+                (RenderMode::Error, "error vs scan"),
             ] {
                 ui.radio_value(&mut self.render_mode, m, name);
+            }
+            if self.render_mode == RenderMode::Error {
+                if self.scan.is_none() {
+                    ui.label("(load a scan: File › Fit to scan…)");
+                } else {
+                    ui.label(format!(
+                        "blue 0 mm … red ≥ {} mm",
+                        crate::studio::fitjob::HEAT_MAX_MM
+                    ));
+                    if let Some(h) = &self.heat {
+                        let mean = h.iter().sum::<f32>() / h.len().max(1) as f32;
+                        ui.label(format!("mean distance {mean:.2} mm"));
+                    }
+                }
+            }
+            if self.scan.is_some() {
+                ui.checkbox(&mut self.show_scan, "scan points");
             }
             ui.label("Texture");
             let before = self.texture;
@@ -953,6 +1138,11 @@ impl Studio {
             .enumerate()
             .map(|(i, p)| {
                 let color = match (self.render_mode, m.weights.get(i)) {
+                    (RenderMode::Error, _) => self
+                        .heat
+                        .as_ref()
+                        .and_then(|h| h.get(i))
+                        .map_or([0.8, 0.6, 0.5], |&d| crate::studio::fitjob::heat_colour(d)),
                     (RenderMode::Parts, Some(w)) => {
                         let mut c = [0.0f32; 3];
                         for (wp, pc) in w.iter().zip(&palette) {
@@ -1042,6 +1232,16 @@ impl Studio {
             cam.project(p, size)
                 .map(|s| Pos2::new(rect.left() + s.x, rect.top() + s.y))
         };
+        if self.show_scan
+            && let Some((_, _, dots)) = &self.scan
+        {
+            let c = Color32::from_rgba_unmultiplied(120, 200, 255, 150);
+            for &p in dots {
+                if let Some(s) = to_screen(p) {
+                    painter.circle_filled(s, 1.3, c);
+                }
+            }
+        }
         let kp = &self.session.keypoints;
         let bad: Vec<usize> = self
             .skeleton()
@@ -1240,6 +1440,15 @@ impl Studio {
             (rect.width() * ppp).round().max(1.0) as u32,
             (rect.height() * ppp).round().max(1.0) as u32,
         ];
+        if self.render_mode == RenderMode::Error
+            && self.heat.is_none()
+            && let (Some((cloud, _, _)), Some(m)) = (&self.scan, &self.mesh)
+        {
+            self.heat = Some(crate::studio::fitjob::distances_mm(
+                &m.mesh.positions,
+                cloud,
+            ));
+        }
         let vertices = self.vertices();
         let lines = self.lines();
         let triangles: Vec<[u32; 3]> = self
@@ -1289,6 +1498,15 @@ impl Studio {
                 Mode::Phrit => "PHRIT",
                 Mode::Lbs => "LBS",
             });
+            let mut cancel = false;
+            if let Some((_, _, line)) = &self.fit {
+                ui.spinner();
+                ui.label(line.as_str());
+                cancel = ui.button("Cancel fit").clicked();
+            }
+            if cancel && let Some((job, _, _)) = &self.fit {
+                job.cancel();
+            }
             if let Some((text, error)) = &self.status {
                 let c = if *error {
                     Color32::from_rgb(255, 120, 100)
@@ -1342,7 +1560,14 @@ impl Studio {
                 ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             }
         }
-        if self.frames == 5
+        if self.frames == 2
+            && let Some(p) = self.pending_fit.take()
+        {
+            self.fit_to_scan(&p, ctx);
+        }
+        if self.frames >= 5
+            && self.fit.is_none()
+            && !self.dirty
             && let Some(path) = self.screenshot.take()
         {
             let (tx, rx) = mpsc::channel();
@@ -1385,6 +1610,7 @@ impl eframe::App for Studio {
         self.last_frame = Some(now);
         self.frames += 1;
         self.shortcuts(&ctx);
+        self.poll_fit();
         egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
         egui::Panel::left("controls")

@@ -23,6 +23,7 @@ pub fn run(cli: Cli) -> Result<()> {
         lbs: false,
         screenshot: None,
         exit_after_screenshot: false,
+        fit: None,
     });
     match command {
         Command::Studio {
@@ -32,6 +33,7 @@ pub fn run(cli: Cli) -> Result<()> {
             lbs,
             screenshot,
             exit_after_screenshot,
+            fit,
         } => studio(StudioArgs {
             keypoints,
             preset,
@@ -39,6 +41,7 @@ pub fn run(cli: Cli) -> Result<()> {
             lbs,
             screenshot,
             exit_after_screenshot,
+            fit,
         }),
         Command::Template {
             out,
@@ -118,6 +121,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 let code = ShapeChoice {
                     identity,
                     file: shape_code,
+                    code: None,
                 };
                 let resolution = (!template_resolution).then_some(resolution);
                 pose_with_model(model.as_deref(), &t, &skel, code, resolution, skinned)?
@@ -185,6 +189,56 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Fit {
+            points,
+            out,
+            keypoints,
+            hand,
+            lbs,
+            model,
+            units,
+            iterations,
+            time_limit,
+            trim,
+            fit_resolution,
+            resolution,
+            skinned,
+            json,
+        } => super::fit::fit(super::fit::FitArgs {
+            points,
+            out,
+            keypoints,
+            hand,
+            lbs,
+            model,
+            units,
+            iterations,
+            time_limit,
+            trim,
+            fit_resolution,
+            resolution,
+            skinned,
+            json,
+        }),
+        Command::EvalFit {
+            data,
+            model,
+            split,
+            max_scans,
+            iterations,
+            fit_resolution,
+            resolution,
+            json,
+        } => super::fit::eval_fit(
+            &data,
+            model.as_deref(),
+            &split,
+            max_scans,
+            iterations,
+            fit_resolution,
+            resolution,
+            json,
+        ),
         Command::Presets => {
             for p in NamedPose::ALL {
                 println!("{}", p.name());
@@ -217,7 +271,7 @@ fn preset_skeleton(t: &Template, name: &str) -> Result<Skeleton> {
     Ok(preset.skeleton(&t.rest)?)
 }
 
-fn read_skeleton(path: &Path, hand: Option<Hand>) -> Result<Skeleton> {
+pub(super) fn read_skeleton(path: &Path, hand: Option<Hand>) -> Result<Skeleton> {
     let file = pose_file::read(path)?;
     let hand = match (hand, file.hand) {
         (Some(h), Some(f)) if h != f => {
@@ -279,14 +333,15 @@ fn skeleton_json(s: &Skeleton) -> serde_json::Value {
 }
 
 /// Which shape code `phrit pose --model` uses.
-struct ShapeChoice {
-    identity: Option<usize>,
-    file: Option<std::path::PathBuf>,
+pub(super) struct ShapeChoice {
+    pub(super) identity: Option<usize>,
+    pub(super) file: Option<std::path::PathBuf>,
+    pub(super) code: Option<Vec<f32>>,
 }
 
 /// Poses with a PHRIT model (the bundled one, or a folder) through the fast engine.
 /// `resolution: None` deforms the template mesh itself.
-fn pose_with_model(
+pub(super) fn pose_with_model(
     dir: Option<&Path>,
     t: &Template,
     skel: &Skeleton,
@@ -298,8 +353,9 @@ fn pose_with_model(
     use phrit::model::infer::Canonical;
     let model = LoadedModel::open(dir)?;
     let latent = model.weights.latent();
-    let gamma: Vec<f32> = match choice.file {
-        Some(f) => {
+    let gamma: Vec<f32> = match (choice.code, choice.file) {
+        (Some(c), _) => c,
+        (None, Some(f)) => {
             let text = std::fs::read_to_string(&f)
                 .with_context(|| format!("{}: cannot read", f.display()))?;
             let v: Vec<f32> = serde_json::from_str(&text)
@@ -313,7 +369,7 @@ fn pose_with_model(
             }
             v
         }
-        None => model.gamma(choice.identity)?,
+        (None, None) => model.gamma(choice.identity)?,
     };
     let canonical = match resolution {
         Some(r) => model.canonical(t, r)?,
@@ -427,6 +483,7 @@ struct StudioArgs {
     lbs: bool,
     screenshot: Option<std::path::PathBuf>,
     exit_after_screenshot: bool,
+    fit: Option<std::path::PathBuf>,
 }
 
 #[cfg(feature = "gui")]
@@ -439,6 +496,7 @@ fn studio(a: StudioArgs) -> Result<()> {
         lbs: a.lbs,
         screenshot: a.screenshot,
         exit_after_screenshot: a.exit_after_screenshot,
+        fit: a.fit,
     })
     .map_err(anyhow::Error::msg)?;
     if let Some(p) = screenshot

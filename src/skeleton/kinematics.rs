@@ -4,7 +4,7 @@
 //! rest skeleton it keeps the palm (wrist and first joints) and the bone lengths, and rebuilds
 //! each finger chain so that [`Skeleton::new`] recovers exactly the given angles.
 
-use glam::Vec3;
+use glam::{Mat3, Vec3};
 
 use super::frames::{JointAngles, child_frame, direction_from_angles};
 use super::topology::{Finger, NUM_BONES, NUM_KEYPOINTS, finger_bone, palmar_bone};
@@ -51,6 +51,41 @@ pub fn forward(
         }
     }
     hp.map(|p| rest.hand().mirror_point(p))
+}
+
+/// The template's rest keypoints (hand space) with the palm reshaped: the MCPs spread across
+/// the palm by `palm_width` about the middle MCP, the thumb's palmar bone turned by
+/// `thumb = [yaw, pitch]` (radians, about the palm's y and x axes), each palmar bone scaled by
+/// its `length_factors` entry and everything by `scale` about the wrist. The finger chains are
+/// carried along unchanged; [`forward`] rebuilds them.
+pub fn reshape_palm(
+    rest: &Skeleton,
+    scale: f32,
+    palm_width: f32,
+    thumb: [f32; 2],
+    length_factors: &[f32; NUM_BONES],
+) -> [Vec3; NUM_KEYPOINTS] {
+    let hp = *rest.hand_points();
+    let wrist = hp[0];
+    let palm = rest.palm_rotation();
+    let to_palm = |v: Vec3| palm.transpose() * v;
+    let mid_x = to_palm(hp[Finger::Middle.keypoint(0)] - wrist).x;
+    let thumb_rot = Mat3::from_rotation_y(thumb[0]) * Mat3::from_rotation_x(thumb[1]);
+    let mut kp = hp;
+    for f in Finger::ALL {
+        let base = f.keypoint(0);
+        let mut q = to_palm(hp[base] - wrist);
+        q.x = mid_x + (q.x - mid_x) * palm_width;
+        if f == Finger::Thumb {
+            q = thumb_rot * q;
+        }
+        let q = q * length_factors[palmar_bone(f)] * scale;
+        let new_base = wrist + palm * q;
+        for j in 0..4 {
+            kp[f.keypoint(j)] = hp[f.keypoint(j)] - hp[base] + new_base;
+        }
+    }
+    kp
 }
 
 /// Named hand poses, used as presets by the studio, the sample poses of the tests and the

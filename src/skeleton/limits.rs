@@ -16,12 +16,12 @@ pub struct LimitViolation {
     pub message: String,
 }
 
-/// Flexion and abduction ranges (degrees) of the joint at the proximal end of finger bone
-/// `level` (MCP, PIP, DIP; for the thumb: CMC, MCP, IP). `None`: not checked.
 /// A range in degrees, `None` when not checked.
-type Range = Option<(f32, f32)>;
+pub type Range = Option<(f32, f32)>;
 
-fn ranges(f: Finger, level: usize) -> (&'static str, Range, Range) {
+/// The joint's name, flexion and abduction ranges (degrees) at the proximal end of finger
+/// bone `level` (MCP, PIP, DIP; for the thumb: CMC, MCP, IP). `None`: not checked.
+pub fn ranges(f: Finger, level: usize) -> (&'static str, Range, Range) {
     match (f, level) {
         (Finger::Thumb, 0) => ("CMC", None, None),
         (Finger::Thumb, 1) => ("MCP", Some((-30.0, 90.0)), Some((-25.0, 25.0))),

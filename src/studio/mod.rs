@@ -3,6 +3,7 @@
 //! session into a mesh. The window itself is [`crate::app`] (feature `gui`).
 
 pub mod camera;
+pub mod fitjob;
 pub mod poser;
 pub mod state;
 

@@ -31,6 +31,8 @@ pub enum RenderMode {
     Parts,
     /// Normals as colours.
     Normals,
+    /// Distance to the loaded scan as a heat map.
+    Error,
 }
 
 impl RenderMode {
@@ -41,6 +43,7 @@ impl RenderMode {
             RenderMode::Textured => 1,
             RenderMode::Parts => 2,
             RenderMode::Normals => 3,
+            RenderMode::Error => 4,
         }
     }
 }
@@ -71,6 +74,9 @@ pub struct Session {
     pub shape: Vec<f32>,
     /// A training identity whose code replaces the sliders' base, if picked.
     pub identity: Option<usize>,
+    /// A fitted shape code, which replaces the sliders' base (before `identity`).
+    #[serde(default)]
+    pub code: Option<Vec<f32>>,
     /// The view.
     pub camera: OrbitCamera,
 }
@@ -153,7 +159,7 @@ impl ShapeSpace {
                 g[i][j] = x[i].iter().zip(&x[j]).map(|(a, b)| a * b).sum();
             }
         }
-        let (values, vectors) = jacobi_eigen(g);
+        let (values, vectors) = crate::geometry::symmetric_eigen(g);
         let total: f64 = values.iter().map(|v| v.max(0.0)).sum::<f64>().max(1e-30);
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
@@ -191,53 +197,6 @@ impl ShapeSpace {
         }
         g
     }
-}
-
-/// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations: (values, vectors as
-/// columns).
-fn jacobi_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
-    let n = a.len();
-    let mut v = vec![vec![0.0; n]; n];
-    for (i, row) in v.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for _sweep in 0..60 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i][j] * a[i][j])
-            .sum();
-        if off < 1e-22 {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for row in a.iter_mut() {
-                    let (akp, akq) = (row[p], row[q]);
-                    row[p] = c * akp - s * akq;
-                    row[q] = s * akp + c * akq;
-                }
-                let (rp, rq) = (a[p].clone(), a[q].clone());
-                for (k, (apk, aqk)) in rp.into_iter().zip(rq).enumerate() {
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for row in v.iter_mut() {
-                    let (vkp, vkq) = (row[p], row[q]);
-                    row[p] = c * vkp - s * vkq;
-                    row[q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    ((0..n).map(|i| a[i][i]).collect(), v)
 }
 
 /// The 16 part colours (linear RGB).
@@ -337,6 +296,7 @@ mod tests {
             hand: Hand::Right,
             shape: vec![],
             identity: None,
+            code: None,
             camera: OrbitCamera::default(),
         }
     }

@@ -1,12 +1,12 @@
 //! Synthetic identities: bone lengths within the real ranges of skeleton.md, palm width, thumb
 //! placement, finger and palm girth, and fingertip pads, sampled smoothly per identity.
 
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use super::surface::ShapeFactors;
-use crate::skeleton::kinematics::{Articulation, forward};
+use crate::skeleton::kinematics::{Articulation, forward, reshape_palm};
 use crate::skeleton::topology::{finger_bone, palmar_bone};
 use crate::skeleton::{Finger, NUM_BONES, NUM_KEYPOINTS, NUM_PARTS, Skeleton, SkeletonError};
 
@@ -136,29 +136,16 @@ impl IdentityParams {
         &self,
         template_rest: &Skeleton,
     ) -> Result<[Vec3; NUM_KEYPOINTS], SkeletonError> {
-        let hp = *template_rest.hand_points();
-        let wrist = hp[0];
-        let palm = template_rest.palm_rotation();
-        let to_palm = |v: Vec3| palm.transpose() * v;
-        let mid_x = to_palm(hp[Finger::Middle.keypoint(0)] - wrist).x;
-        let thumb_rot =
-            Mat3::from_rotation_y(self.thumb_yaw) * Mat3::from_rotation_x(self.thumb_pitch);
-        let mut kp = hp;
-        for f in Finger::ALL {
-            let base = f.keypoint(0);
-            let mut q = to_palm(hp[base] - wrist);
-            q.x = mid_x + (q.x - mid_x) * self.palm_width;
-            if f == Finger::Thumb {
-                q = thumb_rot * q;
-            }
-            let q = q * self.length_factors[palmar_bone(f)] * self.scale;
-            let new_base = wrist + palm * q;
-            // Carry the chain along for now; forward kinematics rebuilds it below.
-            for j in 0..4 {
-                kp[f.keypoint(j)] = hp[f.keypoint(j)] - hp[base] + new_base;
-            }
-        }
-        let palm_only = Skeleton::new(kp, crate::Hand::Right)?;
+        let palm_only = Skeleton::new(
+            reshape_palm(
+                template_rest,
+                self.scale,
+                self.palm_width,
+                [self.thumb_yaw, self.thumb_pitch],
+                &self.length_factors,
+            ),
+            crate::Hand::Right,
+        )?;
         let mut lengths = template_rest.bone_lengths();
         for (b, l) in lengths.iter_mut().enumerate() {
             *l *= self.length_factors[b] * self.scale;
