@@ -366,3 +366,58 @@ fn bad_scans_give_errors_naming_the_file() {
             .contains("missing.ply")
     );
 }
+
+#[test]
+fn the_fit_command_writes_mesh_pose_and_summary_or_fails_cleanly() {
+    let t = template();
+    let skel = NamedPose::Point.skeleton(&t.rest).unwrap();
+    let (points, normals) = sample(&lbs_scan(&t, &skel), 6000, 9);
+    let dir = tempfile::tempdir().unwrap();
+    let scan = dir.path().join("scan.ply");
+    let zeros = vec![0u8; points.len()];
+    std::fs::write(
+        &scan,
+        phrit::data::ply::encode_points(&points, &normals, &zeros),
+    )
+    .unwrap();
+    let out = dir.path().join("fitted.glb");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_phrit"))
+        .args(["fit", "--lbs", "--iterations", "40", "--json", "--points"])
+        .arg(&scan)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(summary["method"], "lbs");
+    let v2s = summary["scores"]["v2s_scan_to_fit_mm"].as_f64().unwrap();
+    assert!(v2s < 2.0, "{summary}");
+    assert!(out.exists());
+    let pose = phrit::pose_file::read(&dir.path().join("fitted.pose.json")).unwrap();
+    let (mean, _) = keypoint_errors(&pose.keypoints, skel.keypoints());
+    assert!(mean < 5e-3, "{:.2} mm", mean * 1e3);
+
+    // A broken scan: exit status 1, the file named, nothing written.
+    let bad = dir.path().join("broken.ply");
+    std::fs::write(
+        &bad,
+        b"ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n",
+    )
+    .unwrap();
+    let out2 = dir.path().join("never.glb");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_phrit"))
+        .args(["fit", "--lbs", "--points"])
+        .arg(&bad)
+        .arg("--out")
+        .arg(&out2)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("broken.ply"));
+    assert!(!out2.exists());
+}
