@@ -27,6 +27,7 @@ pub mod engine;
 pub mod eval;
 pub mod export;
 pub mod fit;
+pub mod fuzzing;
 pub mod geometry;
 pub mod hand;
 pub mod lbs;

@@ -169,43 +169,7 @@ impl DiskDataset {
         let path = dir.join(INDEX_FILE);
         let name = path.display().to_string();
         let text = std::fs::read_to_string(&path).map_err(|e| DataError::read(&name, e))?;
-        let index: DatasetIndex = serde_json::from_str(&text)
-            .map_err(|e| DataError::format(&name, format!("not a dataset index: {e}")))?;
-        if index.format != FORMAT {
-            return Err(DataError::format(
-                &name,
-                format!("format is {:?}, expected {FORMAT:?}", index.format),
-            ));
-        }
-        if index.version != 1 {
-            return Err(DataError::format(
-                &name,
-                format!("unsupported version {}", index.version),
-            ));
-        }
-        let mut seen = std::collections::HashSet::new();
-        for e in &index.scans {
-            if !seen.insert(e.meta.id.as_str()) {
-                return Err(DataError::format(
-                    &name,
-                    format!("scan id {:?} appears twice", e.meta.id),
-                ));
-            }
-            for f in [&e.points, &e.keypoints, &e.registration]
-                .into_iter()
-                .chain(e.mesh.as_ref())
-            {
-                if Path::new(f).is_absolute() || f.split('/').any(|c| c == "..") {
-                    return Err(DataError::format(
-                        &name,
-                        format!(
-                            "scan {:?}: path {f:?} must stay inside the dataset",
-                            e.meta.id
-                        ),
-                    ));
-                }
-            }
-        }
+        let index = parse_index(&text, &name)?;
         let template = Template::bundled()
             .map_err(|e| DataError::format("bundled template", e.to_string()))?;
         Ok(DiskDataset {
@@ -250,6 +214,49 @@ fn extension(path: &Path) -> String {
         .to_ascii_lowercase()
 }
 
+/// Parses and checks a dataset index (`dataset.json`); `name` labels errors.
+pub fn parse_index(text: &str, name: &str) -> Result<DatasetIndex, DataError> {
+    let index: DatasetIndex = serde_json::from_str(text)
+        .map_err(|e| DataError::format(name, format!("not a dataset index: {e}")))?;
+
+    if index.format != FORMAT {
+        return Err(DataError::format(
+            name,
+            format!("format is {:?}, expected {FORMAT:?}", index.format),
+        ));
+    }
+    if index.version != 1 {
+        return Err(DataError::format(
+            name,
+            format!("unsupported version {}", index.version),
+        ));
+    }
+    let mut seen = std::collections::HashSet::new();
+    for e in &index.scans {
+        if !seen.insert(e.meta.id.as_str()) {
+            return Err(DataError::format(
+                name,
+                format!("scan id {:?} appears twice", e.meta.id),
+            ));
+        }
+        for f in [&e.points, &e.keypoints, &e.registration]
+            .into_iter()
+            .chain(e.mesh.as_ref())
+        {
+            if Path::new(f).is_absolute() || f.split('/').any(|c| c == "..") {
+                return Err(DataError::format(
+                    name,
+                    format!(
+                        "scan {:?}: path {f:?} must stay inside the dataset",
+                        e.meta.id
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(index)
+}
+
 /// Reads a triangle mesh from PLY or OBJ.
 pub fn read_mesh(path: &Path) -> Result<TriMesh, DataError> {
     let name = path.display().to_string();
@@ -288,13 +295,22 @@ pub fn read_obj(path: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), DataError> {
             limit: ply::MAX_PLY_BYTES,
         });
     }
+    let bytes = std::fs::read(path).map_err(|e| DataError::read(&name, e))?;
+    parse_obj(&bytes, &name)
+}
+
+/// Parses an OBJ's positions and triangles from bytes (all objects merged; materials are
+/// ignored); `name` labels errors.
+pub fn parse_obj(bytes: &[u8], name: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), DataError> {
     let opts = tobj::LoadOptions {
         triangulate: true,
         single_index: false,
         ..Default::default()
     };
-    let (models, _) = tobj::load_obj(path, &opts)
-        .map_err(|e| DataError::format(&name, format!("not a valid OBJ: {e}")))?;
+    let mut reader = std::io::BufReader::new(bytes);
+    let (models, _) =
+        tobj::load_obj_buf(&mut reader, &opts, |_| Err(tobj::LoadError::OpenFileFailed))
+            .map_err(|e| DataError::format(name, format!("not a valid OBJ: {e}")))?;
     let mut positions = Vec::new();
     let mut triangles = Vec::new();
     for m in models {
@@ -308,17 +324,14 @@ pub fn read_obj(path: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), DataError> {
         );
         for t in m.mesh.indices.chunks_exact(3) {
             if t.iter().any(|&i| i >= n) {
-                return Err(DataError::format(
-                    &name,
-                    "a face refers to a missing vertex",
-                ));
+                return Err(DataError::format(name, "a face refers to a missing vertex"));
             }
             triangles.push([t[0] + base, t[1] + base, t[2] + base]);
         }
     }
     if positions.iter().any(|p| !p.is_finite()) {
         return Err(DataError::format(
-            &name,
+            name,
             "a vertex has a non-finite coordinate",
         ));
     }

@@ -1,0 +1,129 @@
+//! Writes the seed corpora of the fuzz targets into `fuzz/corpus/<target>/`: small real inputs
+//! of every format phrit reads. Run from the repository root:
+//! `cargo run --release --example fuzz_seeds`.
+
+use std::path::Path;
+
+use glam::Vec3;
+use phrit::geometry::TriMesh;
+use phrit::pose_file::{self, Units};
+use phrit::skeleton::KeypointOrder;
+use phrit::{Hand, Template};
+
+fn write(target: &str, name: &str, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = Path::new("fuzz/corpus").join(target);
+    std::fs::create_dir_all(&dir)?;
+    std::fs::write(dir.join(name), bytes)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let t = Template::bundled()?;
+    let kp = *t.rest.keypoints();
+
+    // Pose files: each order and unit, both hands.
+    write(
+        "pose_json",
+        "rest-mediapipe-m.json",
+        pose_file::to_json(&kp, Hand::Right, KeypointOrder::Mediapipe, Units::M).as_bytes(),
+    )?;
+    write(
+        "pose_json",
+        "rest-mano-mm.json",
+        pose_file::to_json(&kp, Hand::Right, KeypointOrder::Mano, Units::Mm).as_bytes(),
+    )?;
+    let left = kp.map(|p| Hand::Left.mirror_point(p));
+    write(
+        "pose_json",
+        "left-biomech-cm.json",
+        pose_file::to_json(&left, Hand::Left, KeypointOrder::Biomech, Units::Cm).as_bytes(),
+    )?;
+
+    // OBJ: a small closed mesh with texture coordinates, normals, a quad and two objects.
+    let obj = "# phrit seed\nmtllib none.mtl\no a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n\
+               vt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\n\
+               f 1/1/1 3/3/1 2/2/1\nf 1 2 4\nf 1 4 3\nf 2 3 4\n\
+               o b\nv 2 0 0\nv 3 0 0\nv 3 1 0\nv 2 1 0\nusemtl skin\nf 5 6 7 8\n";
+    write("obj", "two-objects.obj", obj.as_bytes())?;
+
+    // glTF: the bundled templates.
+    for hand in ["left", "right"] {
+        let bytes = std::fs::read(format!("assets/template/generic-hand-{hand}.glb"))?;
+        write("gltf", &format!("generic-hand-{hand}.glb"), &bytes)?;
+    }
+
+    // PLY: ASCII points, binary points with normals and labels, a binary mesh.
+    let pts: Vec<Vec3> = (0..24)
+        .map(|i| {
+            Vec3::new(
+                i as f32 * 0.01,
+                (i % 5) as f32 * 0.01,
+                (i % 3) as f32 * 0.01,
+            )
+        })
+        .collect();
+    write(
+        "ply",
+        "points-ascii.ply",
+        &phrit::data::ply::ascii_points(&pts),
+    )?;
+    let normals = vec![Vec3::Z; pts.len()];
+    let labels: Vec<u8> = (0..pts.len() as u8).map(|i| i % 16).collect();
+    write(
+        "ply",
+        "points-binary.ply",
+        &phrit::data::ply::encode_points(&pts, &normals, &labels),
+    )?;
+    let mesh = TriMesh {
+        positions: pts[..4].to_vec(),
+        triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+    };
+    write(
+        "ply",
+        "mesh-binary.ply",
+        &phrit::data::ply::encode_mesh(&mesh),
+    )?;
+
+    // A model: a tiny configuration and its weights.
+    let config = phrit::model::PhritConfig::new(
+        phrit::model::RefNetConfig::new()
+            .with_width(4)
+            .with_hidden(1),
+        2,
+    )
+    .with_deform_width(4)
+    .with_deform_hidden(1)
+    .with_deform_stages(2)
+    .with_latent(3)
+    .with_bone_features(2);
+    let device = burn::tensor::Device::flex();
+    let model = config.init(&device);
+    let dir = tempfile::tempdir()?;
+    let weights = dir.path().join("model.safetensors");
+    phrit::train::save_weights(&model, &weights)?;
+    let config_json = serde_json::to_vec(&serde_json::json!({ "model": config }))?;
+    let packed = phrit::fuzzing::pack_model(&config_json, &std::fs::read(&weights)?)
+        .ok_or("config too long")?;
+    write("safetensors", "tiny-model.bin", &packed)?;
+
+    // A dataset index.
+    let index = r#"{
+  "format": "phrit-dataset",
+  "version": 1,
+  "template": "bundled:webxr-generic-hand",
+  "canonical": "canonical.ply",
+  "scans": [
+    {"id": "i00-p00", "identity": 0, "pose": 0, "pose_name": "neutral", "split": "train",
+     "flexed": false, "points": "scans/i00-p00/points.ply",
+     "keypoints": "scans/i00-p00/keypoints.json",
+     "registration": "scans/i00-p00/registration.ply", "mesh": "scans/i00-p00/mesh.ply"},
+    {"id": "i01-p03", "identity": 1, "pose": 3, "pose_name": "fist", "split": "test",
+     "flexed": true, "points": "scans/i01-p03/points.ply",
+     "keypoints": "scans/i01-p03/keypoints.json",
+     "registration": "scans/i01-p03/registration.ply"}
+  ]
+}
+"#;
+    write("dataset", "two-scans.json", index.as_bytes())?;
+    println!("wrote fuzz/corpus/*");
+    Ok(())
+}

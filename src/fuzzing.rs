@@ -1,0 +1,93 @@
+//! Entry points shared by the `cargo fuzz` targets (`fuzz/`) and the regression replay of the
+//! normal test suite (`tests/fuzz_regressions.rs`): each feeds arbitrary bytes to one of the
+//! loaders. Every input must end in `Ok` or a typed error; a panic, a hang or a runaway
+//! allocation is a bug.
+
+use std::path::Path;
+
+use crate::data::{disk, ply};
+use crate::engine::Weights;
+use crate::pose_file;
+use crate::skeleton::Skeleton;
+use crate::template::{ImportOptions, import_gltf_slice};
+
+/// The fuzz targets, by name (each has a folder of seeds and one of regressions in `fuzz/`).
+pub const TARGETS: [&str; 6] = ["pose_json", "obj", "gltf", "ply", "safetensors", "dataset"];
+
+/// Runs target `name` on `data`: `Some(true)` when the input was accepted, `Some(false)` when
+/// it was rejected with an error, `None` for an unknown target.
+pub fn run(name: &str, data: &[u8]) -> Option<bool> {
+    Some(match name {
+        "pose_json" => pose_json(data),
+        "obj" => obj(data),
+        "gltf" => gltf(data),
+        "ply" => ply(data),
+        "safetensors" => safetensors(data),
+        "dataset" => dataset(data),
+        _ => return None,
+    })
+}
+
+/// A pose file, then the skeleton it describes (so degenerate hands are exercised too).
+pub fn pose_json(data: &[u8]) -> bool {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return false;
+    };
+    match pose_file::parse(text, "fuzz.json") {
+        Ok(f) => Skeleton::new(f.keypoints, f.hand.unwrap_or_default()).is_ok(),
+        Err(_) => false,
+    }
+}
+
+/// An OBJ mesh.
+pub fn obj(data: &[u8]) -> bool {
+    disk::parse_obj(data, "fuzz.obj").is_ok()
+}
+
+/// A glTF/GLB template import.
+pub fn gltf(data: &[u8]) -> bool {
+    import_gltf_slice(data, "fuzz.glb", &ImportOptions::default()).is_ok()
+}
+
+/// A PLY point cloud or mesh.
+pub fn ply(data: &[u8]) -> bool {
+    ply::parse(data, "fuzz.ply").is_ok()
+}
+
+/// A model: a little-endian `u16` length, that many bytes of `config.json`, then the
+/// `model.safetensors` bytes.
+pub fn safetensors(data: &[u8]) -> bool {
+    if data.len() < 2 {
+        return false;
+    }
+    let n = u16::from_le_bytes([data[0], data[1]]) as usize;
+    let rest = &data[2..];
+    if n > rest.len() {
+        return false;
+    }
+    let (config, weights) = rest.split_at(n);
+    Weights::from_bytes(
+        config,
+        Path::new("fuzz/config.json"),
+        weights,
+        Path::new("fuzz/model.safetensors"),
+    )
+    .is_ok()
+}
+
+/// Packs a model's config and weights into one [`safetensors`] fuzz input.
+pub fn pack_model(config: &[u8], weights: &[u8]) -> Option<Vec<u8>> {
+    let n = u16::try_from(config.len()).ok()?;
+    let mut v = n.to_le_bytes().to_vec();
+    v.extend_from_slice(config);
+    v.extend_from_slice(weights);
+    Some(v)
+}
+
+/// A dataset index (`dataset.json`).
+pub fn dataset(data: &[u8]) -> bool {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return false;
+    };
+    disk::parse_index(text, "fuzz/dataset.json").is_ok()
+}
