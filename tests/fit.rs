@@ -421,3 +421,26 @@ fn the_fit_command_writes_mesh_pose_and_summary_or_fails_cleanly() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("broken.ply"));
     assert!(!out2.exists());
 }
+
+#[test]
+fn huge_scans_are_refused_before_they_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    // A header announcing 50M faces (the body is a lie, so nothing big is ever allocated).
+    let path = dir.path().join("huge.ply");
+    std::fs::write(
+        &path,
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n\
+          property float y\nproperty float z\nelement face 50000000\n\
+          property list uchar int vertex_indices\nend_header\n",
+    )
+    .unwrap();
+    let e = Cloud::load(&path, 1.0).unwrap_err().to_string();
+    assert!(e.contains("huge.ply") && e.contains("too large"), "{e}");
+    // An OBJ with more faces than the limit (cheap to write: the lines are short).
+    let path = dir.path().join("huge.obj");
+    let mut text = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    text.push_str(&"f 1 2 3\n".repeat(phrit::data::ply::MAX_FACES + 1));
+    std::fs::write(&path, text).unwrap();
+    let e = Cloud::load(&path, 1.0).unwrap_err().to_string();
+    assert!(e.contains("huge.obj") && e.contains("too large"), "{e}");
+}

@@ -302,6 +302,25 @@ pub fn read_obj(path: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), DataError> {
 /// Parses an OBJ's positions and triangles from bytes (all objects merged; materials are
 /// ignored); `name` labels errors.
 pub fn parse_obj(bytes: &[u8], name: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), DataError> {
+    // Count before parsing, so that a huge file is refused before it is allocated.
+    let (mut verts, mut faces) = (0usize, 0usize);
+    for line in bytes.split(|&b| b == b'\n') {
+        match line {
+            [b'v', b' ' | b'\t', ..] => verts += 1,
+            [b'f', b' ' | b'\t', ..] => faces += 1,
+            _ => {}
+        }
+    }
+    if verts > ply::MAX_VERTICES || faces > ply::MAX_FACES {
+        return Err(DataError::format(
+            name,
+            format!(
+                "too large: {verts} vertices and {faces} faces (phrit reads at most {} and {})",
+                ply::MAX_VERTICES,
+                ply::MAX_FACES
+            ),
+        ));
+    }
     let opts = tobj::LoadOptions {
         triangulate: true,
         single_index: false,

@@ -16,6 +16,10 @@ use crate::geometry::TriMesh;
 
 /// Largest PLY file accepted (2 GiB would be a scan of ~10⁸ points; we stop well before).
 pub const MAX_PLY_BYTES: u64 = 1 << 30;
+/// Most vertices (points) a PLY or OBJ may hold.
+pub const MAX_VERTICES: usize = 10_000_000;
+/// Most faces a PLY or OBJ may hold.
+pub const MAX_FACES: usize = 20_000_000;
 
 /// What a PLY file held.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -159,6 +163,16 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<PlyData, DataError> {
     let header = vparser
         .read_header(&mut reader)
         .map_err(|e| bad(format!("not a valid PLY header: {e}")))?;
+    for (ename, limit) in [("vertex", MAX_VERTICES), ("face", MAX_FACES)] {
+        if let Some(e) = header.elements.get(ename)
+            && e.count > limit
+        {
+            return Err(bad(format!(
+                "too large: {} {ename} elements (phrit reads at most {limit})",
+                e.count
+            )));
+        }
+    }
     // Every element takes at least one byte: a larger count is a lie that would allocate.
     let total: usize = header.elements.values().map(|e| e.count).sum();
     if total > bytes.len() {
