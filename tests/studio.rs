@@ -151,3 +151,79 @@ fn studio_fits_a_scan_and_shows_the_error_heat_map() {
         .count();
     assert!(blue > 2000, "only {blue} heat-map-blue pixels");
 }
+
+#[test]
+fn a_crashed_studio_session_is_restored() {
+    use std::os::unix::process::CommandExt;
+    let have_xvfb = std::process::Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have_xvfb {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install xvfb (see .ci/run)"
+        );
+        eprintln!("skipped: xvfb-run is not installed");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let xdg = dir.path().join("xdg");
+    std::fs::create_dir(&xdg).unwrap();
+    let state = dir.path().join("state");
+    let autosave = state.join("phrit").join("studio-session.json");
+    let studio = |args: &[&str]| {
+        let mut c = std::process::Command::new("xvfb-run");
+        c.args(["-a", "-s", "-screen 0 1024x700x24"])
+            .arg(env!("CARGO_BIN_EXE_phrit"))
+            .arg("studio")
+            .args(args)
+            .env("XDG_RUNTIME_DIR", &xdg)
+            .env("XDG_STATE_HOME", &state)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null());
+        c
+    };
+    // Start on the fist preset, wait for the autosave, then kill everything (a crash).
+    let mut child = studio(&["--preset", "fist"])
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !autosave.exists() && start.elapsed().as_secs() < 240 {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    // SIGKILL the whole group (xvfb-run, Xvfb and the studio).
+    let _ = std::process::Command::new("kill")
+        .args(["-KILL", "--", &format!("-{}", child.id())])
+        .status();
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(autosave.exists(), "the studio never autosaved");
+    // Restart without a pose: it must come back on the fist, and keep it on a clean exit.
+    let shot = dir.path().join("restored.png");
+    let status = studio(&[
+        "--screenshot",
+        shot.to_str().unwrap(),
+        "--exit-after-screenshot",
+    ])
+    .status()
+    .unwrap();
+    assert!(status.success());
+    let saved: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&autosave).unwrap()).unwrap();
+    let t = phrit::Template::bundled().unwrap();
+    let fist = phrit::skeleton::kinematics::NamedPose::Fist.keypoints(&t.rest);
+    let kp = saved["session"]["keypoints"].as_array().unwrap();
+    for (i, p) in kp.iter().enumerate() {
+        let p: Vec<f32> = p
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap() as f32)
+            .collect();
+        let d = glam::Vec3::new(p[0], p[1], p[2]).distance(fist[i]);
+        assert!(d < 1e-5, "keypoint {i} is not the fist's after the restart");
+    }
+}

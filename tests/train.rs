@@ -191,3 +191,130 @@ fn resume_without_optimiser_state() {
     assert_eq!(state.step, 20);
     assert_eq!(load_model(dir.path(), &Device::flex()).unwrap().2.step, 20);
 }
+
+#[test]
+fn training_killed_at_random_moments_resumes_to_the_uninterrupted_state() {
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let phrit = env!("CARGO_BIN_EXE_phrit");
+    let synth = std::process::Command::new(phrit)
+        .args([
+            "data",
+            "synth",
+            "--identities",
+            "3",
+            "--poses",
+            "4",
+            "--points",
+            "3000",
+        ])
+        .args(["--levels", "1", "--out"])
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(
+        synth.status.success(),
+        "{}",
+        String::from_utf8_lossy(&synth.stderr)
+    );
+    let index: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(data.join("dataset.json")).unwrap()).unwrap();
+    let mut train_ids: Vec<u64> = index["scans"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["split"] == "train")
+        .map(|e| e["identity"].as_u64().unwrap())
+        .collect();
+    train_ids.sort_unstable();
+    train_ids.dedup();
+    let steps = 90;
+    let mut cfg = tiny_config(steps);
+    let mut model: PhritConfig = cfg.model_config().unwrap();
+    model.identities = train_ids.len();
+    cfg.model = serde_json::to_value(&model).unwrap();
+    cfg.checkpoint_every = 5;
+    cfg.warmup_steps = 20;
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for d in [&a, &b] {
+        std::fs::create_dir_all(d).unwrap();
+        std::fs::write(d.join("config.json"), serde_json::to_vec(&cfg).unwrap()).unwrap();
+    }
+    let train = |out: &std::path::Path| {
+        let mut c = std::process::Command::new(phrit);
+        c.args(["train", "--resume", "--steps", &steps.to_string(), "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(out)
+            .stderr(std::process::Stdio::null());
+        c
+    };
+    let t0 = std::time::Instant::now();
+    assert!(train(&a).status().unwrap().success());
+    // Kill within the run's span (start-up included).
+    let span = t0.elapsed().as_millis().max(300) as u64;
+    // Run b is killed with SIGKILL at random moments, then resumed, until it finishes.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let mut kills = 0;
+    loop {
+        let mut child = train(&b).spawn().unwrap();
+        let wait = std::time::Duration::from_millis(rng.random_range(span / 20..span * 35 / 100));
+        let start = std::time::Instant::now();
+        let finished = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break Some(status);
+            }
+            if start.elapsed() > wait {
+                break None;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        };
+        match finished {
+            Some(status) => {
+                assert!(status.success(), "a resumed run failed");
+                break;
+            }
+            None if kills < 8 => {
+                child.kill().unwrap();
+                child.wait().unwrap();
+                kills += 1;
+            }
+            None => {
+                assert!(child.wait().unwrap().success());
+                break;
+            }
+        }
+    }
+    let d = Device::flex();
+    let (ma, _, sa) = load_model(&a, &d).unwrap();
+    let (mb, _, sb) = load_model(&b, &d).unwrap();
+    assert_eq!((sa.step, sb.step), (steps, steps), "after {kills} kills");
+    let w = |m: &phrit::model::Phrit| {
+        m.deform[3].stages[0]
+            .output
+            .weight
+            .val()
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap()
+    };
+    let diff = w(&ma)
+        .iter()
+        .zip(&w(&mb))
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max);
+    assert!(
+        diff < 1e-5,
+        "after {kills} kills the weights differ by {diff}"
+    );
+    let la = std::fs::read_to_string(a.join("losses.csv")).unwrap();
+    let lb = std::fs::read_to_string(b.join("losses.csv")).unwrap();
+    assert_eq!(
+        la.lines().count(),
+        lb.lines().count(),
+        "after {kills} kills"
+    );
+    assert!(kills >= 2, "only {kills} kills: the runs finished too fast");
+    eprintln!("{kills} kills");
+}

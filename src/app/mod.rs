@@ -1519,15 +1519,28 @@ impl Studio {
     }
 
     /// Writes the session (pose, shape, view) and recent files every 2 s when they changed.
-    fn autosave(&mut self) {
-        if self.last_autosave.elapsed().as_secs_f32() < 2.0 || self.drag.is_some() {
-            return;
-        }
-        self.last_autosave = std::time::Instant::now();
+    /// Saves the session at most every 2 s while it changes; a pending save wakes the app up
+    /// by itself, so an edit is on disk 2 s later even if nothing else happens.
+    fn autosave(&mut self, ctx: &egui::Context) {
         let current = (self.session.clone(), self.recent.0.clone());
         if self.autosaved.as_ref() == Some(&current) {
             return;
         }
+        let wait = 2.0 - self.last_autosave.elapsed().as_secs_f32();
+        if wait > 0.0 || self.drag.is_some() {
+            ctx.request_repaint_after(std::time::Duration::from_secs_f32(wait.max(0.1)));
+            return;
+        }
+        self.write_autosave();
+    }
+
+    /// Writes the session to the autosave file now (when it changed).
+    fn write_autosave(&mut self) {
+        let current = (self.session.clone(), self.recent.0.clone());
+        if self.autosaved.as_ref() == Some(&current) {
+            return;
+        }
+        self.last_autosave = std::time::Instant::now();
         let Some(path) = autosave_path() else { return };
         let a = Autosave {
             session: current.0.clone(),
@@ -1623,12 +1636,11 @@ impl eframe::App for Studio {
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.central(ui));
         self.automation(&ctx);
-        self.autosave();
+        self.autosave(&ctx);
     }
 
     fn on_exit(&mut self) {
-        self.last_autosave = std::time::Instant::now() - std::time::Duration::from_secs(10);
-        self.autosave();
+        self.write_autosave();
     }
 }
 

@@ -91,6 +91,7 @@ pub fn run(cli: Cli) -> Result<()> {
             shape_code,
             resolution,
             template_resolution,
+            gpu,
             skinned,
             texture,
             template,
@@ -124,7 +125,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     code: None,
                 };
                 let resolution = (!template_resolution).then_some(resolution);
-                pose_with_model(model.as_deref(), &t, &skel, code, resolution, skinned)?
+                pose_with_model(model.as_deref(), &t, &skel, code, resolution, skinned, gpu)?
             };
             export::export(
                 &out,
@@ -348,6 +349,7 @@ pub(super) fn pose_with_model(
     choice: ShapeChoice,
     resolution: Option<usize>,
     skinned: bool,
+    gpu: bool,
 ) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
     use phrit::engine::{Engine, LoadedModel};
     use phrit::model::infer::Canonical;
@@ -378,7 +380,11 @@ pub(super) fn pose_with_model(
     let engine = Engine::new(model.weights.clone(), &t.rest, canonical)?;
     let canonical = engine.canonical();
     let hand = skel.hand();
-    let posed = engine.pose(skel, &gamma)?;
+    let posed = if gpu {
+        pose_on_gpu(&engine, skel, &gamma)?
+    } else {
+        engine.pose(skel, &gamma)?
+    };
     // The render view: template UVs through the dense correspondence, seams split.
     let view = phrit::model::uv::transfer_uvs(t, &canonical.mesh);
     let mesh = phrit::studio::poser::render_view(&view, &posed.positions, &posed.normals, hand);
@@ -391,6 +397,42 @@ pub(super) fn pose_with_model(
         export::skin_from_weights(&weights, skel)
     });
     Ok((mesh, skin))
+}
+
+/// The engine's frame on the GPU, or on the CPU with a warning when there is no adapter.
+#[cfg(feature = "gui")]
+fn pose_on_gpu(
+    engine: &phrit::engine::Engine,
+    skel: &Skeleton,
+    gamma: &[f32],
+) -> Result<phrit::engine::Posed> {
+    match phrit::engine::gpu::GpuEngine::new(engine) {
+        Some(g) => {
+            eprintln!("GPU engine: {}", g.adapter);
+            let positions = g.pose_positions(engine, skel, gamma)?;
+            let normals =
+                phrit::geometry::vertex_normals(&positions, &engine.canonical().mesh.triangles);
+            Ok(phrit::engine::Posed { positions, normals })
+        }
+        None => {
+            tracing::warn!(
+                "no GPU adapter found (or the model does not fit the shader); using the CPU engine"
+            );
+            Ok(engine.pose(skel, gamma)?)
+        }
+    }
+}
+
+#[cfg(not(feature = "gui"))]
+fn pose_on_gpu(
+    engine: &phrit::engine::Engine,
+    skel: &Skeleton,
+    gamma: &[f32],
+) -> Result<phrit::engine::Posed> {
+    tracing::warn!(
+        "this phrit was built without the GPU engine (cargo feature \"gui\"); using the CPU engine"
+    );
+    Ok(engine.pose(skel, gamma)?)
 }
 
 /// `phrit bench`.

@@ -129,6 +129,7 @@ pub fn fit(a: FitArgs) -> Result<()> {
             },
             Some(a.resolution),
             a.skinned,
+            false,
         )?,
         None => (
             lbs::pose(&t, &skel),

@@ -132,6 +132,10 @@ pub enum Command {
         /// Deform the template mesh itself instead of RefNet's surface (the paper's "Ours-low").
         #[arg(long, conflicts_with_all = ["lbs", "resolution"])]
         template_resolution: bool,
+        /// Run the DeformNets on the GPU (wgpu compute); falls back to the CPU engine, with a
+        /// warning, when no adapter is found.
+        #[arg(long, conflicts_with = "lbs")]
+        gpu: bool,
         /// Write a skinned glTF with the 16-part skeleton (joints, inverse bind matrices,
         /// weights).
         #[arg(long)]

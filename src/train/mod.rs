@@ -150,6 +150,18 @@ impl ModelDir {
     pub fn optimizer(&self) -> PathBuf {
         self.0.join("optimizer.bin")
     }
+    /// `checkpoint/model-STEP.safetensors`: the weights `state.json` at `step` commits to.
+    pub fn checkpoint_weights(&self, step: usize) -> PathBuf {
+        self.0
+            .join("checkpoint")
+            .join(format!("model-{step:08}.safetensors"))
+    }
+    /// `checkpoint/optimizer-STEP.bin`.
+    pub fn checkpoint_optimizer(&self, step: usize) -> PathBuf {
+        self.0
+            .join("checkpoint")
+            .join(format!("optimizer-{step:08}.bin"))
+    }
     /// `state.json`.
     pub fn state(&self) -> PathBuf {
         self.0.join("state.json")
@@ -248,10 +260,19 @@ pub fn train(
             &std::fs::read(md.state()).map_err(|e| file_err(&md.state(), e))?,
         )
         .map_err(|e| file_err(&md.state(), e))?;
-        model = load_weights(model, &md.weights())?;
-        if md.optimizer().exists() {
-            let rec = burn::optim::OptimizerRecord::load(md.optimizer()).map_err(|e| {
-                file_err(&md.optimizer(), format!("not an optimiser record: {e:?}"))
+        // The step-tagged files `state.json` committed to (older layouts: the top-level ones).
+        let (weights_path, optimizer_path) = if md.checkpoint_weights(state.step).exists() {
+            (
+                md.checkpoint_weights(state.step),
+                md.checkpoint_optimizer(state.step),
+            )
+        } else {
+            (md.weights(), md.optimizer())
+        };
+        model = load_weights(model, &weights_path)?;
+        if optimizer_path.exists() {
+            let rec = burn::optim::OptimizerRecord::load(optimizer_path.clone()).map_err(|e| {
+                file_err(&optimizer_path, format!("not an optimiser record: {e:?}"))
             })?;
             optim = optim.load_record(rec);
         } else {
@@ -363,22 +384,42 @@ fn truncate_log(path: &Path, step: usize) -> Result<(), TrainError> {
         .map_err(|e| file_err(path, e))
 }
 
-/// Writes weights, optimiser state and then `state.json` (the commit point), each atomically.
+/// Writes a checkpoint so that a kill at any moment leaves a consistent one: the step-tagged
+/// weights and optimiser state under `checkpoint/`, then `state.json` (the commit point: a
+/// resume reads the files of its step), then the top-level `model.safetensors` and
+/// `optimizer.bin` that inference reads; older step-tagged files are removed last. Every file is
+/// written atomically.
 fn checkpoint(
     md: &ModelDir,
     model: &Phrit,
     optim: &ModuleOptimizer,
     state: &TrainState,
 ) -> Result<(), TrainError> {
-    save_weights(&model.valid(), &md.weights())?;
+    let (w, o) = (
+        md.checkpoint_weights(state.step),
+        md.checkpoint_optimizer(state.step),
+    );
+    let folder = md.0.join("checkpoint");
+    std::fs::create_dir_all(&folder).map_err(|e| file_err(&folder, e))?;
+    save_weights(&model.valid(), &w)?;
     let bytes = optim
         .to_record()
         .into_bytes()
-        .map_err(|e| file_err(&md.optimizer(), format!("{e:?}")))?;
+        .map_err(|e| file_err(&o, format!("{e:?}")))?;
+    crate::export::write_atomic(&o, &bytes).map_err(|e| file_err(&o, e))?;
+    let text = serde_json::to_vec_pretty(state).map_err(|e| file_err(&md.state(), e))?;
+    crate::export::write_atomic(&md.state(), &text).map_err(|e| file_err(&md.state(), e))?;
+    let weights = std::fs::read(&w).map_err(|e| file_err(&w, e))?;
+    crate::export::write_atomic(&md.weights(), &weights).map_err(|e| file_err(&md.weights(), e))?;
     crate::export::write_atomic(&md.optimizer(), &bytes)
         .map_err(|e| file_err(&md.optimizer(), e))?;
-    let text = serde_json::to_vec_pretty(state).map_err(|e| file_err(&md.state(), e))?;
-    crate::export::write_atomic(&md.state(), &text).map_err(|e| file_err(&md.state(), e))
+    let keep = [w.file_name(), o.file_name()];
+    for entry in std::fs::read_dir(&folder).into_iter().flatten().flatten() {
+        if !keep.contains(&Some(entry.file_name().as_os_str())) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+    Ok(())
 }
 
 /// Loads a trained model for inference (no autodiff).
