@@ -511,3 +511,58 @@ fn pose_with_a_trained_model() {
         "unknown split",
     );
 }
+
+#[test]
+fn pose_on_the_gpu_matches_the_cpu_engine() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |extra: &[&str], out: &str| {
+        let mut args = vec![
+            "pose",
+            "--preset",
+            "pinch",
+            "--resolution",
+            "48",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        let o = Command::new(env!("CARGO_BIN_EXE_phrit"))
+            .args(&args)
+            .current_dir(d)
+            .env("XDG_CACHE_HOME", d.join("cache"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    run(&[], "cpu.obj");
+    let log = run(&["--gpu"], "gpu.obj");
+    let read = |name: &str| -> Vec<[f32; 3]> {
+        std::fs::read_to_string(d.join(name))
+            .unwrap()
+            .lines()
+            .filter_map(|l| l.strip_prefix("v "))
+            .map(|l| {
+                let v: Vec<f32> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                [v[0], v[1], v[2]]
+            })
+            .collect()
+    };
+    let (cpu, gpu) = (read("cpu.obj"), read("gpu.obj"));
+    assert_eq!(cpu.len(), gpu.len());
+    let worst = cpu
+        .iter()
+        .zip(&gpu)
+        .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs()))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-4, "GPU and CPU differ by {worst} m");
+    // Either the GPU ran (and said on which adapter), or the fallback said why not.
+    assert!(
+        log.contains("GPU engine:") || log.contains("no GPU adapter"),
+        "{log}"
+    );
+    if std::env::var_os("CI").is_some() {
+        assert!(log.contains("GPU engine:"), "CI installs lavapipe: {log}");
+    }
+}

@@ -128,6 +128,8 @@ pub struct Studio {
     heat: Option<Vec<f32>>,
     /// A scan to fit once the window is up.
     pending_fit: Option<PathBuf>,
+    /// Whether IK and rotate drags keep the joints inside their typical ranges.
+    clamp_limits: bool,
 }
 
 /// What the studio autosaves (and restores after a crash or restart).
@@ -262,6 +264,7 @@ impl Studio {
             screenshot: opts.screenshot,
             exit_after_screenshot: opts.exit_after_screenshot,
             pending_fit: opts.fit,
+            clamp_limits: true,
             frames: 0,
             screenshot_rx: None,
             show_plot: false,
@@ -889,6 +892,7 @@ impl Studio {
                 }
             });
             ui.small("auto: IK for fingertips, rotate for joints. Hold X/Y/Z to lock a free drag.");
+            ui.checkbox(&mut self.clamp_limits, "keep joints in range (IK, rotate)");
             if let Some(k) = self.selected {
                 ui.separator();
                 ui.label(format!("Keypoint {k}: {}", KEYPOINT_NAMES[k]));
@@ -1390,6 +1394,15 @@ impl Studio {
                         let rot = Quat::from_axis_angle(view, -(a1 - a0));
                         Some(ik::rotate_about(&d.start, k, rot))
                     }
+                };
+                // IK and rotate keep the joints in their ranges when asked to.
+                let new = match (d.mode, new) {
+                    (EditMode::Ik | EditMode::Rotate, Some(kp))
+                        if self.clamp_limits && ik::finger_joint(k).is_some() =>
+                    {
+                        Some(limits::clamp(&kp, self.session.hand).unwrap_or(kp))
+                    }
+                    (_, new) => new,
                 };
                 if let Some(kp) = new
                     && kp.iter().all(|p| p.is_finite())

@@ -64,6 +64,36 @@ pub fn violations(s: &Skeleton) -> Vec<LimitViolation> {
     out
 }
 
+/// The same hand with every checked joint angle clamped into its range and slack (so that
+/// [`violations`] finds nothing; bone lengths and the
+/// palm kept; unchecked angles untouched). `None` when `keypoints` are not a valid skeleton.
+pub fn clamp(
+    keypoints: &[glam::Vec3; NUM_KEYPOINTS],
+    hand: crate::Hand,
+) -> Option<[glam::Vec3; NUM_KEYPOINTS]> {
+    let s = Skeleton::new(*keypoints, hand).ok()?;
+    let mut art = super::kinematics::Articulation::of(&s);
+    let mut changed = false;
+    for f in Finger::ALL {
+        for level in 0..3 {
+            let (_, flex, abd) = ranges(f, level);
+            let a = &mut art.angles[f.index()][level];
+            for (value, range) in [(&mut a.flexion, flex), (&mut a.abduction, abd)] {
+                let Some((lo, hi)) = range else { continue };
+                // A hair inside the slack, so that rebuilding the chain cannot round it out.
+                let slack = TOLERANCE - 1e-4;
+                let c = value.clamp(lo.to_radians() - slack, hi.to_radians() + slack);
+                changed |= c != *value;
+                *value = c;
+            }
+        }
+    }
+    if !changed {
+        return Some(*keypoints);
+    }
+    Some(super::kinematics::forward(&s, &art, None))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,6 +133,22 @@ mod tests {
             v.iter()
                 .any(|v| v.keypoint == 6 && v.message.contains("PIP")),
             "{v:?}"
+        );
+        // Clamping brings it back into range, keeps the bone lengths and leaves the rest.
+        let fixed = clamp(&bent, s.hand()).unwrap();
+        let s3 = Skeleton::new(fixed, s.hand()).unwrap();
+        assert!(violations(&s3).is_empty(), "{:?}", violations(&s3));
+        for (a, b) in s3.bone_lengths().iter().zip(s2.bone_lengths()) {
+            assert!((a - b).abs() < 1e-5);
+        }
+        assert!(
+            fixed[12].distance(bent[12]) < 1e-5,
+            "the middle finger moved"
+        );
+        assert_eq!(
+            clamp(&kp, s.hand()).unwrap(),
+            kp,
+            "an in-range hand changed"
         );
     }
 }
