@@ -356,7 +356,7 @@ fn bad_datasets_and_files_give_clear_errors() {
     std::fs::write(d.join("p.ply"), ply::ascii_points(&[Vec3::ZERO, Vec3::X])).unwrap();
     expect_err(d, "p.ply: a point cloud needs normals");
     std::fs::write(d.join("p.ply"), b"ply\nformat binary_little_endian 1.0\nelement vertex 100000000\nproperty float x\nend_header\n").unwrap();
-    expect_err(d, "p.ply: the header declares 100000000 elements");
+    expect_err(d, "p.ply: too large: 100000000 vertex elements");
     let good = ply::encode_points(&[Vec3::X; 10], &[Vec3::Z; 10], &[1; 10]);
     std::fs::write(d.join("p.ply"), &good[..good.len() - 7]).unwrap();
     expect_err(d, "p.ply: bad vertex data");

@@ -85,6 +85,16 @@ pub fn import_gltf_slice(
     let hand = options.hand.or(named_side).unwrap_or(Hand::Right);
 
     // Rest joint positions from the inverse bind matrices (bind pose, mesh space).
+    if let Some(a) = skin.inverse_bind_matrices() {
+        check_accessor(
+            "the inverse bind matrices",
+            &a,
+            &[gltf::accessor::DataType::F32],
+            gltf::accessor::Dimensions::Mat4,
+            &buffers,
+        )
+        .map_err(invalid)?;
+    }
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
     let ibms: Vec<Mat4> = skin
         .reader(get)
@@ -247,6 +257,74 @@ fn load_buffers(gltf: &gltf::Gltf) -> Result<Vec<Vec<u8>>, String> {
     Ok(out)
 }
 
+/// Checks that an accessor has the component type and shape glTF allows where we read it (the
+/// `gltf` crate's readers assume so, and panic otherwise) and that its data lies inside its
+/// buffer view and buffer.
+fn check_accessor(
+    what: &str,
+    a: &gltf::Accessor,
+    types: &[gltf::accessor::DataType],
+    dims: gltf::accessor::Dimensions,
+    buffers: &[Vec<u8>],
+) -> Result<(), String> {
+    if !types.contains(&a.data_type()) || a.dimensions() != dims {
+        return Err(format!(
+            "{what} has {:?} {:?} components (expected {dims:?} of {types:?})",
+            a.dimensions(),
+            a.data_type(),
+        ));
+    }
+    if a.sparse().is_some() {
+        return Err(format!("{what} is a sparse accessor (not supported)"));
+    }
+    if let Some(view) = a.view() {
+        let elem = a.size();
+        let stride = view.stride().unwrap_or(elem).max(elem);
+        let need = match a.count() {
+            0 => 0,
+            n => a
+                .offset()
+                .saturating_add((n - 1).saturating_mul(stride))
+                .saturating_add(elem),
+        };
+        if need > view.length() {
+            return Err(format!("{what} reads past the end of its buffer view"));
+        }
+        let have = buffers.get(view.buffer().index()).map_or(0, Vec::len);
+        if view.offset().saturating_add(view.length()) > have {
+            return Err(format!("{what}'s buffer view lies outside its buffer"));
+        }
+    }
+    Ok(())
+}
+
+/// [`check_accessor`] for every attribute of a primitive that we read.
+fn check_accessors(prim: &gltf::Primitive, buffers: &[Vec<u8>]) -> Result<(), String> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    use gltf::mesh::Semantic as S;
+    for (semantic, a) in prim.attributes() {
+        let (what, types, dims): (&str, &[T], D) = match semantic {
+            S::Positions => ("POSITION", &[T::F32], D::Vec3),
+            S::Normals => ("NORMAL", &[T::F32], D::Vec3),
+            S::TexCoords(0) => ("TEXCOORD_0", &[T::F32, T::U8, T::U16], D::Vec2),
+            S::Joints(0) => ("JOINTS_0", &[T::U8, T::U16], D::Vec4),
+            S::Weights(0) => ("WEIGHTS_0", &[T::F32, T::U8, T::U16], D::Vec4),
+            _ => continue,
+        };
+        check_accessor(what, &a, types, dims, buffers)?;
+    }
+    if let Some(a) = prim.indices() {
+        check_accessor(
+            "the indices",
+            &a,
+            &[T::U8, T::U16, T::U32],
+            D::Scalar,
+            buffers,
+        )?;
+    }
+    Ok(())
+}
+
 /// Reads and concatenates the mesh's triangle primitives, mapping joint weights to parts.
 /// Positions and normals are mirrored into right-hand space (with the winding flipped).
 fn read_mesh(
@@ -262,6 +340,7 @@ fn read_mesh(
         if prim.mode() != gltf::mesh::Mode::Triangles {
             return Err(format!("primitive {} is not a triangle list", prim.index()));
         }
+        check_accessors(&prim, buffers)?;
         let r = prim.reader(get);
         let base = out.positions.len() as u32;
         let pos: Vec<Vec3> = r
