@@ -56,10 +56,19 @@ pub fn import_gltf_slice(
         path: name.to_string(),
         message,
     };
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| TemplateError::Gltf {
+    let gltf_err = |message: String| TemplateError::Gltf {
         path: name.to_string(),
-        message: e.to_string(),
-    })?;
+        message,
+    };
+    // The gltf crate's validation indexes some arrays before checking the indices (found by
+    // fuzzing): check those first, and turn any other panic inside it into an error.
+    let unchecked =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| gltf_err(e.to_string()))?;
+    check_indices(unchecked.document.as_json()).map_err(invalid)?;
+    drop(unchecked);
+    let gltf = std::panic::catch_unwind(|| gltf::Gltf::from_slice(bytes))
+        .map_err(|_| gltf_err("the glTF parser failed on this file".into()))?
+        .map_err(|e| gltf_err(e.to_string()))?;
     let buffers = load_buffers(&gltf).map_err(invalid)?;
     let doc = &gltf.document;
 
@@ -255,6 +264,33 @@ fn load_buffers(gltf: &gltf::Gltf) -> Result<Vec<Vec<u8>>, String> {
         out.push(data);
     }
     Ok(out)
+}
+
+/// Checks that every accessor index of every mesh primitive (attributes, indices, morph
+/// targets) exists, which the gltf crate's validation assumes.
+fn check_indices(root: &gltf::json::Root) -> Result<(), String> {
+    let n = root.accessors.len();
+    let ok = |i: &gltf::json::Index<gltf::json::Accessor>| i.value() < n;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (k, p) in mesh.primitives.iter().enumerate() {
+            let targets = p.targets.iter().flatten().flat_map(|t| {
+                [
+                    t.positions.as_ref(),
+                    t.normals.as_ref(),
+                    t.tangents.as_ref(),
+                ]
+            });
+            let bad = p.attributes.values().any(|i| !ok(i))
+                || p.indices.as_ref().is_some_and(|i| !ok(i))
+                || targets.flatten().any(|i| !ok(i));
+            if bad {
+                return Err(format!(
+                    "mesh {m} primitive {k} refers to an accessor that does not exist ({n} exist)"
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Checks that an accessor has the component type and shape glTF allows where we read it (the
