@@ -227,3 +227,37 @@ fn a_crashed_studio_session_is_restored() {
         assert!(d < 1e-5, "keypoint {i} is not the fist's after the restart");
     }
 }
+
+#[test]
+fn the_poser_can_run_on_the_gpu_with_the_same_result() {
+    let t = Template::bundled().unwrap();
+    let model = phrit::engine::LoadedModel::bundled().unwrap();
+    let gamma = model.gamma(None).unwrap();
+    let mut poser = Poser::new(t.clone(), Some(model)).unwrap();
+    let kp = NamedPose::Peace.keypoints(&t.rest);
+    let cpu = poser.pose(&kp, Hand::Right, Some(&gamma), true).unwrap();
+    match poser.set_gpu(true) {
+        Ok(adapter) => {
+            assert!(adapter.is_some());
+            assert!(poser.gpu_on());
+            let gpu = poser.pose(&kp, Hand::Right, Some(&gamma), true).unwrap();
+            let worst = cpu
+                .mesh
+                .positions
+                .iter()
+                .zip(&gpu.mesh.positions)
+                .map(|(a, b)| a.distance(*b))
+                .fold(0.0f32, f32::max);
+            assert!(worst < 1e-4, "GPU and CPU differ by {worst} m");
+            assert_eq!(poser.set_gpu(false), Ok(None));
+            assert!(!poser.gpu_on());
+        }
+        Err(e) => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI installs lavapipe, so the GPU path must start: {e}"
+            );
+            assert!(!poser.gpu_on());
+        }
+    }
+}

@@ -863,6 +863,19 @@ impl Studio {
                     "{}: {full} vertices ({drag} while dragging)",
                     m.source
                 ));
+                let mut gpu = self.poser.gpu_on();
+                if ui
+                    .checkbox(&mut gpu, "GPU engine (wgpu compute)")
+                    .on_hover_text("Run the DeformNets on the GPU; the CPU engine otherwise")
+                    .changed()
+                {
+                    match self.poser.set_gpu(gpu) {
+                        Ok(Some(a)) => self.set_status(format!("GPU engine on {a}"), false),
+                        Ok(None) => self.set_status("CPU engine", false),
+                        Err(e) => self.set_status(format!("GPU engine: {e}"), true),
+                    }
+                    self.dirty = true;
+                }
             }
             ui.separator();
             ui.heading("Pose");
@@ -1507,9 +1520,10 @@ impl Studio {
                     m.mesh.positions.len()
                 ));
             }
-            ui.label(match self.mode {
-                Mode::Phrit => "PHRIT",
-                Mode::Lbs => "LBS",
+            ui.label(match (self.mode, self.poser.gpu_on()) {
+                (Mode::Phrit, true) => "PHRIT (GPU)",
+                (Mode::Phrit, false) => "PHRIT",
+                (Mode::Lbs, _) => "LBS",
             });
             let mut cancel = false;
             if let Some((_, _, line)) = &self.fit {

@@ -18,9 +18,28 @@ struct Level {
     view: UvView,
     /// Per render vertex, its part weights.
     weights: Vec<PartWeights>,
+    /// The same engine on the GPU, when switched on.
+    #[cfg(feature = "gui")]
+    gpu: Option<crate::engine::gpu::GpuEngine>,
 }
 
 impl Level {
+    /// A frame, on the GPU when it is switched on.
+    fn pose(&self, skel: &Skeleton, gamma: &[f32]) -> Result<crate::engine::Posed, String> {
+        #[cfg(feature = "gui")]
+        if let Some(g) = &self.gpu {
+            let positions = g
+                .pose_positions(&self.engine, skel, gamma)
+                .map_err(|e| e.to_string())?;
+            let normals = crate::geometry::vertex_normals(
+                &positions,
+                &self.engine.canonical().mesh.triangles,
+            );
+            return Ok(crate::engine::Posed { positions, normals });
+        }
+        self.engine.pose(skel, gamma).map_err(|e| e.to_string())
+    }
+
     fn new(
         model: &LoadedModel,
         template: &Template,
@@ -37,6 +56,8 @@ impl Level {
             engine: Engine::new(model.weights.clone(), &template.rest, canonical)?,
             view,
             weights,
+            #[cfg(feature = "gui")]
+            gpu: None,
         })
     }
 }
@@ -82,6 +103,48 @@ impl Poser {
         })
     }
 
+    /// Switches the model's per-frame deformation to the wgpu compute path (or back to the
+    /// CPU engine). Returns the adapter's name, or why the GPU path is unavailable.
+    #[cfg(feature = "gui")]
+    pub fn set_gpu(&mut self, on: bool) -> Result<Option<String>, String> {
+        let mut adapter = None;
+        let mut failed = false;
+        for level in [&mut self.full, &mut self.drag].into_iter().flatten() {
+            if !on {
+                level.gpu = None;
+                continue;
+            }
+            if level.gpu.is_none() {
+                level.gpu = crate::engine::gpu::GpuEngine::new(&level.engine);
+            }
+            match &level.gpu {
+                Some(g) => adapter = Some(g.adapter.clone()),
+                None => failed = true,
+            }
+        }
+        if failed {
+            self.full.iter_mut().for_each(|l| l.gpu = None);
+            self.drag.iter_mut().for_each(|l| l.gpu = None);
+            return Err("no GPU adapter found (or the model does not fit the shader)".into());
+        }
+        if on && adapter.is_none() {
+            return Err("the GPU path needs the PHRIT model".into());
+        }
+        Ok(adapter)
+    }
+
+    /// Whether frames run on the GPU.
+    pub fn gpu_on(&self) -> bool {
+        #[cfg(feature = "gui")]
+        {
+            self.full.as_ref().is_some_and(|l| l.gpu.is_some())
+        }
+        #[cfg(not(feature = "gui"))]
+        {
+            false
+        }
+    }
+
     /// Vertex counts of the (full, drag) levels.
     pub fn vertex_counts(&self) -> Option<(usize, usize)> {
         Some((
@@ -118,7 +181,7 @@ impl Poser {
                 coarse: false,
             });
         };
-        let posed = level.engine.pose(&skel, gamma).map_err(|e| e.to_string())?;
+        let posed = level.pose(&skel, gamma)?;
         if posed.positions.iter().any(|p| !p.is_finite()) {
             return Err("the model produced non-finite vertices for this pose".into());
         }
@@ -153,6 +216,8 @@ impl Poser {
                         .map_err(|e| e.to_string())?,
                     view,
                     weights,
+                    #[cfg(feature = "gui")]
+                    gpu: None,
                 }
             }
         };
