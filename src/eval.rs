@@ -6,11 +6,10 @@
 use burn::module::Param;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
-use glam::Vec3;
 use rand::SeedableRng;
 use serde::Serialize;
 
-use crate::data::{DataError, Scan, ScanSource, Split};
+use crate::data::{DataError, Scan, ScanMeta, ScanSource, Split};
 use crate::geometry::TriMesh;
 use crate::geometry::bvh::Bvh;
 use crate::metrics;
@@ -44,12 +43,16 @@ pub struct Scores {
     pub scans: usize,
 }
 
-fn point_bvh(points: &[Vec3]) -> Bvh {
-    // Degenerate triangles make the tree a nearest-point structure.
-    Bvh::new(TriMesh {
-        positions: points.to_vec(),
-        triangles: (0..points.len() as u32).map(|i| [i, i, i]).collect(),
-    })
+/// The scans of `split` other than the neutral ones, at most `max_scans` of them, evenly
+/// spread (indices into `metas`).
+pub fn held_out(metas: &[ScanMeta], split: Split, max_scans: Option<usize>) -> Vec<usize> {
+    let chosen: Vec<usize> = (0..metas.len())
+        .filter(|&i| metas[i].split == split && metas[i].pose != 0)
+        .collect();
+    let take = max_scans.unwrap_or(chosen.len()).min(chosen.len());
+    (0..take)
+        .map(|k| chosen[k * chosen.len() / take.max(1)])
+        .collect()
 }
 
 /// Scores one reconstruction against one scan (which must carry its ground-truth mesh).
@@ -71,9 +74,10 @@ pub fn score(recon: &TriMesh, scan: &Scan, iou_samples: usize) -> Result<Scores,
         iou: metrics::iou(&rb, &gb, &samples),
         chamfer_l1_mm: metrics::chamfer_l1(&rp, &rb, &gp, &gb) * 1e3,
         normal_consistency: metrics::normal_consistency(&rp, &rn, &rb, &gp, &gn, &gb),
-        v2v_recon_to_scan_mm: metrics::v2s(&recon.positions, &point_bvh(&gt.positions)) * 1e3,
+        v2v_recon_to_scan_mm: metrics::v2s(&recon.positions, &Bvh::over_points(&gt.positions))
+            * 1e3,
         v2s_recon_to_scan_mm: metrics::v2s(&recon.positions, &gb) * 1e3,
-        v2v_scan_to_recon_mm: metrics::v2s(&scan.points, &point_bvh(&recon.positions)) * 1e3,
+        v2v_scan_to_recon_mm: metrics::v2s(&scan.points, &Bvh::over_points(&recon.positions)) * 1e3,
         v2s_scan_to_recon_mm: metrics::v2s(&scan.points, &rb) * 1e3,
         scans: 1,
     })
@@ -165,13 +169,7 @@ pub fn evaluate(
 ) -> Result<Report, DataError> {
     let canonical = Canonical::extract(model, template, resolution, device);
     let metas = source.metas();
-    let chosen: Vec<usize> = (0..metas.len())
-        .filter(|&i| metas[i].split == split && metas[i].pose != 0)
-        .collect();
-    let take = max_scans.unwrap_or(chosen.len()).min(chosen.len());
-    let chosen: Vec<usize> = (0..take)
-        .map(|k| chosen[k * chosen.len() / take.max(1)])
-        .collect();
+    let chosen = held_out(metas, split, max_scans);
     let mean_code = model
         .codes
         .val()

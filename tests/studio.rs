@@ -42,18 +42,25 @@ fn poser_poses_both_levels_of_detail_and_both_hands() {
     assert!(poser.pose(&bad, Hand::Right, Some(&gamma), false).is_err());
 }
 
-#[test]
-fn studio_window_starts_screenshots_and_exits() {
-    let have_xvfb = std::process::Command::new("sh")
+/// Whether `xvfb-run` is installed (CI must have it; elsewhere the window tests are skipped).
+fn xvfb_available() -> bool {
+    let have = std::process::Command::new("sh")
         .args(["-c", "command -v xvfb-run"])
         .output()
         .is_ok_and(|o| o.status.success());
-    if !have_xvfb {
+    if !have {
         assert!(
             std::env::var_os("CI").is_none(),
             "CI must install xvfb (see .ci/run)"
         );
         eprintln!("skipped: xvfb-run is not installed");
+    }
+    have
+}
+
+#[test]
+fn studio_window_starts_screenshots_and_exits() {
+    if !xvfb_available() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -88,16 +95,7 @@ fn studio_window_starts_screenshots_and_exits() {
 
 #[test]
 fn studio_fits_a_scan_and_shows_the_error_heat_map() {
-    let have_xvfb = std::process::Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have_xvfb {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install xvfb (see .ci/run)"
-        );
-        eprintln!("skipped: xvfb-run is not installed");
+    if !xvfb_available() {
         return;
     }
     use rand::SeedableRng;
@@ -155,16 +153,7 @@ fn studio_fits_a_scan_and_shows_the_error_heat_map() {
 #[test]
 fn a_crashed_studio_session_is_restored() {
     use std::os::unix::process::CommandExt;
-    let have_xvfb = std::process::Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have_xvfb {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install xvfb (see .ci/run)"
-        );
-        eprintln!("skipped: xvfb-run is not installed");
+    if !xvfb_available() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

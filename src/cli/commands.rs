@@ -190,37 +190,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Fit {
-            points,
-            out,
-            keypoints,
-            hand,
-            lbs,
-            model,
-            units,
-            iterations,
-            time_limit,
-            trim,
-            fit_resolution,
-            resolution,
-            skinned,
-            json,
-        } => super::fit::fit(super::fit::FitArgs {
-            points,
-            out,
-            keypoints,
-            hand,
-            lbs,
-            model,
-            units,
-            iterations,
-            time_limit,
-            trim,
-            fit_resolution,
-            resolution,
-            skinned,
-            json,
-        }),
+        Command::Fit(args) => super::fit::fit(args),
         Command::EvalFit {
             data,
             model,

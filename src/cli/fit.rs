@@ -16,25 +16,8 @@ use phrit::{Hand, Template, lbs, mesh};
 use serde::Serialize;
 use serde_json::json;
 
+use super::FitArgs;
 use super::commands::{ShapeChoice, pose_with_model, read_skeleton};
-
-/// The options of `phrit fit`.
-pub struct FitArgs {
-    pub points: PathBuf,
-    pub out: PathBuf,
-    pub keypoints: Option<PathBuf>,
-    pub hand: Hand,
-    pub lbs: bool,
-    pub model: Option<PathBuf>,
-    pub units: String,
-    pub iterations: usize,
-    pub time_limit: f32,
-    pub trim: f32,
-    pub fit_resolution: usize,
-    pub resolution: usize,
-    pub skinned: bool,
-    pub json: bool,
-}
 
 /// `NAME.pose.json` / `NAME.gamma.json` beside the output mesh.
 fn beside(out: &Path, suffix: &str) -> PathBuf {
@@ -280,13 +263,7 @@ pub fn eval_fit(
         model.canonical(&t, resolution)?,
     )?;
     let metas = ds.metas();
-    let chosen: Vec<usize> = (0..metas.len())
-        .filter(|&i| metas[i].split == split && metas[i].pose != 0)
-        .collect();
-    let take = max_scans.unwrap_or(chosen.len()).min(chosen.len());
-    let chosen: Vec<usize> = (0..take)
-        .map(|k| chosen[k * chosen.len() / take.max(1)])
-        .collect();
+    let chosen = phrit::eval::held_out(metas, split, max_scans);
     let opts = FitOptions {
         iterations,
         ..Default::default()

@@ -177,52 +177,7 @@ pub enum Command {
     },
     /// Fit the hand to a point cloud or scan (PLY points or mesh, OBJ mesh) and write the
     /// fitted mesh, its pose file and shape code.
-    Fit {
-        /// The scan: a PLY point cloud (normals optional) or a PLY/OBJ mesh.
-        #[arg(long, value_name = "FILE")]
-        points: PathBuf,
-        /// Output mesh (.glb, .gltf or .obj); the pose file and shape code are written beside
-        /// it as NAME.pose.json and NAME.gamma.json.
-        #[arg(long, value_name = "FILE")]
-        out: PathBuf,
-        /// Initial keypoints (a pose file); without them the fit finds the hand's orientation
-        /// and scale itself.
-        #[arg(long, value_name = "FILE")]
-        keypoints: Option<PathBuf>,
-        /// Which hand the scan shows.
-        #[arg(long, default_value = "right", value_name = "left|right")]
-        hand: Hand,
-        /// Fit the LBS template instead of PHRIT (the baseline).
-        #[arg(long)]
-        lbs: bool,
-        /// A trained PHRIT model folder (default: the bundled model).
-        #[arg(long, value_name = "MODEL_DIR", conflicts_with = "lbs")]
-        model: Option<PathBuf>,
-        /// Units of the scan's coordinates.
-        #[arg(long, default_value = "m", value_parser = ["m", "cm", "mm"])]
-        units: String,
-        /// Gradient steps of the main fit.
-        #[arg(long, default_value_t = 150, value_name = "N")]
-        iterations: usize,
-        /// Stop after this many seconds, whatever the step.
-        #[arg(long, default_value_t = 300.0, value_name = "S")]
-        time_limit: f32,
-        /// Fraction of the scan's worst-fitting points ignored at each step (outliers).
-        #[arg(long, default_value_t = phrit::fit::FitOptions::default().trim, value_name = "F")]
-        trim: f32,
-        /// Canonical-mesh resolution the fit deforms (the output uses --resolution).
-        #[arg(long, default_value_t = phrit::engine::DRAG_RESOLUTION, value_name = "R")]
-        fit_resolution: usize,
-        /// Canonical-mesh resolution of the written mesh.
-        #[arg(long, default_value_t = phrit::engine::DEFAULT_RESOLUTION, value_name = "R")]
-        resolution: usize,
-        /// Write a skinned glTF.
-        #[arg(long)]
-        skinned: bool,
-        /// Print the summary as JSON.
-        #[arg(long)]
-        json: bool,
-    },
+    Fit(FitArgs),
     /// Fit PHRIT and the LBS template to held-out scans and score both (README Table 3).
     EvalFit {
         /// Dataset folder (`phrit data synth`).
@@ -303,6 +258,55 @@ pub struct TrainArgs {
     /// Ablation: dense template supervision (E_mano on every registered vertex).
     #[arg(long)]
     pub dense_mano: bool,
+}
+
+/// The options of `phrit fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// The scan: a PLY point cloud (normals optional) or a PLY/OBJ mesh.
+    #[arg(long, value_name = "FILE")]
+    pub points: PathBuf,
+    /// Output mesh (.glb, .gltf or .obj); the pose file and shape code are written beside
+    /// it as NAME.pose.json and NAME.gamma.json.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Initial keypoints (a pose file); without them the fit finds the hand's orientation
+    /// and scale itself.
+    #[arg(long, value_name = "FILE")]
+    pub keypoints: Option<PathBuf>,
+    /// Which hand the scan shows.
+    #[arg(long, default_value = "right", value_name = "left|right")]
+    pub hand: Hand,
+    /// Fit the LBS template instead of PHRIT (the baseline).
+    #[arg(long)]
+    pub lbs: bool,
+    /// A trained PHRIT model folder (default: the bundled model).
+    #[arg(long, value_name = "MODEL_DIR", conflicts_with = "lbs")]
+    pub model: Option<PathBuf>,
+    /// Units of the scan's coordinates.
+    #[arg(long, default_value = "m", value_parser = ["m", "cm", "mm"])]
+    pub units: String,
+    /// Gradient steps of the main fit.
+    #[arg(long, default_value_t = 150, value_name = "N")]
+    pub iterations: usize,
+    /// Stop after this many seconds, whatever the step.
+    #[arg(long, default_value_t = 300.0, value_name = "S")]
+    pub time_limit: f32,
+    /// Fraction of the scan's worst-fitting points ignored at each step (outliers).
+    #[arg(long, default_value_t = phrit::fit::FitOptions::default().trim, value_name = "F")]
+    pub trim: f32,
+    /// Canonical-mesh resolution the fit deforms (the output uses --resolution).
+    #[arg(long, default_value_t = phrit::engine::DRAG_RESOLUTION, value_name = "R")]
+    pub fit_resolution: usize,
+    /// Canonical-mesh resolution of the written mesh.
+    #[arg(long, default_value_t = phrit::engine::DEFAULT_RESOLUTION, value_name = "R")]
+    pub resolution: usize,
+    /// Write a skinned glTF.
+    #[arg(long)]
+    pub skinned: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// The `data` subcommands.

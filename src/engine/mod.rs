@@ -23,7 +23,7 @@ use rayon::prelude::*;
 
 use crate::geometry::TriMesh;
 use crate::lbs::part_scale;
-use crate::model::infer::{Canonical, WEIGHT_EPSILON};
+use crate::model::infer::{Canonical, part_pairs};
 use crate::model::phrit::LENGTH_UNIT_M;
 use crate::skeleton::topology::part_bone;
 use crate::skeleton::{NUM_PARTS, Skeleton};
@@ -144,20 +144,11 @@ impl Engine {
         let mut pair_local = Vec::new();
         let mut blocks = Vec::new();
         for p in 0..NUM_PARTS {
-            let r = rest.lcs(p);
             let start = pair_vertex.len();
-            for (i, (v, w)) in canonical
-                .mesh
-                .positions
-                .iter()
-                .zip(&canonical.weights)
-                .enumerate()
-            {
-                if w[p] > WEIGHT_EPSILON {
-                    pair_vertex.push(i as u32);
-                    pair_weight.push(w[p]);
-                    pair_local.push(r.rotation.transpose() * (*v - r.origin));
-                }
+            for (v, w, local) in part_pairs(&canonical, rest, p) {
+                pair_vertex.push(v);
+                pair_weight.push(w);
+                pair_local.push(local);
             }
             let end = pair_vertex.len();
             for s in (start..end).step_by(BLOCK) {

@@ -900,12 +900,7 @@ pub fn score(fitted: &TriMesh, cloud: &Cloud) -> FitScores {
         }
     };
     let bvh = Bvh::new(fitted.clone());
-    let points = Bvh::new(TriMesh {
-        positions: fitted.positions.clone(),
-        triangles: (0..fitted.positions.len() as u32)
-            .map(|i| [i, i, i])
-            .collect(),
-    });
+    let points = Bvh::over_points(&fitted.positions);
     let s2f: Vec<f32> = cloud.points.par_iter().map(|p| bvh.distance(*p)).collect();
     let v2v_scan: f32 = cloud
         .points

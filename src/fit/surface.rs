@@ -11,7 +11,7 @@ use glam::{Mat3, Vec3};
 
 use crate::lbs::part_scale;
 use crate::model::Phrit;
-use crate::model::infer::{Canonical, WEIGHT_EPSILON};
+use crate::model::infer::{Canonical, part_pairs};
 use crate::skeleton::{NUM_BONES, NUM_PARTS, Skeleton};
 
 /// What a posed mesh depends on, per skeleton (or its gradient, in the same layout).
@@ -117,25 +117,16 @@ impl DiffSurface {
         let mut total = vec![0.0f32; n];
         let parts = (0..NUM_PARTS)
             .map(|p| {
-                let r = rest.lcs(p);
                 let mut pp = PartPairs {
                     vertex: Vec::new(),
                     weight: Vec::new(),
                     local: Vec::new(),
                 };
-                for (i, (v, w)) in canonical
-                    .mesh
-                    .positions
-                    .iter()
-                    .zip(&canonical.weights)
-                    .enumerate()
-                {
-                    if w[p] > WEIGHT_EPSILON {
-                        pp.vertex.push(i as u32);
-                        pp.weight.push(w[p]);
-                        pp.local.push(r.rotation.transpose() * (*v - r.origin));
-                        total[i] += w[p];
-                    }
+                for (v, w, local) in part_pairs(canonical, rest, p) {
+                    pp.vertex.push(v);
+                    pp.weight.push(w);
+                    pp.local.push(local);
+                    total[v as usize] += w;
                 }
                 pp
             })

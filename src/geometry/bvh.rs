@@ -120,6 +120,16 @@ impl Bvh {
         self.build(left + 1, mid, end, centroids);
     }
 
+    /// A tree over bare points (each a degenerate triangle): closest-point queries then find
+    /// the nearest point, whose index is the hit's triangle.
+    pub fn over_points(points: &[Vec3]) -> Bvh {
+        // Degenerate triangles make the tree a nearest-point structure.
+        Bvh::new(TriMesh {
+            positions: points.to_vec(),
+            triangles: (0..points.len() as u32).map(|i| [i, i, i]).collect(),
+        })
+    }
+
     /// The mesh the tree was built on.
     pub fn mesh(&self) -> &TriMesh {
         &self.mesh

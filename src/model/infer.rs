@@ -82,6 +82,24 @@ impl Canonical {
     }
 }
 
+/// Part `p`'s (vertex, part) pairs of `canonical`, the vertices whose weight for `p` is above
+/// [`WEIGHT_EPSILON`]: vertex index, weight and the vertex in `p`'s rest LCS (m).
+pub fn part_pairs<'a>(
+    canonical: &'a Canonical,
+    rest: &Skeleton,
+    p: usize,
+) -> impl Iterator<Item = (u32, f32, Vec3)> + 'a {
+    let r = rest.lcs(p);
+    canonical
+        .mesh
+        .positions
+        .iter()
+        .zip(&canonical.weights)
+        .enumerate()
+        .filter(move |(_, (_, w))| w[p] > WEIGHT_EPSILON)
+        .map(move |(i, (v, w))| (i as u32, w[p], r.rotation.transpose() * (*v - r.origin)))
+}
+
 /// Template part weights at arbitrary points: barycentric interpolation on the closest
 /// template triangle.
 pub fn upsample_weights(template: &Template, points: &[Vec3]) -> Vec<PartWeights> {
