@@ -115,6 +115,7 @@ pub fn fit_gamma(
     let sizes = BatchSizes {
         points: 2048,
         registration: 0,
+        dense_upsample: 0,
         domain: 0,
     };
     let mut optim = AdamConfig::new().init();

@@ -1,8 +1,8 @@
 //! A small software rasteriser for previews and checks: orthographic, z-buffered, Lambert
-//! shading with optional per-vertex heat colours. It lets the CLI and the tests "look at"
+//! shading with optional per-vertex heat colours or a texture through per-vertex UVs. It lets the CLI and the tests "look at"
 //! meshes without a GPU (the studio renders with wgpu).
 
-use glam::{Mat3, Vec3};
+use glam::{Mat3, Vec2, Vec3};
 use image::{Rgb, RgbImage};
 
 use crate::geometry::TriMesh;
@@ -33,6 +33,48 @@ pub enum Paint<'a> {
     Solid([u8; 3]),
     /// Per-vertex values from 0 (blue) to `max` (red).
     Heat(&'a [f32], f32),
+    /// A texture sampled (bilinearly, wrapping) at per-vertex UVs (glTF convention).
+    Texture(&'a [Vec2], &'a RgbImage),
+}
+
+/// Bilinear, wrapping texture lookup at `uv` (origin top-left), as linear 0..1 colour.
+fn sample(img: &RgbImage, uv: Vec2) -> Vec3 {
+    let (w, h) = (img.width().max(1), img.height().max(1));
+    let x = uv.x.rem_euclid(1.0) * w as f32 - 0.5;
+    let y = uv.y.rem_euclid(1.0) * h as f32 - 0.5;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let at = |dx: f32, dy: f32| {
+        let px = ((x0 + dx) as i64).rem_euclid(w as i64) as u32;
+        let py = ((y0 + dy) as i64).rem_euclid(h as i64) as u32;
+        let c = img.get_pixel(px, py).0;
+        Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) / 255.0
+    };
+    let top = at(0.0, 0.0).lerp(at(1.0, 0.0), fx);
+    let bottom = at(0.0, 1.0).lerp(at(1.0, 1.0), fx);
+    top.lerp(bottom, fy)
+}
+
+/// A UV test texture: a 16×16 checker whose hue runs with u and brightness with v, so that a
+/// seam or a stretched chart shows as a break in the pattern.
+pub fn uv_checker(size: u32) -> RgbImage {
+    let size = size.max(16);
+    RgbImage::from_fn(size, size, |x, y| {
+        let (u, v) = (x as f32 / size as f32, y as f32 / size as f32);
+        let cell = ((u * 16.0) as u32 + (v * 16.0) as u32) % 2;
+        let hue = Vec3::new(
+            0.5 + 0.5 * (std::f32::consts::TAU * u).cos(),
+            0.5 + 0.5 * (std::f32::consts::TAU * (u + 0.333)).cos(),
+            0.5 + 0.5 * (std::f32::consts::TAU * (u + 0.667)).cos(),
+        );
+        let c = if cell == 0 {
+            hue * (0.55 + 0.45 * v)
+        } else {
+            Vec3::splat(0.95)
+        };
+        let c = c.clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
+        Rgb([c.x as u8, c.y as u8, c.z as u8])
+    })
 }
 
 fn heat(t: f32) -> Vec3 {
@@ -62,6 +104,12 @@ pub fn render(
     if mesh.positions.is_empty() || size == 0 {
         return img;
     }
+    let n = mesh.positions.len();
+    let paint = match paint {
+        Paint::Heat(v, _) if v.len() < n => Paint::Solid([160, 160, 160]),
+        Paint::Texture(uv, _) if uv.len() < n => Paint::Solid([160, 160, 160]),
+        p => p,
+    };
     let m = view.basis();
     let cam: Vec<Vec3> = mesh.positions.iter().map(|&p| m * p).collect();
     let fpts: Vec<Vec3> = frame
@@ -119,6 +167,9 @@ pub fn render(
                         let t = (v[i0] * w0 + v[i1] * w1 + v[i2] * w2) / max.max(1e-12);
                         heat(t)
                     }
+                    Paint::Texture(uvs, img) => {
+                        sample(img, uvs[i0] * w0 + uvs[i1] * w1 + uvs[i2] * w2)
+                    }
                 };
                 let shade = 0.25 + 0.75 * n.dot(-light).abs();
                 let c = (base * shade).clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
@@ -143,4 +194,64 @@ pub fn grid(rows: &[Vec<RgbImage>]) -> RgbImage {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit square facing the camera, UVs spanning the texture.
+    fn square() -> (TriMesh, Vec<Vec2>) {
+        let mesh = TriMesh {
+            positions: vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 0.0),
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+        };
+        // glTF UVs: v runs down the image, so the top of the square is v = 0.
+        let uvs = vec![
+            Vec2::new(0.0, 1.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 0.0),
+        ];
+        (mesh, uvs)
+    }
+
+    #[test]
+    fn textures_map_through_the_uvs() {
+        let (mesh, uvs) = square();
+        // Left half red, right half blue.
+        let tex = RgbImage::from_fn(64, 64, |x, _| {
+            if x < 32 {
+                Rgb([250, 0, 0])
+            } else {
+                Rgb([0, 0, 250])
+            }
+        });
+        let view = View {
+            forward: Vec3::Z,
+            up: Vec3::Y,
+        };
+        let img = render(&mesh, Paint::Texture(&uvs, &tex), view, 100, None);
+        // Looking along +z with +y up puts world +x on the screen's left.
+        let left = img.get_pixel(20, 50).0;
+        let right = img.get_pixel(80, 50).0;
+        assert!(left[2] > 100 && left[0] < 20, "{left:?}");
+        assert!(right[0] > 100 && right[2] < 20, "{right:?}");
+        // Too few UVs fall back to a solid colour instead of indexing out of bounds.
+        let img = render(&mesh, Paint::Texture(&uvs[..2], &tex), view, 100, None);
+        let p = img.get_pixel(50, 50).0;
+        assert!(p[0] == p[1] && p[1] == p[2], "{p:?}");
+    }
+
+    #[test]
+    fn the_uv_checker_alternates() {
+        let c = uv_checker(256);
+        assert_eq!(c.get_pixel(24, 8).0, [242, 242, 242]);
+        assert_ne!(c.get_pixel(8, 8).0, [242, 242, 242]);
+    }
 }

@@ -285,6 +285,60 @@ fn data_commands() {
         .success()
     );
     assert_eq!(image::open(d.join("cmp.png")).unwrap().width(), 3 * 64);
+    // With a model: PHRIT, its error, the textured reconstruction and the canonical mesh.
+    let o = phrit(
+        &[
+            "data",
+            "render",
+            "ds",
+            &id,
+            "--out",
+            "phrit.png",
+            "--size",
+            "64",
+            "--model",
+            "bundled",
+            "--resolution",
+            "32",
+            "--fit-steps",
+            "2",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("PHRIT"));
+    let img = image::open(d.join("phrit.png")).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (7 * 64, 2 * 64));
+    // The textured panel (6th) shows the checker's saturated colours.
+    let saturated = img
+        .enumerate_pixels()
+        .filter(|(x, _, _)| (5 * 64..6 * 64).contains(x))
+        .filter(|(_, _, p)| {
+            let (hi, lo) = (p.0.iter().max().unwrap(), p.0.iter().min().unwrap());
+            hi - lo > 80
+        })
+        .count();
+    assert!(saturated > 100, "only {saturated} textured pixels");
+    std::fs::write(d.join("bad.png"), b"not an image").unwrap();
+    assert_fails(
+        &phrit(
+            &[
+                "data",
+                "render",
+                "ds",
+                &id,
+                "--out",
+                "x.png",
+                "--model",
+                "bundled",
+                "--texture",
+                "bad.png",
+            ],
+            d,
+        ),
+        "bad.png: not a readable image",
+    );
+    assert!(!d.join("x.png").exists());
 
     assert_fails(
         &phrit(&["data", "show", "ds", "nope", "--out", "x.glb"], d),

@@ -250,3 +250,263 @@ fn the_poser_can_run_on_the_gpu_with_the_same_result() {
         }
     }
 }
+
+/// Whether `xdotool` and `Xvfb` are installed (CI must have them; elsewhere skipped).
+fn xdotool_available() -> bool {
+    let have = std::process::Command::new("sh")
+        .args(["-c", "command -v xdotool && command -v Xvfb"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install xdotool and xvfb (see .ci/run)"
+        );
+        eprintln!("skipped: xdotool or Xvfb is not installed");
+    }
+    have
+}
+
+/// Polls `f` every 100 ms for up to `secs` seconds.
+fn wait_for<T>(secs: u64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(v) = f() {
+            return Some(v);
+        }
+        if start.elapsed().as_secs() >= secs {
+            return None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}
+
+fn read_json(path: &std::path::Path) -> Option<serde_json::Value> {
+    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
+}
+
+fn keypoints_of(autosave: &serde_json::Value) -> Option<Vec<glam::Vec3>> {
+    autosave["session"]["keypoints"]
+        .as_array()?
+        .iter()
+        .map(|p| {
+            let c = p.as_array()?;
+            Some(glam::Vec3::new(
+                c.first()?.as_f64()? as f32,
+                c.get(1)?.as_f64()? as f32,
+                c.get(2)?.as_f64()? as f32,
+            ))
+        })
+        .collect()
+}
+
+fn handle_of(probe: &serde_json::Value, k: usize) -> Option<glam::Vec2> {
+    let h = probe["handles"].get(k)?.as_array()?;
+    Some(glam::Vec2::new(
+        h.first()?.as_f64()? as f32,
+        h.get(1)?.as_f64()? as f32,
+    ))
+}
+
+/// The X server, studio and their cleanup for the mouse test.
+struct Display {
+    xvfb: std::process::Child,
+    studio: Option<std::process::Child>,
+    name: String,
+}
+
+impl Drop for Display {
+    fn drop(&mut self) {
+        if let Some(s) = &mut self.studio {
+            let _ = s.kill();
+            let _ = s.wait();
+        }
+        let _ = self.xvfb.kill();
+        let _ = self.xvfb.wait();
+    }
+}
+
+impl Display {
+    fn xdotool(&self, args: &[String]) {
+        let out = std::process::Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &self.name)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "xdotool {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
+    /// Presses the left button at `from`, moves to `to` in steps, releases.
+    fn drag(&self, window: &str, from: glam::Vec2, to: glam::Vec2) {
+        let at = |p: glam::Vec2| {
+            vec![
+                "mousemove".into(),
+                "--window".into(),
+                window.to_string(),
+                format!("{}", p.x.round()),
+                format!("{}", p.y.round()),
+            ]
+        };
+        let pause = || std::thread::sleep(std::time::Duration::from_millis(150));
+        self.xdotool(&at(from));
+        pause();
+        self.xdotool(&["mousedown".into(), "1".into()]);
+        pause();
+        for i in 1..=12 {
+            self.xdotool(&at(from.lerp(to, i as f32 / 12.0)));
+            pause();
+        }
+        pause();
+        self.xdotool(&["mouseup".into(), "1".into()]);
+    }
+}
+
+/// Drives the studio window with real X input events (xdotool on Xvfb): a fingertip drag poses
+/// the finger by IK and leaves the rest of the hand alone, a drag on empty space orbits the
+/// camera, and Ctrl+Z undoes the pose edit; every step is read back from the autosave.
+#[test]
+fn mouse_drags_in_the_window_pose_the_hand() {
+    use std::io::BufRead;
+    if !xdotool_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let xdg = dir.path().join("xdg");
+    std::fs::create_dir(&xdg).unwrap();
+    let state = dir.path().join("state");
+    let autosave = state.join("phrit").join("studio-session.json");
+    let probe = dir.path().join("probe.json");
+    // Xvfb picks a free display and prints its number.
+    let mut xvfb = std::process::Command::new("Xvfb")
+        .args([
+            "-displayfd",
+            "1",
+            "-screen",
+            "0",
+            "1024x700x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(xvfb.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let mut display = Display {
+        xvfb,
+        studio: None,
+        name: format!(":{}", line.trim()),
+    };
+    assert!(display.name.len() > 1, "Xvfb printed no display");
+    display.studio = Some(
+        std::process::Command::new(env!("CARGO_BIN_EXE_phrit"))
+            .args(["studio", "--lbs"])
+            .env("DISPLAY", &display.name)
+            .env_remove("WAYLAND_DISPLAY")
+            .env("XDG_RUNTIME_DIR", &xdg)
+            .env("XDG_STATE_HOME", &state)
+            .env("PHRIT_STUDIO_PROBE", &probe)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    // The window is up, the hand drawn and the first autosave written.
+    let ready = wait_for(240, || {
+        let p = read_json(&probe)?;
+        (p["mesh_ready"].as_bool()? && autosave.exists()).then_some(p)
+    })
+    .expect("the studio never showed the hand");
+    let before = wait_for(30, || keypoints_of(&read_json(&autosave)?)).unwrap();
+    let window = wait_for(30, || {
+        let out = std::process::Command::new("xdotool")
+            .args(["search", "--name", "PHRIT Studio"])
+            .env("DISPLAY", &display.name)
+            .output()
+            .ok()?;
+        let id = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .next()?
+            .trim()
+            .to_string();
+        (!id.is_empty()).then_some(id)
+    })
+    .expect("no studio window");
+
+    // 1. Drag the index fingertip (keypoint 8) 40 px towards the wrist: IK curls the finger.
+    let tip = handle_of(&ready, 8).unwrap();
+    let wrist = handle_of(&ready, 0).unwrap();
+    let dir_px = (wrist - tip).normalize();
+    let goal = tip + dir_px * 40.0;
+    display.drag(&window, tip, goal);
+    let after = wait_for(30, || {
+        let kp = keypoints_of(&read_json(&autosave)?)?;
+        (kp[8].distance(before[8]) > 1e-3).then_some(kp)
+    })
+    .expect("dragging the fingertip did not move it");
+    for k in (0..=4).chain(9..=20) {
+        assert!(
+            after[k].distance(before[k]) < 1e-6,
+            "keypoint {k} moved when only the index finger was dragged"
+        );
+    }
+    let bone = |kp: &[glam::Vec3], a: usize, b: usize| kp[a].distance(kp[b]);
+    for (a, b) in [(5, 6), (6, 7), (7, 8)] {
+        assert!(
+            (bone(&after, a, b) - bone(&before, a, b)).abs() < 1e-4,
+            "IK changed the bone {a}-{b}"
+        );
+    }
+    let moved = wait_for(30, || {
+        let p = read_json(&probe)?;
+        (p["dragging"].is_null() && p["mesh_ready"].as_bool()?).then_some(handle_of(&p, 8)?)
+    })
+    .unwrap();
+    let along = (moved - tip).dot(dir_px);
+    assert!(
+        along > 15.0,
+        "the fingertip handle moved {along:.1} px of the 40 px drag ({tip} → {moved})"
+    );
+
+    // 2. Drag on empty space (the viewport's top-left corner) orbits the camera.
+    let yaw = |v: &serde_json::Value| v["session"]["camera"]["yaw"].as_f64();
+    let yaw0 = yaw(&read_json(&autosave).unwrap()).unwrap();
+    // (Selecting a keypoint widens the side panel: read the viewport as it is now.)
+    let now = read_json(&probe).unwrap();
+    let vp = &now["viewport"];
+    let corner = glam::Vec2::new(
+        vp[0].as_f64().unwrap() as f32 + 30.0,
+        vp[1].as_f64().unwrap() as f32 + 30.0,
+    );
+    display.drag(&window, corner, corner + glam::Vec2::new(120.0, 0.0));
+    let orbit = wait_for(30, || {
+        let y = yaw(&read_json(&autosave)?)?;
+        ((y - yaw0).abs() > 0.05).then_some(())
+    });
+    assert!(
+        orbit.is_some(),
+        "dragging on empty space did not orbit the camera: {} (probe {})",
+        read_json(&autosave).unwrap()["session"]["camera"],
+        read_json(&probe).unwrap()
+    );
+    let orbited = keypoints_of(&read_json(&autosave).unwrap()).unwrap();
+    assert_eq!(orbited, after, "orbiting changed the pose");
+
+    // 3. Ctrl+Z undoes the fingertip drag.
+    display.xdotool(&["windowfocus".into(), window.clone()]);
+    display.xdotool(&["key".into(), "ctrl+z".into()]);
+    wait_for(30, || {
+        let kp = keypoints_of(&read_json(&autosave)?)?;
+        (kp.iter().zip(&before).all(|(a, b)| a.distance(*b) < 1e-6)).then_some(())
+    })
+    .expect("Ctrl+Z did not undo the drag");
+}

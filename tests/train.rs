@@ -318,3 +318,57 @@ fn training_killed_at_random_moments_resumes_to_the_uninterrupted_state() {
     assert!(kills >= 2, "only {kills} kills: the runs finished too fast");
     eprintln!("{kills} kills");
 }
+
+/// E_mano+ (`--dense-mano`): the registration is upsampled ×k by barycentric samples on the
+/// template's faces, each deformed point paired with the same mix of canonical positions; on a
+/// scan whose registration is the template itself (rest pose) every pair coincides and lies on
+/// the template surface.
+#[test]
+fn dense_registration_samples_lie_on_the_registered_surface() {
+    use phrit::data::ScanSource;
+    use phrit::geometry::bvh::Bvh;
+    use phrit::train::batch::{BatchSizes, build};
+    use rand::SeedableRng;
+    let t = phrit::Template::bundled().unwrap();
+    let bvh = Bvh::new(t.geometry.clone());
+    let mut scan = tiny_set().load(0).unwrap();
+    scan.keypoints = *t.rest.keypoints();
+    scan.registration = t.geometry.positions.clone();
+    let sizes = |dense| BatchSizes {
+        points: 16,
+        registration: 50,
+        dense_upsample: dense,
+        domain: 8,
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let count =
+        |b: &phrit::train::batch::Batch| -> usize { b.parts.iter().map(|p| p.reg_x.len()).sum() };
+    let sparse = build(&t, &bvh, &[scan.clone()], &[0], sizes(0), &mut rng).unwrap();
+    assert_eq!(count(&sparse), 50);
+    let dense = build(&t, &bvh, &[scan.clone()], &[0], sizes(10), &mut rng).unwrap();
+    assert_eq!(count(&dense), 500);
+    let mut off_vertex = 0;
+    for (p, part) in dense.parts.iter().enumerate() {
+        let lcs = t.rest.lcs(p);
+        for (x, y) in part.reg_x.iter().zip(&part.reg_y) {
+            let (x, y) = (glam::Vec3::from(*x), glam::Vec3::from(*y));
+            assert!(x.distance(y) < 1e-5, "part {p}: {x} is paired with {y}");
+            let world = lcs.rotation * x + lcs.origin;
+            assert!(
+                bvh.distance(world) < 1e-5,
+                "part {p}: {world} is off the surface"
+            );
+            let nearest = t
+                .geometry
+                .positions
+                .iter()
+                .map(|v| v.distance(world))
+                .fold(f32::INFINITY, f32::min);
+            off_vertex += usize::from(nearest > 1e-4);
+        }
+    }
+    assert!(
+        off_vertex > 400,
+        "only {off_vertex} of 500 samples are between vertices"
+    );
+}

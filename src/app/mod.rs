@@ -130,6 +130,9 @@ pub struct Studio {
     pending_fit: Option<PathBuf>,
     /// Whether IK and rotate drags keep the joints inside their typical ranges.
     clamp_limits: bool,
+    /// `PHRIT_STUDIO_PROBE`: where to write the keypoint handles' window positions (for tests
+    /// that drive the mouse), and what was last written.
+    probe: Option<(PathBuf, String)>,
 }
 
 /// What the studio autosaves (and restores after a crash or restart).
@@ -265,6 +268,8 @@ impl Studio {
             exit_after_screenshot: opts.exit_after_screenshot,
             pending_fit: opts.fit,
             clamp_limits: true,
+            probe: std::env::var_os("PHRIT_STUDIO_PROBE")
+                .map(|p| (PathBuf::from(p), String::new())),
             frames: 0,
             screenshot_rx: None,
             show_plot: false,
@@ -1312,6 +1317,40 @@ impl Studio {
         }
     }
 
+    /// Writes the probe file (see `probe`) when what it would say changed: the viewport and
+    /// each keypoint handle in window pixels, the keypoint being dragged, and whether the mesh
+    /// is up to date.
+    fn write_probe(&mut self, ctx: &egui::Context, rect: egui::Rect) {
+        let Some((path, last)) = &self.probe else {
+            return;
+        };
+        let ppp = ctx.pixels_per_point();
+        let size = Vec2::new(rect.width(), rect.height());
+        let cam = &self.session.camera;
+        let handles: Vec<Option<[f32; 2]>> = self
+            .session
+            .keypoints
+            .iter()
+            .map(|&p| {
+                cam.project(p, size)
+                    .map(|s| [(rect.left() + s.x) * ppp, (rect.top() + s.y) * ppp])
+            })
+            .collect();
+        let json = serde_json::json!({
+            "viewport": [rect.left() * ppp, rect.top() * ppp, rect.width() * ppp, rect.height() * ppp],
+            "handles": handles,
+            "dragging": self.drag.as_ref().map(|d| d.keypoint),
+            "mesh_ready": self.mesh.is_some() && !self.dirty,
+        })
+        .to_string();
+        if &json != last {
+            let path = path.clone();
+            if crate::export::write_atomic(&path, json.as_bytes()).is_ok() {
+                self.probe = Some((path, json));
+            }
+        }
+    }
+
     fn pick(&self, pos: Pos2, rect: egui::Rect) -> Option<usize> {
         if !self.skeleton {
             return None;
@@ -1347,10 +1386,20 @@ impl Studio {
                 self.session.camera.zoom(scroll / 50.0);
             }
         }
-        if response.drag_started_by(egui::PointerButton::Primary)
-            && let Some(k) = self.hover
-            && let Some(p) = response.interact_pointer_pos()
-        {
+        // A drag starts only once the pointer has moved past egui's threshold: pick the
+        // keypoint under the press, not under the pointer by then (handles can be a few pixels
+        // apart).
+        let pressed = if response.drag_started_by(egui::PointerButton::Primary) {
+            let origin = ui.input(|i| i.pointer.press_origin());
+            match origin.and_then(|o| self.pick(o, rect)) {
+                Some(k) => origin.map(|o| (k, o)),
+                None => self.hover.zip(response.interact_pointer_pos()),
+            }
+        } else {
+            None
+        };
+        if let Some((k, p)) = pressed {
+            self.hover = Some(k);
             let local = Vec2::new(p.x - rect.left(), p.y - rect.top());
             let proj = self
                 .session
@@ -1454,6 +1503,7 @@ impl Studio {
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
         self.interact(ui, &response, rect);
         self.update_mesh();
+        self.write_probe(ui.ctx(), rect);
         if self.texture_dirty {
             let img = self.current_texture();
             if let Some(v) = &mut self.viewport {

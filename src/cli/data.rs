@@ -176,6 +176,10 @@ pub fn run(cmd: DataCommand) -> Result<()> {
             scan,
             out,
             size,
+            model,
+            texture,
+            resolution,
+            fit_steps,
         } => {
             let (ds, i) = open_scan(&dir, &scan)?;
             let s = ds.load(i)?;
@@ -185,36 +189,74 @@ pub fn run(cmd: DataCommand) -> Result<()> {
             let t = Template::bundled()?;
             let skel = Skeleton::new(s.keypoints, Hand::Right)?;
             let lbs_mesh = mesh::geometry_view(&t, &lbs::pose_geometry(&t, &skel), Hand::Right);
-            let bvh = Bvh::new(lbs_mesh.clone());
-            let dist: Vec<f32> = gt.positions.iter().map(|&p| bvh.distance(p)).collect();
-            let palm = skel.palm_rotation();
-            let views = [
-                View {
-                    forward: -palm.y_axis,
-                    up: palm.z_axis,
-                },
-                View {
-                    forward: palm.y_axis,
-                    up: palm.z_axis,
-                },
-            ];
+            let distances = |m: &phrit::geometry::TriMesh| -> Vec<f32> {
+                let bvh = Bvh::new(m.clone());
+                gt.positions.iter().map(|&p| bvh.distance(p)).collect()
+            };
+            let lbs_dist = distances(&lbs_mesh);
+            let texture = match &texture {
+                Some(path) => image::open(path)
+                    .with_context(|| format!("{}: not a readable image", path.display()))?
+                    .to_rgb8(),
+                None => phrit::render::uv_checker(512),
+            };
+            let phrit_panels = match &model {
+                Some(m) => Some(phrit_reconstruction(
+                    m, &t, &ds, i, &skel, resolution, fit_steps,
+                )?),
+                None => None,
+            };
+            let views_of = |palm: glam::Mat3| {
+                [
+                    View {
+                        forward: -palm.y_axis,
+                        up: palm.z_axis,
+                    },
+                    View {
+                        forward: palm.y_axis,
+                        up: palm.z_axis,
+                    },
+                ]
+            };
+            let views = views_of(skel.palm_rotation());
+            let rest_views = views_of(t.rest.palm_rotation());
             let frame: Vec<Vec3> = gt.positions.clone();
-            let rows: Vec<_> = views
-                .iter()
-                .map(|&v| {
-                    vec![
-                        render(gt, Paint::Solid([222, 184, 160]), v, size, Some(&frame)),
-                        render(
-                            &lbs_mesh,
-                            Paint::Solid([170, 190, 220]),
-                            v,
-                            size,
-                            Some(&frame),
-                        ),
-                        render(gt, Paint::Heat(&dist, 0.004), v, size, Some(&frame)),
-                    ]
+            let (skin, lbs_blue, phrit_green) = ([222, 184, 160], [170, 190, 220], [176, 214, 170]);
+            let rows: Vec<_> = (0..2)
+                .map(|r| {
+                    let v = views[r];
+                    let mut row = vec![
+                        render(gt, Paint::Solid(skin), v, size, Some(&frame)),
+                        render(&lbs_mesh, Paint::Solid(lbs_blue), v, size, Some(&frame)),
+                        render(gt, Paint::Heat(&lbs_dist, 0.004), v, size, Some(&frame)),
+                    ];
+                    if let Some(p) = &phrit_panels {
+                        let dist = distances(&p.posed);
+                        row.extend([
+                            render(&p.posed, Paint::Solid(phrit_green), v, size, Some(&frame)),
+                            render(gt, Paint::Heat(&dist, 0.004), v, size, Some(&frame)),
+                            render(
+                                &p.textured,
+                                Paint::Texture(&p.uvs, &texture),
+                                v,
+                                size,
+                                Some(&frame),
+                            ),
+                            render(&p.canonical, Paint::Solid(skin), rest_views[r], size, None),
+                        ]);
+                    }
+                    row
                 })
                 .collect();
+            if let Some(p) = &phrit_panels {
+                let mean = |d: &[f32]| d.iter().sum::<f32>() / d.len().max(1) as f32 * 1e3;
+                eprintln!(
+                    "{scan}: mean ground-truth vertex to surface: LBS {:.3} mm, PHRIT {:.3} mm ({})",
+                    mean(&lbs_dist),
+                    mean(&distances(&p.posed)),
+                    p.code
+                );
+            }
             let img = grid(&rows);
             let mut bytes = Vec::new();
             img.write_to(
@@ -281,7 +323,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         }
         c.weights = serde_json::to_value(&w)?;
         if *dense_mano {
-            c.sizes.registration = Template::bundled()?.geometry.positions.len();
+            c.sizes.dense_upsample = 10;
         }
         c.checkpoint_every = checkpoint_every.max(1);
         c
@@ -303,4 +345,87 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     bar.finish();
     eprintln!("trained to step {} into {}", state.step, out.display());
     Ok(())
+}
+
+/// The PHRIT panels of `phrit data render`.
+struct PhritPanels {
+    /// The reconstruction on the scan's keypoints.
+    posed: phrit::geometry::TriMesh,
+    /// The same with the canonical mesh's UV seams (render vertices).
+    textured: phrit::geometry::TriMesh,
+    /// UVs of `textured`'s vertices.
+    uvs: Vec<glam::Vec2>,
+    /// The canonical mesh in the rest pose.
+    canonical: phrit::geometry::TriMesh,
+    /// Which shape code was used.
+    code: String,
+}
+
+/// Reconstructs scan `i` with the model in `model_dir` (`bundled` for the bundled model): γ
+/// fitted on the identity's neutral scan (as in `phrit eval` setting (b)), or the mean code.
+fn phrit_reconstruction(
+    model_dir: &Path,
+    t: &Template,
+    ds: &DiskDataset,
+    i: usize,
+    skel: &Skeleton,
+    resolution: usize,
+    fit_steps: usize,
+) -> Result<PhritPanels> {
+    use phrit::model::infer::{Canonical, pose};
+    let device = burn::tensor::Device::flex().autodiff();
+    let tmp = tempfile::tempdir()?;
+    let dir = if model_dir == Path::new("bundled") {
+        phrit::engine::LoadedModel::write_bundled(tmp.path())?;
+        tmp.path().to_path_buf()
+    } else {
+        model_dir.to_path_buf()
+    };
+    let (m, _, _) = phrit::train::load_model(&dir, &device)?;
+    if !(8..=512).contains(&resolution) {
+        bail!("--resolution {resolution} is outside 8..=512");
+    }
+    let canonical = Canonical::extract(&m, t, resolution, &device);
+    if canonical.mesh.triangles.is_empty() {
+        bail!(
+            "{}: the model's canonical surface is empty at resolution {resolution}",
+            model_dir.display()
+        );
+    }
+    let identity = ds.metas()[i].identity;
+    let neutral = ds
+        .metas()
+        .iter()
+        .position(|mm| mm.identity == identity && mm.pose == 0);
+    let (gamma, code) = match neutral {
+        Some(n) if fit_steps > 0 => (
+            phrit::eval::fit_gamma(&m, t, &ds.load(n)?, fit_steps, &device),
+            format!("γ fitted on {} in {fit_steps} steps", ds.metas()[n].id),
+        ),
+        _ => (
+            m.codes
+                .val()
+                .mean_dim(0)
+                .into_data()
+                .try_to_vec::<f32>()
+                .unwrap_or_default(),
+            "mean γ".to_string(),
+        ),
+    };
+    let positions = pose(&m, t, &canonical, skel, &gamma, &device);
+    let uv = phrit::model::uv::transfer_uvs(t, &canonical.mesh);
+    let textured = phrit::geometry::TriMesh {
+        positions: uv.source.iter().map(|&k| positions[k as usize]).collect(),
+        triangles: uv.triangles.clone(),
+    };
+    Ok(PhritPanels {
+        posed: phrit::geometry::TriMesh {
+            positions,
+            triangles: canonical.mesh.triangles.clone(),
+        },
+        textured,
+        uvs: uv.uvs,
+        canonical: canonical.mesh,
+        code,
+    })
 }

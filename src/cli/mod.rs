@@ -255,7 +255,7 @@ pub struct TrainArgs {
     /// Ablation: a holistic DeformNet with the same total depth.
     #[arg(long)]
     pub no_skip: bool,
-    /// Ablation: dense template supervision (E_mano on every registered vertex).
+    /// Ablation E_mano+: the registration upsampled ×10 through barycentric coordinates.
     #[arg(long)]
     pub dense_mano: bool,
 }
@@ -386,7 +386,9 @@ pub enum DataCommand {
         #[arg(long)]
         max_scans: Option<usize>,
     },
-    /// Render a scan's ground truth next to the LBS baseline and their difference (PNG).
+    /// Render a scan's ground truth next to the LBS baseline and their difference (PNG); with
+    /// `--model`, also the PHRIT reconstruction, its difference, the canonical mesh and the
+    /// reconstruction textured through dense correspondence.
     Render {
         /// Dataset folder.
         dir: PathBuf,
@@ -398,5 +400,17 @@ pub enum DataCommand {
         /// Size of each panel in pixels.
         #[arg(long, default_value_t = 400)]
         size: u32,
+        /// Add the PHRIT panels, from this model folder (`bundled` for the bundled model).
+        #[arg(long, value_name = "MODEL_DIR")]
+        model: Option<PathBuf>,
+        /// Texture for the textured panel (PNG/JPEG; a UV checker when absent).
+        #[arg(long, value_name = "FILE")]
+        texture: Option<PathBuf>,
+        /// Marching-cubes resolution of the canonical mesh.
+        #[arg(long, default_value_t = 128)]
+        resolution: usize,
+        /// Adam steps fitting γ on the identity's neutral scan (0: the mean code).
+        #[arg(long, default_value_t = 30)]
+        fit_steps: usize,
     },
 }

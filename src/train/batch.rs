@@ -57,6 +57,11 @@ pub struct BatchSizes {
     pub points: usize,
     /// Registered template vertices per scan.
     pub registration: usize,
+    /// E_mano+ (`--dense-mano`): when above 0, the registration is upsampled through barycentric
+    /// coordinates and `registration × dense_upsample` points on template faces (area-weighted)
+    /// replace the vertices, each with the same barycentric mix of its canonical target.
+    #[serde(default)]
+    pub dense_upsample: usize,
     /// Canonical-domain samples.
     pub domain: usize,
 }
@@ -112,6 +117,22 @@ pub fn build(
 ) -> Result<Batch, SkeletonError> {
     let rest = &template.rest;
     let parts_of = template.dominant_parts();
+    // Cumulative template face areas, for E_mano+ (only when every scan has the topology).
+    let face_cdf: Option<Vec<f32>> = (sizes.dense_upsample > 0
+        && !template.geometry.triangles.is_empty()
+        && scans
+            .iter()
+            .all(|s| s.registration.len() == template.geometry.positions.len()))
+    .then(|| {
+        let mut total = 0.0;
+        (0..template.geometry.triangles.len())
+            .map(|t| {
+                let [a, b, c] = template.geometry.corners(t);
+                total += 0.5 * (b - a).cross(c - a).length() + 1e-12;
+                total
+            })
+            .collect()
+    });
     let mut parts: Vec<PartPoints> = vec![PartPoints::default(); NUM_PARTS];
     let mut theta = vec![Vec::new(); NUM_PARTS];
     let mut lengths = Vec::new();
@@ -136,16 +157,52 @@ pub fn build(
             part.scan.push(s as i32);
             part.scale.push(arr(scales[p]));
         }
-        for _ in 0..sizes.registration.min(scan.registration.len()) {
-            let v = rng.random_range(0..scan.registration.len());
-            let p = parts_of[v];
+        let n_reg = sizes.registration.min(scan.registration.len());
+        let mut push_reg = |p: usize, deformed: Vec3, canonical: Vec3| {
             let r = rest.lcs(p);
             let part = &mut parts[p];
-            part.reg_x.push(arr(to_lcs(p, scan.registration[v])));
-            part.reg_y.push(arr(scales[p]
-                * (r.rotation.transpose()
-                    * (template.geometry.positions[v] - r.origin))));
+            part.reg_x.push(arr(to_lcs(p, deformed)));
+            part.reg_y.push(arr(
+                scales[p] * (r.rotation.transpose() * (canonical - r.origin))
+            ));
             part.reg_scan.push(s as i32);
+        };
+        if sizes.dense_upsample > 0 && face_cdf.is_some() {
+            // E_mano+: barycentric samples on the registration's faces.
+            let (cdf, tris) = (
+                face_cdf.as_deref().unwrap_or(&[]),
+                &template.geometry.triangles,
+            );
+            for _ in 0..n_reg * sizes.dense_upsample {
+                let u: f32 = rng.random_range(0.0..cdf[cdf.len() - 1]);
+                let t = cdf.partition_point(|&c| c < u).min(tris.len() - 1);
+                let (mut a, mut b): (f32, f32) = (rng.random(), rng.random());
+                if a + b > 1.0 {
+                    (a, b) = (1.0 - a, 1.0 - b);
+                }
+                let w = [1.0 - a - b, a, b];
+                let tri = tris[t].map(|i| i as usize);
+                let mix = |f: &dyn Fn(usize) -> Vec3| {
+                    (0..3)
+                        .map(|k| w[k] * f(tri[k]))
+                        .fold(Vec3::ZERO, |acc, x| acc + x)
+                };
+                let major = (0..3).max_by(|&i, &j| w[i].total_cmp(&w[j])).unwrap_or(0);
+                push_reg(
+                    parts_of[tri[major]],
+                    mix(&|v| scan.registration[v]),
+                    mix(&|v| template.geometry.positions[v]),
+                );
+            }
+        } else {
+            for _ in 0..n_reg {
+                let v = rng.random_range(0..scan.registration.len());
+                push_reg(
+                    parts_of[v],
+                    scan.registration[v],
+                    template.geometry.positions[v],
+                );
+            }
         }
     }
     let (domain, off_surface) = domain_samples(template, template_bvh, sizes.domain, rng);

@@ -85,6 +85,7 @@ impl TrainConfig {
             sizes: BatchSizes {
                 points: 1024,
                 registration: 256,
+                dense_upsample: 0,
                 domain: 2048,
             },
             lr: 5e-4,
