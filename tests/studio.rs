@@ -466,11 +466,17 @@ fn mouse_drags_in_the_window_pose_the_hand() {
             "IK changed the bone {a}-{b}"
         );
     }
-    let moved = wait_for(30, || {
+    let (moved, checksum) = wait_for(30, || {
         let p = read_json(&probe)?;
-        (p["dragging"].is_null() && p["mesh_ready"].as_bool()?).then_some(handle_of(&p, 8)?)
+        (p["dragging"].is_null() && p["mesh_ready"].as_bool()?)
+            .then_some((handle_of(&p, 8)?, p["mesh_checksum"].as_f64()?))
     })
     .unwrap();
+    let checksum0 = ready["mesh_checksum"].as_f64().unwrap();
+    assert!(
+        (checksum - checksum0).abs() > 1e-4,
+        "the mesh did not change with the pose ({checksum0} → {checksum})"
+    );
     let along = (moved - tip).dot(dir_px);
     assert!(
         along > 15.0,
@@ -509,4 +515,12 @@ fn mouse_drags_in_the_window_pose_the_hand() {
         (kp.iter().zip(&before).all(|(a, b)| a.distance(*b) < 1e-6)).then_some(())
     })
     .expect("Ctrl+Z did not undo the drag");
+    // ... and the mesh comes back with the pose.
+    wait_for(30, || {
+        let p = read_json(&probe)?;
+        let c = p["mesh_checksum"].as_f64()?;
+        (p["mesh_ready"].as_bool()? && (c - checksum0).abs() < 1e-6 * checksum0.abs().max(1.0))
+            .then_some(())
+    })
+    .expect("the mesh did not come back with the undone pose");
 }

@@ -1318,8 +1318,8 @@ impl Studio {
     }
 
     /// Writes the probe file (see `probe`) when what it would say changed: the viewport and
-    /// each keypoint handle in window pixels, the keypoint being dragged, and whether the mesh
-    /// is up to date.
+    /// each keypoint handle in window pixels, the keypoint being dragged, whether the mesh is
+    /// up to date, and a checksum of the mesh shown.
     fn write_probe(&mut self, ctx: &egui::Context, rect: egui::Rect) {
         let Some((path, last)) = &self.probe else {
             return;
@@ -1341,6 +1341,15 @@ impl Studio {
             "handles": handles,
             "dragging": self.drag.as_ref().map(|d| d.keypoint),
             "mesh_ready": self.mesh.is_some() && !self.dirty,
+            // Changes whenever the shown mesh does.
+            "mesh_checksum": self.mesh.as_ref().map(|m| {
+                m.mesh
+                    .positions
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (i % 7 + 1) as f64 * (p.x as f64 + 2.0 * p.y as f64 + 3.0 * p.z as f64))
+                    .sum::<f64>()
+            }),
         })
         .to_string();
         if &json != last {
