@@ -137,6 +137,17 @@ pub fn fit_gamma(
         .unwrap_or_default()
 }
 
+/// The mean of the model's training shape codes (γ in setting (a)).
+pub fn mean_code(model: &Phrit) -> Vec<f32> {
+    model
+        .codes
+        .val()
+        .mean_dim(0)
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap_or_default()
+}
+
 /// The evaluation report: per setting, per method.
 #[derive(Clone, Debug, Serialize)]
 pub struct Report {
@@ -171,13 +182,7 @@ pub fn evaluate(
     let canonical = Canonical::extract(model, template, resolution, device);
     let metas = source.metas();
     let chosen = held_out(metas, split, max_scans);
-    let mean_code = model
-        .codes
-        .val()
-        .mean_dim(0)
-        .into_data()
-        .try_to_vec::<f32>()
-        .unwrap_or_default();
+    let mean_code = mean_code(model);
     let mut fitted: std::collections::HashMap<usize, Vec<f32>> = Default::default();
     let (mut a, mut b, mut l) = (Vec::new(), Vec::new(), Vec::new());
     for &i in &chosen {

@@ -42,20 +42,31 @@ fn poser_poses_both_levels_of_detail_and_both_hands() {
     assert!(poser.pose(&bad, Hand::Right, Some(&gamma), false).is_err());
 }
 
-/// Whether `xvfb-run` is installed (CI must have it; elsewhere the window tests are skipped).
-fn xvfb_available() -> bool {
+/// Whether the commands `tools` are installed: CI must have them (see .ci/run); elsewhere the
+/// window tests are skipped.
+fn installed(tools: &[&str]) -> bool {
+    let script = tools
+        .iter()
+        .map(|t| format!("command -v {t}"))
+        .collect::<Vec<_>>()
+        .join(" && ");
     let have = std::process::Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
+        .args(["-c", &script])
         .output()
         .is_ok_and(|o| o.status.success());
     if !have {
         assert!(
             std::env::var_os("CI").is_none(),
-            "CI must install xvfb (see .ci/run)"
+            "CI must install {tools:?} (see .ci/run)"
         );
-        eprintln!("skipped: xvfb-run is not installed");
+        eprintln!("skipped: one of {tools:?} is not installed");
     }
     have
+}
+
+/// Whether `xvfb-run` is installed.
+fn xvfb_available() -> bool {
+    installed(&["xvfb-run"])
 }
 
 #[test]
@@ -251,22 +262,6 @@ fn the_poser_can_run_on_the_gpu_with_the_same_result() {
     }
 }
 
-/// Whether `xdotool` and `Xvfb` are installed (CI must have them; elsewhere skipped).
-fn xdotool_available() -> bool {
-    let have = std::process::Command::new("sh")
-        .args(["-c", "command -v xdotool && command -v Xvfb"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install xdotool and xvfb (see .ci/run)"
-        );
-        eprintln!("skipped: xdotool or Xvfb is not installed");
-    }
-    have
-}
-
 /// Polls `f` every 100 ms for up to `secs` seconds.
 fn wait_for<T>(secs: u64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     let start = std::time::Instant::now();
@@ -371,7 +366,7 @@ impl Display {
 #[test]
 fn mouse_drags_in_the_window_pose_the_hand() {
     use std::io::BufRead;
-    if !xdotool_available() {
+    if !installed(&["xdotool", "Xvfb"]) {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

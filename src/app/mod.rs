@@ -1321,9 +1321,9 @@ impl Studio {
     /// each keypoint handle in window pixels, the keypoint being dragged, whether the mesh is
     /// up to date, and a checksum of the mesh shown.
     fn write_probe(&mut self, ctx: &egui::Context, rect: egui::Rect) {
-        let Some((path, last)) = &self.probe else {
+        if self.probe.is_none() {
             return;
-        };
+        }
         let ppp = ctx.pixels_per_point();
         let size = Vec2::new(rect.width(), rect.height());
         let cam = &self.session.camera;
@@ -1352,11 +1352,11 @@ impl Studio {
             }),
         })
         .to_string();
-        if &json != last {
-            let path = path.clone();
-            if crate::export::write_atomic(&path, json.as_bytes()).is_ok() {
-                self.probe = Some((path, json));
-            }
+        if let Some((path, last)) = &mut self.probe
+            && *last != json
+            && crate::export::write_atomic(path, json.as_bytes()).is_ok()
+        {
+            *last = json;
         }
     }
 

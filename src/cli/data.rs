@@ -201,9 +201,11 @@ pub fn run(cmd: DataCommand) -> Result<()> {
                 None => phrit::render::uv_checker(512),
             };
             let phrit_panels = match &model {
-                Some(m) => Some(phrit_reconstruction(
-                    m, &t, &ds, i, &skel, resolution, fit_steps,
-                )?),
+                Some(m) => {
+                    let p = phrit_reconstruction(m, &t, &ds, i, &skel, resolution, fit_steps)?;
+                    let dist = distances(&p.posed);
+                    Some((p, dist))
+                }
                 None => None,
             };
             let views_of = |palm: glam::Mat3| {
@@ -230,11 +232,10 @@ pub fn run(cmd: DataCommand) -> Result<()> {
                         render(&lbs_mesh, Paint::Solid(lbs_blue), v, size, Some(&frame)),
                         render(gt, Paint::Heat(&lbs_dist, 0.004), v, size, Some(&frame)),
                     ];
-                    if let Some(p) = &phrit_panels {
-                        let dist = distances(&p.posed);
+                    if let Some((p, dist)) = &phrit_panels {
                         row.extend([
                             render(&p.posed, Paint::Solid(phrit_green), v, size, Some(&frame)),
-                            render(gt, Paint::Heat(&dist, 0.004), v, size, Some(&frame)),
+                            render(gt, Paint::Heat(dist, 0.004), v, size, Some(&frame)),
                             render(
                                 &p.textured,
                                 Paint::Texture(&p.uvs, &texture),
@@ -248,12 +249,12 @@ pub fn run(cmd: DataCommand) -> Result<()> {
                     row
                 })
                 .collect();
-            if let Some(p) = &phrit_panels {
+            if let Some((p, dist)) = &phrit_panels {
                 let mean = |d: &[f32]| d.iter().sum::<f32>() / d.len().max(1) as f32 * 1e3;
                 eprintln!(
                     "{scan}: mean ground-truth vertex to surface: LBS {:.3} mm, PHRIT {:.3} mm ({})",
                     mean(&lbs_dist),
-                    mean(&distances(&p.posed)),
+                    mean(dist),
                     p.code
                 );
             }
@@ -402,15 +403,7 @@ fn phrit_reconstruction(
             phrit::eval::fit_gamma(&m, t, &ds.load(n)?, fit_steps, &device),
             format!("γ fitted on {} in {fit_steps} steps", ds.metas()[n].id),
         ),
-        _ => (
-            m.codes
-                .val()
-                .mean_dim(0)
-                .into_data()
-                .try_to_vec::<f32>()
-                .unwrap_or_default(),
-            "mean γ".to_string(),
-        ),
+        _ => (phrit::eval::mean_code(&m), "mean γ".to_string()),
     };
     let positions = pose(&m, t, &canonical, skel, &gamma, &device);
     let uv = phrit::model::uv::transfer_uvs(t, &canonical.mesh);

@@ -167,12 +167,9 @@ pub fn build(
             ));
             part.reg_scan.push(s as i32);
         };
-        if sizes.dense_upsample > 0 && face_cdf.is_some() {
+        if let Some(cdf) = face_cdf.as_deref() {
             // E_mano+: barycentric samples on the registration's faces.
-            let (cdf, tris) = (
-                face_cdf.as_deref().unwrap_or(&[]),
-                &template.geometry.triangles,
-            );
+            let tris = &template.geometry.triangles;
             for _ in 0..n_reg * sizes.dense_upsample {
                 let u: f32 = rng.random_range(0.0..cdf[cdf.len() - 1]);
                 let t = cdf.partition_point(|&c| c < u).min(tris.len() - 1);
