@@ -45,8 +45,9 @@ fn fs_mesh(v: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec
         n = -n;
     }
     let view = normalize(u.eye.xyz - v.world);
-    let key = normalize(view + vec3<f32>(0.3, 0.6, 0.2));
-    let fill = normalize(vec3<f32>(-0.5, -0.2, -0.6));
+    // World −y is the view's up (see camera.rs): the key light comes from above.
+    let key = normalize(view + vec3<f32>(0.3, -0.6, 0.2));
+    let fill = normalize(vec3<f32>(-0.5, 0.2, -0.6));
     let diffuse = max(dot(n, key), 0.0) * 0.75 + max(dot(n, fill), 0.0) * 0.2 + 0.18;
     let h = normalize(key + view);
     let spec = pow(max(dot(n, h), 0.0), 40.0) * 0.12;

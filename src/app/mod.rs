@@ -42,13 +42,17 @@ pub struct StudioOptions {
     pub exit_after_screenshot: bool,
     /// A scan to fit at start-up (the screenshot then waits for the fit).
     pub fit: Option<PathBuf>,
+    /// The window's inner size in points (default 1280 × 800).
+    pub size: Option<(f32, f32)>,
+    /// Neither restore nor write the autosaved session (tests, throwaway sessions).
+    pub no_autosave: bool,
 }
 
 /// Opens the studio window and runs until it is closed.
 pub fn run(opts: StudioOptions) -> Result<(), String> {
     let native = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
-            .with_inner_size([1280.0, 800.0])
+            .with_inner_size(opts.size.map_or([1280.0, 800.0], |(w, h)| [w, h]))
             .with_title("PHRIT Studio"),
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
@@ -133,6 +137,10 @@ pub struct Studio {
     /// `PHRIT_STUDIO_PROBE`: where to write the keypoint handles' window positions (for tests
     /// that drive the mouse), and what was last written.
     probe: Option<(PathBuf, String)>,
+    /// Whether the session is autosaved (see [`StudioOptions::no_autosave`]).
+    autosave: bool,
+    /// The viewport's rectangle in the last frame (points).
+    view_rect: Option<egui::Rect>,
 }
 
 /// What the studio autosaves (and restores after a crash or restart).
@@ -200,7 +208,9 @@ impl Studio {
         }
         let mut recent = RecentFiles::default();
         // Restore the autosaved session when starting without a pose.
-        let restored: Option<Autosave> = autosave_path()
+        let restored: Option<Autosave> = (!opts.no_autosave)
+            .then(autosave_path)
+            .flatten()
             .and_then(|p| std::fs::read(p).ok())
             .and_then(|b| serde_json::from_slice(&b).ok());
         let mut was_restored = false;
@@ -279,11 +289,81 @@ impl Studio {
             show_scan: true,
             fit: None,
             heat: None,
+            autosave: !opts.no_autosave,
+            view_rect: None,
         };
         if !was_restored {
+            s.home_view();
             s.frame_hand();
         }
         Ok(s)
+    }
+
+    /// The session being edited: pose, hand, shape, camera.
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+
+    /// The mesh on screen (`None` before the first frame or when posing failed).
+    pub fn mesh(&self) -> Option<&PosedHand> {
+        self.mesh.as_ref()
+    }
+
+    /// Whether the shown mesh is up to date with the session.
+    pub fn mesh_ready(&self) -> bool {
+        self.mesh.is_some() && !self.dirty
+    }
+
+    /// The status-bar message and whether it is an error.
+    pub fn status(&self) -> Option<(&str, bool)> {
+        self.status.as_ref().map(|(t, e)| (t.as_str(), *e))
+    }
+
+    /// The model in use (PHRIT or the LBS fallback).
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The viewport's render mode.
+    pub fn render_mode(&self) -> RenderMode {
+        self.render_mode
+    }
+
+    /// Which parts' LCS triads are shown.
+    pub fn lcs_shown(&self) -> [bool; NUM_PARTS] {
+        self.lcs
+    }
+
+    /// The selected keypoint.
+    pub fn selected(&self) -> Option<usize> {
+        self.selected
+    }
+
+    /// Whether undo and redo are possible.
+    pub fn can_undo_redo(&self) -> (bool, bool) {
+        self.history.can()
+    }
+
+    /// Where keypoint `k`'s handle was drawn in the last frame, in window points (`None` before
+    /// the first frame or behind the camera).
+    pub fn handle_pos(&self, k: usize) -> Option<Pos2> {
+        let rect = self.view_rect?;
+        let p = *self.session.keypoints.get(k)?;
+        let s = self
+            .session
+            .camera
+            .project(p, Vec2::new(rect.width(), rect.height()))?;
+        Some(Pos2::new(rect.left() + s.x, rect.top() + s.y))
+    }
+
+    /// The viewport's rectangle in window points, as last drawn.
+    pub fn viewport_rect(&self) -> Option<egui::Rect> {
+        self.view_rect
+    }
+
+    /// The viewport's last render, read back from the GPU (`None` without a wgpu device).
+    pub fn viewport_image(&self) -> Option<image::RgbaImage> {
+        self.viewport.as_ref().and_then(Viewport::read_image)
     }
 
     /// The shape code for the current session (`None` in LBS mode).
@@ -347,6 +427,18 @@ impl Studio {
             None => self.session.keypoints.to_vec(),
         };
         self.frame_points(&pts);
+    }
+
+    /// The start-up view: the back of the hand from a little above and the thumb side.
+    fn home_view(&mut self) {
+        self.standard_view("back");
+        let cam = &mut self.session.camera;
+        cam.yaw += if self.session.hand == Hand::Left {
+            -0.5
+        } else {
+            0.5
+        };
+        cam.pitch = (cam.pitch + 0.35).clamp(-1.55, 1.55);
     }
 
     /// Standard views: the palm, the back of the hand, or the thumb side.
@@ -824,7 +916,7 @@ impl Studio {
                 {
                     self.redo();
                 }
-                if ui.button("Mirror left ↔ right").clicked() {
+                if ui.button("Mirror left/right").clicked() {
                     self.mirror();
                 }
             });
@@ -916,14 +1008,19 @@ impl Studio {
                 ui.label(format!("Keypoint {k}: {}", KEYPOINT_NAMES[k]));
                 let mut p = self.session.keypoints[k] * 1000.0;
                 let mut changed = false;
-                ui.horizontal(|ui| {
-                    for (c, name) in [(&mut p.x, "x"), (&mut p.y, "y"), (&mut p.z, "z")] {
-                        ui.label(name);
-                        changed |= ui
-                            .add(egui::DragValue::new(c).speed(0.5).suffix(" mm"))
-                            .changed();
-                    }
-                });
+                // One row per axis: a single row would widen the panel and move the viewport.
+                egui::Grid::new("keypoint xyz")
+                    .num_columns(2)
+                    .show(ui, |ui| {
+                        for (c, name) in [(&mut p.x, "x"), (&mut p.y, "y"), (&mut p.z, "z")] {
+                            let label = ui.label(name);
+                            changed |= ui
+                                .add(egui::DragValue::new(c).speed(0.5).suffix(" mm"))
+                                .labelled_by(label.id)
+                                .changed();
+                            ui.end_row();
+                        }
+                    });
                 if changed && p.is_finite() {
                     self.edit(|s| s.keypoints[k] = p / 1000.0);
                 }
@@ -1198,6 +1295,7 @@ impl Studio {
             }
         };
         if self.grid {
+            // The floor lies just below the hand as shown (the view's up is world −y).
             let y = self
                 .mesh
                 .as_ref()
@@ -1206,10 +1304,10 @@ impl Studio {
                         .positions
                         .iter()
                         .map(|p| p.y)
-                        .fold(f32::INFINITY, f32::min)
+                        .fold(f32::NEG_INFINITY, f32::max)
                 })
                 .unwrap_or(0.0)
-                - 0.005;
+                + 0.005;
             let c = self.session.camera.target;
             let (n, step) = (20, 0.02);
             for i in -n..=n {
@@ -1325,22 +1423,14 @@ impl Studio {
             return;
         }
         let ppp = ctx.pixels_per_point();
-        let size = Vec2::new(rect.width(), rect.height());
-        let cam = &self.session.camera;
-        let handles: Vec<Option<[f32; 2]>> = self
-            .session
-            .keypoints
-            .iter()
-            .map(|&p| {
-                cam.project(p, size)
-                    .map(|s| [(rect.left() + s.x) * ppp, (rect.top() + s.y) * ppp])
-            })
+        let handles: Vec<Option<[f32; 2]>> = (0..NUM_KEYPOINTS)
+            .map(|k| self.handle_pos(k).map(|h| [h.x * ppp, h.y * ppp]))
             .collect();
         let json = serde_json::json!({
             "viewport": [rect.left() * ppp, rect.top() * ppp, rect.width() * ppp, rect.height() * ppp],
             "handles": handles,
             "dragging": self.drag.as_ref().map(|d| d.keypoint),
-            "mesh_ready": self.mesh.is_some() && !self.dirty,
+            "mesh_ready": self.mesh_ready(),
             // Changes whenever the shown mesh does.
             "mesh_checksum": self.mesh.as_ref().map(|m| {
                 m.mesh
@@ -1455,7 +1545,12 @@ impl Studio {
                         kp[k] = g;
                         Some(kp)
                     }
-                    (EditMode::Ik, Some(g)) => Some(ik::drag(&d.start, k, g)),
+                    (EditMode::Ik, Some(g)) => Some(
+                        self.clamp_limits
+                            .then(|| ik::drag_within_limits(&d.start, k, g, self.session.hand))
+                            .flatten()
+                            .unwrap_or_else(|| ik::drag(&d.start, k, g)),
+                    ),
                     (EditMode::WholeHand, Some(g)) => Some(d.start.map(|q| q + (g - anchor))),
                     (EditMode::Rotate, Some(_)) => {
                         let c = cam.project(anchor, size).unwrap_or(d.grab);
@@ -1510,6 +1605,7 @@ impl Studio {
     fn central(&mut self, ui: &mut egui::Ui) {
         let rect = ui.available_rect_before_wrap();
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+        self.view_rect = Some(rect);
         self.interact(ui, &response, rect);
         self.update_mesh();
         self.write_probe(ui.ctx(), rect);
@@ -1627,7 +1723,9 @@ impl Studio {
             return;
         }
         self.last_autosave = std::time::Instant::now();
-        let Some(path) = autosave_path() else { return };
+        let Some(path) = autosave_path().filter(|_| self.autosave) else {
+            return;
+        };
         let a = Autosave {
             session: current.0.clone(),
             recent: current.1.clone(),

@@ -12,37 +12,15 @@ use phrit::template::{ImportOptions, import_gltf};
 use phrit::{Hand, Template, lbs};
 use serde_json::json;
 
-use super::{Cli, Command, TemplateArgs};
+use super::{Cli, Command, StudioArgs, TemplateArgs};
 
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
-    let command = cli.command.unwrap_or(Command::Studio {
-        keypoints: None,
-        preset: None,
-        model: None,
-        lbs: false,
-        screenshot: None,
-        exit_after_screenshot: false,
-        fit: None,
-    });
+    let command = cli
+        .command
+        .unwrap_or(Command::Studio(StudioArgs::default()));
     match command {
-        Command::Studio {
-            keypoints,
-            preset,
-            model,
-            lbs,
-            screenshot,
-            exit_after_screenshot,
-            fit,
-        } => studio(StudioArgs {
-            keypoints,
-            preset,
-            model,
-            lbs,
-            screenshot,
-            exit_after_screenshot,
-            fit,
-        }),
+        Command::Studio(args) => studio(args),
         Command::Template {
             out,
             hand,
@@ -486,18 +464,6 @@ fn bench(
     Ok(())
 }
 
-/// The studio's start-up options, as the CLI gives them.
-#[cfg_attr(not(feature = "gui"), allow(dead_code))]
-struct StudioArgs {
-    keypoints: Option<std::path::PathBuf>,
-    preset: Option<String>,
-    model: Option<std::path::PathBuf>,
-    lbs: bool,
-    screenshot: Option<std::path::PathBuf>,
-    exit_after_screenshot: bool,
-    fit: Option<std::path::PathBuf>,
-}
-
 #[cfg(feature = "gui")]
 fn studio(a: StudioArgs) -> Result<()> {
     let screenshot = a.screenshot.clone();
@@ -509,6 +475,8 @@ fn studio(a: StudioArgs) -> Result<()> {
         screenshot: a.screenshot,
         exit_after_screenshot: a.exit_after_screenshot,
         fit: a.fit,
+        size: a.size,
+        no_autosave: a.no_autosave,
     })
     .map_err(anyhow::Error::msg)?;
     if let Some(p) = screenshot

@@ -37,29 +37,7 @@ pub struct TemplateArgs {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Open PHRIT Studio, the desktop viewer and editor (also: `phrit` with no command).
-    Studio {
-        /// A pose file to open.
-        #[arg(long, value_name = "FILE")]
-        keypoints: Option<PathBuf>,
-        /// Start from a named preset pose.
-        #[arg(long, value_name = "NAME")]
-        preset: Option<String>,
-        /// A trained model folder (default: the bundled model).
-        #[arg(long, value_name = "MODEL_DIR")]
-        model: Option<PathBuf>,
-        /// Start with the LBS baseline.
-        #[arg(long)]
-        lbs: bool,
-        /// Save a PNG screenshot of the window once the hand is shown.
-        #[arg(long, value_name = "FILE")]
-        screenshot: Option<PathBuf>,
-        /// Close the window after writing --screenshot.
-        #[arg(long, requires = "screenshot")]
-        exit_after_screenshot: bool,
-        /// Fit the hand to this scan (PLY/OBJ) at start-up, as File › Fit to scan… does.
-        #[arg(long, value_name = "SCAN")]
-        fit: Option<PathBuf>,
-    },
+    Studio(StudioArgs),
     /// Write the template's rest keypoints as a pose file.
     Template {
         /// Output pose file (.json).
@@ -229,6 +207,54 @@ pub enum Command {
         #[command(subcommand)]
         command: DataCommand,
     },
+}
+
+/// Options of `phrit studio`.
+#[derive(Debug, Args, Default)]
+pub struct StudioArgs {
+    /// A pose file to open.
+    #[arg(long, value_name = "FILE")]
+    pub keypoints: Option<PathBuf>,
+    /// Start from a named preset pose.
+    #[arg(long, value_name = "NAME")]
+    pub preset: Option<String>,
+    /// A trained model folder (default: the bundled model).
+    #[arg(long, value_name = "MODEL_DIR")]
+    pub model: Option<PathBuf>,
+    /// Start with the LBS baseline.
+    #[arg(long)]
+    pub lbs: bool,
+    /// Save a PNG screenshot of the window once the hand is shown.
+    #[arg(long, value_name = "FILE")]
+    pub screenshot: Option<PathBuf>,
+    /// Close the window after writing --screenshot.
+    #[arg(long, requires = "screenshot")]
+    pub exit_after_screenshot: bool,
+    /// Fit the hand to this scan (PLY/OBJ) at start-up, as File › Fit to scan… does.
+    #[arg(long, value_name = "SCAN")]
+    pub fit: Option<PathBuf>,
+    /// The window's inner size in points, e.g. 1600x1000 (default 1280x800).
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<(f32, f32)>,
+    /// Neither restore nor write the autosaved session.
+    #[arg(long)]
+    pub no_autosave: bool,
+}
+
+/// Parses `WxH` (64 to 16384 each) for `--size`.
+fn parse_size(s: &str) -> Result<(f32, f32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("{s:?}: expected WIDTHxHEIGHT, e.g. 1280x800"))?;
+    let side = |v: &str| -> Result<f32, String> {
+        match v.trim().parse::<u32>() {
+            Ok(n) if (64..=16384).contains(&n) => Ok(n as f32),
+            _ => Err(format!(
+                "{s:?}: each side must be a whole number from 64 to 16384"
+            )),
+        }
+    };
+    Ok((side(w)?, side(h)?))
 }
 
 /// Options of `phrit train`.

@@ -1,8 +1,10 @@
-//! Dense-correspondence texture coordinates for a canonical mesh: every canonical triangle
-//! takes its UVs from the one template render triangle nearest its centroid, with each corner
-//! projected (barycentrically, unclamped) into that triangle. A triangle therefore never
-//! interpolates across a UV seam; vertices whose triangles use different charts are split, so
-//! the result is a render view with seams, like the template's own.
+//! Dense-correspondence texture coordinates for a canonical mesh. Every canonical vertex takes
+//! the UV of its nearest point on the template, and every canonical triangle the UV chart
+//! (island) of the template triangle nearest its centroid. A corner whose vertex lies in the
+//! triangle's chart uses the vertex's UV, shared with its neighbours; a corner across a seam is
+//! projected (barycentrically, unclamped) into that template triangle instead, as a second copy
+//! of the vertex. A triangle therefore never interpolates across a seam, and vertices are split
+//! only along seams, like the template's own render mesh.
 
 use std::collections::HashMap;
 
@@ -45,24 +47,42 @@ pub fn transfer_uvs(template: &Template, mesh: &TriMesh) -> UvView {
         positions: render.positions.clone(),
         triangles: render.triangles.clone(),
     });
+    let chart = uv_charts(&render.triangles, render.positions.len());
+    // The UV of `p` in template triangle `tri`'s plane.
+    let uv_in = |tri: u32, p: Vec3| {
+        let rt = render.triangles[tri as usize];
+        let [ra, rb, rc] = rt.map(|i| render.positions[i as usize]);
+        let [ua, ub, uc] = rt.map(|i| render.uvs[i as usize]);
+        let [wa, wb, wc] = barycentric_unclamped(p, ra, rb, rc);
+        ua * wa + ub * wb + uc * wc
+    };
+    // Each canonical vertex's own chart and UV, from its nearest template point.
+    let own: Vec<Option<(u32, Vec2)>> = mesh
+        .positions
+        .iter()
+        .map(|&p| {
+            let hit = bvh.closest_point(p)?;
+            Some((chart[hit.triangle as usize], uv_in(hit.triangle, hit.point)))
+        })
+        .collect();
     let mut view = UvView::default();
-    // (canonical vertex, quantised uv) → render vertex.
-    let mut index: HashMap<(u32, [i32; 2]), u32> = HashMap::new();
+    // (canonical vertex, chart) → render vertex.
+    let mut index: HashMap<(u32, u32), u32> = HashMap::new();
     for t in &mesh.triangles {
         let corners = t.map(|i| mesh.positions[i as usize]);
         let centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
         let Some(hit) = bvh.closest_point(centroid) else {
             continue;
         };
-        let rt = render.triangles[hit.triangle as usize];
-        let [ra, rb, rc] = rt.map(|i| render.positions[i as usize]);
-        let [ua, ub, uc] = rt.map(|i| render.uvs[i as usize]);
+        let c = chart[hit.triangle as usize];
         let tri = std::array::from_fn(|k| {
-            let [wa, wb, wc] = barycentric_unclamped(corners[k], ra, rb, rc);
-            let uv = ua * wa + ub * wb + uc * wc;
-            let key = (t[k], (uv * 1e6).round().as_ivec2().to_array());
-            *index.entry(key).or_insert_with(|| {
-                view.source.push(t[k]);
+            let v = t[k];
+            *index.entry((v, c)).or_insert_with(|| {
+                let uv = match own[v as usize] {
+                    Some((vc, uv)) if vc == c => uv,
+                    _ => uv_in(hit.triangle, corners[k]),
+                };
+                view.source.push(v);
                 view.uvs.push(uv);
                 (view.source.len() - 1) as u32
             })
@@ -70,6 +90,29 @@ pub fn transfer_uvs(template: &Template, mesh: &TriMesh) -> UvView {
         view.triangles.push(tri);
     }
     view
+}
+
+/// The UV chart of each triangle: connected components over shared vertices (the render
+/// mesh's vertices are already split along its seams).
+fn uv_charts(triangles: &[[u32; 3]], vertices: usize) -> Vec<u32> {
+    let mut parent: Vec<u32> = (0..vertices as u32).collect();
+    fn find(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
+    for t in triangles {
+        let a = find(&mut parent, t[0]);
+        for &v in &t[1..] {
+            let b = find(&mut parent, v);
+            if a != b {
+                parent[b as usize] = a;
+            }
+        }
+    }
+    triangles.iter().map(|t| find(&mut parent, t[0])).collect()
 }
 
 #[cfg(test)]
@@ -97,7 +140,32 @@ mod tests {
             worst < 1e-4,
             "a transferred UV is {worst} away from the template's"
         );
-        // Seams are split: more render vertices than geometry vertices.
+        // Seams are split, and only seams: as many render vertices as the template has.
         assert!(view.source.len() > t.geometry.positions.len());
+        assert!(
+            view.source.len() <= t.render.positions.len(),
+            "{} render vertices for the template's {}",
+            view.source.len(),
+            t.render.positions.len()
+        );
+    }
+
+    #[test]
+    fn a_finer_mesh_is_split_only_along_seams() {
+        // The template subdivided once: a different mesh on the same surface.
+        let t = Template::bundled().unwrap();
+        let (fine, _) = crate::geometry::subdivide::loop_subdivide(&t.geometry);
+        let view = transfer_uvs(&t, &fine);
+        let split = view.source.len() as f32 / fine.positions.len() as f32;
+        let template_split = t.render.positions.len() as f32 / t.geometry.positions.len() as f32;
+        assert!(
+            split < 1.0 + 2.0 * (template_split - 1.0).max(0.02),
+            "{split:.3} render vertices per vertex (template {template_split:.3}, {} of {})",
+            view.source.len(),
+            fine.positions.len()
+        );
+        // Neighbouring corners in one chart share their render vertex: far fewer render
+        // vertices than triangle corners.
+        assert!(view.source.len() < fine.triangles.len());
     }
 }

@@ -1,11 +1,15 @@
 //! Inverse kinematics for the studio's IK drag: FABRIK on a finger chain, root fixed at the
 //! palm, bone lengths kept exactly, the chain kept in its flexion plane (PIP and DIP joints have
-//! no abduction), and the joints beyond the dragged one carried along rigidly.
+//! no abduction), and the joints beyond the dragged one carried along rigidly; and, when joint
+//! limits are on, a damped least-squares solve over the chain's joint angles inside their
+//! ranges ([`drag_within_limits`]).
 
 use glam::{Quat, Vec3};
 
-use super::NUM_KEYPOINTS;
+use super::kinematics::{Articulation, forward};
 use super::topology::Finger;
+use super::{NUM_KEYPOINTS, Skeleton, limits};
+use crate::Hand;
 
 /// The finger and joint index (0 = the joint at the palm end, 3 = the tip) of keypoint `k`.
 pub fn finger_joint(k: usize) -> Option<(Finger, usize)> {
@@ -107,6 +111,166 @@ pub fn drag(kp: &[Vec3; NUM_KEYPOINTS], k: usize, goal: Vec3) -> [Vec3; NUM_KEYP
     out
 }
 
+/// Moves finger joint `k` as close to `goal` as its chain allows with every joint angle
+/// inside its range ([`limits::ranges`]): a damped least-squares solve over the flexion and
+/// abduction of the joints between the palm and `k` (hinges keep no abduction; the thumb's
+/// CMC is free), started from the better of the current pose and FABRIK's answer clamped to
+/// the ranges. Bone lengths, the palm, the other fingers and the joints' angles beyond `k` are
+/// kept. `None` for the wrist and the MCP joints (their chain is one palmar bone: use
+/// [`drag`]), a non-finite goal or a degenerate skeleton.
+pub fn drag_within_limits(
+    kp: &[Vec3; NUM_KEYPOINTS],
+    k: usize,
+    goal: Vec3,
+    hand: Hand,
+) -> Option<[Vec3; NUM_KEYPOINTS]> {
+    let (f, j) = finger_joint(k)?;
+    if j == 0 || !goal.is_finite() {
+        return None;
+    }
+    let s = Skeleton::new(*kp, hand).ok()?;
+    // The free angles: (level, 0 = flexion | 1 = abduction, range in radians).
+    let mut vars: Vec<(usize, usize, (f32, f32))> = Vec::new();
+    for level in 0..j {
+        let (_, flex, abd) = limits::ranges(f, level);
+        for (which, range) in [(0, flex), (1, abd)] {
+            match range {
+                Some((lo, hi)) => vars.push((level, which, (lo.to_radians(), hi.to_radians()))),
+                // Unchecked: free at the thumb's CMC, a hinge elsewhere.
+                None if level == 0 => {
+                    vars.push((level, which, (-std::f32::consts::PI, std::f32::consts::PI)))
+                }
+                None => {}
+            }
+        }
+    }
+    let get = |art: &Articulation, v: (usize, usize, (f32, f32))| {
+        let a = art.angles[f.index()][v.0];
+        if v.1 == 0 { a.flexion } else { a.abduction }
+    };
+    let set = |art: &mut Articulation, v: (usize, usize, (f32, f32)), x: f32| {
+        let a = &mut art.angles[f.index()][v.0];
+        if v.1 == 0 {
+            a.flexion = x
+        } else {
+            a.abduction = x
+        }
+    };
+    let base = Articulation::of(&s);
+    let tip = |x: &[f32]| {
+        let mut art = base;
+        for (&v, &xi) in vars.iter().zip(x) {
+            set(&mut art, v, xi);
+        }
+        forward(&s, &art, None)
+    };
+    let clamp_in = |x: &mut [f32]| {
+        for (xi, v) in x.iter_mut().zip(&vars) {
+            *xi = xi.clamp(v.2.0, v.2.1);
+        }
+    };
+    let n = vars.len();
+    // Damped least squares from `x`: (JᵀJ + λ·diag) Δ = Jᵀ r with the tip's Jacobian by central
+    // differences, clamped into the ranges; only improvements are taken.
+    let descend = |mut x: Vec<f32>| -> (Vec<f32>, f32) {
+        let mut e = tip(&x)[k].distance_squared(goal);
+        let mut lambda = 1e-4f32;
+        for _ in 0..60 {
+            if e < 1e-12 {
+                break;
+            }
+            let r = goal - tip(&x)[k];
+            let h = 1e-3f32;
+            let jac: Vec<Vec3> = (0..n)
+                .map(|i| {
+                    let (mut a, mut b) = (x.clone(), x.clone());
+                    a[i] += h;
+                    b[i] -= h;
+                    (tip(&a)[k] - tip(&b)[k]) / (2.0 * h)
+                })
+                .collect();
+            let mut improved = false;
+            for _ in 0..8 {
+                let mut m = vec![vec![0.0f32; n + 1]; n];
+                for a in 0..n {
+                    for b in 0..n {
+                        m[a][b] = jac[a].dot(jac[b]);
+                    }
+                    m[a][a] += lambda * (1.0 + m[a][a]);
+                    m[a][n] = jac[a].dot(r);
+                }
+                let Some(delta) = solve(m) else { break };
+                let mut trial: Vec<f32> = x.iter().zip(&delta).map(|(a, d)| a + d).collect();
+                clamp_in(&mut trial);
+                let et = tip(&trial)[k].distance_squared(goal);
+                if et < e {
+                    (x, e) = (trial, et);
+                    lambda = (lambda * 0.3).max(1e-7);
+                    improved = true;
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !improved {
+                break;
+            }
+        }
+        (x, e)
+    };
+    // Three starts, each brought inside the ranges: the current pose, the current pose curled a
+    // little (a straight finger is a singular start), and FABRIK's pose. The best answer wins.
+    let mut best: Option<(Vec<f32>, f32)> = None;
+    for (start, curl) in [(*kp, 0.0), (*kp, 0.3), (drag(kp, k, goal), 0.0)] {
+        let Ok(st) = Skeleton::new(start, hand) else {
+            continue;
+        };
+        let art = Articulation::of(&st);
+        let mut x: Vec<f32> = vars
+            .iter()
+            .map(|&v| get(&art, v) + if v.1 == 0 && v.0 > 0 { curl } else { 0.0 })
+            .collect();
+        clamp_in(&mut x);
+        let (x, e) = descend(x);
+        if best.as_ref().is_none_or(|b| e < b.1) {
+            best = Some((x, e));
+        }
+    }
+    let (x, _) = best?;
+    let solved = tip(&x);
+    let mut out = *kp;
+    for level in 1..4 {
+        out[f.keypoint(level)] = solved[f.keypoint(level)];
+    }
+    out.iter().all(|p| p.is_finite()).then_some(out)
+}
+
+/// Solves the `n × (n + 1)` augmented system `m` by Gaussian elimination with partial pivoting
+/// (`None` when singular).
+fn solve(mut m: Vec<Vec<f32>>) -> Option<Vec<f32>> {
+    let n = m.len();
+    for c in 0..n {
+        let piv = (c..n).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
+        if m[piv][c].abs() < 1e-12 {
+            return None;
+        }
+        m.swap(c, piv);
+        let (top, rest) = m.split_at_mut(c + 1);
+        let pivot = &top[c];
+        for row in rest.iter_mut() {
+            let f = row[c] / pivot[c];
+            for (x, p) in row[c..].iter_mut().zip(&pivot[c..]) {
+                *x -= f * p;
+            }
+        }
+    }
+    let mut x = vec![0.0f32; n];
+    for r in (0..n).rev() {
+        let s: f32 = (r + 1..n).map(|k| m[r][k] * x[k]).sum();
+        x[r] = (m[r][n] - s) / m[r][r];
+    }
+    Some(x)
+}
+
 /// Rotates the joints distal to keypoint `k` about `k` by `rotation` (forward kinematics: bone
 /// lengths preserved). The wrist rotates the whole hand.
 pub fn rotate_about(kp: &[Vec3; NUM_KEYPOINTS], k: usize, rotation: Quat) -> [Vec3; NUM_KEYPOINTS] {
@@ -175,6 +339,65 @@ mod tests {
         assert_eq!(drag(&kp, 8, Vec3::NAN), kp);
         let moved = drag(&kp, 0, kp[0] + Vec3::X);
         assert!((moved[20] - kp[20] - Vec3::X).length() < 1e-6);
+    }
+
+    #[test]
+    fn limited_ik_curls_a_straight_finger_instead_of_bending_it_backwards() {
+        let t = crate::Template::bundled().unwrap();
+        let kp = crate::skeleton::kinematics::NamedPose::Open.keypoints(&t.rest);
+        // Pull the index tip a quarter of the way towards the wrist.
+        let goal = kp[8].lerp(kp[0], 0.25);
+        let out = drag_within_limits(&kp, 8, goal, Hand::Right).unwrap();
+        let s = Skeleton::new(out, Hand::Right).unwrap();
+        assert!(
+            limits::violations(&s).is_empty(),
+            "{:?}",
+            limits::violations(&s)
+        );
+        // Nearer the goal than FABRIK clamped into the ranges afterwards.
+        let clamped = limits::clamp(&drag(&kp, 8, goal), Hand::Right).unwrap();
+        assert!(
+            out[8].distance(goal) < clamped[8].distance(goal) - 1e-3,
+            "{} vs {}",
+            out[8].distance(goal),
+            clamped[8].distance(goal)
+        );
+        // It curls: PIP flexes.
+        let a = Articulation::of(&s).angles[Finger::Index.index()];
+        assert!(a[1].flexion > 0.3, "{a:?}");
+        for (x, y) in lengths(&kp).iter().zip(lengths(&out)) {
+            assert!((x - y).abs() < 1e-5);
+        }
+        for k in (0..=4).chain(9..21) {
+            assert_eq!(out[k], kp[k]);
+        }
+        assert_eq!(out[5], kp[5]);
+    }
+
+    #[test]
+    fn limited_ik_reaches_goals_inside_the_ranges() {
+        let kp = hand();
+        for hand_side in [Hand::Right, Hand::Left] {
+            let kp = kp.map(|p| hand_side.mirror_point(p));
+            let s = Skeleton::new(kp, hand_side).unwrap();
+            for (f, level, k) in [
+                (Finger::Index, 1, 8),
+                (Finger::Ring, 0, 15),
+                (Finger::Thumb, 1, 4),
+            ] {
+                let mut art = Articulation::of(&s);
+                art.angles[f.index()][level].flexion += 0.35;
+                let goal = forward(&s, &art, None)[k];
+                let out = drag_within_limits(&kp, k, goal, hand_side).unwrap();
+                let miss = out[k].distance(goal);
+                assert!(
+                    miss < 2e-4,
+                    "{hand_side:?} {f:?}: joint {k} missed by {miss}"
+                );
+            }
+        }
+        assert!(drag_within_limits(&kp, 5, kp[5], Hand::Right).is_none());
+        assert!(drag_within_limits(&kp, 8, Vec3::NAN, Hand::Right).is_none());
     }
 
     #[test]

@@ -1,16 +1,20 @@
 //! The viewport's orbit camera: yaw/pitch/distance about a target, perspective projection
-//! (wgpu depth 0..1), picking rays and screen projection.
+//! (wgpu depth 0..1), picking rays and screen projection. The view's up is world −y: the
+//! template's fingers point along −y, so the hand is shown fingers up, wrist down.
 
 use glam::{Mat4, Vec2, Vec3};
+
+/// The viewer's up direction in world space (the wrist-to-fingers direction of the rest hand).
+pub const UP: Vec3 = Vec3::NEG_Y;
 
 /// An orbit / pan / zoom camera.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct OrbitCamera {
     /// The point orbited.
     pub target: Vec3,
-    /// Rotation about world +y (rad).
+    /// Rotation about the world y axis (rad).
     pub yaw: f32,
-    /// Elevation (rad, within ±89°).
+    /// Elevation towards [`UP`] (rad, within ±89°).
     pub pitch: f32,
     /// Distance from the target (m).
     pub distance: f32,
@@ -35,7 +39,7 @@ impl OrbitCamera {
     pub fn eye(&self) -> Vec3 {
         let (sy, cy) = self.yaw.sin_cos();
         let (sp, cp) = self.pitch.sin_cos();
-        self.target + self.distance * Vec3::new(cp * sy, sp, cp * cy)
+        self.target + self.distance * (Vec3::new(cp * sy, 0.0, cp * cy) + sp * UP)
     }
 
     /// `clip_from_world` for a viewport of `aspect` (width / height).
@@ -43,12 +47,14 @@ impl OrbitCamera {
         let near = (self.distance * 0.01).max(1e-4);
         let far = self.distance * 20.0 + 1.0;
         perspective_rh(self.fov_y, aspect.max(1e-3), near, far)
-            * look_at_rh(self.eye(), self.target, Vec3::Y)
+            * look_at_rh(self.eye(), self.target, UP)
     }
 
     /// Rotates by a mouse drag of `delta` pixels.
     pub fn orbit(&mut self, delta: Vec2) {
-        self.yaw -= delta.x * 0.01;
+        // Yaw turns about world y, which points down the screen: a drag to the right turns the
+        // hand's near side to the right.
+        self.yaw += delta.x * 0.01;
         self.pitch = (self.pitch + delta.y * 0.01).clamp(-1.55, 1.55);
     }
 
@@ -67,7 +73,7 @@ impl OrbitCamera {
     /// Camera right and up vectors in world space.
     pub fn basis(&self) -> (Vec3, Vec3) {
         let fwd = (self.target - self.eye()).normalize_or_zero();
-        let right = fwd.cross(Vec3::Y).try_normalize().unwrap_or(Vec3::X);
+        let right = fwd.cross(UP).try_normalize().unwrap_or(Vec3::X);
         (right, right.cross(fwd))
     }
 
@@ -84,7 +90,7 @@ impl OrbitCamera {
     /// Looks along `dir` (towards the target), keeping target and distance.
     pub fn look_along(&mut self, dir: Vec3) {
         let d = -dir.normalize_or_zero();
-        self.pitch = d.y.clamp(-1.0, 1.0).asin().clamp(-1.55, 1.55);
+        self.pitch = d.dot(UP).clamp(-1.0, 1.0).asin().clamp(-1.55, 1.55);
         self.yaw = d.x.atan2(d.z);
     }
 
@@ -159,6 +165,14 @@ mod tests {
         // The target projects to the centre, with depth inside (0, 1).
         let c = cam.project(cam.target, size).unwrap();
         assert!((c - size / 2.0).length() < 1e-3);
+        // Up is world −y: a point further along −y is higher on the screen.
+        let above = cam.project(cam.target + 0.01 * UP, size).unwrap();
+        assert!(above.y < c.y - 1.0);
+        // Looking along a direction and back.
+        let mut cam2 = cam;
+        let dir = Vec3::new(0.3, -0.5, 0.8).normalize();
+        cam2.look_along(dir);
+        assert!(((cam2.target - cam2.eye()).normalize() - dir).length() < 1e-5);
         let clip = cam.clip_from_world(size.x / size.y) * cam.target.extend(1.0);
         let z = clip.z / clip.w;
         assert!(z > 0.0 && z < 1.0, "depth {z}");

@@ -51,7 +51,8 @@ impl RenderMode {
 /// What a drag on a keypoint does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum EditMode {
-    /// IK for fingertips, free movement for other joints (the default).
+    /// IK for fingertips, rotation for the other finger joints, the whole hand for the wrist
+    /// (the default).
     Auto,
     /// Move the keypoint in the view plane (changes bone lengths).
     Free,

@@ -1,0 +1,310 @@
+//! PHRIT Studio's UI driven headlessly by egui_kittest on a wgpu device (Mesa's lavapipe on a
+//! machine without a GPU): the panels and their controls, preset buttons, menus, check boxes,
+//! the shape sliders, undo/redo from the keyboard and the Edit menu, and a mouse drag in the
+//! viewport that moves a fingertip and re-poses the mesh. Every run also checks that each
+//! input widget has an accessible name (egui_kittest's default).
+
+#![cfg(feature = "gui")]
+
+use eframe::egui::{self, Key, Modifiers, accesskit::Role};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use glam::Vec3;
+use phrit::app::{Studio, StudioOptions};
+use phrit::skeleton::kinematics::NamedPose;
+use phrit::skeleton::topology::BONES;
+use phrit::studio::{Mode, RenderMode};
+
+/// The studio in a 1280 × 800 harness, settled. No autosave: tests leave no state behind.
+fn studio(opts: StudioOptions) -> Harness<'static, Studio> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            Studio::new(
+                cc,
+                StudioOptions {
+                    no_autosave: true,
+                    ..opts
+                },
+            )
+            .expect("the studio starts")
+        });
+    h.run();
+    h
+}
+
+/// A number that changes whenever the shown mesh does.
+fn mesh_sum(h: &Harness<'_, Studio>) -> f64 {
+    let m = h.state().mesh().expect("a mesh is shown");
+    m.mesh
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (i % 7 + 1) as f64 * (p.x as f64 + 2.0 * p.y as f64 + 3.0 * p.z as f64))
+        .sum()
+}
+
+fn keypoints(h: &Harness<'_, Studio>) -> [Vec3; 21] {
+    h.state().session().keypoints
+}
+
+fn max_distance(a: &[Vec3; 21], b: &[Vec3; 21]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f32::max)
+}
+
+fn bone_lengths(kp: &[Vec3; 21]) -> Vec<f32> {
+    BONES.iter().map(|&(a, b)| kp[a].distance(kp[b])).collect()
+}
+
+#[test]
+fn panels_presets_toggles_and_undo_redo() {
+    let mut h = studio(StudioOptions::default());
+    let rest = phrit::Template::bundled().unwrap().rest;
+    assert_eq!(h.state().mode(), Mode::Phrit, "{:?}", h.state().status());
+    assert!(h.state().mesh_ready());
+    // The panels and their sections.
+    for heading in ["Model", "Pose", "Shape", "Render", "Overlays", "Export"] {
+        h.get_by_label(heading);
+    }
+    for menu in ["File", "Edit", "View"] {
+        h.get_by_label(menu);
+    }
+    for p in NamedPose::ALL {
+        h.get_by_label(p.name());
+    }
+    assert_eq!(
+        h.get_all_by_role(Role::Slider).count(),
+        10,
+        "one slider per principal direction of γ"
+    );
+    assert_eq!(h.state().can_undo_redo(), (false, false));
+
+    // A preset button poses the hand; the mesh follows.
+    let before = mesh_sum(&h);
+    h.get_by_label("fist").click();
+    h.run();
+    let fist = NamedPose::Fist.keypoints(&rest);
+    assert!(max_distance(&keypoints(&h), &fist) < 1e-6);
+    assert!(h.state().mesh_ready());
+    let after = mesh_sum(&h);
+    assert!((after - before).abs() > 1e-3, "{before} vs {after}");
+
+    // Undo and redo from the keyboard, then from the Edit menu.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert!(max_distance(&keypoints(&h), rest.keypoints()) < 1e-6);
+    assert!(
+        (mesh_sum(&h) - before).abs() < 1e-6,
+        "undo restores the mesh"
+    );
+    assert_eq!(h.state().can_undo_redo(), (false, true));
+    h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    h.run();
+    assert!(max_distance(&keypoints(&h), &fist) < 1e-6);
+    h.get_by_label("Edit").click();
+    h.run();
+    h.get_by_label("Undo (Ctrl+Z)").click();
+    h.run();
+    assert!(max_distance(&keypoints(&h), rest.keypoints()) < 1e-6);
+
+    // Mirror makes a left hand, and back.
+    h.get_by_label("Mirror").click();
+    h.run();
+    assert_eq!(h.state().session().hand, phrit::Hand::Left);
+    h.get_by_label("left hand");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert_eq!(h.state().session().hand, phrit::Hand::Right);
+
+    // Overlays: all LCS triads on, then off; render modes by radio button.
+    h.get_by_label("all LCS").click();
+    h.run();
+    assert_eq!(h.state().lcs_shown(), [true; 16]);
+    h.get_by_label("none").click();
+    h.run();
+    assert_eq!(h.state().lcs_shown(), [false; 16]);
+    h.get_by_label("thumb1").click();
+    h.run();
+    assert!(h.state().lcs_shown().iter().filter(|&&b| b).count() == 1);
+    h.get_by_label("part colours").click();
+    h.run();
+    assert_eq!(h.state().render_mode(), RenderMode::Parts);
+    h.get_by_label("error vs scan").click();
+    h.run();
+    h.get_by_label("(load a scan: File › Fit to scan…)");
+    h.get_by_label("UV checker").click();
+    h.run();
+    assert_eq!(h.state().render_mode(), RenderMode::Textured);
+
+    // The LBS switch re-poses with the baseline and hides the sliders.
+    h.get_by_label("LBS").click();
+    h.run();
+    assert_eq!(h.state().mode(), Mode::Lbs);
+    assert_eq!(h.query_all_by_role(Role::Slider).count(), 0);
+    h.get_by_label("(shape sliders need the PHRIT model)");
+
+    // The viewport drew the hand: many pixels differ from the background.
+    let img = h.state().viewport_image().expect("a viewport render");
+    let bg = img.get_pixel(2, 2).0;
+    let hand = img
+        .pixels()
+        .filter(|p| p.0.iter().zip(bg).any(|(a, b)| a.abs_diff(b) > 40))
+        .count();
+    assert!(
+        hand > (img.width() * img.height()) as usize / 50,
+        "{hand} hand pixels of {}×{}",
+        img.width(),
+        img.height()
+    );
+}
+
+#[test]
+fn a_shape_slider_reshapes_the_hand_in_one_undo_step() {
+    let mut h = studio(StudioOptions {
+        preset: Some("relaxed".into()),
+        ..Default::default()
+    });
+    let before = mesh_sum(&h);
+    let pose = keypoints(&h);
+    let slider =
+        h.get_by(|n| n.role() == Role::Slider && n.label().is_some_and(|l| l.starts_with("PC1 ")));
+    slider.set_value_accesskit(2.5);
+    h.run();
+    assert_eq!(h.state().session().shape[0], 2.5);
+    assert!(h.state().session().shape[1..].iter().all(|&v| v == 0.0));
+    assert_eq!(keypoints(&h), pose, "shape leaves the skeleton alone");
+    let reshaped = mesh_sum(&h);
+    assert!((reshaped - before).abs() > 1e-3, "{before} vs {reshaped}");
+    // One undo step returns the mean shape.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert_eq!(h.state().session().shape[0], 0.0);
+    assert!((mesh_sum(&h) - before).abs() < 1e-6);
+    // Random gives a new identity; Reset returns the mean.
+    h.get_by_label("Random").click();
+    h.run();
+    assert!(h.state().session().shape.iter().any(|&v| v != 0.0));
+    h.get_by_label("Reset").click();
+    h.run();
+    assert!(h.state().session().shape.iter().all(|&v| v == 0.0));
+    assert!((mesh_sum(&h) - before).abs() < 1e-6);
+}
+
+#[test]
+fn dragging_a_fingertip_moves_its_finger_and_reposes_the_mesh() {
+    let mut h = studio(StudioOptions {
+        preset: Some("open".into()),
+        ..Default::default()
+    });
+    let start_kp = keypoints(&h);
+    let start_mesh = mesh_sum(&h);
+    let tip = 8; // index fingertip: an IK drag in the default mode
+    let view = h.state().viewport_rect();
+    h.get_by_label("keep joints in range (IK, rotate)").click();
+    h.run();
+    let from = h.state().handle_pos(tip).expect("the handle is on screen");
+    h.hover_at(from);
+    h.run();
+    h.drag_at(from);
+    h.step();
+    // 40 px towards the wrist: IK curls the finger (inside its joint ranges).
+    let wrist = h.state().handle_pos(0).unwrap();
+    let delta = (wrist - from).normalized() * 40.0;
+    for i in 1..=6 {
+        h.hover_at(from + delta * (i as f32 / 6.0));
+        h.step();
+    }
+    // While dragging, the mesh follows at the drag level of detail.
+    let dragging = h.state().mesh().expect("a mesh");
+    assert!(dragging.coarse, "the drag LOD while the button is down");
+    h.drop_at(from + delta);
+    h.run();
+    let kp = keypoints(&h);
+    let sk = phrit::Skeleton::new(kp, phrit::Hand::Right).unwrap();
+    for v in phrit::skeleton::limits::violations(&sk) {
+        eprintln!("VIOL {}", v.message);
+    }
+    let art = phrit::skeleton::kinematics::Articulation::of(&sk);
+    eprintln!("ANGLES {:?}", art.angles[1]);
+    let sk0 = phrit::Skeleton::new(start_kp, phrit::Hand::Right).unwrap();
+    eprintln!(
+        "ANGLES0 {:?}",
+        phrit::skeleton::kinematics::Articulation::of(&sk0).angles[1]
+    );
+    assert_eq!(h.state().selected(), Some(tip));
+    // The fingertip followed the mouse, its finger came along, the rest stayed.
+    let to = h.state().handle_pos(tip).unwrap();
+    // (IK keeps the joints in range, so the tip may stop a little short of the pointer.)
+    let along = (to - from).dot(delta.normalized());
+    assert!(
+        along > 34.0 && (to - (from + delta)).length() < 6.0,
+        "{from:?} → {to:?}, aimed at {:?}; viewport {view:?} → {:?}",
+        from + delta,
+        h.state().viewport_rect()
+    );
+    assert_eq!(
+        h.state().viewport_rect(),
+        view,
+        "selecting a keypoint leaves the viewport where it is"
+    );
+    assert!(kp[tip].distance(start_kp[tip]) > 0.005);
+    for (a, b) in bone_lengths(&kp).iter().zip(bone_lengths(&start_kp)) {
+        assert!((a - b).abs() < 1e-4, "IK keeps bone lengths: {a} vs {b}");
+    }
+    for k in (0..21).filter(|k| !(5..=8).contains(k)) {
+        assert!(kp[k].distance(start_kp[k]) < 1e-6, "keypoint {k} moved");
+    }
+    // After release the mesh is refined at full resolution and differs from the start.
+    assert!(h.state().mesh_ready());
+    assert!(!h.state().mesh().unwrap().coarse);
+    assert!((mesh_sum(&h) - start_mesh).abs() > 1e-3);
+    // The whole drag is one undo step.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert!(max_distance(&keypoints(&h), &start_kp) < 1e-6);
+    assert!((mesh_sum(&h) - start_mesh).abs() < 1e-6);
+}
+
+#[test]
+fn numeric_editing_moves_the_selected_keypoint() {
+    let mut h = studio(StudioOptions {
+        lbs: true,
+        ..Default::default()
+    });
+    assert_eq!(h.state().mode(), Mode::Lbs);
+    // Select the wrist by clicking its handle, then type its x coordinate.
+    let wrist = h.state().handle_pos(0).unwrap();
+    h.hover_at(wrist);
+    h.run();
+    h.event(egui::Event::PointerButton {
+        pos: wrist,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: Modifiers::NONE,
+    });
+    h.step();
+    h.event(egui::Event::PointerButton {
+        pos: wrist,
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: Modifiers::NONE,
+    });
+    h.run();
+    assert_eq!(h.state().selected(), Some(0));
+    h.get_by_label("Keypoint 0: wrist");
+    let before = keypoints(&h);
+    let x = h.get_by(|n| n.role() == Role::SpinButton && n.label().as_deref() == Some("x"));
+    x.set_value_accesskit(12.0);
+    h.run();
+    let after = keypoints(&h);
+    assert!((after[0].x - 0.012).abs() < 1e-6, "{}", after[0].x);
+    assert_eq!(after[0].y, before[0].y);
+    assert_eq!(after[1..], before[1..]);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert_eq!(keypoints(&h), before);
+}
