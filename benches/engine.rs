@@ -37,7 +37,7 @@ fn engine(c: &mut Criterion) {
         let a = vec![0.01f32; 256 * 96];
         let w = vec![0.02f32; 96 * 96];
         let mut out = vec![0.0f32; 256 * 96];
-        b.iter(|| phrit::engine::kernel::matmul_acc(256, 96, 96, &a, &w, &mut out))
+        b.iter(|| phrit::engine::kernel::matmul_t(256, 96, 96, &a, &w, &mut out))
     });
 }
 

@@ -8,7 +8,7 @@ use std::time::Instant;
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::engine::kernel::matmul_acc;
+use crate::engine::kernel::matmul_t;
 use crate::engine::{Engine, Weights, extract_canonical};
 use crate::model::Phrit;
 use crate::skeleton::Skeleton;
@@ -93,8 +93,9 @@ pub fn median_ms(n: usize, mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
-/// The GEMM rate (GFLOP/s) of the engine's own kernel shape run on every core: blocks of
-/// `[256 × k]·[k × k]` with k = the DeformNets' width, as many blocks as cores × 64.
+/// The GEMM rate (GFLOP/s) of the engine's own kernel and shape run on every core:
+/// [`matmul_t`] on blocks of `[256 × k]·[k × k]` with k = the DeformNets' width, as many blocks
+/// as cores × 64.
 pub fn gemm_rate(width: usize) -> f64 {
     use rayon::prelude::*;
     let m = crate::engine::kernel::BLOCK;
@@ -103,10 +104,9 @@ pub fn gemm_rate(width: usize) -> f64 {
     let b: Vec<f32> = (0..k * k).map(|i| (i % 13) as f32 * 0.01).collect();
     let jobs = rayon::current_num_threads() * 64;
     let ms = median_ms(5, || {
-        (0..jobs).into_par_iter().for_each_init(
-            || vec![0.0f32; m * k],
-            |c, _| matmul_acc(m, k, k, &a, &b, c),
-        );
+        (0..jobs)
+            .into_par_iter()
+            .for_each_init(|| vec![0.0f32; m * k], |c, _| matmul_t(m, k, k, &a, &b, c));
     });
     let flops = 2.0 * (m * k * k * jobs) as f64;
     flops / (ms * 1e-3) / 1e9

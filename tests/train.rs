@@ -372,3 +372,34 @@ fn dense_registration_samples_lie_on_the_registered_surface() {
         "only {off_vertex} of 500 samples are between vertices"
     );
 }
+
+/// `--lbs-registration` replaces exact registrations by the LBS-posed template: same
+/// topology, near the scan but not on it (a parametric fit's pseudo ground truth).
+#[test]
+fn lbs_registrations_are_approximate_correspondences() {
+    use phrit::data::ScanSource;
+    let t = phrit::Template::bundled().unwrap();
+    let set = tiny_set();
+    let mut scan = set.load(1).unwrap();
+    let exact = scan.registration.clone();
+    phrit::train::pseudo_register(&t, &mut scan).unwrap();
+    assert_eq!(scan.registration.len(), exact.len());
+    let s = phrit::Skeleton::new(scan.keypoints, phrit::Hand::Right).unwrap();
+    assert_eq!(scan.registration, phrit::lbs::pose_geometry(&t, &s));
+    let mean_mm = 1000.0
+        * scan
+            .registration
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| a.distance(*b))
+            .sum::<f32>()
+        / exact.len() as f32;
+    assert!(
+        (0.2..10.0).contains(&mean_mm),
+        "LBS registration {mean_mm} mm from the exact one"
+    );
+    // A degenerate skeleton is an error naming the scan.
+    scan.keypoints = [glam::Vec3::ZERO; 21];
+    let e = phrit::train::pseudo_register(&t, &mut scan).unwrap_err();
+    assert!(e.to_string().contains(&scan.meta.id), "{e}");
+}

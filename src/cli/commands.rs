@@ -392,16 +392,10 @@ fn bench(
     out: Option<&Path>,
 ) -> Result<()> {
     let device = burn::tensor::Device::flex();
-    let tmp = tempfile::tempdir()?;
-    let dir = match model {
-        Some(d) => d.to_path_buf(),
-        None => {
-            phrit::engine::LoadedModel::write_bundled(tmp.path())?;
-            tmp.path().to_path_buf()
-        }
-    };
-    let (framework, _, _) = phrit::train::load_model(&dir, &device)?;
-    let weights = phrit::engine::Weights::load(&dir)?;
+    let folder = phrit::engine::ModelFolder::open(model)?;
+    let dir = folder.path();
+    let (framework, _, _) = phrit::train::load_model(dir, &device)?;
+    let weights = phrit::engine::Weights::load(dir)?;
     let t = Template::bundled()?;
     let opts = phrit::bench::BenchOptions {
         resolutions,

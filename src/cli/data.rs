@@ -293,6 +293,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         no_norm_loss,
         no_skip,
         dense_mano,
+        lbs_registration,
     } = args;
     let (steps, resume, checkpoint_every) = (*steps, *resume, *checkpoint_every);
     use phrit::train::{TrainConfig, TrainState};
@@ -326,6 +327,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         if *dense_mano {
             c.sizes.dense_upsample = 10;
         }
+        c.lbs_registration = *lbs_registration;
         c.checkpoint_every = checkpoint_every.max(1);
         c
     };
@@ -375,14 +377,10 @@ fn phrit_reconstruction(
 ) -> Result<PhritPanels> {
     use phrit::model::infer::{Canonical, pose};
     let device = burn::tensor::Device::flex().autodiff();
-    let tmp = tempfile::tempdir()?;
-    let dir = if model_dir == Path::new("bundled") {
-        phrit::engine::LoadedModel::write_bundled(tmp.path())?;
-        tmp.path().to_path_buf()
-    } else {
-        model_dir.to_path_buf()
-    };
-    let (m, _, _) = phrit::train::load_model(&dir, &device)?;
+    let folder =
+        phrit::engine::ModelFolder::open((model_dir != Path::new("bundled")).then_some(model_dir))?;
+    let dir = folder.path();
+    let (m, _, _) = phrit::train::load_model(dir, &device)?;
     if !(8..=512).contains(&resolution) {
         bail!("--resolution {resolution} is outside 8..=512");
     }

@@ -284,6 +284,10 @@ pub struct TrainArgs {
     /// Ablation E_mano+: the registration upsampled ×10 through barycentric coordinates.
     #[arg(long)]
     pub dense_mano: bool,
+    /// Supervise E_mano with the template posed by LBS on each scan's keypoints (approximate,
+    /// like the paper's MANO registrations) instead of the exact synthetic registrations.
+    #[arg(long)]
+    pub lbs_registration: bool,
 }
 
 /// The options of `phrit fit`.

@@ -4,8 +4,11 @@
 //!
 //! Softplus with sharpness β, `softplus(x) = ln(1 + e^{βx}) / β`, is evaluated as
 //! `max(x, 0) + ln(1 + e^{-β|x|}) / β` with a range-reduced polynomial `exp` and a polynomial
-//! `ln(1 + u)` on `[0, 1]`, both branch-free and division-free so the compiler vectorises the loops; its
-//! absolute error is below 1e-6 (a test sweeps it).
+//! `ln(1 + u)` on `[0, 1]`, both branch-free and division-free so the compiler vectorises the
+//! loops. The `ln(1 + e^{-t})` term's error is divided by β, so sharp networks (β ≥ 50, the
+//! DeformNets' and RefNet's 100) use shorter polynomials (degree 4 and 5, term error ≤ 2e-5)
+//! and smooth ones the long ones (degree 7 and 8, ≤ 3e-7): either way the absolute error is
+//! below 1e-6 (a test sweeps both).
 
 use std::sync::OnceLock;
 
@@ -113,10 +116,52 @@ fn ln_1p_unit(u: f32) -> f32 {
     p.mul_add(u, 9.099_033e-8)
 }
 
-/// Fast softplus of one value (the kernels' formula).
+/// `e^z` for `z ≤ 0` to a relative 4e-6 (clamped below at -30): one-constant range reduction
+/// and a degree-4 Chebyshev fit on `|r| ≤ ln 2 / 2`.
+#[inline(always)]
+fn exp_nonpositive_short(z: f32) -> f32 {
+    const SHIFTER: f32 = 12_582_912.0;
+    let z = z.max(-30.0);
+    let k = z.mul_add(std::f32::consts::LOG2_E, SHIFTER);
+    let n = k - SHIFTER;
+    let r = n.mul_add(-std::f32::consts::LN_2, z);
+    let p = 0.041_875_645_f32;
+    let p = p.mul_add(r, 0.167_921_43);
+    let p = p.mul_add(r, 0.499_993_7);
+    let p = p.mul_add(r, 0.999_962_3);
+    let p = p.mul_add(r, 1.0);
+    let bits = (k
+        .to_bits()
+        .wrapping_sub(SHIFTER.to_bits())
+        .wrapping_add(127))
+        << 23;
+    p * f32::from_bits(bits)
+}
+
+/// `ln(1 + u)` for `u ∈ [0, 1]`: a degree-5 Chebyshev fit, absolute error 1.2e-5.
+#[inline(always)]
+fn ln_1p_unit_short(u: f32) -> f32 {
+    let p = 0.029_808_765_f32;
+    let p = p.mul_add(u, -0.129_957_2);
+    let p = p.mul_add(u, 0.283_823_2);
+    let p = p.mul_add(u, -0.489_699_1);
+    let p = p.mul_add(u, 0.999_166_4);
+    p.mul_add(u, 1.144_709_8e-5)
+}
+
+/// Below this β the long polynomials are needed for 1e-6.
+pub const SHARP_BETA: f32 = 50.0;
+
+/// Fast softplus of one value (the kernels' formula for any β).
 #[inline(always)]
 pub fn softplus_fast(x: f32, beta: f32) -> f32 {
     x.max(0.0) + ln_1p_unit(exp_nonpositive(-beta * x.abs())) * (1.0 / beta)
+}
+
+/// Fast softplus of one value for β ≥ [`SHARP_BETA`] (`inv_beta` = 1/β).
+#[inline(always)]
+pub fn softplus_sharp(x: f32, beta: f32, inv_beta: f32) -> f32 {
+    ln_1p_unit_short(exp_nonpositive_short(-beta * x.abs())).mul_add(inv_beta, x.max(0.0))
 }
 
 /// Softplus through the standard library (the reference the fast one is checked against).
@@ -128,48 +173,150 @@ pub fn softplus_exact(x: f32, beta: f32) -> f32 {
 dispatched! {
     /// Softplus in place over a slice.
     pub fn softplus_inplace(x: &mut [f32], beta: f32) {
-        for v in x.iter_mut() {
-            *v = softplus_fast(*v, beta);
-        }
-    }
-}
-
-dispatched! {
-    /// First-layer pre-activations of a block from 3-d points:
-    /// `h[r] = bias + Σ_k points[r][k] · w[k]` (`w`: `[3 × width]`, `h`: `[rows × width]`).
-    pub fn rank3_layer(points: &[[f32; 3]], w: &[f32], bias: &[f32], h: &mut [f32]) {
-        let width = bias.len();
-        let (w0, rest) = w.split_at(width);
-        let (w1, w2) = rest.split_at(width);
-        for (p, row) in points.iter().zip(h.chunks_exact_mut(width)) {
-            for j in 0..width {
-                row[j] = p[2].mul_add(w2[j], p[1].mul_add(w1[j], p[0].mul_add(w0[j], bias[j])));
+        if beta >= SHARP_BETA {
+            let inv = 1.0 / beta;
+            for v in x.iter_mut() {
+                *v = softplus_sharp(*v, beta, inv);
+            }
+        } else {
+            for v in x.iter_mut() {
+                *v = softplus_fast(*v, beta);
             }
         }
     }
 }
 
 dispatched! {
-    /// Output layer by row dot products: `out[r][o] = bias[o] + h[r] · w_t[o]`
-    /// (`w_t`: `[d_out × width]`, `h`: `[rows × width]`, `out`: `[rows × d_out]`).
-    pub fn output_layer(h: &[f32], w_t: &[f32], bias: &[f32], out: &mut [f32]) {
+    /// The first layer and its activation on a transposed block, in one pass:
+    /// `h_t[j][r] = softplus(bias[j] + x[r]·w[0][j] + y[r]·w[1][j] + z[r]·w[2][j])`
+    /// (`x`, `y`, `z`: the rows' coordinates, `[rows]` each; `w`: `[3 × width]`; `h_t`:
+    /// `[width × rows]`).
+    pub fn first_layer_columns(
+        x: &[f32],
+        y: &[f32],
+        z: &[f32],
+        w: &[f32],
+        bias: &[f32],
+        beta: f32,
+        h_t: &mut [f32],
+    ) {
+        let (width, rows) = (bias.len(), x.len());
+        if width == 0 || rows == 0 {
+            return;
+        }
+        let (y, z) = (&y[..rows], &z[..rows]);
+        let (w0, rest) = w.split_at(width);
+        let (w1, w2) = rest.split_at(width);
+        let inv = 1.0 / beta;
+        let sharp = beta >= SHARP_BETA;
+        for (j, col) in h_t.chunks_exact_mut(rows).take(width).enumerate() {
+            let (a, b, c, d) = (w0[j], w1[j], w2[j], bias[j]);
+            let lanes = col.iter_mut().zip(x).zip(y).zip(z);
+            if sharp {
+                for (((o, px), py), pz) in lanes {
+                    let v = pz.mul_add(c, py.mul_add(b, px.mul_add(a, d)));
+                    *o = softplus_sharp(v, beta, inv);
+                }
+            } else {
+                for (((o, px), py), pz) in lanes {
+                    let v = pz.mul_add(c, py.mul_add(b, px.mul_add(a, d)));
+                    *o = softplus_fast(v, beta);
+                }
+            }
+        }
+    }
+}
+
+dispatched! {
+    /// Bias then softplus in place over a transposed block `x_t` (`[width × rows]`, `bias`:
+    /// `[width]`): `x_t[j][r] = softplus(x_t[j][r] + bias[j])`.
+    pub fn bias_softplus_columns(x_t: &mut [f32], bias: &[f32], beta: f32) {
+        let width = bias.len();
+        if width == 0 {
+            return;
+        }
+        let rows = x_t.len() / width;
+        if rows == 0 {
+            return;
+        }
+        let inv = 1.0 / beta;
+        for (col, b) in x_t.chunks_exact_mut(rows).zip(bias) {
+            if beta >= SHARP_BETA {
+                for v in col.iter_mut() {
+                    *v = softplus_sharp(*v + b, beta, inv);
+                }
+            } else {
+                for v in col.iter_mut() {
+                    *v = softplus_fast(*v + b, beta);
+                }
+            }
+        }
+    }
+}
+
+/// Rows per register tile of [`output_columns`].
+const TILE: usize = 64;
+
+/// [`output_columns`] for `D` outputs over rows `r0..r0 + n` (`n ≤ TILE`): `D × TILE` sums
+/// held in registers while the columns of `h_t` stream past.
+#[inline(always)]
+fn output_tile<const D: usize>(
+    h_t: &[f32],
+    rows: usize,
+    w_t: &[f32],
+    bias: &[f32],
+    r0: usize,
+    n: usize,
+    out_t: &mut [f32],
+) {
+    let width = w_t.len() / D;
+    let mut acc = [[0.0f32; TILE]; D];
+    for j in 0..width {
+        let col = &h_t[j * rows + r0..j * rows + r0 + n];
+        for (o, a) in acc.iter_mut().enumerate() {
+            let w = w_t[o * width + j];
+            for (s, h) in a.iter_mut().zip(col) {
+                *s = h.mul_add(w, *s);
+            }
+        }
+    }
+    for (o, a) in acc.iter().enumerate() {
+        for (dst, s) in out_t[o * rows + r0..o * rows + r0 + n].iter_mut().zip(a) {
+            *dst = bias[o] + s;
+        }
+    }
+}
+
+dispatched! {
+    /// The output layer on a transposed block:
+    /// `out_t[o][r] = bias[o] + Σ_j w_t[o][j] · h_t[j][r]` (`h_t`: `[width × rows]`, `w_t`:
+    /// `[d_out × width]`, `out_t`: `[d_out × rows]`), 64 rows at a time with the sums in
+    /// registers and no horizontal reductions.
+    pub fn output_columns(h_t: &[f32], w_t: &[f32], bias: &[f32], out_t: &mut [f32]) {
         let d_out = bias.len();
-        let width = w_t.len() / d_out.max(1);
-        for (row, o) in h.chunks_exact(width).zip(out.chunks_exact_mut(d_out)) {
-            for (k, col) in w_t.chunks_exact(width).enumerate() {
-                let mut acc = [0.0f32; 8];
-                let mut chunks = row.chunks_exact(8).zip(col.chunks_exact(8));
-                for (a, b) in &mut chunks {
-                    for i in 0..8 {
-                        acc[i] = a[i].mul_add(b[i], acc[i]);
+        if d_out == 0 {
+            return;
+        }
+        let rows = out_t.len() / d_out;
+        let width = w_t.len() / d_out;
+        if rows == 0 || h_t.len() < width * rows {
+            return;
+        }
+        for r0 in (0..rows).step_by(TILE) {
+            let n = TILE.min(rows - r0);
+            match d_out {
+                1 => output_tile::<1>(h_t, rows, w_t, bias, r0, n, out_t),
+                3 => output_tile::<3>(h_t, rows, w_t, bias, r0, n, out_t),
+                _ => {
+                    for o in 0..d_out {
+                        for r in r0..r0 + n {
+                            let s: f32 = (0..width)
+                                .map(|j| h_t[j * rows + r] * w_t[o * width + j])
+                                .sum();
+                            out_t[o * rows + r] = bias[o] + s;
+                        }
                     }
                 }
-                let tail = width - width % 8;
-                let mut s: f32 = acc.iter().sum();
-                for i in tail..width {
-                    s = row[i].mul_add(col[i], s);
-                }
-                o[k] = bias[k] + s;
             }
         }
     }
@@ -195,6 +342,15 @@ mod tests {
             }
             assert!(worst <= 1e-6, "β={beta}: error {worst}");
         }
+        // The sharp kernel is only chosen for β ≥ SHARP_BETA: check it at that β too.
+        let beta = SHARP_BETA;
+        let xs: Vec<f32> = (0..100_001).map(|i| (i as f32 / 1e5 - 0.5) * 0.8).collect();
+        let mut fast = xs.clone();
+        softplus_inplace(&mut fast, beta);
+        for (x, f) in xs.iter().zip(&fast) {
+            let e = (softplus_exact(*x, beta) - f).abs();
+            assert!(e <= 1e-6, "β={beta}, x={x}: error {e}");
+        }
     }
 
     #[test]
@@ -207,34 +363,55 @@ mod tests {
     }
 
     #[test]
-    fn row_kernels_match_plain_loops() {
-        let width = 13;
-        let points = [[0.1f32, -0.2, 0.3], [1.0, 2.0, -3.0]];
+    fn column_kernels_match_plain_loops() {
+        // A block that is not a multiple of the 64-row tile, a width not a multiple of 16.
+        let (rows, width) = (70usize, 13usize);
+        let pts: Vec<[f32; 3]> = (0..rows)
+            .map(|r| [r as f32 * 0.001, -0.002 * r as f32, 0.005])
+            .collect();
+        let [x, y, z] = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).collect::<Vec<f32>>());
         let w: Vec<f32> = (0..3 * width).map(|i| (i as f32 * 0.37).sin()).collect();
-        let bias: Vec<f32> = (0..width).map(|i| i as f32 * 0.1).collect();
-        let mut h = vec![0.0; 2 * width];
-        rank3_layer(&points, &w, &bias, &mut h);
-        for r in 0..2 {
-            for j in 0..width {
-                let e = bias[j] + (0..3).map(|k| points[r][k] * w[k * width + j]).sum::<f32>();
-                assert!((h[r * width + j] - e).abs() < 1e-5);
+        let bias: Vec<f32> = (0..width).map(|j| j as f32 * 0.001 - 0.01).collect();
+        for beta in [1.0f32, 100.0] {
+            let mut h_t = vec![0.0; width * rows];
+            first_layer_columns(&x, &y, &z, &w, &bias, beta, &mut h_t);
+            for r in 0..rows {
+                for j in 0..width {
+                    let pre = bias[j] + (0..3).map(|k| pts[r][k] * w[k * width + j]).sum::<f32>();
+                    let e = softplus_exact(pre, beta);
+                    assert!((h_t[j * rows + r] - e).abs() < 2e-6, "β={beta}");
+                }
+            }
+            let mut b_t: Vec<f32> = (0..width * rows)
+                .map(|i| (i as f32 * 0.07).cos() * 0.1)
+                .collect();
+            let plain: Vec<f32> = b_t
+                .iter()
+                .enumerate()
+                .map(|(i, v)| softplus_exact(v + bias[i / rows], beta))
+                .collect();
+            bias_softplus_columns(&mut b_t, &bias, beta);
+            for (a, e) in b_t.iter().zip(&plain) {
+                assert!((a - e).abs() < 2e-6, "β={beta}: {a} vs {e}");
             }
         }
-        let w_t: Vec<f32> = (0..3 * width).map(|i| (i as f32 * 0.11).cos()).collect();
-        let b3 = [0.5, -0.5, 0.25];
-        let mut out = vec![0.0; 6];
-        output_layer(&h, &w_t, &b3, &mut out);
-        for r in 0..2 {
-            for o in 0..3 {
-                let e = b3[o]
-                    + (0..width)
-                        .map(|j| h[r * width + j] * w_t[o * width + j])
-                        .sum::<f32>();
-                assert!(
-                    (out[r * 3 + o] - e).abs() < 1e-4,
-                    "{} vs {e}",
-                    out[r * 3 + o]
-                );
+        let h_t: Vec<f32> = (0..width * rows).map(|i| (i as f32 * 0.13).cos()).collect();
+        for d_out in [1usize, 3, 2] {
+            let w_t: Vec<f32> = (0..d_out * width)
+                .map(|i| (i as f32 * 0.11).sin())
+                .collect();
+            let b: Vec<f32> = (0..d_out).map(|o| o as f32 * 0.25 - 0.5).collect();
+            let mut out_t = vec![0.0; d_out * rows];
+            output_columns(&h_t, &w_t, &b, &mut out_t);
+            for o in 0..d_out {
+                for r in 0..rows {
+                    let e = b[o]
+                        + (0..width)
+                            .map(|j| h_t[j * rows + r] * w_t[o * width + j])
+                            .sum::<f32>();
+                    let got = out_t[o * rows + r];
+                    assert!((got - e).abs() < 1e-4, "{d_out} outputs: {got} vs {e}");
+                }
             }
         }
     }

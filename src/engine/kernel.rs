@@ -1,22 +1,27 @@
-//! Block kernels: an MLP applied to a block of rows, with its hidden layers as GEMMs (the
-//! `gemm` crate, single-threaded inside a rayon task) and its activations vectorised.
+//! Block kernels: an MLP applied to a block of rows held transposed (`[width × rows]`, one
+//! block row per column), so that every layer runs down the rows in vector lanes: the first
+//! layer from the rows' coordinates, the hidden layers as GEMMs (the `gemm` crate in its own
+//! column-major layout throughout, single-threaded inside a rayon task), the activations, and
+//! the output layer with its sums in registers.
 
 use gemm::{Parallelism, gemm};
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::act::{output_layer, rank3_layer, softplus_inplace};
+use super::act::{bias_softplus_columns, first_layer_columns, output_columns};
 use super::weights::Mlp;
 
 /// Rows per block: big enough for efficient GEMMs, small enough to stay in L2.
 pub const BLOCK: usize = 256;
 
-/// `c += a·b`, all row-major: `a` `[m × k]`, `b` `[k × n]`, `c` `[m × n]`.
+/// `cᵀ = (a·b)ᵀ` on transposed blocks (what `c_t` held is ignored): `a_t` `[k × m]`, `b_t`
+/// `[n × k]`, `c_t` `[n × m]`, all row-major; that is, column-major `a` `[m × k]`, `b`
+/// `[k × n]` and `c` `[m × n]`.
 ///
 /// # Panics
 /// If a slice is shorter than its shape says.
-pub fn matmul_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
+pub fn matmul_t(m: usize, k: usize, n: usize, a_t: &[f32], b_t: &[f32], c_t: &mut [f32]) {
+    assert!(a_t.len() >= m * k && b_t.len() >= k * n && c_t.len() >= m * n);
     if m == 0 || n == 0 {
         return;
     }
@@ -26,16 +31,16 @@ pub fn matmul_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f
             m,
             n,
             k,
-            c.as_mut_ptr(),
+            c_t.as_mut_ptr(),
+            m as isize,
             1,
-            n as isize,
-            true,
-            a.as_ptr(),
+            false,
+            a_t.as_ptr(),
+            m as isize,
             1,
+            b_t.as_ptr(),
             k as isize,
-            b.as_ptr(),
             1,
-            n as isize,
             1.0,
             1.0,
             false,
@@ -65,37 +70,27 @@ impl Scratch {
     }
 }
 
-/// Runs `mlp` on a block whose first-layer pre-activations are already in `s.h`
-/// (`[rows × width]`): activation, the remaining hidden layers, and the output layer into `out`.
+/// Runs `mlp` on a transposed block whose first hidden layer's activations are already in
+/// `s.h` (see [`first_layer_columns`]): the remaining hidden layers, then the output layer into
+/// `out_t`.
 ///
 /// # Shapes
-/// - `s.h`: `[rows × width]` (in) → `out`: `[rows × d_out]`
-pub fn mlp_tail(mlp: &Mlp, rows: usize, s: &mut Scratch, out: &mut [f32]) {
+/// - `s.h`: `[width × rows]` (in) → `out_t`: `[d_out × rows]`
+pub fn mlp_tail(mlp: &Mlp, rows: usize, s: &mut Scratch, out_t: &mut [f32]) {
     let mut width = mlp.width();
-    softplus_inplace(&mut s.h[..rows * width], mlp.beta);
-    for layer in mlp.layers.iter().skip(1) {
+    for (layer, w_t) in mlp.layers.iter().zip(&mlp.hidden_t).skip(1) {
         let t = &mut s.t[..rows * layer.d_out];
-        for row in t.chunks_exact_mut(layer.d_out) {
-            row.copy_from_slice(&layer.bias);
-        }
-        matmul_acc(
-            rows,
-            width,
-            layer.d_out,
-            &s.h[..rows * width],
-            &layer.weight,
-            t,
-        );
-        softplus_inplace(t, mlp.beta);
+        matmul_t(rows, width, layer.d_out, &s.h[..rows * width], w_t, t);
+        bias_softplus_columns(t, &layer.bias, mlp.beta);
         std::mem::swap(&mut s.h, &mut s.t);
         width = layer.d_out;
     }
     let d_out = mlp.output.d_out;
-    output_layer(
+    output_columns(
         &s.h[..rows * width],
         &mlp.output_t,
         &mlp.output.bias,
-        &mut out[..rows * d_out],
+        &mut out_t[..rows * d_out],
     );
 }
 
@@ -112,15 +107,49 @@ pub fn sdf(mlp: &Mlp, scale: f32, points: &[Vec3]) -> Vec<f32> {
     out.par_chunks_mut(BLOCK)
         .zip(points.par_chunks(BLOCK))
         .for_each_init(
-            || Scratch::new(width),
-            |s, (o, p)| {
-                let pts: Vec<[f32; 3]> = p.iter().map(|v| v.to_array()).collect();
-                rank3_layer(&pts, &w0, &first.bias, &mut s.h[..p.len() * width]);
-                mlp_tail(mlp, p.len(), s, o);
+            || (Scratch::new(width), [[0.0f32; BLOCK]; 3]),
+            |(s, xyz), (o, p)| {
+                let rows = p.len();
+                for (r, q) in p.iter().enumerate() {
+                    for k in 0..3 {
+                        xyz[k][r] = q[k];
+                    }
+                }
+                let [x, y, z] = &*xyz;
+                first_layer_columns(
+                    &x[..rows],
+                    &y[..rows],
+                    &z[..rows],
+                    &w0,
+                    &first.bias,
+                    mlp.beta,
+                    &mut s.h[..rows * width],
+                );
+                mlp_tail(mlp, rows, s, o);
                 for v in o.iter_mut() {
                     *v *= scale;
                 }
             },
         );
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transposed_matmul_matches_a_plain_loop() {
+        let (m, k, n) = (37usize, 11usize, 5usize);
+        let a_t: Vec<f32> = (0..k * m).map(|i| (i as f32 * 0.3).sin()).collect();
+        let b_t: Vec<f32> = (0..n * k).map(|i| (i as f32 * 0.7).cos()).collect();
+        let mut c_t = vec![f32::NAN; n * m];
+        matmul_t(m, k, n, &a_t, &b_t, &mut c_t);
+        for r in 0..m {
+            for o in 0..n {
+                let e: f32 = (0..k).map(|j| a_t[j * m + r] * b_t[o * k + j]).sum();
+                assert!((c_t[o * m + r] - e).abs() < 1e-4);
+            }
+        }
+    }
 }

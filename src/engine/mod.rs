@@ -28,7 +28,7 @@ use crate::model::phrit::LENGTH_UNIT_M;
 use crate::skeleton::topology::part_bone;
 use crate::skeleton::{NUM_PARTS, Skeleton};
 use kernel::{BLOCK, Scratch, mlp_tail};
-pub use model::LoadedModel;
+pub use model::{LoadedModel, ModelFolder};
 pub use weights::{Dense, Mlp, Weights};
 
 /// Marching-cubes resolution of the default canonical mesh.
@@ -303,37 +303,45 @@ impl Engine {
             || {
                 (
                     Scratch::new(width),
-                    vec![[0.0f32; 3]; BLOCK],
+                    [[0.0f32; BLOCK]; 3],
                     vec![0.0f32; 3 * BLOCK],
                 )
             },
-            |(s, x, d), (b, out)| {
+            |(s, xyz, d), (b, out)| {
                 let f = &frames[b.part];
                 let rows = b.end - b.start;
-                for (xi, l) in x.iter_mut().zip(&self.pair_local[b.start..b.end]) {
-                    *xi = (f.scale * *l).to_array();
+                // The block's points, one coordinate array each (the kernels work down rows).
+                for (r, l) in self.pair_local[b.start..b.end].iter().enumerate() {
+                    let q = f.scale * *l;
+                    (xyz[0][r], xyz[1][r], xyz[2][r]) = (q.x, q.y, q.z);
                 }
                 for (stage, m) in self.weights.deform[b.part].iter().enumerate() {
                     let w = m.width();
-                    act::rank3_layer(
+                    let [x, y, z] = &*xyz;
+                    act::first_layer_columns(
                         &x[..rows],
+                        &y[..rows],
+                        &z[..rows],
                         &self.first_points[b.part][stage],
                         &f.first_bias[stage],
+                        m.beta,
                         &mut s.h[..rows * w],
                     );
-                    mlp_tail(m, rows, s, d);
-                    for (xi, di) in x[..rows].iter_mut().zip(d.chunks_exact(3)) {
-                        for k in 0..3 {
-                            xi[k] += scale * di[k];
+                    // The stage's deformation, `[3 × rows]`: the skip connection adds it.
+                    mlp_tail(m, rows, s, &mut d[..3 * rows]);
+                    for (c, dc) in xyz.iter_mut().zip(d.chunks_exact(rows)) {
+                        for (v, dv) in c[..rows].iter_mut().zip(dc) {
+                            *v += scale * dv;
                         }
                     }
                 }
-                for ((o, xi), w) in out
+                for (r, (o, w)) in out
                     .iter_mut()
-                    .zip(&x[..rows])
                     .zip(&self.pair_weight[b.start..b.end])
+                    .enumerate()
                 {
-                    *o = (f.rotation * Vec3::from_array(*xi) + f.origin) * *w;
+                    let p = Vec3::new(xyz[0][r], xyz[1][r], xyz[2][r]);
+                    *o = (f.rotation * p + f.origin) * *w;
                 }
             },
         );

@@ -96,6 +96,12 @@ impl LoadedModel {
         Ok(())
     }
 
+    /// The model as a folder on disk, for tools that read one (the training framework's
+    /// loader): its own folder, or the bundled model unpacked into a temporary one.
+    pub fn folder(&self) -> std::io::Result<ModelFolder> {
+        ModelFolder::open(self.dir.as_deref())
+    }
+
     /// The loss log, if the model has one (the bundled model's is built in).
     pub fn losses_csv(&self) -> Option<String> {
         match &self.dir {
@@ -165,6 +171,39 @@ impl LoadedModel {
             let _ = crate::export::write_atomic(&path, &mesh_bytes(&c.mesh));
         }
         Ok(c)
+    }
+}
+
+/// A model folder on disk: a given one, or the bundled model unpacked into a temporary folder
+/// that is removed when this value is dropped.
+#[derive(Debug)]
+pub struct ModelFolder {
+    path: PathBuf,
+    _unpacked: Option<tempfile::TempDir>,
+}
+
+impl ModelFolder {
+    /// `dir`, or (for `None`) the bundled model's files written to a new temporary folder.
+    pub fn open(dir: Option<&Path>) -> std::io::Result<ModelFolder> {
+        match dir {
+            Some(d) => Ok(ModelFolder {
+                path: d.to_path_buf(),
+                _unpacked: None,
+            }),
+            None => {
+                let tmp = tempfile::tempdir()?;
+                LoadedModel::write_bundled(tmp.path())?;
+                Ok(ModelFolder {
+                    path: tmp.path().to_path_buf(),
+                    _unpacked: Some(tmp),
+                })
+            }
+        }
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.path
     }
 }
 

@@ -45,25 +45,34 @@ pub struct Mlp {
     pub layers: Vec<Dense>,
     /// Output layer.
     pub output: Dense,
-    /// The output weights transposed, `[d_out × d_in]`, for row dot products.
+    /// Each hidden layer's weights transposed, `[d_out × d_in]` (the kernels work on
+    /// transposed blocks, see [`super::kernel`]).
+    pub hidden_t: Vec<Vec<f32>>,
+    /// The output weights transposed, `[d_out × d_in]`.
     pub output_t: Vec<f32>,
     /// Softplus sharpness β.
     pub beta: f32,
 }
 
+/// `W` `[d_in × d_out]` row-major → `Wᵀ` `[d_out × d_in]` row-major.
+fn transposed(l: &Dense) -> Vec<f32> {
+    let mut t = vec![0.0; l.weight.len()];
+    for i in 0..l.d_in {
+        for o in 0..l.d_out {
+            t[o * l.d_in + i] = l.weight[i * l.d_out + o];
+        }
+    }
+    t
+}
+
 impl Mlp {
     /// Builds an MLP from its layers.
     pub fn new(layers: Vec<Dense>, output: Dense, beta: f32) -> Mlp {
-        let mut output_t = vec![0.0; output.weight.len()];
-        for i in 0..output.d_in {
-            for o in 0..output.d_out {
-                output_t[o * output.d_in + i] = output.weight[i * output.d_out + o];
-            }
-        }
         Mlp {
+            hidden_t: layers.iter().map(transposed).collect(),
+            output_t: transposed(&output),
             layers,
             output,
-            output_t,
             beta,
         }
     }

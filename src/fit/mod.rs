@@ -364,25 +364,13 @@ impl Fitter {
         template: &crate::Template,
         resolution: usize,
     ) -> Result<Fitter, FitError> {
-        let tmp;
-        let dir = match &model.dir {
-            Some(d) => d.clone(),
-            None => {
-                tmp = tempfile::tempdir().map_err(|e| FitError::Input {
-                    name: "bundled model".into(),
-                    problem: format!("cannot unpack: {e}"),
-                })?;
-                crate::engine::LoadedModel::write_bundled(tmp.path()).map_err(|e| {
-                    FitError::Input {
-                        name: "bundled model".into(),
-                        problem: format!("cannot unpack: {e}"),
-                    }
-                })?;
-                tmp.path().to_path_buf()
-            }
-        };
+        let folder = model.folder().map_err(|e| FitError::Input {
+            name: model.source.clone(),
+            problem: format!("cannot unpack: {e}"),
+        })?;
+        let dir = folder.path();
         let device = burn::tensor::Device::flex().autodiff();
-        let (net, _, _) = crate::train::load_model(&dir, &device).map_err(|e| FitError::Input {
+        let (net, _, _) = crate::train::load_model(dir, &device).map_err(|e| FitError::Input {
             name: dir.display().to_string(),
             problem: e.to_string(),
         })?;

@@ -69,6 +69,11 @@ pub struct TrainConfig {
     /// RefNet warm-up steps on the template's SDF before the main objective.
     #[serde(default)]
     pub warmup_steps: usize,
+    /// Replace each scan's registration by the template posed by LBS on the scan's keypoints
+    /// ([`pseudo_register`]): approximate correspondences, like the MANO fits the paper's
+    /// E_mano uses, instead of the synthetic set's exact ones.
+    #[serde(default)]
+    pub lbs_registration: bool,
     /// Model widths and depths (serialised as burn's config JSON).
     pub model: serde_json::Value,
     /// The loss weights (serialised as burn's config JSON).
@@ -93,6 +98,7 @@ impl TrainConfig {
             log_every: 10,
             seed: 0,
             warmup_steps: 300,
+            lbs_registration: false,
             model: serde_json::to_value(&model).unwrap_or_default(),
             weights: serde_json::to_value(LossWeights::new()).unwrap_or_default(),
         }
@@ -215,6 +221,19 @@ pub fn load_weights(model: Phrit, path: &Path) -> Result<Phrit, TrainError> {
 /// Progress callback: step, losses.
 pub type Progress<'a> = &'a mut dyn FnMut(usize, &LossValues);
 
+/// Replaces `scan`'s registration by the template's geometry posed by LBS on the scan's
+/// keypoints: a parametric model's fit, whose correspondences are only approximately on the
+/// scan's surface (the synthetic set's own registrations are exact).
+pub fn pseudo_register(
+    template: &Template,
+    scan: &mut crate::data::Scan,
+) -> Result<(), TrainError> {
+    let s = crate::Skeleton::new(scan.keypoints, crate::Hand::Right)
+        .map_err(|e| TrainError::Data(format!("scan {}: {e}", scan.meta.id)))?;
+    scan.registration = crate::lbs::pose_geometry(template, &s);
+    Ok(())
+}
+
 /// Trains (or resumes) into `dir`. With `until`, stops after that step (after writing its
 /// checkpoint), as a kill would.
 pub fn train(
@@ -315,9 +334,12 @@ pub fn train(
         let mut codes = Vec::with_capacity(config.batch_scans);
         for _ in 0..config.batch_scans {
             let i = train_idx[rand::Rng::random_range(&mut rng, 0..train_idx.len())];
-            let scan = source
+            let mut scan = source
                 .load(i)
                 .map_err(|e| TrainError::Data(e.to_string()))?;
+            if config.lbs_registration {
+                pseudo_register(&template, &mut scan)?;
+            }
             let row = identities
                 .binary_search(&scan.meta.identity)
                 .map_err(|_| TrainError::Data("unknown identity".into()))?;
