@@ -1001,7 +1001,10 @@ impl Studio {
                     ui.selectable_value(&mut self.edit_mode, m, name);
                 }
             });
-            ui.small("auto: IK for fingertips, rotate for joints. Hold X/Y/Z to lock a free drag.");
+            ui.small(
+                "auto: IK for fingertips, rotate for joints, whole hand for the wrist. \
+                 Hold X/Y/Z to lock a free drag.",
+            );
             ui.checkbox(&mut self.clamp_limits, "keep joints in range (IK, rotate)");
             if let Some(k) = self.selected {
                 ui.separator();
