@@ -31,6 +31,7 @@ pub mod fuzzing;
 pub mod geometry;
 pub mod hand;
 pub mod lbs;
+pub mod linalg;
 pub mod mesh;
 pub mod metrics;
 pub mod model;

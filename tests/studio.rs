@@ -65,6 +65,29 @@ fn installed(tools: &[&str]) -> bool {
 }
 
 /// Whether `xvfb-run` is installed.
+/// A scratch folder for one studio run: `xdg` for its `XDG_RUNTIME_DIR`, `state` for its
+/// `XDG_STATE_HOME`, and where the session autosave lands there.
+struct Scratch {
+    dir: tempfile::TempDir,
+    xdg: std::path::PathBuf,
+    state: std::path::PathBuf,
+    autosave: std::path::PathBuf,
+}
+
+fn scratch() -> Scratch {
+    let dir = tempfile::tempdir().unwrap();
+    let xdg = dir.path().join("xdg");
+    std::fs::create_dir(&xdg).unwrap();
+    let state = dir.path().join("state");
+    let autosave = state.join("phrit").join("studio-session.json");
+    Scratch {
+        dir,
+        xdg,
+        state,
+        autosave,
+    }
+}
+
 fn xvfb_available() -> bool {
     installed(&["xvfb-run"])
 }
@@ -74,10 +97,8 @@ fn studio_window_starts_screenshots_and_exits() {
     if !xvfb_available() {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
+    let Scratch { dir, xdg, .. } = scratch();
     let shot = dir.path().join("studio.png");
-    let xdg = dir.path().join("xdg");
-    std::fs::create_dir(&xdg).unwrap();
     let out = std::process::Command::new("timeout")
         .arg("300")
         .args(["xvfb-run", "-a", "-s", "-screen 0 1024x700x24"])
@@ -123,7 +144,7 @@ fn studio_fits_a_scan_and_shows_the_error_heat_map() {
     let zeros = vec![0u8; scan.positions.len()];
     let (points, normals, labels) =
         phrit::data::synth::sample_surface(&scan, &zeros, 6000, &mut rng);
-    let dir = tempfile::tempdir().unwrap();
+    let Scratch { dir, xdg, .. } = scratch();
     let scan_path = dir.path().join("scan.ply");
     std::fs::write(
         &scan_path,
@@ -131,8 +152,6 @@ fn studio_fits_a_scan_and_shows_the_error_heat_map() {
     )
     .unwrap();
     let shot = dir.path().join("fit.png");
-    let xdg = dir.path().join("xdg");
-    std::fs::create_dir(&xdg).unwrap();
     let out = std::process::Command::new("timeout")
         .arg("300")
         .args(["xvfb-run", "-a", "-s", "-screen 0 1024x700x24"])
@@ -167,11 +186,12 @@ fn a_crashed_studio_session_is_restored() {
     if !xvfb_available() {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
-    let xdg = dir.path().join("xdg");
-    std::fs::create_dir(&xdg).unwrap();
-    let state = dir.path().join("state");
-    let autosave = state.join("phrit").join("studio-session.json");
+    let Scratch {
+        dir,
+        xdg,
+        state,
+        autosave,
+    } = scratch();
     let studio = |args: &[&str]| {
         let mut c = std::process::Command::new("xvfb-run");
         c.args(["-a", "-s", "-screen 0 1024x700x24"])
@@ -369,11 +389,12 @@ fn mouse_drags_in_the_window_pose_the_hand() {
     if !installed(&["xdotool", "Xvfb"]) {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
-    let xdg = dir.path().join("xdg");
-    std::fs::create_dir(&xdg).unwrap();
-    let state = dir.path().join("state");
-    let autosave = state.join("phrit").join("studio-session.json");
+    let Scratch {
+        dir,
+        xdg,
+        state,
+        autosave,
+    } = scratch();
     let probe = dir.path().join("probe.json");
     // Xvfb picks a free display and prints its number.
     let mut xvfb = std::process::Command::new("Xvfb")

@@ -36,13 +36,7 @@ fn studio(opts: StudioOptions) -> Harness<'static, Studio> {
 
 /// A number that changes whenever the shown mesh does.
 fn mesh_sum(h: &Harness<'_, Studio>) -> f64 {
-    let m = h.state().mesh().expect("a mesh is shown");
-    m.mesh
-        .positions
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (i % 7 + 1) as f64 * (p.x as f64 + 2.0 * p.y as f64 + 3.0 * p.z as f64))
-        .sum()
+    h.state().mesh_checksum().expect("a mesh is shown")
 }
 
 fn keypoints(h: &Harness<'_, Studio>) -> [Vec3; 21] {

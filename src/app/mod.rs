@@ -347,8 +347,27 @@ impl Studio {
     /// Where keypoint `k`'s handle was drawn in the last frame, in window points (`None` before
     /// the first frame or behind the camera).
     pub fn handle_pos(&self, k: usize) -> Option<Pos2> {
-        let rect = self.view_rect?;
-        let p = *self.session.keypoints.get(k)?;
+        self.to_screen(*self.session.keypoints.get(k)?, self.view_rect?)
+    }
+
+    /// A number that changes whenever the shown mesh does (`None` without a mesh).
+    pub fn mesh_checksum(&self) -> Option<f64> {
+        let m = self.mesh.as_ref()?;
+        Some(
+            m.mesh
+                .positions
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    (i % 7 + 1) as f64 * (p.x as f64 + 2.0 * p.y as f64 + 3.0 * p.z as f64)
+                })
+                .sum(),
+        )
+    }
+
+    /// Window position of world point `p` in a viewport drawn in `rect` (`None` behind the
+    /// camera).
+    fn to_screen(&self, p: Vec3, rect: egui::Rect) -> Option<Pos2> {
         let s = self
             .session
             .camera
@@ -1349,12 +1368,7 @@ impl Studio {
 
     /// Skeleton, labels and LCS triads, painted over the viewport image.
     fn overlays(&self, painter: &egui::Painter, rect: egui::Rect) {
-        let size = Vec2::new(rect.width(), rect.height());
-        let cam = &self.session.camera;
-        let to_screen = |p: Vec3| {
-            cam.project(p, size)
-                .map(|s| Pos2::new(rect.left() + s.x, rect.top() + s.y))
-        };
+        let to_screen = |p: Vec3| self.to_screen(p, rect);
         if self.show_scan
             && let Some((_, _, dots)) = &self.scan
         {
@@ -1435,14 +1449,7 @@ impl Studio {
             "dragging": self.drag.as_ref().map(|d| d.keypoint),
             "mesh_ready": self.mesh_ready(),
             // Changes whenever the shown mesh does.
-            "mesh_checksum": self.mesh.as_ref().map(|m| {
-                m.mesh
-                    .positions
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| (i % 7 + 1) as f64 * (p.x as f64 + 2.0 * p.y as f64 + 3.0 * p.z as f64))
-                    .sum::<f64>()
-            }),
+            "mesh_checksum": self.mesh_checksum(),
         })
         .to_string();
         if let Some((path, last)) = &mut self.probe

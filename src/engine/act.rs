@@ -72,18 +72,31 @@ macro_rules! dispatched {
     };
 }
 
-/// `e^z` for `z ≤ 0` (clamped below at -30, so nothing downstream is denormal): Cody-Waite reduction `z = n ln 2 + r`,
-/// `|r| ≤ ln 2 / 2`, then a degree-7 Taylor polynomial; relative error about 2e-7.
+/// The range reduction both `exp` kernels share, for `z ≤ 0` clamped below at -30 (so nothing
+/// downstream is denormal): `z = n ln 2 + r`; returns the clamped `z`, `n` and `2ⁿ`.
 #[inline(always)]
-fn exp_nonpositive(z: f32) -> f32 {
-    const LN2_HI: f32 = 0.693_145_75;
-    const LN2_LO: f32 = 1.428_606_8e-6;
+fn exp_reduce(z: f32) -> (f32, f32, f32) {
     // Adding 1.5·2²³ rounds to an integer held in the low mantissa bits: no float-to-int
     // conversion, so the loop vectorises everywhere.
     const SHIFTER: f32 = 12_582_912.0;
     let z = z.max(-30.0);
     let k = z.mul_add(std::f32::consts::LOG2_E, SHIFTER);
     let n = k - SHIFTER;
+    let bits = (k
+        .to_bits()
+        .wrapping_sub(SHIFTER.to_bits())
+        .wrapping_add(127))
+        << 23;
+    (z, n, f32::from_bits(bits))
+}
+
+/// `e^z` for `z ≤ 0` ([`exp_reduce`], Cody-Waite `r` with `|r| ≤ ln 2 / 2`, then a degree-7
+/// Taylor polynomial); relative error about 2e-7.
+#[inline(always)]
+fn exp_nonpositive(z: f32) -> f32 {
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    let (z, n, scale) = exp_reduce(z);
     let r = n.mul_add(-LN2_LO, n.mul_add(-LN2_HI, z));
     let p = 1.0 / 5040.0_f32;
     let p = p.mul_add(r, 1.0 / 720.0);
@@ -93,12 +106,7 @@ fn exp_nonpositive(z: f32) -> f32 {
     let p = p.mul_add(r, 0.5);
     let p = p.mul_add(r, 1.0);
     let p = p.mul_add(r, 1.0);
-    let bits = (k
-        .to_bits()
-        .wrapping_sub(SHIFTER.to_bits())
-        .wrapping_add(127))
-        << 23;
-    p * f32::from_bits(bits)
+    p * scale
 }
 
 /// `ln(1 + u)` for `u ∈ [0, 1]`: a degree-8 Chebyshev fit (no division), absolute error
@@ -116,26 +124,18 @@ fn ln_1p_unit(u: f32) -> f32 {
     p.mul_add(u, 9.099_033e-8)
 }
 
-/// `e^z` for `z ≤ 0` to a relative 4e-6 (clamped below at -30): one-constant range reduction
-/// and a degree-4 Chebyshev fit on `|r| ≤ ln 2 / 2`.
+/// `e^z` for `z ≤ 0` to a relative 4e-6 ([`exp_reduce`], one-constant `r`, then a degree-4
+/// Chebyshev fit on `|r| ≤ ln 2 / 2`).
 #[inline(always)]
 fn exp_nonpositive_short(z: f32) -> f32 {
-    const SHIFTER: f32 = 12_582_912.0;
-    let z = z.max(-30.0);
-    let k = z.mul_add(std::f32::consts::LOG2_E, SHIFTER);
-    let n = k - SHIFTER;
+    let (z, n, scale) = exp_reduce(z);
     let r = n.mul_add(-std::f32::consts::LN_2, z);
     let p = 0.041_875_645_f32;
     let p = p.mul_add(r, 0.167_921_43);
     let p = p.mul_add(r, 0.499_993_7);
     let p = p.mul_add(r, 0.999_962_3);
     let p = p.mul_add(r, 1.0);
-    let bits = (k
-        .to_bits()
-        .wrapping_sub(SHIFTER.to_bits())
-        .wrapping_add(127))
-        << 23;
-    p * f32::from_bits(bits)
+    p * scale
 }
 
 /// `ln(1 + u)` for `u ∈ [0, 1]`: a degree-5 Chebyshev fit, absolute error 1.2e-5.
@@ -168,22 +168,6 @@ pub fn softplus_sharp(x: f32, beta: f32, inv_beta: f32) -> f32 {
 pub fn softplus_exact(x: f32, beta: f32) -> f32 {
     let z = beta * x;
     if z > 20.0 { x } else { z.exp().ln_1p() / beta }
-}
-
-dispatched! {
-    /// Softplus in place over a slice.
-    pub fn softplus_inplace(x: &mut [f32], beta: f32) {
-        if beta >= SHARP_BETA {
-            let inv = 1.0 / beta;
-            for v in x.iter_mut() {
-                *v = softplus_sharp(*v, beta, inv);
-            }
-        } else {
-            for v in x.iter_mut() {
-                *v = softplus_fast(*v, beta);
-            }
-        }
-    }
 }
 
 dispatched! {
@@ -335,7 +319,7 @@ mod tests {
                 .map(|i| (i as f32 / (n - 1) as f32 - 0.5) * 2.0 * 30.0 / beta)
                 .collect();
             let mut fast = xs.clone();
-            softplus_inplace(&mut fast, beta);
+            bias_softplus_columns(&mut fast, &[0.0], beta);
             for (x, f) in xs.iter().zip(&fast) {
                 let e = (softplus_exact(*x, beta) - f).abs();
                 worst = worst.max(e);
@@ -346,7 +330,7 @@ mod tests {
         let beta = SHARP_BETA;
         let xs: Vec<f32> = (0..100_001).map(|i| (i as f32 / 1e5 - 0.5) * 0.8).collect();
         let mut fast = xs.clone();
-        softplus_inplace(&mut fast, beta);
+        bias_softplus_columns(&mut fast, &[0.0], beta);
         for (x, f) in xs.iter().zip(&fast) {
             let e = (softplus_exact(*x, beta) - f).abs();
             assert!(e <= 1e-6, "β={beta}, x={x}: error {e}");

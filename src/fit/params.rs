@@ -239,7 +239,7 @@ pub fn levenberg_marquardt(
             for (i, row) in a.iter_mut().enumerate() {
                 row[i] += lambda * (row[i] + 1e-9);
             }
-            let Some(delta) = solve(a, jtr.iter().map(|v| -v).collect()) else {
+            let Some(delta) = crate::linalg::solve(a, jtr.iter().map(|v| -v).collect()) else {
                 lambda *= 10.0;
                 continue;
             };
@@ -265,35 +265,6 @@ pub fn levenberg_marquardt(
         }
     }
     q
-}
-
-/// Solves `a x = b` by Gaussian elimination with partial pivoting (`None` if singular).
-fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
-    let n = b.len();
-    for col in 0..n {
-        let pivot = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[pivot][col].abs() < 1e-300 {
-            return None;
-        }
-        a.swap(col, pivot);
-        b.swap(col, pivot);
-        for row in col + 1..n {
-            let f = a[row][col] / a[col][col];
-            if f != 0.0 {
-                let (top, bottom) = a.split_at_mut(row);
-                for (x, p) in bottom[0][col..n].iter_mut().zip(&top[col][col..n]) {
-                    *x -= f * p;
-                }
-                b[row] -= f * b[col];
-            }
-        }
-    }
-    let mut x = vec![0.0; n];
-    for i in (0..n).rev() {
-        let s: f64 = (i + 1..n).map(|k| a[i][k] * x[k]).sum();
-        x[i] = (b[i] - s) / a[i][i];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 #[cfg(test)]

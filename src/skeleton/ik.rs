@@ -191,16 +191,19 @@ pub fn drag_within_limits(
                 .collect();
             let mut improved = false;
             for _ in 0..8 {
-                let mut m = vec![vec![0.0f32; n + 1]; n];
+                let mut m = vec![vec![0.0f64; n]; n];
                 for a in 0..n {
                     for b in 0..n {
-                        m[a][b] = jac[a].dot(jac[b]);
+                        m[a][b] = jac[a].dot(jac[b]) as f64;
                     }
-                    m[a][a] += lambda * (1.0 + m[a][a]);
-                    m[a][n] = jac[a].dot(r);
+                    m[a][a] += f64::from(lambda) * (1.0 + m[a][a]);
                 }
-                let Some(delta) = solve(m) else { break };
-                let mut trial: Vec<f32> = x.iter().zip(&delta).map(|(a, d)| a + d).collect();
+                let rhs: Vec<f64> = jac.iter().map(|j| j.dot(r) as f64).collect();
+                let Some(delta) = crate::linalg::solve(m, rhs) else {
+                    break;
+                };
+                let mut trial: Vec<f32> =
+                    x.iter().zip(&delta).map(|(a, d)| a + *d as f32).collect();
                 clamp_in(&mut trial);
                 let et = tip(&trial)[k].distance_squared(goal);
                 if et < e {
@@ -242,33 +245,6 @@ pub fn drag_within_limits(
         out[f.keypoint(level)] = solved[f.keypoint(level)];
     }
     out.iter().all(|p| p.is_finite()).then_some(out)
-}
-
-/// Solves the `n × (n + 1)` augmented system `m` by Gaussian elimination with partial pivoting
-/// (`None` when singular).
-fn solve(mut m: Vec<Vec<f32>>) -> Option<Vec<f32>> {
-    let n = m.len();
-    for c in 0..n {
-        let piv = (c..n).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
-        if m[piv][c].abs() < 1e-12 {
-            return None;
-        }
-        m.swap(c, piv);
-        let (top, rest) = m.split_at_mut(c + 1);
-        let pivot = &top[c];
-        for row in rest.iter_mut() {
-            let f = row[c] / pivot[c];
-            for (x, p) in row[c..].iter_mut().zip(&pivot[c..]) {
-                *x -= f * p;
-            }
-        }
-    }
-    let mut x = vec![0.0f32; n];
-    for r in (0..n).rev() {
-        let s: f32 = (r + 1..n).map(|k| m[r][k] * x[k]).sum();
-        x[r] = (m[r][n] - s) / m[r][r];
-    }
-    Some(x)
 }
 
 /// Rotates the joints distal to keypoint `k` about `k` by `rotation` (forward kinematics: bone
