@@ -1,6 +1,6 @@
 //! `phrit bench`: per-frame timings of the fast engine against the training framework's own
-//! forward pass and plain LBS on the same canonical meshes, the GEMM rate the machine reaches in
-//! the same run, and canonical-mesh extraction time. Every ratio in the README's performance
+//! forward pass and plain LBS on the same canonical meshes, the GEMM rate the machine reaches
+//! between those frames, and canonical-mesh extraction time. Every ratio in the README's performance
 //! table comes from one run of this.
 
 use std::time::Instant;
@@ -63,7 +63,8 @@ pub struct BenchRow {
     pub framework_ms: f64,
     /// LBS only (plus normals) on the same mesh, ms.
     pub lbs_ms: f64,
-    /// GEMM rate this machine reached in this run (GFLOP/s, all cores).
+    /// GEMM rate this machine reached in this run (GFLOP/s, all cores), probed between this
+    /// row's engine frames.
     pub gflops_machine: f64,
     /// FLOPs the DeformNets need per frame (GFLOP).
     pub gflops_needed: f64,
@@ -93,23 +94,69 @@ pub fn median_ms(n: usize, mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
-/// The GEMM rate (GFLOP/s) of the engine's own kernel and shape run on every core:
-/// [`matmul_t`] on blocks of `[256 × k]·[k × k]` with k = the DeformNets' width, as many blocks
-/// as cores × 64.
-pub fn gemm_rate(width: usize) -> f64 {
-    use rayon::prelude::*;
-    let m = crate::engine::kernel::BLOCK;
-    let k = width.max(8);
-    let a: Vec<f32> = (0..m * k).map(|i| (i % 17) as f32 * 0.01).collect();
-    let b: Vec<f32> = (0..k * k).map(|i| (i % 13) as f32 * 0.01).collect();
-    let jobs = rayon::current_num_threads() * 64;
-    let ms = median_ms(5, || {
-        (0..jobs)
-            .into_par_iter()
-            .for_each_init(|| vec![0.0f32; m * k], |c, _| matmul_t(m, k, k, &a, &b, c));
-    });
-    let flops = 2.0 * (m * k * k * jobs) as f64;
-    flops / (ms * 1e-3) / 1e9
+/// The GEMM probe: the engine's own kernel and shape run on every core, [`matmul_t`] on
+/// blocks of `[256 × k]·[k × k]` with k = the DeformNets' width, as many blocks as cores × 64.
+struct GemmProbe {
+    k: usize,
+    a: Vec<f32>,
+    b: Vec<f32>,
+    jobs: usize,
+}
+
+impl GemmProbe {
+    fn new(width: usize) -> GemmProbe {
+        let m = crate::engine::kernel::BLOCK;
+        let k = width.max(8);
+        GemmProbe {
+            k,
+            a: (0..m * k).map(|i| (i % 17) as f32 * 0.01).collect(),
+            b: (0..k * k).map(|i| (i % 13) as f32 * 0.01).collect(),
+            jobs: rayon::current_num_threads() * 64,
+        }
+    }
+
+    /// One timed run: GFLOP/s.
+    fn sample(&self) -> f64 {
+        use rayon::prelude::*;
+        let (m, k) = (crate::engine::kernel::BLOCK, self.k);
+        let s = Instant::now();
+        (0..self.jobs).into_par_iter().for_each_init(
+            || vec![0.0f32; m * k],
+            |c, _| matmul_t(m, k, k, &self.a, &self.b, c),
+        );
+        let secs = s.elapsed().as_secs_f64();
+        2.0 * (m * k * k * self.jobs) as f64 / secs / 1e9
+    }
+}
+
+/// The median of `v` (NaN when empty).
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Engine frames interleaved with GEMM probes, so that the two rates whose ratio is reported
+/// see the same machine (it is shared: its speed drifts by tens of percent within minutes).
+/// Rounds of one probe and `ROUND` frames run until there are at least `frames` frames and
+/// half a second has passed. Returns the median ms per frame and the median probe GFLOP/s.
+fn frames_and_gemm(probe: &GemmProbe, frames: usize, mut frame: impl FnMut()) -> (f64, f64) {
+    const ROUND: usize = 4;
+    frame();
+    probe.sample();
+    let start = Instant::now();
+    let (mut times, mut rates) = (Vec::new(), Vec::new());
+    while times.len() < frames.max(1) || start.elapsed().as_secs_f64() < 0.5 {
+        rates.push(probe.sample());
+        for _ in 0..ROUND {
+            let s = Instant::now();
+            frame();
+            times.push(s.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    (median(times), median(rates))
 }
 
 /// Two skeletons the frames alternate between.
@@ -135,7 +182,7 @@ pub fn run(
         .first()
         .and_then(|s| s.first())
         .map_or(96, |m| m.width());
-    let gflops_machine = gemm_rate(width);
+    let probe = GemmProbe::new(width);
     let mut extracted = None;
     let extract_256_ms = median_ms(2, || {
         extracted = Some(extract_canonical(weights, template, 256));
@@ -150,13 +197,13 @@ pub fn run(
     };
     let frame_ms = |e: &Engine, n: usize| {
         let mut k = 0;
-        median_ms(n, || {
+        frames_and_gemm(&probe, n, || {
             k += 1;
             std::hint::black_box(e.pose(&poses[k % 2], &gamma).ok());
         })
     };
     let drag = engine_for(opts.drag_resolution);
-    let drag_lod_ms = frame_ms(&drag, opts.frames);
+    let (drag_lod_ms, _) = frame_ms(&drag, opts.frames);
     let mut resolutions = opts.resolutions.clone();
     if !resolutions.contains(&opts.default_resolution) {
         resolutions.push(opts.default_resolution);
@@ -167,7 +214,7 @@ pub fn run(
         .map(|r| {
             let e = engine_for(r);
             let c = e.canonical();
-            let phrit_ms = frame_ms(&e, opts.frames);
+            let (phrit_ms, gflops_machine) = frame_ms(&e, opts.frames);
             let (gpu_ms, gpu_adapter) = gpu_frame_ms(&e, &poses, &gamma, opts.frames);
             let mut k = 0;
             let framework_ms = median_ms(opts.framework_frames, || {

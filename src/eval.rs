@@ -116,6 +116,7 @@ pub fn fit_gamma(
         points: 2048,
         registration: 0,
         dense_upsample: 0,
+        dense_mean: false,
         domain: 0,
     };
     let mut optim = AdamConfig::new().init();

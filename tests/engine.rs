@@ -58,12 +58,15 @@ fn engine_matches_the_reference_inference() {
     let t = Template::bundled().unwrap();
     let canonical = Canonical::template(&t);
     let weights = Weights::from_model(&model);
-    let gamma: Vec<f32> = (0..128).map(|i| (i as f32 * 0.7).sin() * 0.3).collect();
+    // Two shape codes in turn: the engine caches γ's fold into the first layers.
+    let codes: [Vec<f32>; 2] =
+        [0.7f32, 0.3].map(|f| (0..128).map(|i| (i as f32 * f).sin() * 0.3).collect());
     let engine = Engine::new(weights, &t.rest, canonical.clone()).unwrap();
     assert!(engine.pairs() >= canonical.mesh.positions.len());
-    for s in skeletons(&t) {
-        let reference = pose(&model, &t, &canonical, &s, &gamma, &d);
-        let fast = engine.pose(&s, &gamma).unwrap();
+    for (k, s) in skeletons(&t).into_iter().enumerate() {
+        let gamma = &codes[k % 2];
+        let reference = pose(&model, &t, &canonical, &s, gamma, &d);
+        let fast = engine.pose(&s, gamma).unwrap();
         let lbs = phrit::lbs::pose_geometry(&t, &s);
         let worst = fast
             .positions
@@ -167,6 +170,16 @@ fn bad_weights_and_inputs_give_errors() {
         Canonical::template(&t),
     )
     .unwrap();
+    // A DeformNet whose first layer takes one input too many.
+    let mut w = Weights::from_model(&model);
+    let l = &mut w.deform[3][1].layers[0];
+    l.d_in += 1;
+    l.weight.extend(vec![0.0; l.d_out]);
+    let e = Engine::new(w, &t.rest, Canonical::template(&t))
+        .err()
+        .expect("a wrong first layer is an error")
+        .to_string();
+    assert!(e.contains("part 3") && e.contains("inputs"), "{e}");
     let s = &skeletons(&t)[0];
     assert!(matches!(
         engine.pose(s, &[0.0; 5]),

@@ -338,7 +338,12 @@ fn dense_registration_samples_lie_on_the_registered_surface() {
         points: 16,
         registration: 50,
         dense_upsample: dense,
+        dense_mean: false,
         domain: 8,
+    };
+    let mean_sizes = BatchSizes {
+        dense_mean: true,
+        ..sizes(10)
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let count =
@@ -347,6 +352,11 @@ fn dense_registration_samples_lie_on_the_registered_surface() {
     assert_eq!(count(&sparse), 50);
     let dense = build(&t, &bvh, &[scan.clone()], &[0], sizes(10), &mut rng).unwrap();
     assert_eq!(count(&dense), 500);
+    // Eq. 2 sums over correspondences: E_mano+ is normalised by the registration's 50, so its
+    // 500 points weigh 10× (or by its own 500 with `dense_mean`, the weight of E_mano).
+    assert_eq!((sparse.mano_norm, dense.mano_norm), (50, 50));
+    let averaged = build(&t, &bvh, &[scan.clone()], &[0], mean_sizes, &mut rng).unwrap();
+    assert_eq!((count(&averaged), averaged.mano_norm), (500, 500));
     let mut off_vertex = 0;
     for (p, part) in dense.parts.iter().enumerate() {
         let lcs = t.rest.lcs(p);

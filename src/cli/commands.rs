@@ -414,9 +414,7 @@ fn bench(
     }
     let r0 = &rows[0];
     println!(
-        "machine GEMM rate {:.1} GFLOP/s ({} threads, {:?}); extraction at 256³ {:.0} ms; \
-         drag LOD {} vertices {:.1} ms",
-        r0.gflops_machine,
+        "{} threads, {:?}; extraction at 256³ {:.0} ms; drag LOD {} vertices {:.1} ms",
         rayon::current_num_threads(),
         phrit::engine::act::isa(),
         r0.extract_256_ms,
@@ -424,7 +422,7 @@ fn bench(
         r0.drag_lod_ms
     );
     println!(
-        "{:>5} {:>8} {:>8} {:>9} {:>9} {:>10} {:>8} {:>8} {:>7} {:>7}",
+        "{:>5} {:>8} {:>8} {:>9} {:>9} {:>10} {:>8} {:>8} {:>7} {:>9} {:>7}",
         "res",
         "verts",
         "pairs",
@@ -434,11 +432,12 @@ fn bench(
         "x faster",
         "lbs ms",
         "GFLOP",
+        "GEMM GF/s",
         "% GEMM"
     );
     for r in &rows {
         println!(
-            "{:>5}{} {:>7} {:>8} {:>9.2} {:>9} {:>10.1} {:>8.1} {:>8.2} {:>7.3} {:>6.0}%",
+            "{:>5}{} {:>7} {:>8} {:>9.2} {:>9} {:>10.1} {:>8.1} {:>8.2} {:>7.3} {:>9.0} {:>6.0}%",
             r.resolution,
             if r.default { "*" } else { " " },
             r.vertices,
@@ -449,6 +448,7 @@ fn bench(
             r.speedup_vs_framework,
             r.lbs_ms,
             r.gflops_needed,
+            r.gflops_machine,
             100.0 * r.gemm_fraction
         );
     }

@@ -293,6 +293,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         no_norm_loss,
         no_skip,
         dense_mano,
+        dense_mano_mean,
         lbs_registration,
     } = args;
     let (steps, resume, checkpoint_every) = (*steps, *resume, *checkpoint_every);
@@ -324,8 +325,9 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             w.norm = 0.0;
         }
         c.weights = serde_json::to_value(&w)?;
-        if *dense_mano {
+        if *dense_mano || *dense_mano_mean {
             c.sizes.dense_upsample = 10;
+            c.sizes.dense_mean = *dense_mano_mean;
         }
         c.lbs_registration = *lbs_registration;
         c.checkpoint_every = checkpoint_every.max(1);

@@ -281,9 +281,13 @@ pub struct TrainArgs {
     /// Ablation: a holistic DeformNet with the same total depth.
     #[arg(long)]
     pub no_skip: bool,
-    /// Ablation E_mano+: the registration upsampled ×10 through barycentric coordinates.
+    /// Ablation E_mano+: the registration upsampled ×10 through barycentric coordinates,
+    /// summed as in Eq. 2 (×10 the weight of E_mano).
     #[arg(long)]
     pub dense_mano: bool,
+    /// E_mano+ averaged over its points instead (the weight of E_mano).
+    #[arg(long, conflicts_with = "dense_mano")]
+    pub dense_mano_mean: bool,
     /// Supervise E_mano with the template posed by LBS on each scan's keypoints (approximate,
     /// like the paper's MANO registrations) instead of the exact synthetic registrations.
     #[arg(long)]

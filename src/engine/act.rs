@@ -238,6 +238,22 @@ dispatched! {
     }
 }
 
+dispatched! {
+    /// Folds condition values into a first-layer bias: `bias[o] += Σ_c values[c] · rows[c][o]`
+    /// (`rows`: `[values.len() × bias.len()]`, the layer's weight rows for those inputs).
+    pub fn fold_rows(bias: &mut [f32], rows: &[f32], values: &[f32]) {
+        let width = bias.len();
+        if width == 0 {
+            return;
+        }
+        for (c, row) in values.iter().zip(rows.chunks_exact(width)) {
+            for (o, w) in bias.iter_mut().zip(row) {
+                *o = c.mul_add(*w, *o);
+            }
+        }
+    }
+}
+
 /// Rows per register tile of [`output_columns`].
 const TILE: usize = 64;
 
@@ -343,6 +359,20 @@ mod tests {
             let z = -(i as f32) * 0.003;
             let (a, b) = (exp_nonpositive(z), z.exp());
             assert!((a - b).abs() <= 3e-7 * b + 1e-38, "z={z}: {a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn fold_rows_matches_a_plain_loop() {
+        let (n, width) = (7usize, 19usize);
+        let rows: Vec<f32> = (0..n * width).map(|i| (i as f32 * 0.29).sin()).collect();
+        let values: Vec<f32> = (0..n).map(|c| c as f32 * 0.5 - 1.0).collect();
+        let start: Vec<f32> = (0..width).map(|o| o as f32 * 0.01).collect();
+        let mut b = start.clone();
+        fold_rows(&mut b, &rows, &values);
+        for o in 0..width {
+            let e = start[o] + (0..n).map(|c| values[c] * rows[c * width + o]).sum::<f32>();
+            assert!((b[o] - e).abs() < 1e-5, "{o}: {} vs {e}", b[o]);
         }
     }
 

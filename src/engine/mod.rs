@@ -16,7 +16,9 @@ pub mod kernel;
 pub mod model;
 pub mod weights;
 
+use std::cell::RefCell;
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
 use glam::{Mat3, Vec3};
 use rayon::prelude::*;
@@ -25,7 +27,7 @@ use crate::geometry::TriMesh;
 use crate::lbs::part_scale;
 use crate::model::infer::{Canonical, part_pairs};
 use crate::model::phrit::LENGTH_UNIT_M;
-use crate::skeleton::topology::part_bone;
+use crate::skeleton::topology::{part_bone, theta_dim};
 use crate::skeleton::{NUM_PARTS, Skeleton};
 use kernel::{BLOCK, Scratch, mlp_tail};
 pub use model::{LoadedModel, ModelFolder};
@@ -71,6 +73,41 @@ struct PartFrame {
     origin: Vec3,
 }
 
+/// The shape code folded into every first-layer bias, kept while γ is unchanged (γ is 128 of
+/// a first layer's ~150 condition inputs, and changes only when the user reshapes the hand).
+struct GammaFold {
+    gamma: Vec<f32>,
+    /// Per part and stage: the first layer's bias plus its γ rows times γ.
+    bias: Vec<Vec<Vec<f32>>>,
+}
+
+/// Per-thread buffers of the block jobs, kept across frames.
+#[derive(Default)]
+struct BlockScratch {
+    mlp: Scratch,
+    /// The block's points, `[3 × BLOCK]`: one coordinate array each.
+    xyz: Vec<f32>,
+    /// A stage's deformation, `[3 × rows]`.
+    d: Vec<f32>,
+}
+
+impl BlockScratch {
+    /// Grows the buffers for hidden width `width`.
+    fn ensure(&mut self, width: usize) {
+        if self.mlp.h.len() < BLOCK * width {
+            self.mlp = Scratch::new(width);
+        }
+        if self.xyz.is_empty() {
+            self.xyz = vec![0.0; 3 * BLOCK];
+            self.d = vec![0.0; 3 * BLOCK];
+        }
+    }
+}
+
+thread_local! {
+    static BLOCK_SCRATCH: RefCell<BlockScratch> = RefCell::new(BlockScratch::default());
+}
+
 /// A posed mesh: positions and normals in hand space.
 #[derive(Clone, Debug)]
 pub struct Posed {
@@ -96,6 +133,10 @@ pub struct Engine {
     vertex_offsets: Vec<u32>,
     vertex_pairs: Vec<u32>,
     vertex_total: Vec<f32>,
+    /// The hidden width of the widest DeformNet.
+    width: usize,
+    /// The last shape code's fold into the first-layer biases.
+    gamma_fold: Mutex<Option<Arc<GammaFold>>>,
 }
 
 impl Engine {
@@ -115,6 +156,23 @@ impl Engine {
             return Err(EngineError::Input(
                 "the model needs 16 DeformNets with at least one hidden layer".into(),
             ));
+        }
+        // Every first layer takes the point, then θ_p ⊕ γ ⊕ F_g ⊕ L_p.
+        let (latent, features) = (weights.latent(), weights.bones.output.d_out);
+        for (p, stages) in weights.deform.iter().enumerate() {
+            let lengths = if p == 0 { 5 } else { 1 };
+            let want = 3 + theta_dim(p) + latent + features + lengths;
+            let wrong = |m: &&Mlp| {
+                let l = &m.layers[0];
+                l.d_in != want || l.weight.len() != l.d_in * l.d_out || l.bias.len() != l.d_out
+            };
+            if let Some(m) = stages.iter().find(wrong) {
+                return Err(EngineError::Input(format!(
+                    "part {p}'s DeformNet takes {} inputs; point, θ, γ, F_g and bone lengths \
+                     make {want}",
+                    m.layers[0].d_in
+                )));
+            }
         }
         let n = canonical.mesh.positions.len();
         if canonical.weights.len() != n {
@@ -174,6 +232,13 @@ impl Engine {
             fill[v as usize] += 1;
             vertex_total[v as usize] += pair_weight[k];
         }
+        let width = weights
+            .deform
+            .iter()
+            .flatten()
+            .map(|m| m.layers.iter().map(|l| l.d_out).max().unwrap_or(0))
+            .max()
+            .unwrap_or(0);
         Ok(Engine {
             weights,
             rest: rest.clone(),
@@ -186,6 +251,8 @@ impl Engine {
             vertex_offsets: count,
             vertex_pairs,
             vertex_total,
+            width,
+            gamma_fold: Mutex::new(None),
         })
     }
 
@@ -218,6 +285,40 @@ impl Engine {
         total
     }
 
+    /// The first-layer biases with `gamma` folded in: the cached fold when γ is unchanged.
+    fn gamma_fold(&self, gamma: &[f32]) -> Arc<GammaFold> {
+        let mut cache = self.gamma_fold.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(f) = cache.as_ref().filter(|f| f.gamma == gamma) {
+            return Arc::clone(f);
+        }
+        let latent = gamma.len();
+        let bias = self
+            .weights
+            .deform
+            .iter()
+            .enumerate()
+            .map(|(p, stages)| {
+                let rows = 3 + theta_dim(p);
+                stages
+                    .iter()
+                    .map(|m| {
+                        let l = &m.layers[0];
+                        let mut b = l.bias.clone();
+                        let w = &l.weight[rows * l.d_out..(rows + latent) * l.d_out];
+                        act::fold_rows(&mut b, w, gamma);
+                        b
+                    })
+                    .collect()
+            })
+            .collect();
+        let fold = Arc::new(GammaFold {
+            gamma: gamma.to_vec(),
+            bias,
+        });
+        *cache = Some(Arc::clone(&fold));
+        fold
+    }
+
     /// Per-part frame state: conditions folded into first-layer biases, scales and target LCS.
     fn part_frames(&self, target: &Skeleton, gamma: &[f32]) -> Result<Vec<PartFrame>, EngineError> {
         let latent = self.weights.latent();
@@ -238,29 +339,27 @@ impl Engine {
             .map(|l| l / LENGTH_UNIT_M)
             .collect();
         let fg = self.weights.bones.forward(&lengths);
+        let fold = self.gamma_fold(gamma);
         Ok((0..NUM_PARTS)
             .map(|p| {
-                let mut cond = target.theta(p);
-                cond.extend_from_slice(gamma);
-                cond.extend_from_slice(&fg);
+                // The condition is θ_p ⊕ γ ⊕ F_g ⊕ L_p; γ is already in `fold`.
+                let theta = target.theta(p);
+                let mut tail = fg.clone();
                 if p == 0 {
-                    cond.extend_from_slice(&lengths[..5]);
+                    tail.extend_from_slice(&lengths[..5]);
                 } else {
-                    cond.push(lengths[part_bone(p)]);
+                    tail.push(lengths[part_bone(p)]);
                 }
                 let first_bias = self.weights.deform[p]
                     .iter()
-                    .map(|m| {
+                    .zip(&fold.bias[p])
+                    .map(|(m, folded)| {
                         let l = &m.layers[0];
-                        let mut b = l.bias.clone();
-                        for (c, row) in cond
-                            .iter()
-                            .zip(l.weight[3 * l.d_out..].chunks_exact(l.d_out))
-                        {
-                            for (o, w) in b.iter_mut().zip(row) {
-                                *o += c * w;
-                            }
-                        }
+                        let mut b = folded.clone();
+                        let (theta_rows, rest) =
+                            l.weight[3 * l.d_out..].split_at(theta.len() * l.d_out);
+                        act::fold_rows(&mut b, theta_rows, &theta);
+                        act::fold_rows(&mut b, &rest[latent * l.d_out..], &tail);
                         b
                     })
                     .collect();
@@ -291,46 +390,38 @@ impl Engine {
             jobs.push((b, head));
             rest = tail;
         }
-        let width = self
-            .weights
-            .deform
-            .iter()
-            .flatten()
-            .map(|m| m.layers.iter().map(|l| l.d_out).max().unwrap_or(0))
-            .max()
-            .unwrap_or(0);
-        jobs.into_par_iter().for_each_init(
-            || {
-                (
-                    Scratch::new(width),
-                    [[0.0f32; BLOCK]; 3],
-                    vec![0.0f32; 3 * BLOCK],
-                )
-            },
-            |(s, xyz, d), (b, out)| {
+        jobs.into_par_iter().for_each(|(b, out)| {
+            BLOCK_SCRATCH.with_borrow_mut(|bs| {
+                bs.ensure(self.width);
+                let BlockScratch { mlp: s, xyz, d } = bs;
                 let f = &frames[b.part];
                 let rows = b.end - b.start;
+                let (x, yz) = xyz.split_at_mut(BLOCK);
+                let (y, z) = yz.split_at_mut(BLOCK);
+                let (x, y, z) = (&mut x[..rows], &mut y[..rows], &mut z[..rows]);
                 // The block's points, one coordinate array each (the kernels work down rows).
                 for (r, l) in self.pair_local[b.start..b.end].iter().enumerate() {
                     let q = f.scale * *l;
-                    (xyz[0][r], xyz[1][r], xyz[2][r]) = (q.x, q.y, q.z);
+                    (x[r], y[r], z[r]) = (q.x, q.y, q.z);
                 }
                 for (stage, m) in self.weights.deform[b.part].iter().enumerate() {
                     let w = m.width();
-                    let [x, y, z] = &*xyz;
                     act::first_layer_columns(
-                        &x[..rows],
-                        &y[..rows],
-                        &z[..rows],
+                        x,
+                        y,
+                        z,
                         &self.first_points[b.part][stage],
                         &f.first_bias[stage],
                         m.beta,
                         &mut s.h[..rows * w],
                     );
                     // The stage's deformation, `[3 × rows]`: the skip connection adds it.
-                    mlp_tail(m, rows, s, &mut d[..3 * rows]);
-                    for (c, dc) in xyz.iter_mut().zip(d.chunks_exact(rows)) {
-                        for (v, dv) in c[..rows].iter_mut().zip(dc) {
+                    let d = &mut d[..3 * rows];
+                    mlp_tail(m, rows, s, d);
+                    let (dx, dyz) = d.split_at(rows);
+                    let (dy, dz) = dyz.split_at(rows);
+                    for (c, dc) in [(&mut *x, dx), (&mut *y, dy), (&mut *z, dz)] {
+                        for (v, dv) in c.iter_mut().zip(dc) {
                             *v += scale * dv;
                         }
                     }
@@ -340,11 +431,11 @@ impl Engine {
                     .zip(&self.pair_weight[b.start..b.end])
                     .enumerate()
                 {
-                    let p = Vec3::new(xyz[0][r], xyz[1][r], xyz[2][r]);
+                    let p = Vec3::new(x[r], y[r], z[r]);
                     *o = (f.rotation * p + f.origin) * *w;
                 }
-            },
-        );
+            })
+        });
         Ok((0..self.canonical.mesh.positions.len())
             .into_par_iter()
             .map(|v| {

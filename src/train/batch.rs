@@ -48,6 +48,11 @@ pub struct Batch {
     pub domain: Vec<[f32; 3]>,
     /// Those of them far from the surface (for E_O).
     pub off_surface: Vec<[f32; 3]>,
+    /// What the sum of E_mano over the batch's correspondences is divided by: the
+    /// registration's vertex count (its mean), which E_mano+'s ×k barycentric points keep, so
+    /// that they weigh k× as Eq. 2's sum over points does (or their own count, the mean, with
+    /// [`BatchSizes::dense_mean`]).
+    pub mano_norm: usize,
 }
 
 /// Sizes of a batch.
@@ -62,6 +67,10 @@ pub struct BatchSizes {
     /// replace the vertices, each with the same barycentric mix of its canonical target.
     #[serde(default)]
     pub dense_upsample: usize,
+    /// E_mano+ averaged over its points (the weight of E_mano) instead of summed like Eq. 2
+    /// (`dense_upsample`× the weight).
+    #[serde(default)]
+    pub dense_mean: bool,
     /// Canonical-domain samples.
     pub domain: usize,
 }
@@ -136,6 +145,7 @@ pub fn build(
     let mut parts: Vec<PartPoints> = vec![PartPoints::default(); NUM_PARTS];
     let mut theta = vec![Vec::new(); NUM_PARTS];
     let mut lengths = Vec::new();
+    let mut mano_norm = 0;
     for (s, scan) in scans.iter().enumerate() {
         let skel = Skeleton::new(scan.keypoints, Hand::Right)?;
         let lcs = skel.all_lcs();
@@ -158,6 +168,7 @@ pub fn build(
             part.scale.push(arr(scales[p]));
         }
         let n_reg = sizes.registration.min(scan.registration.len());
+        mano_norm += n_reg;
         let mut push_reg = |p: usize, deformed: Vec3, canonical: Vec3| {
             let r = rest.lcs(p);
             let part = &mut parts[p];
@@ -170,6 +181,9 @@ pub fn build(
         if let Some(cdf) = face_cdf.as_deref() {
             // E_mano+: barycentric samples on the registration's faces.
             let tris = &template.geometry.triangles;
+            if sizes.dense_mean {
+                mano_norm += n_reg * (sizes.dense_upsample - 1);
+            }
             for _ in 0..n_reg * sizes.dense_upsample {
                 let u: f32 = rng.random_range(0.0..cdf[cdf.len() - 1]);
                 let t = cdf.partition_point(|&c| c < u).min(tris.len() - 1);
@@ -210,5 +224,6 @@ pub fn build(
         codes: codes.to_vec(),
         domain,
         off_surface,
+        mano_norm,
     })
 }

@@ -91,6 +91,7 @@ impl TrainConfig {
                 points: 1024,
                 registration: 256,
                 dense_upsample: 0,
+                dense_mean: false,
                 domain: 2048,
             },
             lr: 5e-4,

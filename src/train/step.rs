@@ -8,8 +8,9 @@ use crate::model::losses::*;
 use crate::skeleton::NUM_PARTS;
 use crate::template::Template;
 
-/// The loss terms of one step (unweighted means; E_SDF, E_cycle and E_mano in the configured
-/// length unit, mm by default) and the weighted total.
+/// The loss terms of one step (unweighted means, E_mano per registration vertex, see
+/// [`Batch::mano_norm`]; E_SDF, E_cycle and E_mano in the configured length unit, mm by
+/// default) and the weighted total.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct LossValues {
     /// E_SDF.
@@ -149,7 +150,12 @@ pub fn objective(
     let e_sdf = mean(sdf_terms) * unit;
     let e_norm = mean(norm_terms);
     let e_cycle = mean(cycle_terms) * unit;
-    let e_mano = mean(mano_terms) * unit;
+    // Eq. 2 sums E_mano over correspondences: normalised by the registration's size.
+    let e_mano = if mano_terms.is_empty() {
+        Tensor::zeros([1], device)
+    } else {
+        Tensor::cat(mano_terms, 0).sum() * (unit / batch.mano_norm.max(1) as f64)
+    };
     let e_regu = loss_regu(gamma);
     let e_igr = if batch.domain.is_empty() {
         Tensor::zeros([1], device)
