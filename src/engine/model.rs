@@ -125,7 +125,9 @@ impl LoadedModel {
 
     /// Where the canonical mesh at `resolution` is cached.
     fn cache_path(&self, template: &Template, resolution: usize) -> Option<PathBuf> {
-        let key = fnv1a(template.name.as_bytes()) ^ self.hash.rotate_left(17);
+        let key = fnv1a(template.name.as_bytes())
+            ^ self.hash.rotate_left(17)
+            ^ EXTRACTION_VERSION.rotate_left(41);
         let name = format!("canonical-{resolution}-{key:016x}.bin");
         match &self.dir {
             Some(d) => Some(d.join(name)),
@@ -208,6 +210,11 @@ impl ModelFolder {
 }
 
 const MAGIC: &[u8; 8] = b"PHRITCM1";
+
+/// Part of the canonical-mesh cache key: bump it whenever extraction (narrow band, fast RefNet
+/// kernels, marching cubes) can give another mesh for the same weights, so that meshes cached
+/// by an older build are extracted again rather than reused.
+const EXTRACTION_VERSION: u64 = 2;
 
 fn mesh_bytes(mesh: &TriMesh) -> Vec<u8> {
     let mut out = Vec::with_capacity(24 + mesh.positions.len() * 12 + mesh.triangles.len() * 12);
