@@ -83,15 +83,15 @@ pub struct BenchRow {
 /// Median wall time of `f` over `n` runs (after one warm-up run), in ms.
 pub fn median_ms(n: usize, mut f: impl FnMut()) -> f64 {
     f();
-    let mut t: Vec<f64> = (0..n.max(1))
-        .map(|_| {
-            let s = Instant::now();
-            f();
-            s.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
+    median(
+        (0..n.max(1))
+            .map(|_| {
+                let s = Instant::now();
+                f();
+                s.elapsed().as_secs_f64() * 1e3
+            })
+            .collect(),
+    )
 }
 
 /// The GEMM probe: the engine's own kernel and shape run on every core, [`matmul_t`] on

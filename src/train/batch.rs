@@ -181,9 +181,6 @@ pub fn build(
         if let Some(cdf) = face_cdf.as_deref() {
             // E_mano+: barycentric samples on the registration's faces.
             let tris = &template.geometry.triangles;
-            if sizes.dense_mean {
-                mano_norm += n_reg * (sizes.dense_upsample - 1);
-            }
             for _ in 0..n_reg * sizes.dense_upsample {
                 let u: f32 = rng.random_range(0.0..cdf[cdf.len() - 1]);
                 let t = cdf.partition_point(|&c| c < u).min(tris.len() - 1);
@@ -215,6 +212,10 @@ pub fn build(
                 );
             }
         }
+    }
+    if sizes.dense_mean {
+        // The mean over every correspondence pushed.
+        mano_norm = parts.iter().map(|p| p.reg_x.len()).sum();
     }
     let (domain, off_surface) = domain_samples(template, template_bvh, sizes.domain, rng);
     Ok(Batch {
