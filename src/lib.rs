@@ -1,23 +1,32 @@
 //! phrit: a parametric hand model with an implicit template (PHRIT), in Rust.
 //!
 //! Data flows one way: keypoints → [`skeleton`] (frames, θ, bone features) → deformation
-//! ([`lbs`] for the baseline) → [`mesh`] → [`export`].
+//! ([`model`], [`engine`]; [`lbs`] for the baseline) → [`mesh`] → [`export`].
 //!
 //! Modules:
 //! - [`hand`]: left/right and the mirror between them.
 //! - [`skeleton`]: the 21-keypoint skeleton, bone frames, part LCS, θ and bone features.
-//! - [`geometry`]: triangle-mesh primitives (closest points, rays, normals, welding).
+//! - [`pose_file`]: keypoint (pose) JSON files.
 //! - [`template`]: the bundled WebXR hand and the generic skinned-glTF importer.
+//! - [`geometry`]: triangle-mesh primitives (closest points, rays, normals, BVH, marching cubes).
+//! - [`linalg`]: small dense solves for the IK drag and fitting.
 //! - [`lbs`]: the rigid-part linear-blend-skinning baseline.
-//! - [`mesh`]: posed render meshes.
-//! - [`pose_file`]: keypoint JSON files.
-//! - [`export`]: glTF/GLB and OBJ writers, with atomic writes.
 //! - [`model`]: the PHRIT networks, losses and reference inference (burn).
-//! - [`engine`]: the fast per-frame inference engine (gemm + rayon).
+//! - [`engine`]: the fast per-frame inference engine (gemm + rayon; wgpu compute).
+//! - [`mesh`]: posed render meshes.
+//! - [`export`]: glTF/GLB and OBJ writers, with atomic writes.
+//! - [`data`]: scans, the synthetic scan generator and datasets on disk.
+//! - [`train`]: the trainer (§3.2), resumable.
+//! - [`eval`]: held-out reconstruction scores (§4, Table 2).
+//! - [`metrics`]: surface distances, IoU, Chamfer and normal consistency.
+//! - [`fit`]: fitting the model to a point cloud or scan (Table 3).
+//! - [`render`]: a software rasteriser for previews and figures.
+//! - [`bench`]: `phrit bench`'s timings.
+//! - [`fuzzing`]: the loaders' entry points shared by the fuzz targets.
 //! - [`studio`]: the studio's GUI-free core; `app` (feature `gui`): its window.
-//! - [`train`], [`eval`], [`data`], [`metrics`], [`render`]: training, evaluation, scans, scores and previews.
 
 #![warn(missing_docs)]
+#![deny(rustdoc::broken_intra_doc_links)]
 
 #[cfg(feature = "gui")]
 pub mod app;

@@ -564,6 +564,28 @@ fn pose_with_a_trained_model() {
         ),
         "unknown split",
     );
+    // Without --model (or with `--model bundled`), eval scores the bundled model, as every other
+    // command that takes --model does.
+    for model in [None, Some("bundled")] {
+        let mut args = vec![
+            "eval",
+            "--data",
+            "ds",
+            "--resolution",
+            "32",
+            "--fit-steps",
+            "1",
+        ];
+        args.extend(["--max-scans", "1", "--json"]);
+        if let Some(m) = model {
+            args.extend(["--model", m]);
+        }
+        let o = phrit(&args, d);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let iou = v["skeleton_only"]["phrit"]["iou"].as_f64().unwrap();
+        assert!(iou > 0.7, "bundled model IoU {iou}");
+    }
 }
 
 #[test]

@@ -8,11 +8,13 @@ use phrit::pose_file::{self, Units};
 use phrit::skeleton::kinematics::NamedPose;
 use phrit::skeleton::topology::{BONES, KEYPOINT_NAMES, NUM_BONES, PART_NAMES, bone_name};
 use phrit::skeleton::{NUM_PARTS, Skeleton};
-use phrit::template::{ImportOptions, import_gltf};
 use phrit::{Hand, Template, lbs};
 use serde_json::json;
 
-use super::{Cli, Command, StudioArgs, TemplateArgs};
+use super::common::{
+    ShapeChoice, load_template, model_dir, pose_with_model, preset_skeleton, read_skeleton,
+};
+use super::{Cli, Command, StudioArgs};
 
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
@@ -135,7 +137,8 @@ pub fn run(cli: Cli) -> Result<()> {
         } => {
             let split: phrit::data::Split = split.parse().map_err(anyhow::Error::msg)?;
             let device = burn::tensor::Device::flex().autodiff();
-            let (m, _, _) = phrit::train::load_model(&model, &device)?;
+            let folder = phrit::engine::ModelFolder::open(model_dir(model.as_deref()))?;
+            let (m, _, _) = phrit::train::load_model(folder.path(), &device)?;
             let ds = phrit::data::disk::DiskDataset::open(&data)?;
             let t = Template::bundled()?;
             let report = phrit::eval::evaluate(
@@ -197,45 +200,6 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-fn load_template(args: &TemplateArgs) -> Result<Template> {
-    Ok(match &args.template {
-        Some(path) => import_gltf(
-            path,
-            &ImportOptions {
-                hand: args.template_hand,
-            },
-        )?,
-        None => Template::bundled()?,
-    })
-}
-
-fn preset_skeleton(t: &Template, name: &str) -> Result<Skeleton> {
-    let preset = NamedPose::from_name(name).with_context(|| {
-        let names: Vec<&str> = NamedPose::ALL.iter().map(|p| p.name()).collect();
-        format!(
-            "unknown preset {name:?} (expected one of {})",
-            names.join(", ")
-        )
-    })?;
-    Ok(preset.skeleton(&t.rest)?)
-}
-
-pub(super) fn read_skeleton(path: &Path, hand: Option<Hand>) -> Result<Skeleton> {
-    let file = pose_file::read(path)?;
-    let hand = match (hand, file.hand) {
-        (Some(h), Some(f)) if h != f => {
-            tracing::warn!(
-                "{}: the file says {f} hand; using --hand {h}",
-                path.display()
-            );
-            h
-        }
-        (Some(h), _) => h,
-        (None, f) => f.unwrap_or_default(),
-    };
-    Skeleton::new(file.keypoints, hand).with_context(|| format!("{}", path.display()))
-}
-
 fn skeleton_json(s: &Skeleton) -> serde_json::Value {
     let v = |p: glam::Vec3| [p.x, p.y, p.z];
     let features = s.bone_features();
@@ -281,108 +245,6 @@ fn skeleton_json(s: &Skeleton) -> serde_json::Value {
     })
 }
 
-/// Which shape code `phrit pose --model` uses.
-pub(super) struct ShapeChoice {
-    pub(super) identity: Option<usize>,
-    pub(super) file: Option<std::path::PathBuf>,
-    pub(super) code: Option<Vec<f32>>,
-}
-
-/// Poses with a PHRIT model (the bundled one, or a folder) through the fast engine.
-/// `resolution: None` deforms the template mesh itself.
-pub(super) fn pose_with_model(
-    dir: Option<&Path>,
-    t: &Template,
-    skel: &Skeleton,
-    choice: ShapeChoice,
-    resolution: Option<usize>,
-    skinned: bool,
-    gpu: bool,
-) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
-    use phrit::engine::{Engine, LoadedModel};
-    use phrit::model::infer::Canonical;
-    let model = LoadedModel::open(dir)?;
-    let latent = model.weights.latent();
-    let gamma: Vec<f32> = match (choice.code, choice.file) {
-        (Some(c), _) => c,
-        (None, Some(f)) => {
-            let text = std::fs::read_to_string(&f)
-                .with_context(|| format!("{}: cannot read", f.display()))?;
-            let v: Vec<f32> = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a JSON array of numbers", f.display()))?;
-            if v.len() != latent || v.iter().any(|x| !x.is_finite()) {
-                bail!(
-                    "{}: expected {latent} finite numbers, found {}",
-                    f.display(),
-                    v.len()
-                );
-            }
-            v
-        }
-        (None, None) => model.gamma(choice.identity)?,
-    };
-    let canonical = match resolution {
-        Some(r) => model.canonical(t, r)?,
-        None => Canonical::template(t),
-    };
-    let engine = Engine::new(model.weights.clone(), &t.rest, canonical)?;
-    let canonical = engine.canonical();
-    let hand = skel.hand();
-    let posed = if gpu {
-        pose_on_gpu(&engine, skel, &gamma)?
-    } else {
-        engine.pose(skel, &gamma)?
-    };
-    // The render view: template UVs through the dense correspondence, seams split.
-    let view = phrit::model::uv::transfer_uvs(t, &canonical.mesh);
-    let mesh = phrit::studio::poser::render_view(&view, &posed.positions, &posed.normals, hand);
-    let skin = skinned.then(|| {
-        let weights: Vec<_> = view
-            .source
-            .iter()
-            .map(|&g| canonical.weights[g as usize])
-            .collect();
-        export::skin_from_weights(&weights, skel)
-    });
-    Ok((mesh, skin))
-}
-
-/// The engine's frame on the GPU, or on the CPU with a warning when there is no adapter.
-#[cfg(feature = "gui")]
-fn pose_on_gpu(
-    engine: &phrit::engine::Engine,
-    skel: &Skeleton,
-    gamma: &[f32],
-) -> Result<phrit::engine::Posed> {
-    match phrit::engine::gpu::GpuEngine::new(engine) {
-        Some(g) => {
-            eprintln!("GPU engine: {}", g.adapter);
-            let positions = g.pose_positions(engine, skel, gamma)?;
-            let normals =
-                phrit::geometry::vertex_normals(&positions, &engine.canonical().mesh.triangles);
-            Ok(phrit::engine::Posed { positions, normals })
-        }
-        None => {
-            tracing::warn!(
-                "no GPU adapter found (or the model does not fit the shader); using the CPU engine"
-            );
-            Ok(engine.pose(skel, gamma)?)
-        }
-    }
-}
-
-#[cfg(not(feature = "gui"))]
-fn pose_on_gpu(
-    engine: &phrit::engine::Engine,
-    skel: &Skeleton,
-    gamma: &[f32],
-) -> Result<phrit::engine::Posed> {
-    tracing::warn!(
-        "this phrit was built without the GPU engine (cargo feature \"gui\"); using the CPU engine"
-    );
-    Ok(engine.pose(skel, gamma)?)
-}
-
 /// `phrit bench`.
 fn bench(
     model: Option<&Path>,
@@ -392,7 +254,7 @@ fn bench(
     out: Option<&Path>,
 ) -> Result<()> {
     let device = burn::tensor::Device::flex();
-    let folder = phrit::engine::ModelFolder::open(model)?;
+    let folder = phrit::engine::ModelFolder::open(model_dir(model))?;
     let dir = folder.path();
     let (framework, _, _) = phrit::train::load_model(dir, &device)?;
     let weights = phrit::engine::Weights::load(dir)?;
@@ -464,7 +326,7 @@ fn studio(a: StudioArgs) -> Result<()> {
     phrit::app::run(phrit::app::StudioOptions {
         keypoints: a.keypoints,
         preset: a.preset,
-        model: a.model,
+        model: model_dir(a.model.as_deref()).map(Path::to_path_buf),
         lbs: a.lbs,
         screenshot: a.screenshot,
         exit_after_screenshot: a.exit_after_screenshot,

@@ -17,7 +17,7 @@ use serde::Serialize;
 use serde_json::json;
 
 use super::FitArgs;
-use super::commands::{ShapeChoice, pose_with_model, read_skeleton};
+use super::common::{ShapeChoice, model_dir, pose_with_model, read_skeleton};
 
 /// `NAME.pose.json` / `NAME.gamma.json` beside the output mesh.
 fn beside(out: &Path, suffix: &str) -> PathBuf {
@@ -80,7 +80,7 @@ pub fn fit(a: FitArgs) -> Result<()> {
     let model = if a.lbs {
         None
     } else {
-        Some(LoadedModel::open(a.model.as_deref())?)
+        Some(LoadedModel::open(model_dir(a.model.as_deref()))?)
     };
     let fitter = match &model {
         Some(m) => Fitter::phrit(m, &t, a.fit_resolution)?,
@@ -243,7 +243,7 @@ fn keypoint_error_mm(a: &[Vec3; 21], b: &[Vec3; 21]) -> f32 {
 #[allow(clippy::too_many_arguments)]
 pub fn eval_fit(
     data: &Path,
-    model_dir: Option<&Path>,
+    model: Option<&Path>,
     split: &str,
     max_scans: Option<usize>,
     iterations: usize,
@@ -254,7 +254,7 @@ pub fn eval_fit(
     let split: phrit::data::Split = split.parse().map_err(anyhow::Error::msg)?;
     let ds = phrit::data::disk::DiskDataset::open(data)?;
     let t = Template::bundled()?;
-    let model = LoadedModel::open(model_dir)?;
+    let model = LoadedModel::open(model_dir(model))?;
     let phrit_fitter = Fitter::phrit(&model, &t, fit_resolution)?;
     let lbs_fitter = Fitter::lbs(&t);
     let engine = Engine::new(

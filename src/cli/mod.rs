@@ -1,6 +1,7 @@
 //! Command-line interface definitions and dispatch.
 
 mod commands;
+mod common;
 mod data;
 mod fit;
 
@@ -12,9 +13,14 @@ use phrit::skeleton::KeypointOrder;
 
 pub use commands::run;
 
+/// What `--model` means, said once for every command that takes it.
+const MODEL_HELP: &str = "MODEL: every --model takes a model folder written by `phrit train`, or \
+`bundled`. Left out, a command uses the bundled model (`phrit data render` then draws only the LBS \
+panels).";
+
 /// PHRIT: a parametric hand model with an implicit template.
 #[derive(Debug, Parser)]
-#[command(name = "phrit", version, about, long_about = None)]
+#[command(name = "phrit", version, about, long_about = None, after_help = MODEL_HELP)]
 pub struct Cli {
     /// What to do (no command: open the studio).
     #[command(subcommand)]
@@ -91,7 +97,7 @@ pub enum Command {
         /// Use the LBS baseline instead of the PHRIT model.
         #[arg(long)]
         lbs: bool,
-        /// A trained PHRIT model folder (see `phrit train`; default: the bundled model).
+        /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
         #[arg(long, value_name = "MODEL_DIR", conflicts_with = "lbs")]
         model: Option<PathBuf>,
         /// The shape code of training identity N (default: the mean code).
@@ -131,9 +137,9 @@ pub enum Command {
     /// Evaluate a model and the LBS baseline on held-out scans (IoU, Chamfer-L1, normal
     /// consistency, V2V and V2S both ways), skeleton-only and with γ fitted per identity.
     Eval {
-        /// Model folder.
+        /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
         #[arg(long, value_name = "MODEL_DIR")]
-        model: PathBuf,
+        model: Option<PathBuf>,
         /// Dataset folder.
         #[arg(long, value_name = "DIR")]
         data: PathBuf,
@@ -161,7 +167,7 @@ pub enum Command {
         /// Dataset folder (`phrit data synth`).
         #[arg(long, value_name = "DIR")]
         data: PathBuf,
-        /// A trained PHRIT model folder (default: the bundled model).
+        /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
         #[arg(long, value_name = "MODEL_DIR")]
         model: Option<PathBuf>,
         /// Split to fit.
@@ -185,7 +191,7 @@ pub enum Command {
     },
     /// Time the fast engine against the training framework and LBS (README performance table).
     Bench {
-        /// Model folder (default: the bundled model).
+        /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
         #[arg(long, value_name = "MODEL_DIR")]
         model: Option<PathBuf>,
         /// Marching-cubes resolutions to report.
@@ -218,7 +224,7 @@ pub struct StudioArgs {
     /// Start from a named preset pose.
     #[arg(long, value_name = "NAME")]
     pub preset: Option<String>,
-    /// A trained model folder (default: the bundled model).
+    /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
     #[arg(long, value_name = "MODEL_DIR")]
     pub model: Option<PathBuf>,
     /// Start with the LBS baseline.
@@ -314,7 +320,7 @@ pub struct FitArgs {
     /// Fit the LBS template instead of PHRIT (the baseline).
     #[arg(long)]
     pub lbs: bool,
-    /// A trained PHRIT model folder (default: the bundled model).
+    /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
     #[arg(long, value_name = "MODEL_DIR", conflicts_with = "lbs")]
     pub model: Option<PathBuf>,
     /// Units of the scan's coordinates.
@@ -434,7 +440,8 @@ pub enum DataCommand {
         /// Size of each panel in pixels.
         #[arg(long, default_value_t = 400)]
         size: u32,
-        /// Add the PHRIT panels, from this model folder (`bundled` for the bundled model).
+        /// Add the PHRIT panels, from this model: a folder written by `phrit train`, or
+        /// `bundled` (left out: LBS panels only; see MODEL in `phrit --help`).
         #[arg(long, value_name = "MODEL_DIR")]
         model: Option<PathBuf>,
         /// Texture for the textured panel (PNG/JPEG; a UV checker when absent).

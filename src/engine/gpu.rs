@@ -61,8 +61,12 @@ impl GpuEngine {
         if !uniform || width > MAX_WIDTH {
             return None;
         }
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        // Compute needs no window: the native backends only, without GL, whose EGL probe makes
+        // the loader print its own complaints (XDG_RUNTIME_DIR) when there is no desktop
+        // session. WGPU_BACKEND still overrides.
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+        let instance = wgpu::Instance::new(desc);
         let adapter =
             pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
                 .ok()?;

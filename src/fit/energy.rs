@@ -1,0 +1,312 @@
+//! The fit's energy at one step and its gradients: robust (Huber, trimmed) bidirectional
+//! point-to-surface distances, normal agreement, and the joint-limit, bone-length and shape
+//! priors, differentiated through the surface and the skeleton's features.
+
+use glam::Vec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::cloud::Cloud;
+use super::params::{self, DIM, Parameterisation, Params};
+use super::surface::{DiffSurface, Features};
+use super::{FitOptions, Fitter};
+use crate::geometry::TriMesh;
+use crate::geometry::bvh::Bvh;
+use crate::model::infer::barycentric;
+use crate::skeleton::Finger;
+use crate::skeleton::limits::ranges;
+
+/// Term weights (distances in mm).
+const W_NORMAL: f32 = 4.0;
+const W_LIMITS: f32 = 20.0;
+const W_LENGTHS: f32 = 2.0;
+const W_SHAPE: f32 = 0.5;
+/// Model → scan pairs farther than this are ignored (mm).
+const MAX_PAIR_MM: f32 = 30.0;
+
+/// The energy terms at one step.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Terms {
+    /// Mean robust scan → model distance (Huber, mm²-like).
+    pub scan_to_model: f32,
+    /// Mean robust model → scan distance.
+    pub model_to_scan: f32,
+    /// Normal disagreement, weighted.
+    pub normal: f32,
+    /// Joint-limit prior, weighted.
+    pub limits: f32,
+    /// Bone-length prior, weighted.
+    pub lengths: f32,
+    /// ‖γ − γ̄‖² prior, weighted.
+    pub shape: f32,
+}
+
+impl Terms {
+    /// The total energy.
+    pub fn total(&self) -> f32 {
+        self.scan_to_model
+            + self.model_to_scan
+            + self.normal
+            + self.limits
+            + self.lengths
+            + self.shape
+    }
+    /// The data terms only.
+    pub fn data(&self) -> f32 {
+        self.scan_to_model + self.model_to_scan + self.normal
+    }
+}
+
+/// One evaluated step: energy and gradients.
+pub(super) struct Evaluation {
+    pub(super) terms: Terms,
+    pub(super) dq: Params,
+    pub(super) dgamma: Vec<f32>,
+}
+
+fn huber(d: f32, delta: f32) -> (f32, f32) {
+    if d <= delta {
+        (0.5 * d * d, d)
+    } else {
+        (delta * (d - 0.5 * delta), delta)
+    }
+}
+
+/// The value below which a fraction `keep` of `values` lies.
+fn quantile(values: &[f32], keep: f32) -> f32 {
+    if values.is_empty() {
+        return f32::INFINITY;
+    }
+    let mut v = values.to_vec();
+    let k = ((v.len() as f32 * keep.clamp(0.0, 1.0)) as usize).min(v.len() - 1);
+    v.select_nth_unstable_by(k, f32::total_cmp);
+    v[k]
+}
+
+/// Pulls ∂E/∂(vertex normals) back to the positions (area-weighted normals, as
+/// [`crate::geometry::vertex_normals`]).
+fn normals_backward(positions: &[Vec3], triangles: &[[u32; 3]], dn: &[Vec3], out: &mut [Vec3]) {
+    let mut raw = vec![Vec3::ZERO; positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let face = (b - a).cross(c - a);
+        for &i in t {
+            raw[i as usize] += face;
+        }
+    }
+    // ∂E/∂raw = (I − n nᵀ) ∂E/∂n / |raw|.
+    let draw: Vec<Vec3> = raw
+        .iter()
+        .zip(dn)
+        .map(|(r, g)| {
+            let len = r.length();
+            if len < 1e-20 {
+                return Vec3::ZERO;
+            }
+            let n = *r / len;
+            (*g - n * n.dot(*g)) / len
+        })
+        .collect();
+    for t in triangles {
+        let [ia, ib, ic] = t.map(|i| i as usize);
+        let h = draw[ia] + draw[ib] + draw[ic];
+        if h == Vec3::ZERO {
+            continue;
+        }
+        let (a, b, c) = (positions[ia], positions[ib], positions[ic]);
+        let db = (c - a).cross(h);
+        let dc = h.cross(b - a);
+        out[ib] += db;
+        out[ic] += dc;
+        out[ia] -= db + dc;
+    }
+}
+
+/// The joint-limit prior and its gradient on the angle parameters.
+fn limit_prior(q: &Params, grad: &mut Params) -> f32 {
+    let mut e = 0.0;
+    for f in Finger::ALL {
+        for level in 0..3 {
+            let (_, flex, abd) = ranges(f, level);
+            for (k, range) in [(0usize, flex), (1, abd)] {
+                let Some((lo, hi)) = range else { continue };
+                let i = params::angle_index(f.index(), level) + k;
+                let (lo, hi) = (lo.to_radians(), hi.to_radians());
+                let excess = if q[i] < lo {
+                    q[i] - lo
+                } else if q[i] > hi {
+                    q[i] - hi
+                } else {
+                    0.0
+                };
+                e += W_LIMITS * excess * excess;
+                grad[i] += 2.0 * W_LIMITS * excess;
+            }
+        }
+    }
+    e
+}
+
+impl Fitter {
+    /// ∂features/∂q by central differences (the skeleton maths is cheap; the network is not,
+    /// and goes through autodiff instead).
+    pub(super) fn feature_jacobian(
+        &self,
+        param: &Parameterisation,
+        q: &Params,
+    ) -> Option<Vec<Vec<f32>>> {
+        let feats = |q: &Params| -> Option<Vec<f32>> {
+            let s = param.skeleton(q).ok()?;
+            Some(Features::of(&self.rest, &s).flatten())
+        };
+        let base = feats(q)?;
+        let h = 1e-3f32;
+        Some(
+            (0..DIM)
+                .into_par_iter()
+                .map(|j| {
+                    let (mut qp, mut qm) = (*q, *q);
+                    qp[j] += h;
+                    qm[j] -= h;
+                    match (feats(&qp), feats(&qm)) {
+                        (Some(a), Some(b)) => {
+                            a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+                        }
+                        (Some(a), None) => a.iter().zip(&base).map(|(x, y)| (x - y) / h).collect(),
+                        (None, Some(b)) => base.iter().zip(&b).map(|(x, y)| (x - y) / h).collect(),
+                        (None, None) => vec![0.0; base.len()],
+                    }
+                })
+                .collect(),
+        )
+    }
+
+    /// Energy and gradient at (q, γ) against `cloud` using `samples` of its points.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn evaluate(
+        &self,
+        surface: &DiffSurface,
+        param: &Parameterisation,
+        q: &Params,
+        gamma: &[f32],
+        cloud: &Cloud,
+        samples: &[usize],
+        opts: &FitOptions,
+    ) -> Option<Evaluation> {
+        let skel = param.skeleton(q).ok()?;
+        let feats = Features::of(&self.rest, &skel);
+        let fwd = surface.forward(&feats, gamma);
+        let pos = fwd.positions.clone();
+        if pos.iter().any(|p| !p.is_finite()) {
+            return None;
+        }
+        let tris = &surface.triangles;
+        let normals = crate::geometry::vertex_normals(&pos, tris);
+        let mut dv = vec![Vec3::ZERO; pos.len()];
+        let mut terms = Terms::default();
+
+        // Scan → model: closest surface points, trimmed, Huber.
+        let bvh = Bvh::new(TriMesh {
+            positions: pos.clone(),
+            triangles: tris.clone(),
+        });
+        let hits: Vec<Option<(u32, Vec3, Vec3)>> = samples
+            .par_iter()
+            .map(|&i| {
+                let s = cloud.points[i];
+                let c = bvh.closest_point(s)?;
+                Some((c.triangle, c.point, s))
+            })
+            .collect();
+        let d: Vec<f32> = hits
+            .iter()
+            .flatten()
+            .map(|(_, c, s)| c.distance(*s) * 1e3)
+            .collect();
+        let cut = quantile(&d, 1.0 - opts.trim);
+        let kept: Vec<&(u32, Vec3, Vec3)> = hits
+            .iter()
+            .flatten()
+            .filter(|(_, c, s)| c.distance(*s) * 1e3 <= cut)
+            .collect();
+        let n = kept.len().max(1) as f32;
+        for (t, c, s) in kept {
+            let r = (*c - *s) * 1e3;
+            let dist = r.length();
+            let (rho, drho) = huber(dist, opts.huber_mm);
+            terms.scan_to_model += rho / n;
+            if dist > 1e-9 {
+                let g = r / dist * drho / n * 1e3;
+                let tri = tris[*t as usize];
+                let [a, b, cc] = tri.map(|i| pos[i as usize]);
+                let w = barycentric(*c, a, b, cc);
+                for (k, &vi) in tri.iter().enumerate() {
+                    dv[vi as usize] += g * w[k];
+                }
+            }
+        }
+
+        // Model → scan: nearest scan points, normal-gated, trimmed, Huber; normal agreement.
+        let pairs: Vec<Option<(usize, f32, f32)>> = pos
+            .par_iter()
+            .zip(&normals)
+            .map(|(p, nv)| {
+                if *nv == Vec3::ZERO {
+                    return None;
+                }
+                let (j, d2) = cloud.nearest(*p);
+                let dot = nv.dot(cloud.normals[j]);
+                let agree = if cloud.oriented { dot } else { dot.abs() };
+                let dist = d2.sqrt() * 1e3;
+                (agree > 0.0 && dist < MAX_PAIR_MM).then_some((j, dist, dot))
+            })
+            .collect();
+        let dists: Vec<f32> = pairs.iter().flatten().map(|p| p.1).collect();
+        let cut = quantile(&dists, 1.0 - opts.trim_model);
+        let count = dists.iter().filter(|&&d| d <= cut).count().max(1) as f32;
+        let mut dn = vec![Vec3::ZERO; pos.len()];
+        for (v, pair) in pairs.iter().enumerate() {
+            let Some((j, dist, dot)) = *pair else {
+                continue;
+            };
+            if dist > cut {
+                continue;
+            }
+            let (rho, drho) = huber(dist, opts.huber_mm);
+            terms.model_to_scan += rho / count;
+            if dist > 1e-9 {
+                let r = (pos[v] - cloud.points[j]) * 1e3;
+                dv[v] += r / dist * drho / count * 1e3;
+            }
+            let sign = if cloud.oriented { 1.0 } else { dot.signum() };
+            terms.normal += W_NORMAL * (1.0 - sign * dot) / count;
+            dn[v] -= cloud.normals[j] * (W_NORMAL * sign / count);
+        }
+        normals_backward(&pos, tris, &dn, &mut dv);
+
+        // Back through the surface, then the skeleton.
+        let back = surface.backward(&feats, fwd, &dv);
+        let jac = self.feature_jacobian(param, q)?;
+        let gflat = back.features.flatten();
+        let mut dq = [0.0f32; DIM];
+        for (o, col) in dq.iter_mut().zip(&jac) {
+            *o = col.iter().zip(&gflat).map(|(a, b)| a * b).sum();
+        }
+        terms.limits = limit_prior(q, &mut dq);
+        for (i, g) in dq.iter_mut().enumerate().skip(params::PALM_WIDTH) {
+            if i < params::ANGLES {
+                terms.lengths += W_LENGTHS * q[i] * q[i];
+                *g += 2.0 * W_LENGTHS * q[i];
+            }
+        }
+        let mut dgamma = back.gamma;
+        if !dgamma.is_empty() {
+            let scale = W_SHAPE / gamma.len().max(1) as f32;
+            for ((g, x), m) in dgamma.iter_mut().zip(gamma).zip(&self.mean_gamma) {
+                terms.shape += scale * (x - m) * (x - m);
+                *g += 2.0 * scale * (x - m);
+            }
+        }
+        Some(Evaluation { terms, dq, dgamma })
+    }
+}

@@ -1,0 +1,64 @@
+//! Starting points of a fit without keypoints: the template's principal axes matched to the
+//! cloud's in each right-handed sign choice, for a flat, a relaxed and a fist pose.
+
+use glam::{Mat3, Vec3};
+
+use super::Fitter;
+use super::cloud::{self, Cloud};
+use super::params::{self, Parameterisation, Params};
+use super::surface::Features;
+use crate::hand::Hand;
+use crate::skeleton::Skeleton;
+use crate::skeleton::kinematics::{Articulation, NamedPose};
+
+impl Fitter {
+    /// Initial hypotheses from the cloud's principal axes: for each of three poses (flat,
+    /// relaxed, fist) and the four right-handed sign choices of the two main axes.
+    pub(super) fn hypotheses(&self, cloud: &Cloud) -> Vec<(String, Parameterisation, Params)> {
+        let (c_scan, a_scan, e_scan) = cloud::principal_axes(&cloud.points);
+        let mut out = Vec::new();
+        for pose in [NamedPose::Flat, NamedPose::Relaxed, NamedPose::Fist] {
+            let base = Parameterisation::new(&self.rest);
+            let mut q = base.rest_params();
+            base.set_articulation(&mut q, &pose.articulation(&Articulation::of(&self.rest)));
+            let Ok(skel) = base.skeleton(&q) else {
+                continue;
+            };
+            let verts = self
+                .lbs
+                .forward(&Features::of(&self.rest, &skel), &[])
+                .positions;
+            let (_, a_t, e_t) = cloud::principal_axes(&verts);
+            let scale = (e_scan[0] / e_t[0].max(1e-6)).ln().clamp(-0.5, 0.5);
+            let template_axes = Mat3::from_cols(a_t[0], a_t[1], a_t[2]);
+            for (s0, s1) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                let (x, y) = (a_scan[0] * s0, a_scan[1] * s1);
+                let scan_axes = Mat3::from_cols(x, y, x.cross(y));
+                let r0 = scan_axes * template_axes.transpose();
+                let param = Parameterisation::new(&self.rest).with_base(r0);
+                let mut qh = q;
+                qh[params::SCALE] = scale;
+                for k in 0..3 {
+                    qh[params::TRANSLATION + k] = 0.0;
+                }
+                let Ok(kp) = param.keypoints(&qh) else {
+                    continue;
+                };
+                // Put the template's centroid on the scan's.
+                let Ok(sk) = Skeleton::new(kp, Hand::Right) else {
+                    continue;
+                };
+                let v = self
+                    .lbs
+                    .forward(&Features::of(&self.rest, &sk), &[])
+                    .positions;
+                let c = v.iter().copied().sum::<Vec3>() / v.len().max(1) as f32;
+                for k in 0..3 {
+                    qh[params::TRANSLATION + k] = c_scan[k] - c[k];
+                }
+                out.push((format!("{}, axes {s0:+} {s1:+}", pose.name()), param, qh));
+            }
+        }
+        out
+    }
+}

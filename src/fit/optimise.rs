@@ -1,0 +1,155 @@
+//! The optimiser: Adam with per-parameter learning rates, and gradient descent from one
+//! starting state (a pose phase that holds the palm and bone lengths, then everything).
+
+use std::time::Instant;
+
+use glam::Vec3;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+
+use super::cloud::Cloud;
+use super::energy::Terms;
+use super::params::{self, DIM, Parameterisation, Params};
+use super::surface::DiffSurface;
+use super::{FitError, FitOptions, Fitter, Progress};
+use crate::skeleton::NUM_KEYPOINTS;
+
+/// Per-parameter Adam learning rates (units as in [`params`]).
+pub(super) fn learning_rates() -> Params {
+    let mut lr = [0.0f32; DIM];
+    for (i, l) in lr.iter_mut().enumerate() {
+        *l = match i {
+            0..3 => 0.02,
+            3..6 => 1.5e-3,
+            6 => 0.01,
+            7..10 => 0.01,
+            10..30 => 0.008,
+            _ => 0.03,
+        };
+    }
+    lr
+}
+
+/// Parameters the first (pose) phase holds still: palm shape and bone lengths.
+pub(super) fn shape_parameter(i: usize) -> bool {
+    (params::PALM_WIDTH..params::ANGLES).contains(&i)
+}
+
+/// Adam with per-parameter rates.
+pub(super) struct Adam {
+    m: Vec<f32>,
+    v: Vec<f32>,
+    t: i32,
+}
+
+impl Adam {
+    pub(super) fn new(n: usize) -> Adam {
+        Adam {
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+            t: 0,
+        }
+    }
+    pub(super) fn step(&mut self, x: &mut [f32], g: &[f32], lr: &dyn Fn(usize) -> f32) {
+        self.t += 1;
+        let (b1, b2) = (0.9f32, 0.999f32);
+        let c1 = 1.0 - b1.powi(self.t);
+        let c2 = 1.0 - b2.powi(self.t);
+        for i in 0..x.len() {
+            let gi = if g[i].is_finite() { g[i] } else { 0.0 };
+            self.m[i] = b1 * self.m[i] + (1.0 - b1) * gi;
+            self.v[i] = b2 * self.v[i] + (1.0 - b2) * gi * gi;
+            x[i] -= lr(i) * (self.m[i] / c1) / ((self.v[i] / c2).sqrt() + 1e-12);
+        }
+    }
+}
+
+impl Fitter {
+    /// Gradient descent from (param, q, γ) for `steps`; returns the best state seen.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn descend(
+        &self,
+        surface: &DiffSurface,
+        param: &Parameterisation,
+        q0: Params,
+        gamma0: Vec<f32>,
+        cloud: &Cloud,
+        opts: &FitOptions,
+        steps: usize,
+        pose_phase: usize,
+        deadline: Instant,
+        stage: &'static str,
+        progress: &mut dyn FnMut(&Progress) -> bool,
+    ) -> Result<(Params, Vec<f32>, Terms, usize, bool), FitError> {
+        let lr = learning_rates();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+        let mut all: Vec<usize> = (0..cloud.points.len()).collect();
+        let (mut q, mut gamma) = (q0, gamma0);
+        let mut adam_q = Adam::new(DIM);
+        let mut adam_g = Adam::new(gamma.len());
+        let mut best: Option<(f32, Params, Vec<f32>, Terms)> = None;
+        let mut timed_out = false;
+        let mut done = 0;
+        let gamma_lr = 0.02
+            * (self.mean_gamma.iter().map(|g| g * g).sum::<f32>()
+                / self.mean_gamma.len().max(1) as f32)
+                .sqrt()
+                .max(0.05);
+        for step in 0..steps {
+            if Instant::now() > deadline {
+                timed_out = true;
+                break;
+            }
+            all.shuffle(&mut rng);
+            let samples = &all[..opts.samples.min(all.len())];
+            let Some(ev) = self.evaluate(surface, param, &q, &gamma, cloud, samples, opts) else {
+                // Left the valid region: go back to the best state with smaller steps.
+                if let Some((_, bq, bg, _)) = &best {
+                    q = *bq;
+                    gamma = bg.clone();
+                    adam_q = Adam::new(DIM);
+                    continue;
+                }
+                return Err(FitError::Input {
+                    name: "fit".into(),
+                    problem: "the initial hand is not valid".into(),
+                });
+            };
+            let e = ev.terms.total();
+            if best.as_ref().is_none_or(|b| e < b.0) {
+                best = Some((e, q, gamma.clone(), ev.terms));
+            }
+            done = step + 1;
+            let kp = param.keypoints(&q).unwrap_or([Vec3::ZERO; NUM_KEYPOINTS]);
+            let keep_going = progress(&Progress {
+                stage,
+                step,
+                steps,
+                terms: ev.terms,
+                keypoints: kp.map(|p| opts.hand.mirror_point(p)),
+                gamma: gamma.clone(),
+            });
+            if !keep_going {
+                return Err(FitError::Cancelled);
+            }
+            let t = step as f32 / steps.max(1) as f32;
+            let decay = 0.1 + 0.9 * 0.5 * (1.0 + (std::f32::consts::PI * t).cos());
+            let posing = step < pose_phase;
+            adam_q.step(&mut q, &ev.dq, &|i| {
+                if posing && shape_parameter(i) {
+                    0.0
+                } else {
+                    lr[i] * decay
+                }
+            });
+            if opts.fit_shape && !posing && ev.dgamma.len() == gamma.len() {
+                adam_g.step(&mut gamma, &ev.dgamma, &|_| gamma_lr * decay);
+            }
+        }
+        let (_, q, gamma, terms) = best.ok_or_else(|| FitError::Input {
+            name: "fit".into(),
+            problem: "no fitting step could be evaluated".into(),
+        })?;
+        Ok((q, gamma, terms, done, timed_out))
+    }
+}

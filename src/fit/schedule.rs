@@ -1,0 +1,161 @@
+//! A whole fit: the hypotheses (or the given keypoints), the pose phase, then the full fit
+//! with the shape code, under the time limit.
+
+use std::time::Instant;
+
+use super::cloud::Cloud;
+use super::params::{self, Parameterisation, Params};
+use super::{FitError, FitOptions, FitResult, Fitter, Progress};
+use crate::hand::Hand;
+use crate::skeleton::kinematics::{Articulation, NamedPose};
+
+impl Fitter {
+    /// Fits the model to `cloud`. `progress` is called once per step; returning `false`
+    /// cancels.
+    pub fn fit(
+        &self,
+        cloud: &Cloud,
+        opts: &FitOptions,
+        progress: &mut dyn FnMut(&Progress) -> bool,
+    ) -> Result<FitResult, FitError> {
+        let start = Instant::now();
+        let deadline = start + opts.time_limit;
+        let mirrored;
+        let cloud = if opts.hand == Hand::Left {
+            mirrored = cloud.mirrored()?;
+            &mirrored
+        } else {
+            cloud
+        };
+        let gamma0 = if self.surface.has_shape_code() {
+            self.mean_gamma.clone()
+        } else {
+            Vec::new()
+        };
+        let (label, param, q) = match &opts.keypoints {
+            Some(kp) => {
+                let kp = kp.map(|p| opts.hand.mirror_point(p));
+                let (param, q, _) = Parameterisation::from_keypoints(&self.rest, &kp)?;
+                ("keypoints".to_string(), param, q)
+            }
+            None => {
+                let mut best: Option<(f32, String, Parameterisation, Params)> = None;
+                let hyps = self.hypotheses(cloud);
+                let total = hyps.len();
+                for (k, (label, param, q)) in hyps.into_iter().enumerate() {
+                    let mut inner = |p: &Progress| {
+                        progress(&Progress {
+                            stage: "hypotheses",
+                            step: k * opts.hypothesis_iterations + p.step,
+                            steps: total * opts.hypothesis_iterations,
+                            ..p.clone()
+                        })
+                    };
+                    let n = opts.hypothesis_iterations;
+                    let outcome = self.descend(
+                        &self.lbs,
+                        &param,
+                        q,
+                        Vec::new(),
+                        cloud,
+                        opts,
+                        n,
+                        n,
+                        deadline,
+                        "hypotheses",
+                        &mut inner,
+                    );
+                    let (q, terms) = match outcome {
+                        Ok((q, _, terms, _, _)) => (q, terms),
+                        Err(FitError::Cancelled) => return Err(FitError::Cancelled),
+                        Err(_) if Instant::now() > deadline => break,
+                        Err(_) => continue,
+                    };
+                    let e = terms.data();
+                    if best.as_ref().is_none_or(|b| e < b.0) {
+                        best = Some((e, label, param, q));
+                    }
+                }
+                let (mut e_best, label, param, mut q) = best.ok_or_else(|| FitError::Input {
+                    name: "fit".into(),
+                    problem: "no initial hypothesis could be evaluated".into(),
+                })?;
+                // Per finger, try the other pose families' angles (a curled finger read as a
+                // straight one is a local minimum the descent cannot leave).
+                let n = opts.hypothesis_iterations / 2;
+                let families = [NamedPose::Flat, NamedPose::Relaxed, NamedPose::Fist].map(|pose| {
+                    let mut qa = q;
+                    param.set_articulation(
+                        &mut qa,
+                        &pose.articulation(&Articulation::of(&self.rest)),
+                    );
+                    qa
+                });
+                for f in 0..5 {
+                    for (k, alt) in families.iter().enumerate() {
+                        let mut qf = q;
+                        let a = params::angle_index(f, 0);
+                        qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
+                        if qf == q {
+                            continue;
+                        }
+                        let mut inner = |p: &Progress| {
+                            progress(&Progress {
+                                stage: "fingers",
+                                step: (f * 3 + k) * n + p.step,
+                                steps: 15 * n,
+                                ..p.clone()
+                            })
+                        };
+                        match self.descend(
+                            &self.lbs,
+                            &param,
+                            qf,
+                            Vec::new(),
+                            cloud,
+                            opts,
+                            n,
+                            n,
+                            deadline,
+                            "fingers",
+                            &mut inner,
+                        ) {
+                            Ok((qn, _, terms, _, _)) if terms.data() < e_best => {
+                                e_best = terms.data();
+                                q = qn;
+                            }
+                            Err(FitError::Cancelled) => return Err(FitError::Cancelled),
+                            _ => {}
+                        }
+                    }
+                }
+                (label, param, q)
+            }
+        };
+        let steps = opts.iterations;
+        let (q, gamma, terms, iterations, timed_out) = self.descend(
+            &self.surface,
+            &param,
+            q,
+            gamma0,
+            cloud,
+            opts,
+            steps,
+            steps * 3 / 10,
+            deadline,
+            "fit",
+            progress,
+        )?;
+        let kp = param.keypoints(&q)?;
+        Ok(FitResult {
+            keypoints: kp.map(|p| opts.hand.mirror_point(p)),
+            hand: opts.hand,
+            gamma: self.surface.has_shape_code().then_some(gamma),
+            terms,
+            iterations,
+            seconds: start.elapsed().as_secs_f32(),
+            hypothesis: label,
+            timed_out,
+        })
+    }
+}
