@@ -1,0 +1,90 @@
+//! The central panel, the viewport's frame: take the mouse ([`super::interact`]), pose the mesh
+//! if the session changed, write the probe, upload a changed texture, build the frame's
+//! vertices ([`super::scene`]), render them ([`super::viewport`]), show the image, and paint
+//! the overlays on top ([`super::overlays`]).
+
+use eframe::egui;
+
+use super::viewport::Scene;
+use super::{Studio, overlays, scene};
+
+impl Studio {
+    /// The viewport, filling the central panel.
+    pub(super) fn central(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+        self.view_rect = Some(rect);
+        self.dirty |= self.tool.interact(
+            ui,
+            &response,
+            rect,
+            self.overlays.skeleton,
+            &mut self.session,
+            &mut self.history,
+        );
+        self.update_mesh();
+        if self.automation.probing() {
+            let json = self.probe_json(ui.ctx(), rect);
+            self.automation.write_probe(json);
+        }
+        if self.texture.dirty {
+            let img = self.texture.current();
+            if let Some(v) = &mut self.viewport {
+                v.set_texture(&img);
+            }
+            self.texture.dirty = false;
+        }
+        let ppp = ui.ctx().pixels_per_point();
+        let px = [
+            (rect.width() * ppp).round().max(1.0) as u32,
+            (rect.height() * ppp).round().max(1.0) as u32,
+        ];
+        self.refresh_heat();
+        let vertices = self.mesh.as_ref().map_or_else(Vec::new, |m| {
+            scene::mesh_vertices(m, self.render_mode, self.heat.as_deref())
+        });
+        let lines = scene::line_vertices(
+            self.mesh.as_ref(),
+            self.session.camera.target,
+            self.grid,
+            self.wireframe,
+        );
+        let triangles: Vec<[u32; 3]> = self
+            .mesh
+            .as_ref()
+            .map(|m| m.mesh.triangles.clone())
+            .unwrap_or_default();
+        let cam = self.session.camera;
+        let mode = self.render_mode.shader_index();
+        if let Some(v) = &mut self.viewport {
+            v.render(
+                px,
+                &Scene {
+                    vertices: &vertices,
+                    triangles: &triangles,
+                    lines: &lines,
+                    clip_from_world: cam.clip_from_world(rect.width() / rect.height().max(1.0)),
+                    eye: cam.eye(),
+                    mode,
+                    background: [0.035, 0.04, 0.05],
+                },
+            );
+            if let Some(id) = v.texture_id {
+                egui::Image::new((id, rect.size())).paint_at(ui, rect);
+            }
+        }
+        let scan = self
+            .scan
+            .as_ref()
+            .filter(|_| self.show_scan)
+            .map(|(_, _, dots)| dots.as_slice());
+        overlays::paint(
+            ui.painter(),
+            rect,
+            &self.session,
+            &self.overlays,
+            &self.tool,
+            scan,
+        );
+    }
+}

@@ -1,0 +1,67 @@
+//! Camera moves the menus and shortcuts ask for: framing the hand or the selected finger, the
+//! start-up view, and the standard palm, back and side views. The mouse's orbit, pan and zoom
+//! are in [`super::interact`].
+
+use glam::Vec3;
+
+use super::Studio;
+use crate::hand::Hand;
+use crate::skeleton::ik;
+
+impl Studio {
+    /// Frames the box around `pts`, with 1 cm to spare.
+    pub(super) fn frame_points(&mut self, pts: &[Vec3]) {
+        let lo = pts.iter().fold(Vec3::INFINITY, |a, &p| a.min(p));
+        let hi = pts.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p));
+        let pad = Vec3::splat(0.01);
+        self.session.camera.frame(lo - pad, hi + pad);
+    }
+
+    /// Frames the mesh shown (the keypoints before there is one).
+    pub(super) fn frame_hand(&mut self) {
+        let pts: Vec<Vec3> = match &self.mesh {
+            Some(m) => m.mesh.positions.clone(),
+            None => self.session.keypoints.to_vec(),
+        };
+        self.frame_points(&pts);
+    }
+
+    /// Frames the selected keypoint's finger (the whole hand without a selection).
+    pub(super) fn frame_selected(&mut self) {
+        let Some(k) = self.tool.selected else {
+            return self.frame_hand();
+        };
+        let pts: Vec<Vec3> = match ik::finger_joint(k) {
+            Some((f, _)) => (0..4)
+                .map(|j| self.session.keypoints[f.keypoint(j)])
+                .collect(),
+            None => self.session.keypoints.to_vec(),
+        };
+        self.frame_points(&pts);
+    }
+
+    /// The start-up view: the back of the hand from a little above and the thumb side.
+    pub(super) fn home_view(&mut self) {
+        self.standard_view("back");
+        let cam = &mut self.session.camera;
+        cam.yaw += if self.session.hand == Hand::Left {
+            -0.5
+        } else {
+            0.5
+        };
+        cam.pitch = (cam.pitch + 0.35).clamp(-1.55, 1.55);
+    }
+
+    /// Standard views: the palm, the back of the hand, or the thumb side.
+    pub(super) fn standard_view(&mut self, which: &str) {
+        let Some(s) = self.skeleton() else { return };
+        let m = s.hand().mirror();
+        let r = s.palm_rotation();
+        let (dorsal, lateral) = (m * r.y_axis, m * r.x_axis);
+        match which {
+            "palm" => self.session.camera.look_along(dorsal),
+            "back" => self.session.camera.look_along(-dorsal),
+            _ => self.session.camera.look_along(-lateral),
+        }
+    }
+}

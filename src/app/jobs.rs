@@ -1,0 +1,151 @@
+//! Long work off the UI thread: fitting the hand to a scan ([`FitJob`] runs it; this file starts
+//! it, applies its progress live, makes its result one undoable edit, and cancels it), and the
+//! per-vertex distance to the scan behind the error heat map.
+
+use std::path::Path;
+
+use eframe::egui;
+use glam::Vec3;
+
+use super::Studio;
+use crate::fit::{Cloud, FitOptions};
+use crate::studio::fitjob::{FitJob, FitMessage};
+use crate::studio::{Mode, RenderMode};
+
+impl Studio {
+    /// Loads a scan (PLY/OBJ) and fits the hand to it in the background.
+    pub(super) fn fit_to_scan(&mut self, path: &Path, ctx: &egui::Context) {
+        match Cloud::load(path, 1.0) {
+            Ok(cloud) => {
+                let step = (cloud.points.len() / 4000).max(1);
+                let dots: Vec<Vec3> = cloud.points.iter().step_by(step).copied().collect();
+                self.frame_points(&dots);
+                self.scan = Some((std::sync::Arc::new(cloud), path.to_path_buf(), dots));
+                self.show_scan = true;
+                self.start_fit(ctx);
+            }
+            Err(e) => self.set_status(format!("fit: {e}"), true),
+        }
+    }
+
+    /// Starts a fit of the current hand to the loaded scan, from the current pose when it
+    /// already lies near the scan, else from scratch.
+    pub(super) fn start_fit(&mut self, ctx: &egui::Context) {
+        let Some((cloud, path, _)) = &self.scan else {
+            return;
+        };
+        if let Some((job, _, _)) = &self.fit {
+            job.cancel();
+        }
+        let near = self.mesh.as_ref().is_some_and(|m| {
+            let d = crate::studio::fitjob::distances_mm(&m.mesh.positions, cloud);
+            d.iter().sum::<f32>() / d.len().max(1) as f32 <= 10.0
+        });
+        let opts = FitOptions {
+            hand: self.session.hand,
+            keypoints: near.then_some(self.session.keypoints),
+            ..Default::default()
+        };
+        let model = match self.mode {
+            Mode::Phrit => self.poser.model.clone(),
+            Mode::Lbs => None,
+        };
+        let ctx2 = ctx.clone();
+        let job = FitJob::start(
+            cloud.clone(),
+            self.poser.template.clone(),
+            model,
+            crate::engine::DRAG_RESOLUTION,
+            opts,
+            Box::new(move || ctx2.request_repaint()),
+        );
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
+        self.fit = Some((job, self.session.clone(), format!("fitting {name}…")));
+    }
+
+    /// Forgets the scan (File › Close scan), leaving the error mode for the shaded one.
+    pub(super) fn close_scan(&mut self) {
+        self.scan = None;
+        self.heat = None;
+        if self.render_mode == RenderMode::Error {
+            self.render_mode = RenderMode::Shaded;
+        }
+    }
+
+    /// Applies the fit thread's messages: live keypoints and γ while it runs; at the end, the
+    /// result as one undoable edit (or the session before the fit, when cancelled or failed).
+    pub(super) fn poll_fit(&mut self) {
+        let Some((job, _, _)) = &self.fit else { return };
+        for msg in job.poll() {
+            match msg {
+                FitMessage::Progress {
+                    stage,
+                    step,
+                    steps,
+                    energy,
+                    keypoints,
+                    gamma,
+                } => {
+                    self.session.keypoints = keypoints;
+                    if !gamma.is_empty() {
+                        self.session.code = Some(gamma);
+                        self.session.shape = vec![0.0; self.session.shape.len()];
+                    }
+                    self.dirty = true;
+                    if let Some((_, _, line)) = &mut self.fit {
+                        *line = format!("{stage} {}/{steps} · energy {energy:.3}", step + 1);
+                    }
+                }
+                FitMessage::Done(result) => {
+                    let Some((_, before, _)) = self.fit.take() else {
+                        return;
+                    };
+                    match result {
+                        Ok(r) => {
+                            self.session.keypoints = r.keypoints;
+                            if let Some(g) = r.gamma {
+                                self.session.code = Some(g);
+                                self.session.shape = vec![0.0; self.session.shape.len()];
+                            }
+                            self.history.record(before);
+                            self.render_mode = RenderMode::Error;
+                            self.show_scan = false;
+                            self.set_status(
+                                format!(
+                                    "fitted in {:.1} s ({} steps from {}); undo returns to the pose before",
+                                    r.seconds, r.iterations, r.hypothesis
+                                ),
+                                false,
+                            );
+                        }
+                        Err(e) => {
+                            self.session = before;
+                            match e {
+                                None => self.set_status("fit cancelled", false),
+                                Some(e) => self.set_status(format!("fit: {e}"), true),
+                            }
+                        }
+                    }
+                    self.dirty = true;
+                    return;
+                }
+            }
+        }
+    }
+
+    /// In the error mode, computes the mesh's distance to the scan once per posed mesh.
+    pub(super) fn refresh_heat(&mut self) {
+        if self.render_mode == RenderMode::Error
+            && self.heat.is_none()
+            && let (Some((cloud, _, _)), Some(m)) = (&self.scan, &self.mesh)
+        {
+            self.heat = Some(crate::studio::fitjob::distances_mm(
+                &m.mesh.positions,
+                cloud,
+            ));
+        }
+    }
+}

@@ -1,0 +1,136 @@
+//! The menu bar: File (poses, scans and fitting, export, render, texture, quit), Edit (undo,
+//! redo, mirror) and View (framing, standard views, display toggles). Each item only asks for
+//! a file where needed and calls the studio's action; the actions live with their concern.
+
+use eframe::egui;
+
+use super::Studio;
+
+impl Studio {
+    /// The menu bar.
+    pub(super) fn menu(&mut self, ui: &mut egui::Ui) {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| self.file_menu(ui));
+            ui.menu_button("Edit", |ui| {
+                let (u, r) = self.history.can();
+                if ui
+                    .add_enabled(u, egui::Button::new("Undo (Ctrl+Z)"))
+                    .clicked()
+                {
+                    self.undo();
+                }
+                if ui
+                    .add_enabled(r, egui::Button::new("Redo (Ctrl+Shift+Z)"))
+                    .clicked()
+                {
+                    self.redo();
+                }
+                if ui.button("Mirror left/right").clicked() {
+                    self.mirror();
+                }
+            });
+            ui.menu_button("View", |ui| {
+                if ui.button("Frame hand (F)").clicked() {
+                    self.frame_hand();
+                }
+                if ui.button("Frame selected (Shift+F)").clicked() {
+                    self.frame_selected();
+                }
+                for (name, key) in [("palm", "1"), ("back", "2"), ("side", "3")] {
+                    if ui.button(format!("{name} view ({key})")).clicked() {
+                        self.standard_view(name);
+                    }
+                }
+                ui.checkbox(&mut self.wireframe, "Wireframe");
+                ui.checkbox(&mut self.grid, "Ground grid");
+                ui.checkbox(&mut self.overlays.skeleton, "Skeleton");
+                ui.checkbox(&mut self.overlays.labels, "Keypoint labels");
+                ui.checkbox(&mut self.losses.shown, "Training losses");
+            });
+        });
+    }
+
+    /// The File menu's items.
+    fn file_menu(&mut self, ui: &mut egui::Ui) {
+        if ui.button("Open pose…").clicked() {
+            ui.close();
+            if let Some(p) = rfd::FileDialog::new()
+                .add_filter("pose", &["json"])
+                .pick_file()
+            {
+                self.load_pose(&p);
+            }
+        }
+        ui.menu_button("Open recent", |ui| {
+            let recent = self.recent.0.clone();
+            if recent.is_empty() {
+                ui.label("(none)");
+            }
+            for p in recent {
+                if ui.button(p.display().to_string()).clicked() {
+                    ui.close();
+                    self.load_pose(&p);
+                }
+            }
+        });
+        if ui.button("Fit to scan…").clicked() {
+            ui.close();
+            if let Some(p) = rfd::FileDialog::new()
+                .add_filter("scan", &["ply", "obj"])
+                .pick_file()
+            {
+                let ctx = ui.ctx().clone();
+                self.fit_to_scan(&p, &ctx);
+            }
+        }
+        if self.scan.is_some() {
+            if ui.button("Fit again").clicked() {
+                ui.close();
+                let ctx = ui.ctx().clone();
+                self.start_fit(&ctx);
+            }
+            if ui.button("Close scan").clicked() {
+                ui.close();
+                self.close_scan();
+            }
+        }
+        if ui.button("Save pose…").clicked() {
+            ui.close();
+            if let Some(p) = rfd::FileDialog::new()
+                .add_filter("pose", &["json"])
+                .set_file_name("pose.json")
+                .save_file()
+            {
+                self.save_pose(&p);
+            }
+        }
+        ui.separator();
+        if ui.button("Export mesh…").clicked() {
+            ui.close();
+            self.export_dialog();
+        }
+        if ui.button("Save render as PNG…").clicked() {
+            ui.close();
+            if let Some(p) = rfd::FileDialog::new()
+                .add_filter("PNG", &["png"])
+                .set_file_name("render.png")
+                .save_file()
+            {
+                self.save_render(&p);
+            }
+        }
+        if ui.button("Load texture…").clicked() {
+            ui.close();
+            if let Some(p) = rfd::FileDialog::new()
+                .add_filter("image", &["png", "jpg", "jpeg"])
+                .pick_file()
+            {
+                self.load_texture(&p);
+            }
+        }
+        ui.separator();
+        if ui.button("Quit").clicked() {
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! From the session to the mesh shown: the session's skeleton, its shape code γ (`None` in LBS
+//! mode), and re-posing the mesh once a frame when the session changed (at the coarse level
+//! of detail while a drag or a fit runs).
+
+use super::Studio;
+use crate::skeleton::Skeleton;
+use crate::studio::Mode;
+
+impl Studio {
+    /// The session's skeleton (`None` when the keypoints are not a valid hand).
+    pub(super) fn skeleton(&self) -> Option<Skeleton> {
+        Skeleton::new(self.session.keypoints, self.session.hand).ok()
+    }
+
+    /// The shape code for the current session (`None` in LBS mode).
+    pub(super) fn gamma(&self) -> Option<Vec<f32>> {
+        if self.mode == Mode::Lbs {
+            return None;
+        }
+        let model = self.poser.model.as_ref()?;
+        let base = self.session.code.as_ref().or_else(|| {
+            self.session
+                .identity
+                .and_then(|i| model.weights.codes.get(i))
+        });
+        Some(
+            self.shape_space
+                .code(&self.session.shape, base.map(Vec::as_slice)),
+        )
+    }
+
+    /// Re-poses the mesh if the session changed (coarse while dragging).
+    pub(super) fn update_mesh(&mut self) {
+        if !self.dirty {
+            return;
+        }
+        let coarse = self.tool.dragging().is_some() || self.fit.is_some();
+        let gamma = self.gamma();
+        match self.poser.pose(
+            &self.session.keypoints,
+            self.session.hand,
+            gamma.as_deref(),
+            coarse,
+        ) {
+            Ok(m) => {
+                self.mesh = Some(m);
+                self.heat = None;
+                if let Some((text, true)) = &self.status
+                    && text.starts_with("pose:")
+                {
+                    self.status = None;
+                }
+            }
+            Err(e) => self.set_status(format!("pose: {e}"), true),
+        }
+        self.dirty = false;
+    }
+}
