@@ -540,3 +540,33 @@ fn mouse_drags_in_the_window_pose_the_hand() {
     })
     .expect("the mesh did not come back with the undone pose");
 }
+
+/// Without a display (no X11 or Wayland session), `phrit studio` fails at once with one line
+/// that says what to do, not a raw winit error with a source path.
+#[cfg(all(feature = "gui", target_os = "linux"))]
+#[test]
+fn the_studio_without_a_display_says_so_in_one_line() {
+    let Scratch { xdg, state, .. } = scratch();
+    let out = std::process::Command::new("timeout")
+        .arg("60")
+        .arg(env!("CARGO_BIN_EXE_phrit"))
+        .arg("studio")
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .env("XDG_RUNTIME_DIR", &xdg)
+        .env("XDG_STATE_HOME", &state)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert_eq!(
+        stderr.trim_end(),
+        "error: PHRIT Studio needs a display (no X11 or Wayland session found): run it from a \
+         desktop session, under xvfb-run (xvfb-run -a phrit studio), or use the headless \
+         commands (phrit pose, phrit skeleton, phrit bench)"
+    );
+    for raw in ["winit", "registry", ".cargo", ".rs:"] {
+        assert!(!stderr.contains(raw), "{raw:?} in {stderr}");
+    }
+}

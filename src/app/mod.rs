@@ -28,6 +28,7 @@ pub mod viewport;
 // --- Studio behaviour behind the panels
 mod automation;
 mod autosave;
+mod display;
 mod edit;
 mod files;
 mod framing;
@@ -83,8 +84,12 @@ pub struct StudioOptions {
     pub no_autosave: bool,
 }
 
-/// Opens the studio window and runs until it is closed.
+/// Opens the studio window and runs until it is closed. Without a display (no X11 or Wayland
+/// session) it fails at once with one line saying what to do instead.
 pub fn run(opts: StudioOptions) -> Result<(), String> {
+    if display::missing() {
+        return Err(display::NO_DISPLAY.to_string());
+    }
     let native = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size(opts.size.map_or([1280.0, 800.0], |(w, h)| [w, h]))
@@ -97,43 +102,61 @@ pub fn run(opts: StudioOptions) -> Result<(), String> {
         native,
         Box::new(move |cc| Ok(Box::new(Studio::new(cc, opts)?))),
     )
-    .map_err(|e| e.to_string())
+    .map_err(display::explain)
 }
 
 /// The studio application.
 pub struct Studio {
     // --- The model and the session
+    /// The template, the model (if any) and the engine that poses them.
     poser: Poser,
+    /// The shape sliders' directions, from the model's training codes.
     shape_space: ShapeSpace,
+    /// What is being edited: pose, hand, shape, camera.
     session: Session,
+    /// Undo and redo.
     history: History,
+    /// PHRIT or the LBS baseline.
     mode: Mode,
+    /// Files opened or written lately (File › Open recent).
     recent: RecentFiles,
     /// The status-bar message and whether it is an error.
     status: Option<(String, bool)>,
-    /// The mesh shown, and whether the session changed since it was posed.
+    /// The mesh shown.
     mesh: Option<PosedHand>,
+    /// Whether the session changed since the mesh was posed.
     dirty: bool,
 
     // --- The viewport
+    /// The renderer (`None` without a wgpu device).
     viewport: Option<Viewport>,
     /// The viewport's rectangle in the last frame (points).
     view_rect: Option<egui::Rect>,
+    /// How the mesh is shaded.
     render_mode: RenderMode,
+    /// Whether the mesh's edges are drawn.
     wireframe: bool,
+    /// Whether the ground grid is drawn.
     grid: bool,
+    /// The textured mode's texture.
     texture: Textures,
+    /// Which overlays are painted.
     overlays: Overlays,
+    /// The mouse's editing tool: drag mode, selection, the drag in progress.
     tool: Tool,
 
     // --- Other panels' state
+    /// The Export section's settings.
     export: ExportSettings,
+    /// The training-loss plot.
     losses: LossWindow,
+    /// Frame count and rate.
     frames: FrameClock,
 
     // --- Fitting (see `jobs`)
     /// The scan loaded for fitting, its file and a subsample of it drawn as dots.
     scan: Option<(std::sync::Arc<Cloud>, PathBuf, Vec<Vec3>)>,
+    /// Whether the scan's points are drawn.
     show_scan: bool,
     /// The fit in progress, the session before it (undo target) and its last progress line.
     fit: Option<(FitJob, Session, String)>,
@@ -141,7 +164,9 @@ pub struct Studio {
     heat: Option<Vec<f32>>,
 
     // --- Around the UI
+    /// The scripted steps (start-up fit, screenshot) and the probe file.
     automation: Automation,
+    /// The session autosave.
     autosave: Autosaver,
 }
 
