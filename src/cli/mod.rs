@@ -4,6 +4,9 @@ mod commands;
 mod data;
 mod fit;
 
+#[cfg(test)]
+mod doc_commands;
+
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
