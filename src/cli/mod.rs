@@ -5,6 +5,9 @@ mod common;
 mod data;
 mod fit;
 
+#[cfg(test)]
+mod doc_commands;
+
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
