@@ -1,6 +1,6 @@
 //! `phrit bench`: per-frame timings of the fast engine against the training framework's own
 //! forward pass and plain LBS on the same canonical meshes, the GEMM rate the machine reaches
-//! between those frames, and canonical-mesh extraction time. Every ratio in the README's performance
+//! between those frames, and canonical-mesh extraction time. Every ratio in docs/performance.md's
 //! table comes from one run of this.
 
 use std::time::Instant;

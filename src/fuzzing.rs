@@ -75,7 +75,7 @@ pub fn safetensors(data: &[u8]) -> bool {
     .is_ok()
 }
 
-/// Packs a model's config and weights into one [`safetensors`] fuzz input.
+/// Packs a model's config and weights into one [`safetensors()`] fuzz input.
 pub fn pack_model(config: &[u8], weights: &[u8]) -> Option<Vec<u8>> {
     let n = u16::try_from(config.len()).ok()?;
     let mut v = n.to_le_bytes().to_vec();

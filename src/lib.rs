@@ -21,7 +21,7 @@
 //! - [`metrics`]: surface distances, IoU, Chamfer and normal consistency.
 //! - [`fit`]: fitting the model to a point cloud or scan (Table 3).
 //! - [`render`]: a software rasteriser for previews and figures.
-//! - [`bench`]: `phrit bench`'s timings.
+//! - [`bench`](mod@bench): `phrit bench`'s timings.
 //! - [`fuzzing`]: the loaders' entry points shared by the fuzz targets.
 //! - [`studio`]: the studio's GUI-free core; `app` (feature `gui`): its window.
 

@@ -607,6 +607,10 @@ fn pose_on_the_gpu_matches_the_cpu_engine() {
             .args(&args)
             .current_dir(d)
             .env("XDG_CACHE_HOME", d.join("cache"))
+            // No desktop session: stderr must still hold only phrit's own words.
+            .env_remove("XDG_RUNTIME_DIR")
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -641,4 +645,9 @@ fn pose_on_the_gpu_matches_the_cpu_engine() {
     if std::env::var_os("CI").is_some() {
         assert!(log.contains("GPU engine:"), "CI installs lavapipe: {log}");
     }
+    assert!(
+        log.lines()
+            .all(|l| l.starts_with("GPU engine:") || l.contains("no GPU adapter")),
+        "stderr holds someone else's words: {log:?}"
+    );
 }

@@ -518,3 +518,62 @@ fn the_cli_page_has_every_command_and_flag() {
         missing.join("\n")
     );
 }
+
+/// `phrit ARGS --help` as the binary prints it.
+fn rendered_help(args: &[&str]) -> String {
+    use clap::CommandFactory;
+    let argv = std::iter::once("phrit").chain(args.iter().copied());
+    match Cli::command().try_get_matches_from(argv) {
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelp => e.render().to_string(),
+        other => panic!("phrit {} gave no help: {other:?}", args.join(" ")),
+    }
+}
+
+/// docs/cli.md with every `$ phrit ... --help` block replaced by the current output.
+fn refreshed_cli_page(page: &str) -> String {
+    let mut out = Vec::new();
+    let mut lines = page.lines();
+    while let Some(line) = lines.next() {
+        out.push(line.to_string());
+        let Some(args) = line.strip_prefix("$ phrit ").and_then(|rest| {
+            rest.strip_suffix(" --help")
+                .or((rest == "--help").then_some(""))
+        }) else {
+            continue;
+        };
+        let args: Vec<&str> = args.split_whitespace().chain(["--help"]).collect();
+        out.extend(rendered_help(&args).trim_end().lines().map(str::to_string));
+        // Skip the old block up to its closing fence.
+        for old in lines.by_ref() {
+            if old.starts_with("```") {
+                out.push(old.to_string());
+                break;
+            }
+        }
+    }
+    out.join("\n") + "\n"
+}
+
+#[test]
+fn the_cli_page_blocks_are_the_current_help() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli.md");
+    let page = read(&path);
+    let fresh = refreshed_cli_page(&page);
+    if std::env::var_os("PHRIT_WRITE_DOCS").is_some() {
+        std::fs::write(&path, &fresh).expect("write docs/cli.md");
+        return;
+    }
+    let stale: Vec<&str> = page
+        .lines()
+        .zip(fresh.lines())
+        .filter(|(a, b)| a != b)
+        .map(|(a, _)| a)
+        .take(5)
+        .collect();
+    assert!(
+        page == fresh,
+        "docs/cli.md's --help blocks are not the current --help (refresh them with \
+         `PHRIT_WRITE_DOCS=1 cargo test --bin phrit the_cli_page_blocks`); first stale lines: \
+         {stale:#?}"
+    );
+}

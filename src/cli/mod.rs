@@ -165,7 +165,7 @@ pub enum Command {
     /// Fit the hand to a point cloud or scan (PLY points or mesh, OBJ mesh) and write the
     /// fitted mesh, its pose file and shape code.
     Fit(FitArgs),
-    /// Fit PHRIT and the LBS template to held-out scans and score both (README Table 3).
+    /// Fit PHRIT and the LBS template to held-out scans and score both (Table 3, docs/fitting.md).
     EvalFit {
         /// Dataset folder (`phrit data synth`).
         #[arg(long, value_name = "DIR")]
@@ -192,7 +192,7 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Time the fast engine against the training framework and LBS (README performance table).
+    /// Time the fast engine against the training framework and LBS (docs/performance.md).
     Bench {
         /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
         #[arg(long, value_name = "MODEL_DIR")]

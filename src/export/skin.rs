@@ -13,7 +13,7 @@ use crate::template::{PartWeights, Template};
 /// A skeleton and per-vertex weights for a skinned glTF. The bind pose is the exported pose.
 #[derive(Clone, Debug)]
 pub struct ExportSkin {
-    /// Joint names, MANO-style (see [`joint_name`]).
+    /// Joint names, MANO-style (see `joint_name`).
     pub names: Vec<String>,
     /// Parent of each joint (`None` for the root).
     pub parents: Vec<Option<usize>>,

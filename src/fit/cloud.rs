@@ -9,7 +9,7 @@ use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rand::SeedableRng;
 
-use super::FitError;
+use super::options::FitError;
 use crate::data::disk::read_obj;
 use crate::data::ply;
 use crate::geometry::TriMesh;

@@ -4,12 +4,13 @@
 
 use glam::Vec3;
 use rayon::prelude::*;
-use serde::Serialize;
 
 use super::cloud::Cloud;
+use super::fitter::Fitter;
+use super::options::FitOptions;
 use super::params::{self, DIM, Parameterisation, Params};
+use super::report::Terms;
 use super::surface::{DiffSurface, Features};
-use super::{FitOptions, Fitter};
 use crate::geometry::TriMesh;
 use crate::geometry::bvh::Bvh;
 use crate::model::infer::barycentric;
@@ -23,39 +24,6 @@ const W_LENGTHS: f32 = 2.0;
 const W_SHAPE: f32 = 0.5;
 /// Model → scan pairs farther than this are ignored (mm).
 const MAX_PAIR_MM: f32 = 30.0;
-
-/// The energy terms at one step.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct Terms {
-    /// Mean robust scan → model distance (Huber, mm²-like).
-    pub scan_to_model: f32,
-    /// Mean robust model → scan distance.
-    pub model_to_scan: f32,
-    /// Normal disagreement, weighted.
-    pub normal: f32,
-    /// Joint-limit prior, weighted.
-    pub limits: f32,
-    /// Bone-length prior, weighted.
-    pub lengths: f32,
-    /// ‖γ − γ̄‖² prior, weighted.
-    pub shape: f32,
-}
-
-impl Terms {
-    /// The total energy.
-    pub fn total(&self) -> f32 {
-        self.scan_to_model
-            + self.model_to_scan
-            + self.normal
-            + self.limits
-            + self.lengths
-            + self.shape
-    }
-    /// The data terms only.
-    pub fn data(&self) -> f32 {
-        self.scan_to_model + self.model_to_scan + self.normal
-    }
-}
 
 /// One evaluated step: energy and gradients.
 pub(super) struct Evaluation {

@@ -3,8 +3,8 @@
 
 use glam::{Mat3, Vec3};
 
-use super::Fitter;
 use super::cloud::{self, Cloud};
+use super::fitter::Fitter;
 use super::params::{self, Parameterisation, Params};
 use super::surface::Features;
 use crate::hand::Hand;

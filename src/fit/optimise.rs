@@ -8,10 +8,12 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 
 use super::cloud::Cloud;
-use super::energy::Terms;
+use super::fitter::Fitter;
+use super::options::{FitError, FitOptions};
 use super::params::{self, DIM, Parameterisation, Params};
+use super::report::Progress;
+use super::report::Terms;
 use super::surface::DiffSurface;
-use super::{FitError, FitOptions, Fitter, Progress};
 use crate::skeleton::NUM_KEYPOINTS;
 
 /// Per-parameter Adam learning rates (units as in [`params`]).

@@ -4,8 +4,10 @@
 use std::time::Instant;
 
 use super::cloud::Cloud;
+use super::fitter::Fitter;
+use super::options::{FitError, FitOptions};
 use super::params::{self, Parameterisation, Params};
-use super::{FitError, FitOptions, FitResult, Fitter, Progress};
+use super::report::{FitResult, Progress};
 use crate::hand::Hand;
 use crate::skeleton::kinematics::{Articulation, NamedPose};
 

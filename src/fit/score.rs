@@ -4,8 +4,8 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::FitResult;
 use super::cloud::Cloud;
+use super::report::FitResult;
 use crate::geometry::TriMesh;
 use crate::geometry::bvh::Bvh;
 

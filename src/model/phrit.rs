@@ -113,7 +113,7 @@ impl PhritConfig {
 }
 
 impl Phrit {
-    /// Re-assigns parameter ids in visit order (see [`StableIds`]).
+    /// Re-assigns parameter ids in visit order (see `StableIds`).
     pub fn with_stable_ids(self) -> Phrit {
         self.map(&mut StableIds(1))
     }

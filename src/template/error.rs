@@ -43,7 +43,7 @@ pub enum TemplateError {
     },
     /// Required hand joints are missing from the skin.
     #[error(
-        "{path}: not a hand: the skin lacks joints for {missing} (see the README for the accepted WebXR and MANO-style names)"
+        "{path}: not a hand: the skin lacks joints for {missing} (see docs/formats.md for the accepted WebXR and MANO-style names)"
     )]
     MissingJoints {
         /// The file.

@@ -1,0 +1,77 @@
+//! The fitter: the differentiable surface to move (PHRIT or LBS), the LBS template for the
+//! hypotheses, and the shape prior γ̄.
+
+use super::options::FitError;
+use super::surface::DiffSurface;
+use crate::skeleton::Skeleton;
+
+/// What is fitted: a differentiable surface over the template's rest skeleton, the LBS
+/// template for choosing hypotheses, and the prior shape code γ̄.
+pub struct Fitter {
+    pub(super) rest: Skeleton,
+    pub(super) surface: DiffSurface,
+    pub(super) lbs: DiffSurface,
+    pub(super) mean_gamma: Vec<f32>,
+}
+
+impl Fitter {
+    /// A fitter moving `surface` over the template rest skeleton `rest`, with `lbs` (the
+    /// template under LBS) for hypotheses and `mean_gamma` as the shape prior.
+    pub fn new(
+        rest: &Skeleton,
+        surface: DiffSurface,
+        lbs: DiffSurface,
+        mean_gamma: Vec<f32>,
+    ) -> Fitter {
+        Fitter {
+            rest: rest.clone(),
+            surface,
+            lbs,
+            mean_gamma,
+        }
+    }
+
+    /// The LBS baseline: the template moved by linear blend skinning (no shape code).
+    pub fn lbs(template: &crate::Template) -> Fitter {
+        let canonical = crate::model::infer::Canonical::template(template);
+        let surface = DiffSurface::lbs(&canonical, &template.rest);
+        let lbs = DiffSurface::lbs(&canonical, &template.rest);
+        Fitter::new(&template.rest, surface, lbs, Vec::new())
+    }
+
+    /// PHRIT: `model`'s canonical mesh at `resolution` (cached) moved through the training
+    /// framework with autodiff; the mean training code is the shape prior.
+    pub fn phrit(
+        model: &crate::engine::LoadedModel,
+        template: &crate::Template,
+        resolution: usize,
+    ) -> Result<Fitter, FitError> {
+        let folder = model.folder().map_err(|e| FitError::Input {
+            name: model.source.clone(),
+            problem: format!("cannot unpack: {e}"),
+        })?;
+        let dir = folder.path();
+        let device = burn::tensor::Device::flex().autodiff();
+        let (net, _, _) = crate::train::load_model(dir, &device).map_err(|e| FitError::Input {
+            name: dir.display().to_string(),
+            problem: e.to_string(),
+        })?;
+        let canonical = model.canonical(template, resolution)?;
+        let surface = DiffSurface::phrit(&net, &device, &canonical, &template.rest);
+        let lbs = DiffSurface::lbs(
+            &crate::model::infer::Canonical::template(template),
+            &template.rest,
+        );
+        Ok(Fitter::new(
+            &template.rest,
+            surface,
+            lbs,
+            model.gamma(None)?,
+        ))
+    }
+
+    /// Whether the surface has a shape code.
+    pub fn has_shape_code(&self) -> bool {
+        self.surface.has_shape_code()
+    }
+}

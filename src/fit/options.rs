@@ -1,0 +1,80 @@
+//! What a fit is asked to do, and how it can fail.
+
+use std::time::Duration;
+
+use glam::Vec3;
+
+use crate::data::DataError;
+use crate::engine::EngineError;
+use crate::hand::Hand;
+use crate::skeleton::{NUM_KEYPOINTS, SkeletonError};
+
+/// Errors of fitting.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    /// The scan (or other input) cannot be fitted.
+    #[error("{name}: {problem}")]
+    Input {
+        /// The file or input.
+        name: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A file could not be read.
+    #[error(transparent)]
+    Data(#[from] DataError),
+    /// Initial keypoints are not a valid hand.
+    #[error("initial keypoints: {0}")]
+    Skeleton(#[from] SkeletonError),
+    /// The model could not be used.
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    /// The caller cancelled the fit.
+    #[error("the fit was cancelled")]
+    Cancelled,
+}
+
+/// Settings of a fit.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    /// Which hand the scan shows.
+    pub hand: Hand,
+    /// Initial keypoints (world, mediapipe order), if known.
+    pub keypoints: Option<[Vec3; NUM_KEYPOINTS]>,
+    /// Gradient steps of the main fit.
+    pub iterations: usize,
+    /// Gradient steps per orientation/pose hypothesis (without keypoints).
+    pub hypothesis_iterations: usize,
+    /// Wall-clock bound of the whole fit.
+    pub time_limit: Duration,
+    /// Scan points sampled per step for the scan → model term.
+    pub samples: usize,
+    /// Fraction of the worst scan → model residuals dropped (outliers).
+    pub trim: f32,
+    /// Fraction of the worst model → scan residuals dropped (holes).
+    pub trim_model: f32,
+    /// Huber threshold (mm).
+    pub huber_mm: f32,
+    /// Whether γ is optimised (PHRIT only).
+    pub fit_shape: bool,
+    /// Random seed (sampling).
+    pub seed: u64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            hand: Hand::Right,
+            keypoints: None,
+            iterations: 150,
+            hypothesis_iterations: 30,
+            time_limit: Duration::from_secs(300),
+            samples: 2000,
+            trim: 0.0,
+            trim_model: 0.2,
+            huber_mm: 2.0,
+            fit_shape: true,
+            seed: 1,
+        }
+    }
+}
