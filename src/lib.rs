@@ -11,6 +11,8 @@
 //! - [`lbs`]: the rigid-part linear-blend-skinning baseline.
 //! - [`mesh`]: posed render meshes.
 //! - [`pose_file`]: keypoint JSON files.
+//! - [`formats`]: keypoint files of detectors and datasets (and phrit sequences), read into one
+//!   recording type; detection, joint orders, units, gap filling and writers.
 //! - [`export`]: glTF/GLB and OBJ writers, with atomic writes.
 //! - [`model`]: the PHRIT networks, losses and reference inference (burn).
 //! - [`engine`]: the fast per-frame inference engine (gemm + rayon).
@@ -27,6 +29,7 @@ pub mod engine;
 pub mod eval;
 pub mod export;
 pub mod fit;
+pub mod formats;
 pub mod fuzzing;
 pub mod geometry;
 pub mod hand;

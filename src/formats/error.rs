@@ -1,0 +1,90 @@
+//! The one error type of the keypoint importers and exporters: every variant names the file,
+//! and where it matters the frame and the joint.
+
+use thiserror::Error;
+
+/// A keypoint file that could not be read or written.
+#[derive(Debug, Error)]
+pub enum FormatError {
+    /// The file or folder could not be opened or read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file (or a folder's contents) is over the size limit.
+    #[error("{path}: too large ({len} bytes; limit {limit})")]
+    TooLarge {
+        /// The file.
+        path: String,
+        /// Its size, or the folder's file count.
+        len: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// No known format matches the content.
+    #[error(
+        "{path}: not a keypoint file phrit recognises (formats: {known}); name one with --format"
+    )]
+    Unrecognised {
+        /// The file.
+        path: String,
+        /// The format names, comma-separated.
+        known: String,
+    },
+    /// The content is malformed or does not hold usable keypoints.
+    #[error("{path}: {problem}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A joint is missing (flagged invalid, zero confidence or NaN) and no other frame can
+    /// fill it in.
+    #[error(
+        "{path}: frame {frame}, joint {joint} ({name}) is missing and cannot be filled in from other frames{hint}"
+    )]
+    Unfillable {
+        /// The file.
+        path: String,
+        /// The frame (0-based).
+        frame: usize,
+        /// The joint, in mediapipe order.
+        joint: usize,
+        /// The joint's name.
+        name: &'static str,
+        /// Extra advice (may be empty).
+        hint: String,
+    },
+    /// The recording cannot be written in the requested format.
+    #[error("{path}: cannot write {format}: {problem}")]
+    Unwritable {
+        /// The destination.
+        path: String,
+        /// The format's name.
+        format: &'static str,
+        /// Why not.
+        problem: String,
+    },
+    /// Writing failed.
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        /// The destination.
+        path: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Shorthand for [`FormatError::Invalid`].
+pub(crate) fn invalid(path: &str, problem: impl Into<String>) -> FormatError {
+    FormatError::Invalid {
+        path: path.to_string(),
+        problem: problem.into(),
+    }
+}
