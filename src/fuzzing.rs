@@ -7,12 +7,23 @@ use std::path::Path;
 
 use crate::data::{disk, ply};
 use crate::engine::Weights;
+use crate::formats::{self, Format, ReadOptions, pickle::Pickle};
 use crate::pose_file;
 use crate::skeleton::Skeleton;
 use crate::template::{ImportOptions, import_gltf_slice};
 
 /// The fuzz targets, by name (each has a folder of seeds and one of regressions in `fuzz/`).
-pub const TARGETS: [&str; 6] = ["pose_json", "obj", "gltf", "ply", "safetensors", "dataset"];
+pub const TARGETS: [&str; 9] = [
+    "pose_json",
+    "obj",
+    "gltf",
+    "ply",
+    "safetensors",
+    "dataset",
+    "keypoint_json",
+    "numpy",
+    "pickle",
+];
 
 /// Runs target `name` on `data`: `Some(true)` when the input was accepted, `Some(false)` when
 /// it was rejected with an error, `None` for an unknown target.
@@ -24,6 +35,9 @@ pub fn run(name: &str, data: &[u8]) -> Option<bool> {
         "ply" => ply(data),
         "safetensors" => safetensors(data),
         "dataset" => dataset(data),
+        "keypoint_json" => keypoint_json(data),
+        "numpy" => numpy(data),
+        "pickle" => pickle(data),
         _ => return None,
     })
 }
@@ -90,4 +104,27 @@ pub fn dataset(data: &[u8]) -> bool {
         return false;
     };
     disk::parse_index(text, "fuzz/dataset.json").is_ok()
+}
+
+/// A keypoint file of any JSON format (MediaPipe, OpenPose, FreiHAND, InterHand2.6M, phrit),
+/// detected from its content and read into a recording.
+pub fn keypoint_json(data: &[u8]) -> bool {
+    formats::read_bytes(data, "fuzz.json", &ReadOptions::default()).is_ok()
+}
+
+/// A NumPy keypoint file (`.npy` or `.npz`: phrit, DexYCB, HaMeR), detected from its content.
+pub fn numpy(data: &[u8]) -> bool {
+    formats::read_bytes(data, "fuzz.npy", &ReadOptions::default()).is_ok()
+}
+
+/// A pickle, unpickled and then read as an HO-3D annotation.
+pub fn pickle(data: &[u8]) -> bool {
+    if Pickle::parse(data).is_err() {
+        return false;
+    }
+    let opts = ReadOptions {
+        format: Some(Format::Ho3d),
+        ..ReadOptions::default()
+    };
+    formats::read_bytes(data, "fuzz.pkl", &opts).is_ok()
 }
