@@ -798,7 +798,7 @@ fn bad_files_give_errors_that_name_the_file() {
         ),
         (
             "short.json",
-            format!(r#"{{"frames": [{{"keypoints": [[0,0,0]]}}]}}"#).into_bytes(),
+            br#"{"frames": [{"keypoints": [[0,0,0]]}]}"#.to_vec(),
         ),
         (
             "shape.json",

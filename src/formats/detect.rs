@@ -48,10 +48,10 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Option<Format> {
         };
     }
     let first = bytes.iter().copied().find(|c| !c.is_ascii_whitespace())?;
-    if first == b'{' || first == b'[' {
-        if let Ok(v) = json::parse_any(bytes) {
-            return json_format(&v);
-        }
+    if (first == b'{' || first == b'[')
+        && let Ok(v) = json::parse_any(bytes)
+    {
+        return json_format(&v);
     }
     if bytes.first() == Some(&0x80) || file.ends_with(".pkl") || file.ends_with(".pickle") {
         return pickle_format(&Pickle::parse(bytes).ok()?);

@@ -41,7 +41,7 @@ pub(crate) fn parse(input: &Input, opts: &ReadOptions) -> Result<Recording, Form
     let mut rec = Recording::new(Format::Freihand);
     let hand = opts.hand.unwrap_or(Hand::Right);
     let mut t = Track::new(hand, frames);
-    if let Some(k) = input.path.and_then(|p| sibling_k(p)) {
+    if let Some(k) = input.path.and_then(sibling_k) {
         match intrinsics(&k, t.len()) {
             Ok(ks) => {
                 let points = t

@@ -77,7 +77,7 @@ impl Dtype {
         if self.kind == b'O' {
             return Err("object arrays hold no numbers".into());
         }
-        if raw.len() % self.size != 0 {
+        if !raw.len().is_multiple_of(self.size) {
             return Err("array data is not a whole number of elements".into());
         }
         Ok(raw

@@ -72,21 +72,18 @@ fn decl(map: &Map<String, Value>, outer: Decl, name: &str) -> Result<Decl, Forma
     Ok(Decl { order, units, hand })
 }
 
+/// A parsed frame: its time, keypoints, confidences and the declarations in force.
+type FrameParts = (
+    Option<f32>,
+    [Vec3; NUM_KEYPOINTS],
+    [f32; NUM_KEYPOINTS],
+    Decl,
+);
+/// A parsed list of frames: the track, per-frame times and the hand declared.
+type TrackParts = (Track, Vec<Option<f32>>, Option<Hand>);
+
 /// One frame: `[[x, y, z] x 21]` or `{"t", "keypoints", "confidence", ...}`.
-fn frame(
-    v: &Value,
-    d: Decl,
-    at: &str,
-    name: &str,
-) -> Result<
-    (
-        Option<f32>,
-        [Vec3; NUM_KEYPOINTS],
-        [f32; NUM_KEYPOINTS],
-        Decl,
-    ),
-    FormatError,
-> {
+fn frame(v: &Value, d: Decl, at: &str, name: &str) -> Result<FrameParts, FormatError> {
     let bad = |p: String| invalid(name, format!("{at}: {p}"));
     let (pts, conf, t, d) = match v {
         Value::Array(_) => (v, None, None, d),
@@ -136,12 +133,7 @@ fn frame(
     Ok((t, p, c, d))
 }
 
-fn track_of(
-    frames: &[Value],
-    d: Decl,
-    name: &str,
-    at: &str,
-) -> Result<(Track, Vec<Option<f32>>, Option<Hand>), FormatError> {
+fn track_of(frames: &[Value], d: Decl, name: &str, at: &str) -> Result<TrackParts, FormatError> {
     let mut t = Track::new(Hand::Right, Vec::with_capacity(frames.len()));
     let mut times = Vec::with_capacity(frames.len());
     let mut hand = d.hand;

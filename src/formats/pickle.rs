@@ -256,7 +256,7 @@ impl<'a> Vm<'a> {
         Ok(())
     }
     fn set_items(&mut self, target: Id, items: Vec<Id>) -> Result<(), String> {
-        if items.len() % 2 != 0 {
+        if !items.len().is_multiple_of(2) {
             return Err("pickle dict items are not pairs".into());
         }
         match self.nodes.get_mut(target) {
