@@ -1,174 +1,26 @@
-//! A small, bounded reader for the Python pickles that hold keypoint annotations: dicts, lists,
-//! tuples, numbers, strings and NumPy arrays (numpy 1 `numpy.core` or 2 `numpy._core`, via
-//! `_reconstruct` + `BUILD` or protocol 5's `_frombuffer`), pickle protocols 0-5, Python 2 or 3.
-//! No code is run: any other class becomes an opaque object.
-//!
-//! Values live in an arena and containers hold indices, so the memo shares objects as Python
-//! does and `DUP`/`GET` cost nothing; every opcode consumes input, so the arena is bounded by
-//! the input's length.
+//! The pickle machine: opcodes of protocols 0-5 over an arena of [`Node`]s.
 
 use std::collections::HashMap;
 
-use super::npy::{Dtype, NdArray, array_from_raw};
+use super::{Id, Node, Pickle};
 
-/// An index into [`Pickle`]'s arena.
-pub type Id = usize;
-
-/// One unpickled value.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Node {
-    /// `None`.
-    None,
-    /// A bool.
-    Bool(bool),
-    /// An integer that fits in 64 bits.
-    Int(i64),
-    /// A float.
-    Float(f64),
-    /// A text string.
-    Str(String),
-    /// Bytes (also Python 2 `str`).
-    Bytes(Vec<u8>),
-    /// A list or set.
-    List(Vec<Id>),
-    /// A tuple.
-    Tuple(Vec<Id>),
-    /// A dict, in insertion order.
-    Dict(Vec<(Id, Id)>),
-    /// A NumPy array.
-    Array(NdArray),
-    /// A global name (`module`, `name`).
-    Global(String, String),
-    /// A NumPy dtype under construction: descriptor and byte order.
-    Dtype(String, bool),
-    /// An array awaiting its `BUILD` state.
-    ArrayStub,
-    /// Any other object.
-    Object,
+/// The machine's state while unpickling.
+pub(super) struct Vm<'a> {
+    pub(super) input: &'a [u8],
+    pub(super) pos: usize,
+    pub(super) nodes: Vec<Node>,
+    pub(super) stack: Vec<Id>,
+    pub(super) marks: Vec<usize>,
+    pub(super) memo: HashMap<u64, Id>,
+    /// Numbers decoded into arrays so far (bounded by [`super::MAX_VALUES`]).
+    pub(super) decoded: usize,
 }
 
-/// An unpickled value graph.
-#[derive(Debug)]
-pub struct Pickle {
-    nodes: Vec<Node>,
-    root: Id,
-}
-
-/// Most numbers decoded into arrays, in all (shared lists and memo references could
-/// otherwise multiply a small input into a huge output).
-const MAX_VALUES: usize = 1 << 23;
-
-const NUMPY: [&str; 4] = [
-    "numpy.core.multiarray",
-    "numpy._core.multiarray",
-    "numpy.core.numeric",
-    "numpy._core.numeric",
-];
-
-impl Pickle {
-    /// The top-level value.
-    pub fn root(&self) -> Id {
-        self.root
-    }
-
-    /// The value at `id`.
-    pub fn node(&self, id: Id) -> &Node {
-        self.nodes.get(id).unwrap_or(&Node::None)
-    }
-
-    /// The value under string key `key` of dict `dict`.
-    pub fn get(&self, dict: Id, key: &str) -> Option<Id> {
-        let Node::Dict(items) = self.node(dict) else {
-            return None;
-        };
-        items
-            .iter()
-            .find(|(k, _)| self.text(*k) == Some(key))
-            .map(|(_, v)| *v)
-    }
-
-    /// The string keys of dict `dict`.
-    pub fn keys(&self, dict: Id) -> Vec<String> {
-        let Node::Dict(items) = self.node(dict) else {
-            return Vec::new();
-        };
-        items
-            .iter()
-            .filter_map(|(k, _)| self.text(*k).map(String::from))
-            .collect()
-    }
-
-    /// A text or (Python 2) byte string as text.
-    pub fn text(&self, id: Id) -> Option<&str> {
-        match self.node(id) {
-            Node::Str(s) => Some(s),
-            Node::Bytes(b) => std::str::from_utf8(b).ok(),
-            _ => None,
-        }
-    }
-
-    /// A NumPy array, number, or nest of lists/tuples of numbers as an array; `None` for
-    /// anything else (`None`, ragged lists, objects).
-    pub fn array(&self, id: Id) -> Option<NdArray> {
-        match self.node(id) {
-            Node::Array(a) => Some(a.clone()),
-            Node::Int(_) | Node::Float(_) | Node::Bool(_) => Some(NdArray {
-                shape: vec![],
-                data: vec![self.number(id)?],
-            }),
-            Node::List(_) | Node::Tuple(_) => {
-                let mut shape = Vec::new();
-                let mut data = Vec::new();
-                self.flatten(id, 0, &mut shape, &mut data)?;
-                Some(NdArray { shape, data })
-            }
-            _ => None,
-        }
-    }
-
-    fn number(&self, id: Id) -> Option<f64> {
-        match self.node(id) {
-            Node::Int(i) => Some(*i as f64),
-            Node::Float(f) => Some(*f),
-            Node::Bool(b) => Some(f64::from(u8::from(*b))),
-            Node::Array(a) => a.scalar(),
-            _ => None,
-        }
-    }
-
-    fn flatten(
-        &self,
-        id: Id,
-        depth: usize,
-        shape: &mut Vec<usize>,
-        out: &mut Vec<f64>,
-    ) -> Option<()> {
-        if depth > 8 {
-            return None;
-        }
-        match self.node(id) {
-            Node::List(items) | Node::Tuple(items) => {
-                match shape.get(depth) {
-                    None => shape.push(items.len()),
-                    Some(&n) if n != items.len() => return None,
-                    _ => {}
-                }
-                items
-                    .iter()
-                    .try_for_each(|&i| self.flatten(i, depth + 1, shape, out))
-            }
-            _ if depth == shape.len() && out.len() < MAX_VALUES => {
-                out.push(self.number(id)?);
-                Some(())
-            }
-            _ => None,
-        }
-    }
-
-    /// Unpickles `bytes`.
-    pub fn parse(bytes: &[u8]) -> Result<Pickle, String> {
+impl<'a> Vm<'a> {
+    /// A machine at the start of `input`.
+    pub(super) fn new(input: &'a [u8]) -> Vm<'a> {
         Vm {
-            input: bytes,
+            input,
             pos: 0,
             nodes: Vec::new(),
             stack: Vec::new(),
@@ -176,22 +28,8 @@ impl Pickle {
             memo: HashMap::new(),
             decoded: 0,
         }
-        .run()
     }
-}
 
-struct Vm<'a> {
-    input: &'a [u8],
-    pos: usize,
-    nodes: Vec<Node>,
-    stack: Vec<Id>,
-    marks: Vec<usize>,
-    memo: HashMap<u64, Id>,
-    /// Numbers decoded into arrays so far (bounded by [`MAX_VALUES`]).
-    decoded: usize,
-}
-
-impl<'a> Vm<'a> {
     fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
         let end = self
             .pos
@@ -267,7 +105,8 @@ impl<'a> Vm<'a> {
         Ok(())
     }
 
-    fn run(mut self) -> Result<Pickle, String> {
+    /// Runs to `STOP`.
+    pub(super) fn run(mut self) -> Result<Pickle, String> {
         loop {
             let op = *self.take(1)?.first().ok_or("truncated pickle")?;
             match op {
@@ -524,157 +363,6 @@ impl<'a> Vm<'a> {
                 other => return Err(format!("unknown pickle opcode 0x{other:02x}")),
             }
         }
-    }
-
-    /// The first few items of a tuple (all that reduce and build read).
-    fn args(&self, id: Id) -> Vec<Id> {
-        match self.nodes.get(id) {
-            Some(Node::Tuple(v)) => v.iter().take(8).copied().collect(),
-            _ => Vec::new(),
-        }
-    }
-
-    fn array(
-        &mut self,
-        dt: Dtype,
-        shape: Vec<usize>,
-        fortran: bool,
-        raw: &[u8],
-    ) -> Result<Node, String> {
-        let a = array_from_raw(dt, shape, fortran, raw)?;
-        self.decoded += a.data.len();
-        if self.decoded > MAX_VALUES {
-            return Err("pickle decodes to too many numbers".into());
-        }
-        Ok(Node::Array(a))
-    }
-
-    fn global(&self, id: Id) -> Option<(&str, &str)> {
-        match self.nodes.get(id)? {
-            Node::Global(m, n) => Some((m.as_str(), n.as_str())),
-            _ => None,
-        }
-    }
-
-    fn dtype(&self, id: Id) -> Option<Dtype> {
-        match self.nodes.get(id)? {
-            Node::Dtype(descr, little) => {
-                let mut d = Dtype::parse(descr).ok()?;
-                if d.size > 1 {
-                    d.little = *little;
-                }
-                Some(d)
-            }
-            _ => None,
-        }
-    }
-
-    fn is_object_dtype(&self, id: Id) -> bool {
-        matches!(self.nodes.get(id), Some(Node::Dtype(d, _)) if d.trim_start_matches(['<', '>', '|', '=']).starts_with('O'))
-    }
-
-    fn raw(&self, id: Id) -> Option<Vec<u8>> {
-        match self.nodes.get(id)? {
-            Node::Bytes(b) => Some(b.clone()),
-            // Python 3 protocol <= 2 pickles bytes as latin-1 text (see `_codecs.encode`).
-            Node::Str(s) => s.chars().map(|c| u8::try_from(u32::from(c)).ok()).collect(),
-            _ => None,
-        }
-    }
-
-    fn shape(&self, id: Id) -> Option<Vec<usize>> {
-        match self.nodes.get(id)? {
-            Node::Tuple(v) | Node::List(v) => v
-                .iter()
-                .map(|&i| match self.nodes.get(i) {
-                    Some(Node::Int(n)) => usize::try_from(*n).ok(),
-                    _ => None,
-                })
-                .collect(),
-            Node::Int(n) => Some(vec![usize::try_from(*n).ok()?]),
-            _ => None,
-        }
-    }
-
-    fn reduce(&mut self, f: Id, args: Id) -> Result<Node, String> {
-        let Some((module, name)) = self.global(f) else {
-            return Ok(Node::Object);
-        };
-        let a = self.args(args);
-        let is_numpy = NUMPY.contains(&module) || module == "numpy";
-        Ok(match (is_numpy, name) {
-            (true, "_reconstruct") => Node::ArrayStub,
-            (true, "dtype") => match a.first().and_then(|&i| self.nodes.get(i)) {
-                Some(Node::Str(d)) => Node::Dtype(d.clone(), true),
-                Some(Node::Bytes(d)) => Node::Dtype(String::from_utf8_lossy(d).into_owned(), true),
-                _ => Node::Object,
-            },
-            (true, "_frombuffer") if a.len() >= 3 => {
-                let (Some(raw), Some(dt), Some(shape)) =
-                    (self.raw(a[0]), self.dtype(a[1]), self.shape(a[2]))
-                else {
-                    return Err("malformed numpy array in pickle".into());
-                };
-                let fortran =
-                    a.get(3).and_then(|&i| self.nodes.get(i)) == Some(&Node::Str("F".into()));
-                self.array(dt, shape, fortran, &raw)?
-            }
-            (true, "scalar") if a.len() >= 2 => match (self.dtype(a[0]), self.raw(a[1])) {
-                (Some(dt), Some(raw)) => self.array(dt, vec![], false, &raw)?,
-                _ => Node::Object,
-            },
-            _ if module == "_codecs" && name == "encode" => {
-                match a.first().and_then(|&i| self.raw(i)) {
-                    Some(b) => {
-                        self.decoded += b.len() / 8 + 1;
-                        if self.decoded > MAX_VALUES {
-                            return Err("pickle decodes to too many numbers".into());
-                        }
-                        Node::Bytes(b)
-                    }
-                    None => Node::Object,
-                }
-            }
-            _ => Node::Object,
-        })
-    }
-
-    fn build(&mut self, obj: Id, state: Id) -> Result<(), String> {
-        let s = self.args(state);
-        let built = match self.nodes.get(obj) {
-            Some(Node::ArrayStub) if s.len() >= 5 && self.is_object_dtype(s[2]) => {
-                // An object array's state holds its items: a 0-d one (`np.save` of a dict)
-                // is its single item.
-                match self.nodes.get(s[4]) {
-                    Some(Node::List(items))
-                        if items.len() == 1 && self.shape(s[1]).is_some_and(|d| d.is_empty()) =>
-                    {
-                        self.nodes[items[0]].clone()
-                    }
-                    Some(Node::List(items)) => Node::List(items.clone()),
-                    _ => Node::Object,
-                }
-            }
-            Some(Node::ArrayStub) if s.len() >= 5 => {
-                let (Some(shape), Some(dt), Some(raw)) =
-                    (self.shape(s[1]), self.dtype(s[2]), self.raw(s[4]))
-                else {
-                    return Err("malformed numpy array in pickle".into());
-                };
-                let fortran = matches!(
-                    self.nodes.get(s[3]),
-                    Some(Node::Bool(true)) | Some(Node::Int(1))
-                );
-                self.array(dt, shape, fortran, &raw)?
-            }
-            Some(Node::Dtype(descr, _)) if s.len() >= 2 => {
-                let little = !matches!(self.nodes.get(s[1]), Some(Node::Str(e)) if e == ">");
-                Node::Dtype(descr.clone(), little)
-            }
-            _ => return Ok(()),
-        };
-        self.nodes[obj] = built;
-        Ok(())
     }
 }
 

@@ -1,0 +1,152 @@
+//! MediaPipe Hand Landmarker results saved as JSON: the JavaScript result object
+//! (`landmarks`, `worldLandmarks`, `handedness`/`handednesses`), the Python result as dicts
+//! (`hand_landmarks`, `hand_world_landmarks`, `handedness` with `category_name`), and the
+//! legacy Solutions API (`multi_hand_landmarks`, `multi_hand_world_landmarks`,
+//! `multi_handedness`). A list of results (or JSON Lines) is a sequence.
+//!
+//! World landmarks are the 3D keypoints: metres, origin at the hand's approximate geometric
+//! centre, image axes (x right, y down, z away from the camera). Image landmarks are
+//! normalised to [0, 1] by the image size.
+//!
+//! Handedness: the Tasks API labels the subject's hands for an unmirrored image and "passing a
+//! horizontally mirrored image will invert these outputs" (its `HandLandmarkerResult` docs);
+//! the legacy Solutions API assumed a mirrored (selfie) input instead. phrit's default is an
+//! unmirrored image, as from a video file or a rear camera, so Tasks labels are taken as
+//! they are; with `mirrored_image` the image was flipped before detection, so the
+//! geometry is flipped back (x ↦ −x, image x ↦ 1 − x) and Tasks labels are inverted.
+
+mod landmarks;
+mod write;
+
+pub(crate) use write::to_json;
+
+use glam::Vec2;
+use landmarks::frame;
+use serde_json::{Map, Value};
+
+use crate::formats::error::{FormatError, invalid};
+use crate::formats::recording::{ImageSpace, ImageTrack};
+use crate::formats::{Format, Input, ReadOptions, Recording, Track, json};
+use crate::hand::Hand;
+use crate::skeleton::NUM_KEYPOINTS;
+
+/// Keys that mark a MediaPipe result object.
+pub(crate) const KEYS: [&str; 6] = [
+    "worldLandmarks",
+    "landmarks",
+    "hand_world_landmarks",
+    "hand_landmarks",
+    "multi_hand_world_landmarks",
+    "multi_hand_landmarks",
+];
+
+/// True when `m` looks like one result.
+pub(crate) fn is_result(m: &Map<String, Value>) -> bool {
+    KEYS.iter().any(|k| m.contains_key(*k))
+}
+
+/// Reads MediaPipe results.
+pub(crate) fn parse(input: &Input, opts: &ReadOptions) -> Result<Recording, FormatError> {
+    let name = input.name;
+    let value = json::parse_any(input.bytes).map_err(|e| invalid(name, e))?;
+    let frames: Vec<&Map<String, Value>> = match &value {
+        Value::Object(m) => vec![m],
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                v.as_object()
+                    .ok_or_else(|| invalid(name, format!("frame {i} is not a result object")))
+            })
+            .collect::<Result<_, _>>()?,
+        _ => {
+            return Err(invalid(
+                name,
+                "expected a MediaPipe result object or a list of them",
+            ));
+        }
+    };
+    if frames.is_empty() {
+        return Err(invalid(name, "no frames"));
+    }
+    let n = frames.len();
+    let mut rec = Recording::new(Format::Mediapipe);
+    let mut tracks = [
+        Track::missing(Hand::Right, n),
+        Track::missing(Hand::Left, n),
+    ];
+    let mut images = [
+        vec![[Vec2::NAN; NUM_KEYPOINTS]; n],
+        vec![[Vec2::NAN; NUM_KEYPOINTS]; n],
+    ];
+    let mut any_image = false;
+    let mut times = Vec::with_capacity(n);
+    let mut legacy = false;
+    let mut duplicates = 0;
+    for (f, m) in frames.iter().enumerate() {
+        let at = if n == 1 {
+            "result".to_string()
+        } else {
+            format!("frame {f}")
+        };
+        let (hits, t) = frame(m, &at, opts, &mut legacy).map_err(|e| invalid(name, e))?;
+        times.push(t);
+        let mut best = [f32::NEG_INFINITY; 2];
+        for h in hits {
+            let k = usize::from(h.side == Hand::Left);
+            if h.score <= best[k] {
+                duplicates += 1;
+                continue;
+            }
+            if best[k] > f32::NEG_INFINITY {
+                duplicates += 1;
+            }
+            best[k] = h.score;
+            tracks[k].frames[f] = h.world;
+            tracks[k].confidence[f] = [1.0; NUM_KEYPOINTS];
+            if let Some(im) = h.image {
+                images[k][f] = im;
+                any_image = true;
+            }
+        }
+    }
+    if duplicates > 0 {
+        rec.notes.push(format!("{duplicates} extra detections of an already-seen side were dropped (kept the higher handedness score)"));
+    }
+    let size = opts.image_size;
+    for (k, t) in tracks.iter_mut().enumerate() {
+        if any_image {
+            let mut pts = std::mem::take(&mut images[k]);
+            let space = match size {
+                Some((w, h)) => {
+                    for f in &mut pts {
+                        for p in f.iter_mut() {
+                            *p *= Vec2::new(w as f32, h as f32);
+                        }
+                    }
+                    ImageSpace::Pixels
+                }
+                None => ImageSpace::Normalized,
+            };
+            t.image = Some(ImageTrack { space, points: pts });
+        }
+    }
+    if any_image && size.is_none() {
+        rec.notes
+            .push("image landmarks kept normalised to [0, 1] (image size unknown)".into());
+    }
+    rec.notes.push(match (legacy, opts.mirrored_image) {
+        (false, false) => "handedness labels taken as the subject's (unmirrored input; pass --mirrored-image for selfie input)".into(),
+        (false, true) => "mirrored input: labels inverted and x flipped back".into(),
+        (true, false) => "legacy results assume mirrored input: labels swapped for unmirrored input (pass --mirrored-image if it was mirrored)".into(),
+        (true, true) => "legacy results of mirrored input: labels kept, x flipped back".into(),
+    });
+    if times.iter().all(Option::is_some) {
+        rec.times = Some(times.into_iter().flatten().collect());
+    }
+    rec.hands = tracks.into_iter().filter(|t| t.valid_count() > 0).collect();
+    if rec.hands.is_empty() {
+        return Err(invalid(name, "no hands detected in any frame"));
+    }
+    Ok(rec)
+}
