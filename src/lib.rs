@@ -7,6 +7,8 @@
 //! - [`hand`]: left/right and the mirror between them.
 //! - [`skeleton`]: the 21-keypoint skeleton, bone frames, part LCS, θ and bone features.
 //! - [`pose_file`]: keypoint (pose) JSON files.
+//! - [`formats`]: keypoint files of detectors and datasets (and phrit sequences), read into one
+//!   recording type; detection, joint orders, units, gap filling and writers.
 //! - [`template`]: the bundled WebXR hand and the generic skinned-glTF importer.
 //! - [`geometry`]: triangle-mesh primitives (closest points, rays, normals, BVH, marching cubes).
 //! - [`linalg`]: small dense solves for the IK drag and fitting.
@@ -36,6 +38,7 @@ pub mod engine;
 pub mod eval;
 pub mod export;
 pub mod fit;
+pub mod formats;
 pub mod fuzzing;
 pub mod geometry;
 pub mod hand;
