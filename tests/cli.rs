@@ -651,3 +651,181 @@ fn pose_on_the_gpu_matches_the_cpu_engine() {
         "stderr holds someone else's words: {log:?}"
     );
 }
+
+#[test]
+fn keypoints_in_other_formats() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ok = |o: Output| {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        o
+    };
+    ok(phrit(&["template", "--out", "rest.json"], d));
+    // `phrit formats` lists every reader, with its order and units.
+    let o = ok(phrit(&["formats", "--json"], d));
+    let list: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let names: Vec<&str> = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    for name in [
+        "phrit",
+        "mediapipe",
+        "openpose",
+        "freihand",
+        "ho3d",
+        "interhand",
+        "dexycb",
+    ] {
+        assert!(names.contains(&name), "{name} missing from {names:?}");
+    }
+    // Out to MediaPipe's layout and back: the same keypoints.
+    ok(phrit(
+        &[
+            "convert",
+            "rest.json",
+            "--out",
+            "mp.json",
+            "--to",
+            "mediapipe",
+        ],
+        d,
+    ));
+    let mp = std::fs::read_to_string(d.join("mp.json")).unwrap();
+    assert!(
+        mp.contains("worldLandmarks") || mp.contains("hand_world_landmarks"),
+        "{mp}"
+    );
+    ok(phrit(&["convert", "mp.json", "--out", "back.json"], d));
+    let keypoints = |name: &str| -> Vec<f64> {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(name)).unwrap()).unwrap();
+        v["keypoints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|p| p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+            .collect()
+    };
+    let (a, b) = (keypoints("rest.json"), keypoints("back.json"));
+    assert_eq!(a.len(), 63);
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "round trip off by {worst} m");
+    // Every command that takes --keypoints reads the other format directly.
+    ok(phrit(
+        &["pose", "--keypoints", "mp.json", "--out", "a.obj", "--lbs"],
+        d,
+    ));
+    ok(phrit(
+        &[
+            "skeleton",
+            "--keypoints",
+            "mp.json",
+            "--format",
+            "mediapipe",
+        ],
+        d,
+    ));
+    // A two-hand file: the hand must be chosen, and then it is that hand.
+    let rest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("rest.json")).unwrap()).unwrap();
+    let right = rest["keypoints"].clone();
+    let left: Vec<Vec<f64>> = right
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let p: Vec<f64> = p
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            vec![-p[0] - 0.3, p[1], p[2]]
+        })
+        .collect();
+    let two = serde_json::json!({"fps": 30, "hands": {
+        "right": [{"keypoints": right}], "left": [{"keypoints": left}]}});
+    std::fs::write(d.join("two.json"), two.to_string()).unwrap();
+    assert_fails(
+        &phrit(&["skeleton", "--keypoints", "two.json"], d),
+        "both hands",
+    );
+    let o = ok(phrit(
+        &["skeleton", "--keypoints", "two.json", "--hand", "left"],
+        d,
+    ));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(s["hand"], "left");
+    // Joint angles out, for retargeting: per bone in the JSON, per frame in the CSV.
+    let o = ok(phrit(
+        &[
+            "skeleton",
+            "--keypoints",
+            "two.json",
+            "--hand",
+            "left",
+            "--angles",
+        ],
+        d,
+    ));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let joints = s["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 20);
+    assert!(s["joint_convention"].as_str().unwrap().contains("parent"));
+    ok(phrit(
+        &[
+            "convert",
+            "two.json",
+            "--out",
+            "angles.csv",
+            "--to",
+            "angles-csv",
+        ],
+        d,
+    ));
+    let csv = std::fs::read_to_string(d.join("angles.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert!(
+        rows[0].starts_with("frame,t,hand,bone,joint,flexion"),
+        "{csv}"
+    );
+    assert_eq!(rows.len(), 1 + 2 * 20, "one row per hand and bone");
+    // A finger bone (the palmar bones' angles are zero by definition) agrees in both.
+    let bone = joints[6]["bone"].as_str().unwrap();
+    let row = rows
+        .iter()
+        .find(|r| r.contains(",left,") && r.split(',').nth(3) == Some(bone))
+        .unwrap();
+    let flexion: f64 = row.split(',').nth(5).unwrap().parse().unwrap();
+    let want = joints[6]["flexion"].as_f64().unwrap();
+    assert!(
+        want.abs() > 1e-3 && (flexion - want).abs() < 1e-5,
+        "{flexion} vs {want}"
+    );
+    // Bad requests say what is wrong.
+    assert_fails(
+        &phrit(
+            &[
+                "convert",
+                "rest.json",
+                "--out",
+                "x.json",
+                "--to",
+                "freihand",
+            ],
+            d,
+        ),
+        "writes only",
+    );
+    assert_fails(
+        &phrit(&["skeleton", "--keypoints", "rest.json", "--frame", "3"], d),
+        "--frame 3",
+    );
+}

@@ -238,3 +238,38 @@ fn degenerate_input_gives_typed_errors() {
     k[3] = k[2];
     assert!(err(k).to_string().contains("thumb1"));
 }
+
+/// `parent_from_bone` (what `phrit skeleton --angles` exports) is the bone's frame in its
+/// parent's: it carries the parent's z axis onto the bone's direction, whose angles are the
+/// bone's flexion and abduction, and composes back to the bone frame.
+#[test]
+fn parent_from_bone_matches_the_bone_angles() {
+    use phrit::skeleton::frames::joint_angles;
+    use phrit::skeleton::topology::BONES;
+    let t = phrit::Template::bundled().unwrap();
+    for pose in NamedPose::ALL {
+        let s = pose.skeleton(&t.rest).unwrap();
+        for (b, &(start, _)) in BONES.iter().enumerate() {
+            let q = s.parent_from_bone(b);
+            assert_relative_eq!(q.length(), 1.0, epsilon = 1e-5);
+            let parent = BONES
+                .iter()
+                .position(|&(_, end)| end == start)
+                .map_or(s.palm_rotation(), |p| s.bone_frame(p));
+            let back = parent * Mat3::from_quat(q);
+            for (x, y) in back
+                .to_cols_array()
+                .iter()
+                .zip(s.bone_frame(b).to_cols_array())
+            {
+                assert_relative_eq!(*x, y, epsilon = 1e-4);
+            }
+            if b >= 5 {
+                let a = joint_angles(q * Vec3::Z);
+                let want = s.bone_angles(b);
+                assert_relative_eq!(a.flexion, want.flexion, epsilon = 1e-4);
+                assert_relative_eq!(a.abduction, want.abduction, epsilon = 1e-4);
+            }
+        }
+    }
+}

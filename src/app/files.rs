@@ -10,17 +10,25 @@ use crate::export::{self, ExportMesh, Texture};
 use crate::studio::{Mode, RenderMode};
 
 impl Studio {
-    /// Opens pose file `path`, as one edit.
+    /// Opens keypoint file `path` (any format `phrit formats` lists), as one edit.
     pub(super) fn load_pose(&mut self, path: &Path) {
-        match crate::pose_file::read(path) {
-            Ok(f) => {
+        match crate::formats::read_first_pose(path, Some(self.session.hand)) {
+            Ok(first) => {
+                let f = first.pose;
                 let hand = f.hand.unwrap_or(self.session.hand);
                 self.edit(|s| {
                     s.keypoints = f.keypoints;
                     s.hand = hand;
                 });
                 self.recent.add(path.to_path_buf());
-                self.set_status(format!("opened {}", path.display()), false);
+                let mut status = format!("opened {}", path.display());
+                if first.frames > 1 || first.hands > 1 {
+                    status += &format!(
+                        " (the first frame of {} and the {hand} hand of {}: one pose is edited)",
+                        first.frames, first.hands
+                    );
+                }
+                self.set_status(status, false);
             }
             Err(e) => self.set_status(e.to_string(), true),
         }

@@ -54,8 +54,10 @@ impl Studio {
     fn file_menu(&mut self, ui: &mut egui::Ui) {
         if ui.button("Open pose…").clicked() {
             ui.close();
+            // Any format `phrit formats` lists; detected from the content.
             if let Some(p) = rfd::FileDialog::new()
-                .add_filter("pose", &["json"])
+                .add_filter("keypoints", &["json", "jsonl", "npy", "npz", "pkl"])
+                .add_filter("all files", &["*"])
                 .pick_file()
             {
                 self.load_pose(&p);

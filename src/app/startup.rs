@@ -75,8 +75,9 @@ impl Studio {
             }
         }
         if let Some(path) = &opts.keypoints {
-            match crate::pose_file::read(path) {
-                Ok(f) => {
+            match crate::formats::read_first_pose(path, None) {
+                Ok(first) => {
+                    let f = first.pose;
                     session.keypoints = f.keypoints;
                     session.hand = f.hand.unwrap_or(Hand::Right);
                     recent.add(path.clone());

@@ -12,7 +12,8 @@ use phrit::{Hand, Template, lbs};
 use serde_json::json;
 
 use super::common::{
-    ShapeChoice, load_template, model_dir, pose_with_model, preset_skeleton, read_skeleton,
+    JOINT_CONVENTION, ShapeChoice, joint_angles_json, load_template, model_dir, pose_with_model,
+    preset_skeleton, read_skeleton,
 };
 use super::{Cli, Command, StudioArgs};
 
@@ -50,9 +51,16 @@ pub fn run(cli: Cli) -> Result<()> {
             keypoints,
             hand,
             out,
+            angles,
+            input,
         } => {
-            let skel = read_skeleton(&keypoints, hand)?;
-            let text = serde_json::to_string_pretty(&skeleton_json(&skel))?;
+            let skel = read_skeleton(&keypoints, hand, &input)?;
+            let mut value = skeleton_json(&skel);
+            if angles {
+                value["joint_convention"] = JOINT_CONVENTION.into();
+                value["joints"] = joint_angles_json(&skel);
+            }
+            let text = serde_json::to_string_pretty(&value)?;
             if let Some(out) = out {
                 export::write_atomic(&out, format!("{text}\n").as_bytes())
                     .with_context(|| format!("{}: cannot write", out.display()))?;
@@ -75,6 +83,7 @@ pub fn run(cli: Cli) -> Result<()> {
             skinned,
             texture,
             template,
+            input,
         } => {
             if export::Format::from_path(&out).is_none() {
                 bail!(
@@ -84,7 +93,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             let t = load_template(&template)?;
             let skel = match (keypoints, preset) {
-                (Some(k), _) => read_skeleton(&k, hand)?,
+                (Some(k), _) => read_skeleton(&k, hand, &input)?,
                 (None, Some(name)) => {
                     let s = preset_skeleton(&t, &name)?;
                     let hand = hand.unwrap_or(Hand::Right);
@@ -197,6 +206,14 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Formats { json } => super::convert::list_formats(json),
+        Command::Convert {
+            input,
+            out,
+            to,
+            hand,
+            read,
+        } => super::convert::convert(&input, &out, to, hand, &read),
     }
 }
 

@@ -5,13 +5,15 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use phrit::export;
-use phrit::pose_file;
+use phrit::formats::{self, ReadOptions, Recording};
 use phrit::skeleton::Skeleton;
 use phrit::skeleton::kinematics::NamedPose;
+use phrit::skeleton::topology::{BONES, KEYPOINT_NAMES, NUM_BONES, bone_name};
 use phrit::template::{ImportOptions, import_gltf};
 use phrit::{Hand, Template};
+use serde_json::json;
 
-use super::TemplateArgs;
+use super::{KeypointArgs, TemplateArgs};
 
 /// The model folder `--model` names: `None` (the bundled model) when the flag is left out or
 /// says `bundled`.
@@ -44,21 +46,74 @@ pub(super) fn preset_skeleton(t: &Template, name: &str) -> Result<Skeleton> {
     Ok(preset.skeleton(&t.rest)?)
 }
 
-/// The skeleton of a pose file; `hand` overrides the file's.
-pub(super) fn read_skeleton(path: &Path, hand: Option<Hand>) -> Result<Skeleton> {
-    let file = pose_file::read(path)?;
-    let hand = match (hand, file.hand) {
-        (Some(h), Some(f)) if h != f => {
+impl KeypointArgs {
+    /// The reader's options, with `hand` as the side for files that do not say.
+    pub(super) fn options(&self, hand: Option<Hand>) -> ReadOptions {
+        ReadOptions {
+            format: self.format,
+            units: self.units,
+            hand,
+            mirrored_image: self.mirrored_image,
+            min_confidence: self.min_confidence,
+            select: self.select.clone(),
+            ..ReadOptions::default()
+        }
+    }
+}
+
+/// Reads a keypoint file in any format, printing what the reader assumed (units guessed,
+/// labels swapped, gaps filled) as notes on stderr.
+pub(super) fn read_recording(path: &Path, opts: &ReadOptions) -> Result<Recording> {
+    let rec = formats::read(path, opts)?;
+    for note in &rec.notes {
+        eprintln!("note: {}: {note}", path.display());
+    }
+    Ok(rec)
+}
+
+/// The skeleton of one frame of a keypoint file (any format); `hand` picks the hand of a
+/// two-hand file, and overrides the side a one-hand file declares.
+pub(super) fn read_skeleton(
+    path: &Path,
+    hand: Option<Hand>,
+    args: &KeypointArgs,
+) -> Result<Skeleton> {
+    let rec = read_recording(path, &args.options(hand))?;
+    let name = path.display();
+    let track = match (rec.hands.as_slice(), hand) {
+        ([], _) => bail!("{name}: the file holds no hand"),
+        ([one], _) => one,
+        (_, Some(h)) => rec
+            .track(h)
+            .with_context(|| format!("{name}: the file holds no {h} hand"))?,
+        (_, None) => bail!("{name}: the file holds both hands; choose one with --hand left|right"),
+    };
+    let frames = track.frames.len();
+    let frame = args.frame.unwrap_or(0);
+    if frame >= frames {
+        bail!("{name}: --frame {frame}: the file has {frames} frame(s)");
+    }
+    if frames > 1 && args.frame.is_none() {
+        eprintln!(
+            "note: {name}: a sequence of {frames} frames; using frame 0 (--frame N picks another)"
+        );
+    }
+    let side = match hand {
+        Some(h) if h != track.hand => {
             tracing::warn!(
-                "{}: the file says {f} hand; using --hand {h}",
-                path.display()
+                "{name}: the file says {} hand; using --hand {h}",
+                track.hand
             );
             h
         }
-        (Some(h), _) => h,
-        (None, f) => f.unwrap_or_default(),
+        _ => track.hand,
     };
-    Skeleton::new(file.keypoints, hand).with_context(|| format!("{}", path.display()))
+    let at = if frames > 1 {
+        format!("{name}, frame {frame}")
+    } else {
+        name.to_string()
+    };
+    Skeleton::new(track.frames[frame], side).with_context(|| at)
 }
 
 /// Which shape code `phrit pose --model` uses.
@@ -161,4 +216,29 @@ pub(super) fn pose_on_gpu(
         "this phrit was built without the GPU engine (cargo feature \"gui\"); using the CPU engine"
     );
     Ok(engine.pose(skel, gamma)?)
+}
+
+/// How `phrit skeleton --angles` and `phrit convert --to angles-csv` state joint angles.
+pub(super) const JOINT_CONVENTION: &str = "per bone: flexion and abduction (radians) of the \
+bone in its parent's frame (the previous bone, or the palm for the five palmar bones; z along \
+the parent, y dorsal, x towards the palm for finger bones), and parent_from_bone as a unit \
+quaternion [x, y, z, w] with w ≥ 0; hand space (a left hand as its mirror image)";
+
+/// `phrit skeleton --angles`: per bone, the joint at its start, flexion and abduction in the
+/// parent frame, and the rotation `parent_from_bone` as a quaternion.
+pub(super) fn joint_angles_json(s: &Skeleton) -> serde_json::Value {
+    let joints: Vec<_> = (0..NUM_BONES)
+        .map(|b| {
+            let a = s.bone_angles(b);
+            let q = s.parent_from_bone(b);
+            json!({
+                "bone": bone_name(b),
+                "joint": KEYPOINT_NAMES[BONES[b].0],
+                "flexion": a.flexion,
+                "abduction": a.abduction,
+                "quaternion_xyzw": [q.x, q.y, q.z, q.w],
+            })
+        })
+        .collect();
+    serde_json::Value::Array(joints)
 }

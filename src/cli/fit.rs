@@ -17,6 +17,7 @@ use serde::Serialize;
 use serde_json::json;
 
 use super::FitArgs;
+use super::KeypointArgs;
 use super::common::{ShapeChoice, model_dir, pose_with_model, read_skeleton};
 
 /// `NAME.pose.json` / `NAME.gamma.json` beside the output mesh.
@@ -74,7 +75,7 @@ pub fn fit(a: FitArgs) -> Result<()> {
     let t = Template::bundled()?;
     let cloud = Cloud::load(&a.points, to_metres)?;
     let keypoints = match &a.keypoints {
-        Some(k) => Some(*read_skeleton(k, Some(a.hand))?.keypoints()),
+        Some(k) => Some(*read_skeleton(k, Some(a.hand), &KeypointArgs::default())?.keypoints()),
         None => None,
     };
     let model = if a.lbs {

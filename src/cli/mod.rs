@@ -2,6 +2,7 @@
 
 mod commands;
 mod common;
+mod convert;
 mod data;
 mod fit;
 
@@ -12,6 +13,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 use phrit::Hand;
+use phrit::formats::Format;
+use phrit::pose_file::Units;
 use phrit::skeleton::KeypointOrder;
 
 pub use commands::run;
@@ -28,6 +31,64 @@ pub struct Cli {
     /// What to do (no command: open the studio).
     #[command(subcommand)]
     pub command: Option<Command>,
+}
+
+/// How `--keypoints` files are read: any format `phrit formats` lists, detected from the
+/// content unless `--format` says.
+#[derive(Debug, Args, Clone, Default)]
+pub struct KeypointArgs {
+    /// The --keypoints file's format (default: detected from its content; see `phrit formats`).
+    #[arg(long, value_name = "NAME")]
+    pub format: Option<Format>,
+    /// Units of the keypoints, for formats that do not fix them (OpenPose 3D); default:
+    /// guessed from the hand's size, with a note saying so.
+    #[arg(long, value_name = "m|cm|mm", value_parser = parse_units)]
+    pub units: Option<Units>,
+    /// Which frame of a sequence to use (default: the first).
+    #[arg(long, value_name = "N")]
+    pub frame: Option<usize>,
+    /// MediaPipe: the image was mirrored (selfie view) before detection, so its handedness
+    /// labels are swapped.
+    #[arg(long)]
+    pub mirrored_image: bool,
+    /// Joints with a lower confidence count as missing and are filled in time (sequences) or
+    /// refused (single frames).
+    #[arg(long, value_name = "C", default_value_t = 0.0)]
+    pub min_confidence: f32,
+    /// Which part of a file with several: an InterHand2.6M capture id, an OpenPose person
+    /// index.
+    #[arg(long, value_name = "ID")]
+    pub select: Option<String>,
+}
+
+/// `m`, `cm` or `mm`.
+fn parse_units(s: &str) -> Result<Units, String> {
+    match s {
+        "m" => Ok(Units::M),
+        "cm" => Ok(Units::Cm),
+        "mm" => Ok(Units::Mm),
+        _ => Err(format!("unknown units {s:?} (expected m, cm or mm)")),
+    }
+}
+
+/// What `phrit convert --to` writes: keypoints in a format, or joint angles as CSV.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConvertTo {
+    /// Keypoints, in one of the writable formats.
+    Keypoints(Format),
+    /// Per frame, hand and joint: flexion, abduction and the quaternion (`phrit skeleton
+    /// --angles`'s convention), one row each.
+    AnglesCsv,
+}
+
+impl std::str::FromStr for ConvertTo {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "angles-csv" => Ok(ConvertTo::AnglesCsv),
+            _ => s.parse().map(ConvertTo::Keypoints),
+        }
+    }
 }
 
 /// Options shared by commands that use a template.
@@ -73,19 +134,25 @@ pub enum Command {
     },
     /// Print the skeleton's part LCS, local poses θ and bone lengths as JSON.
     Skeleton {
-        /// Input pose file.
+        /// Input keypoints: a pose file, or any format `phrit formats` lists.
         #[arg(long, value_name = "FILE")]
         keypoints: PathBuf,
-        /// Override the file's hand.
+        /// The hand: picks one from a two-hand file, or overrides the side a file declares.
         #[arg(long, value_name = "left|right")]
         hand: Option<Hand>,
         /// Also write the JSON to this file.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
+        /// Add, per joint, flexion and abduction in the parent frame and the rotation as a
+        /// quaternion (for retargeting; the convention is in the output).
+        #[arg(long)]
+        angles: bool,
+        #[command(flatten)]
+        input: KeypointArgs,
     },
     /// Pose the hand and write the mesh (.glb, .gltf or .obj).
     Pose {
-        /// Input pose file (or use --preset).
+        /// Input keypoints: a pose file, or any format `phrit formats` lists (or use --preset).
         #[arg(long, value_name = "FILE", required_unless_present = "preset")]
         keypoints: Option<PathBuf>,
         /// A named preset pose on the template's skeleton instead of a pose file.
@@ -94,7 +161,7 @@ pub enum Command {
         /// Output mesh: .glb, .gltf or .obj (with .mtl).
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
-        /// Override the pose file's hand.
+        /// The hand: picks one from a two-hand file, or overrides the side a file declares.
         #[arg(long, value_name = "left|right")]
         hand: Option<Hand>,
         /// Use the LBS baseline instead of the PHRIT model.
@@ -132,9 +199,40 @@ pub enum Command {
         texture: Option<PathBuf>,
         #[command(flatten)]
         template: TemplateArgs,
+        #[command(flatten)]
+        input: KeypointArgs,
     },
     /// List the named preset poses.
     Presets,
+    /// List the keypoint file formats phrit reads (and writes), with their joint orders,
+    /// units, axes and handedness rules.
+    Formats {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Read a keypoint file in any format and write it as phrit's own pose or sequence file
+    /// (or as MediaPipe, OpenPose or InterHand2.6M), to see exactly what was read.
+    Convert {
+        /// Input keypoints (a file, or a folder of per-frame files).
+        #[arg(value_name = "IN")]
+        input: PathBuf,
+        /// Output file (.json; .npy/.npz for phrit arrays; an OpenPose sequence is a folder).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Output: keypoints in a format, or `angles-csv` (joint angles per frame).
+        #[arg(
+            long,
+            default_value = "phrit",
+            value_name = "phrit|mediapipe|openpose|interhand|angles-csv"
+        )]
+        to: ConvertTo,
+        /// Keep only this hand (of a two-hand file), or the side for files that do not say.
+        #[arg(long, value_name = "left|right")]
+        hand: Option<Hand>,
+        #[command(flatten)]
+        read: KeypointArgs,
+    },
     /// Train a PHRIT model on a dataset (resumable).
     Train(TrainArgs),
     /// Evaluate a model and the LBS baseline on held-out scans (IoU, Chamfer-L1, normal

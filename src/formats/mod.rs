@@ -4,7 +4,7 @@
 //! JSON), this covers sequences, two hands and other tools' layouts, orders, units and axes.
 //!
 //! - [`detect`] / [`detect_path`] recognise a format from content; [`read`] reads a file or a
-//!   folder of per-frame files; [`write`] writes phrit, MediaPipe, OpenPose or InterHand2.6M.
+//!   folder of per-frame files; [`write()`] writes phrit, MediaPipe, OpenPose or InterHand2.6M.
 //! - [`Format::ALL`] with [`Format::info`] describes every format as data ([`markdown_table`]).
 //! - [`JointOrder`] maps every joint layout met onto phrit's 21 keypoints.
 //! - Missing joints get confidence 0 and are filled in time ([`fill_gaps`]); a single frame
@@ -209,4 +209,43 @@ fn pickled(input: &Input, format: Format, opts: &ReadOptions) -> Result<Recordin
             opts,
         ),
     }
+}
+
+/// One pose out of a keypoint file in any format, for tools that hold one hand: the first
+/// frame of `hand`'s track (or of the only track, or of the right hand of a two-hand file).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FirstPose {
+    /// The pose, with the side its track says.
+    pub pose: crate::pose_file::PoseFile,
+    /// Frames in the file.
+    pub frames: usize,
+    /// Hands in the file.
+    pub hands: usize,
+    /// What the reader assumed ([`Recording::notes`]).
+    pub notes: Vec<String>,
+}
+
+/// Reads the first pose of a keypoint file in any format (see [`FirstPose`]); `hand` is the
+/// side for files that do not say, and picks the hand of a two-hand file.
+pub fn read_first_pose(path: &Path, hand: Option<Hand>) -> Result<FirstPose, FormatError> {
+    let opts = ReadOptions {
+        hand,
+        ..ReadOptions::default()
+    };
+    let rec = read(path, &opts)?;
+    let want = hand.unwrap_or(Hand::Right);
+    let track = rec
+        .track(want)
+        .or_else(|| rec.hands.first())
+        .filter(|t| !t.frames.is_empty())
+        .ok_or_else(|| error::invalid(&path.display().to_string(), "the file holds no hand"))?;
+    Ok(FirstPose {
+        pose: crate::pose_file::PoseFile {
+            keypoints: track.frames[0],
+            hand: Some(track.hand),
+        },
+        frames: track.frames.len(),
+        hands: rec.hands.len(),
+        notes: rec.notes.clone(),
+    })
 }

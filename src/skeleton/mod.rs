@@ -200,6 +200,22 @@ impl Skeleton {
         self.bone_angles[b]
     }
 
+    /// The rotation `parent_from_bone` of bone `b`: its frame ([`Skeleton::bone_frame`]) in
+    /// its parent's, which is the bone ending where `b` starts, or the palm
+    /// ([`Skeleton::palm_rotation`]) for the five palmar bones. Hand space, so a left hand's
+    /// rotations are those of its mirror image (the same numbers as the right hand's pose).
+    pub fn parent_from_bone(&self, b: usize) -> glam::Quat {
+        let start = BONES[b].0;
+        let parent = BONES
+            .iter()
+            .position(|&(_, end)| end == start)
+            .map_or(self.palm_rotation, |p| self.bone_frames[p]);
+        // Both are proper rotations; the product is renormalised against rounding, and the
+        // sign chosen so that w ≥ 0 (q and −q are the same rotation).
+        let q = glam::Quat::from_mat3(&(parent.transpose() * self.bone_frames[b])).normalize();
+        if q.w < 0.0 { -q } else { q }
+    }
+
     /// The four palm spreading angles (thumb-index, index-middle, middle-ring, ring-pinky).
     pub fn spread(&self) -> [f32; 4] {
         self.spread

@@ -58,7 +58,17 @@ pub(super) type TrackParts = (Track, Vec<Option<f32>>, Option<Hand>);
 
 /// One frame: `[[x, y, z] x 21]` or `{"t", "keypoints", "confidence", ...}`.
 pub(super) fn frame(v: &Value, d: Decl, at: &str, name: &str) -> Result<FrameParts, FormatError> {
-    let bad = |p: String| invalid(name, format!("{at}: {p}"));
+    // A lone pose needs no "where" (its errors read as the pose file's always did).
+    let bad = |p: String| {
+        invalid(
+            name,
+            if at.is_empty() {
+                p
+            } else {
+                format!("{at}: {p}")
+            },
+        )
+    };
     let (pts, conf, t, d) = match v {
         Value::Array(_) => (v, None, None, d),
         Value::Object(m) => {

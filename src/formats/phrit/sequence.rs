@@ -113,7 +113,7 @@ pub(super) fn parse_json(
                     format!("unknown key {k:?} (expected order, units, hand, keypoints)"),
                 ));
             }
-            let (t, p, c, d) = frame(value, base, "pose", name)?;
+            let (t, p, c, d) = frame(value, base, "", name)?;
             let mut track = Track::new(d.hand.or(opts.hand).unwrap_or_default(), vec![p]);
             track.confidence = vec![c];
             note_default_hand(&mut rec, d.hand, opts);
