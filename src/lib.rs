@@ -21,6 +21,8 @@
 //! - [`train`]: the trainer (§3.2), resumable.
 //! - [`eval`]: held-out reconstruction scores (§4, Table 2).
 //! - [`metrics`]: surface distances, IoU, Chamfer and normal consistency.
+//! - [`motion`]: clip clean-up of keypoint sequences (one skeleton per clip, outliers,
+//!   One-Euro and offline smoothing) and its metrics.
 //! - [`fit`]: fitting the model to a point cloud or scan (Table 3).
 //! - [`render`]: a software rasteriser for previews and figures.
 //! - [`bench`](mod@bench): `phrit bench`'s timings.
@@ -47,6 +49,7 @@ pub mod linalg;
 pub mod mesh;
 pub mod metrics;
 pub mod model;
+pub mod motion;
 pub mod pose_file;
 pub mod render;
 pub mod skeleton;
