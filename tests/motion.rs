@@ -71,3 +71,77 @@ fn one_euro_figures() {
     assert!(out.max_cv < 0.005 && none.max_cv < 0.005);
     assert!(out.jitter < noisy.jitter);
 }
+
+#[test]
+fn a_left_hand_is_cleaned_as_the_mirror_of_a_right_one() {
+    let clean = synthetic_clip(2, 60).expect("bundled template");
+    let noisy = add_noise(&clean, &NoiseOptions::default());
+    let mut left = noisy.clone();
+    left.hands[0].hand = phrit::Hand::Left;
+    left.hands[0].frames = left.hands[0]
+        .frames
+        .iter()
+        .map(|f| f.map(|p| phrit::Hand::Left.mirror_point(p)))
+        .collect();
+    let opts = CleanOptions::default();
+    let (r, _) = motion::clean(&noisy, &opts).expect("cleans");
+    let (l, _) = motion::clean(&left, &opts).expect("cleans");
+    for (fr, fl) in r.hands[0].frames.iter().zip(&l.hands[0].frames) {
+        for (pr, pl) in fr.iter().zip(fl) {
+            approx::assert_relative_eq!(phrit::Hand::Left.mirror_point(*pl), *pr, epsilon = 1e-4);
+        }
+    }
+}
+
+fn phrit_cmd(args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phrit"))
+        .args(args)
+        .output()
+        .expect("runs phrit");
+    assert!(
+        out.status.success(),
+        "phrit {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn the_cli_round_trip_meets_the_targets_from_files() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let p = |n: &str| dir.path().join(n).display().to_string();
+    phrit_cmd(&[
+        "sequence",
+        "demo",
+        "--out",
+        &p("noisy.json"),
+        "--clean-out",
+        &p("clean.json"),
+    ]);
+    phrit_cmd(&[
+        "sequence",
+        "clean",
+        &p("noisy.json"),
+        "--out",
+        &p("offline.json"),
+    ]);
+    let info = |f: &str| -> serde_json::Value {
+        let text = phrit_cmd(&[
+            "sequence",
+            "info",
+            &p(f),
+            "--json",
+            "--compare",
+            &p("clean.json"),
+        ]);
+        serde_json::from_str(&text).expect("JSON")
+    };
+    let (noisy, out) = (info("noisy.json"), info("offline.json"));
+    assert_eq!(out["frames"], 300);
+    assert_eq!(out["fps"], 30.0);
+    let v = |d: &serde_json::Value, k: &str| d["hands"][0][k].as_f64().expect("a number");
+    assert!(v(&out, "jitter_mm") * 5.0 <= v(&noisy, "jitter_mm"));
+    assert!(v(&out, "keypoint_error_mm") * 2.0 <= v(&noisy, "keypoint_error_mm"));
+    assert!(v(&out, "max_bone_cv_percent") < 0.5);
+    assert!(v(&out, "refilled_keypoints") > 0.0);
+}

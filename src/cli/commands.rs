@@ -197,6 +197,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Sequence { command } => super::sequence::run(command),
     }
 }
 

@@ -4,6 +4,7 @@ mod commands;
 mod common;
 mod data;
 mod fit;
+mod sequence;
 
 #[cfg(test)]
 mod doc_commands;
@@ -215,6 +216,13 @@ pub enum Command {
         /// What to do with data.
         #[command(subcommand)]
         command: DataCommand,
+    },
+    /// Keypoint sequences: inspect, clean up (one skeleton per clip, smoothing), and the
+    /// synthetic test clip (see docs/motion.md).
+    Sequence {
+        /// What to do with a sequence.
+        #[command(subcommand)]
+        command: SequenceCommand,
     },
 }
 
@@ -456,5 +464,76 @@ pub enum DataCommand {
         /// Adam steps fitting γ on the identity's neutral scan (0: the mean code).
         #[arg(long, default_value_t = 30)]
         fit_steps: usize,
+    },
+}
+
+/// `phrit sequence` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum SequenceCommand {
+    /// Print a sequence's frames, fps, filled keypoints, jitter and per-bone length spread.
+    Info {
+        /// The sequence: any format `phrit` reads (see docs/formats-import.md).
+        seq: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Also report the mean keypoint error against this clip (same frames).
+        #[arg(long, value_name = "CLEAN")]
+        compare: Option<PathBuf>,
+        /// Keep only this hand of a two-hand file.
+        #[arg(long, value_name = "left|right")]
+        hand: Option<Hand>,
+    },
+    /// Clean a sequence up: outliers refilled, one skeleton per clip, smoothing; writes a phrit
+    /// sequence with the same frames and fps.
+    Clean {
+        /// The sequence: any format `phrit` reads.
+        seq: PathBuf,
+        /// Output sequence (.json, or .npz / .npy).
+        #[arg(long, value_name = "OUT.json")]
+        out: PathBuf,
+        /// The smoother: none, the online One-Euro filter or the offline zero-lag one.
+        #[arg(long, default_value = "offline", value_parser = ["none", "one-euro", "offline"])]
+        smooth: String,
+        /// One-Euro: cutoff frequency at rest (Hz).
+        #[arg(long, default_value_t = 2.0, value_name = "HZ")]
+        min_cutoff: f32,
+        /// One-Euro: how fast the cutoff rises with speed.
+        #[arg(long, default_value_t = 1.0)]
+        beta: f32,
+        /// Offline: standard deviation of the smoother's Gaussian weights (seconds).
+        #[arg(long, default_value_t = 0.2, value_name = "SECONDS")]
+        sigma: f32,
+        /// Keep outlier keypoints (no rejection against the temporal median).
+        #[arg(long)]
+        keep_outliers: bool,
+        /// Keep only this hand of a two-hand file.
+        #[arg(long, value_name = "left|right")]
+        hand: Option<Hand>,
+    },
+    /// Write the synthetic test clip: the template's right hand moving between presets at
+    /// 30 fps, with detector-like noise.
+    Demo {
+        /// Output sequence (with noise).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Also write the clip without noise here.
+        #[arg(long, value_name = "FILE")]
+        clean_out: Option<PathBuf>,
+        /// Number of frames.
+        #[arg(long, default_value_t = 300)]
+        frames: usize,
+        /// Seed of the motion and the noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Gaussian noise on each coordinate: standard deviation in millimetres.
+        #[arg(long, default_value_t = 3.0, value_name = "MM")]
+        noise_mm: f32,
+        /// Fraction of frames with one outlier keypoint.
+        #[arg(long, default_value_t = 0.02, value_name = "FRACTION")]
+        outliers: f32,
+        /// Distance of an outlier keypoint from its place (millimetres).
+        #[arg(long, default_value_t = 20.0, value_name = "MM")]
+        outlier_mm: f32,
     },
 }

@@ -112,7 +112,12 @@ pub fn clean_frames(
     Ok((out, mask, lengths))
 }
 
-/// Cleans every hand of `rec`. Rejected outliers get confidence 0 (like any filled keypoint);
+/// The confidence written for a keypoint that was missing or rejected as an outlier: low,
+/// but not 0, since readers treat a 0 as missing and would interpolate it again, undoing the
+/// clip's fixed bone lengths.
+pub const REFILLED_CONFIDENCE: f32 = 0.01;
+
+/// Cleans every hand of `rec`. Missing and rejected keypoints get [`REFILLED_CONFIDENCE`];
 /// frames, timing, image keypoints and notes are kept, and a note says what was done.
 pub fn clean(
     rec: &Recording,
@@ -129,8 +134,8 @@ pub fn clean(
         let (frames, mask, lengths) = clean_frames(&t.frames, &valid, times.as_deref(), opts)?;
         for (c, m) in t.confidence.iter_mut().zip(&mask) {
             for (cj, mj) in c.iter_mut().zip(m) {
-                if *mj {
-                    *cj = 0.0;
+                if *mj || *cj <= 0.0 {
+                    *cj = REFILLED_CONFIDENCE;
                 }
             }
         }
