@@ -68,15 +68,25 @@ pub fn frame_times(rec: &Recording) -> Option<Vec<f32>> {
     (0..rec.frame_count()).map(|i| rec.time(i)).collect()
 }
 
+/// One hand's frames after [`clean_frames`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CleanedFrames {
+    /// The cleaned frames.
+    pub frames: Vec<Frame>,
+    /// Per frame and keypoint, whether it was rejected as an outlier.
+    pub outliers: Vec<[bool; 21]>,
+    /// The clip's bone lengths (metres).
+    pub lengths: [f32; NUM_BONES],
+}
+
 /// Cleans one hand's frames: `valid` marks keypoints usable as read (refilling outliers
-/// interpolates from those), `times` the frame times (needed to smooth). Returns the frames,
-/// the outlier mask and the clip's bone lengths.
+/// interpolates from those), `times` the frame times (needed to smooth).
 pub fn clean_frames(
     frames: &[Frame],
     valid: &[[bool; 21]],
     times: Option<&[f32]>,
     opts: &CleanOptions,
-) -> Result<(Vec<Frame>, Vec<[bool; 21]>, [f32; NUM_BONES]), MotionError> {
+) -> Result<CleanedFrames, MotionError> {
     if frames.is_empty() {
         return Err(MotionError::Empty);
     }
@@ -92,7 +102,11 @@ pub fn clean_frames(
     };
     let (reposed, lengths) = clip::one_skeleton(&work);
     if opts.smoothing == Smoothing::None {
-        return Ok((reposed, mask, lengths));
+        return Ok(CleanedFrames {
+            frames: reposed,
+            outliers: mask,
+            lengths,
+        });
     }
     let times = times.ok_or(MotionError::NoTiming)?;
     let params = decompose_clip(&reposed);
@@ -109,7 +123,11 @@ pub fn clean_frames(
         .zip(&params)
         .map(|(c, p)| compose(&PoseParams::from_channels(c, scale, p), &lengths))
         .collect();
-    Ok((out, mask, lengths))
+    Ok(CleanedFrames {
+        frames: out,
+        outliers: mask,
+        lengths,
+    })
 }
 
 /// The confidence written for a keypoint that was missing or rejected as an outlier: low,
@@ -131,7 +149,11 @@ pub fn clean(
     let mut tracks = Vec::new();
     for t in &mut out.hands {
         let valid: Vec<[bool; 21]> = t.confidence.iter().map(|c| c.map(|v| v > 0.0)).collect();
-        let (frames, mask, lengths) = clean_frames(&t.frames, &valid, times.as_deref(), opts)?;
+        let CleanedFrames {
+            frames,
+            outliers: mask,
+            lengths,
+        } = clean_frames(&t.frames, &valid, times.as_deref(), opts)?;
         for (c, m) in t.confidence.iter_mut().zip(&mask) {
             for (cj, mj) in c.iter_mut().zip(m) {
                 if *mj || *cj <= 0.0 {

@@ -14,8 +14,8 @@ pub fn jitter(frames: &[Frame]) -> f32 {
     let mut sum = 0.0f64;
     let mut count = 0usize;
     for w in frames.windows(3) {
-        for j in 0..w[0].len() {
-            sum += f64::from((w[2][j] - 2.0 * w[1][j] + w[0][j]).length());
+        for ((a, b), c) in w[0].iter().zip(&w[1]).zip(&w[2]) {
+            sum += f64::from((*c - 2.0 * *b + *a).length());
             count += 1;
         }
     }

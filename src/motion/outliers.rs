@@ -57,7 +57,7 @@ pub fn find_outliers(frames: &[Frame], opts: &OutlierOptions) -> Vec<[bool; NUM_
         let threshold = (opts.factor * typical).max(opts.min_distance_m);
         for (i, r) in residual.iter().enumerate() {
             // NaN residuals (non-finite input) count as outliers too.
-            out[i][j] = !(*r <= threshold);
+            out[i][j] = r.is_nan() || *r > threshold;
         }
     }
     out

@@ -67,7 +67,7 @@ fn check(times: &[f32], what: &[(&'static str, f32)]) -> Result<(), MotionError>
         }
     }
     for (i, w) in times.windows(2).enumerate() {
-        if !(w[1] > w[0]) {
+        if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
             return Err(MotionError::TimesNotIncreasing {
                 frame: i + 1,
                 t: w[1],
