@@ -188,3 +188,24 @@ pub fn clean(
     ));
     Ok((out, CleanReport { tracks }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::synthetic_clip;
+
+    #[test]
+    fn smoothing_needs_timing_and_none_does_not() {
+        let mut rec = synthetic_clip(3, 20).expect("bundled template");
+        rec.fps = None;
+        let r = clean(&rec, &CleanOptions::default());
+        assert!(matches!(r, Err(MotionError::NoTiming)));
+        let none = CleanOptions {
+            smoothing: Smoothing::None,
+            ..CleanOptions::default()
+        };
+        let (out, report) = clean(&rec, &none).expect("cleans without timing");
+        assert_eq!(out.frame_count(), 20);
+        assert!(report.tracks[0].cv_after.iter().all(|&c| c < 1e-4));
+    }
+}

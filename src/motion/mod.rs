@@ -3,7 +3,7 @@
 //! file holds), this changes the keypoints: it takes a [`Recording`](crate::formats::Recording)
 //! and returns a cleaner one with the same frames and timing.
 //!
-//! The pipeline ([`clean`]), per hand track:
+//! The pipeline ([`clean()`]), per hand track:
 //! 1. [`outliers`]: keypoints far from their temporal median count as missing and are refilled
 //!    in time ([`crate::formats::fill_gaps`]).
 //! 2. [`clip`]: one set of 20 bone lengths per clip (the per-bone median), and every frame
