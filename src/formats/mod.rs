@@ -4,7 +4,7 @@
 //! JSON), this covers sequences, two hands and other tools' layouts, orders, units and axes.
 //!
 //! - [`detect`] / [`detect_path`] recognise a format from content; [`read`] reads a file or a
-//!   folder of per-frame files; [`write`] writes phrit, MediaPipe, OpenPose or InterHand2.6M.
+//!   folder of per-frame files; [`write()`] writes phrit, MediaPipe, OpenPose or InterHand2.6M.
 //! - [`Format::ALL`] with [`Format::info`] describes every format as data ([`markdown_table`]).
 //! - [`JointOrder`] maps every joint layout met onto phrit's 21 keypoints.
 //! - Missing joints get confidence 0 and are filled in time ([`fill_gaps`]); a single frame
