@@ -214,6 +214,7 @@ pub fn run(cli: Cli) -> Result<()> {
             hand,
             read,
         } => super::convert::convert(&input, &out, to, hand, &read),
+        Command::Sequence { command } => super::sequence::run(command),
     }
 }
 

@@ -1,0 +1,147 @@
+//! Clip clean-up on the synthetic clip: the targets (jitter down 5×, keypoint error
+//! at most half the noisy clip's, bone-length spread under 0.5 %), and the CLI round trip.
+
+use phrit::motion::{
+    self, CleanOptions, NoiseOptions, OfflineOptions, OneEuroOptions, Smoothing, add_noise,
+    bone_length_cv, jitter, keypoint_error, synthetic_clip,
+};
+
+const FRAMES: usize = 300;
+
+struct Scores {
+    jitter: f32,
+    error: f32,
+    max_cv: f32,
+}
+
+fn scores(frames: &[motion::Frame], clean: &[motion::Frame]) -> Scores {
+    Scores {
+        jitter: jitter(frames),
+        error: keypoint_error(frames, clean).expect("same length"),
+        max_cv: bone_length_cv(frames).into_iter().fold(0.0, f32::max),
+    }
+}
+
+fn run(smoothing: Smoothing) -> (Scores, Scores, Scores) {
+    let clean = synthetic_clip(1, FRAMES).expect("bundled template");
+    let noisy = add_noise(&clean, &NoiseOptions::default());
+    let opts = CleanOptions {
+        smoothing,
+        ..CleanOptions::default()
+    };
+    let (out, report) = motion::clean(&noisy, &opts).expect("cleans");
+    assert_eq!(out.frame_count(), FRAMES);
+    assert_eq!(out.fps, clean.fps);
+    assert!(report.tracks[0].outliers > 0);
+    let c = &clean.hands[0].frames;
+    (
+        scores(c, c),
+        scores(&noisy.hands[0].frames, c),
+        scores(&out.hands[0].frames, c),
+    )
+}
+
+fn print(name: &str, s: &Scores) {
+    eprintln!(
+        "{name:>10}: jitter {:.3} mm, error {:.3} mm, max cv {:.3} %",
+        s.jitter * 1e3,
+        s.error * 1e3,
+        s.max_cv * 100.0
+    );
+}
+
+#[test]
+fn offline_meets_all_three_targets() {
+    let (clean, noisy, out) = run(Smoothing::Offline(OfflineOptions::default()));
+    print("clean", &clean);
+    print("noisy", &noisy);
+    print("offline", &out);
+    assert!(out.jitter * 5.0 <= noisy.jitter);
+    assert!(out.error * 2.0 <= noisy.error);
+    assert!(out.max_cv < 0.005);
+}
+
+#[test]
+fn one_euro_figures() {
+    let (_, noisy, out) = run(Smoothing::OneEuro(OneEuroOptions::default()));
+    print("noisy", &noisy);
+    print("one-euro", &out);
+    let (_, _, none) = run(Smoothing::None);
+    print("none", &none);
+    assert!(out.max_cv < 0.005 && none.max_cv < 0.005);
+    assert!(out.jitter < noisy.jitter);
+}
+
+#[test]
+fn a_left_hand_is_cleaned_as_the_mirror_of_a_right_one() {
+    let clean = synthetic_clip(2, 60).expect("bundled template");
+    let noisy = add_noise(&clean, &NoiseOptions::default());
+    let mut left = noisy.clone();
+    left.hands[0].hand = phrit::Hand::Left;
+    left.hands[0].frames = left.hands[0]
+        .frames
+        .iter()
+        .map(|f| f.map(|p| phrit::Hand::Left.mirror_point(p)))
+        .collect();
+    let opts = CleanOptions::default();
+    let (r, _) = motion::clean(&noisy, &opts).expect("cleans");
+    let (l, _) = motion::clean(&left, &opts).expect("cleans");
+    for (fr, fl) in r.hands[0].frames.iter().zip(&l.hands[0].frames) {
+        for (pr, pl) in fr.iter().zip(fl) {
+            approx::assert_relative_eq!(phrit::Hand::Left.mirror_point(*pl), *pr, epsilon = 1e-4);
+        }
+    }
+}
+
+fn phrit_cmd(args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phrit"))
+        .args(args)
+        .output()
+        .expect("runs phrit");
+    assert!(
+        out.status.success(),
+        "phrit {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn the_cli_round_trip_meets_the_targets_from_files() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let p = |n: &str| dir.path().join(n).display().to_string();
+    phrit_cmd(&[
+        "sequence",
+        "demo",
+        "--out",
+        &p("noisy.json"),
+        "--clean-out",
+        &p("clean.json"),
+    ]);
+    phrit_cmd(&[
+        "sequence",
+        "clean",
+        &p("noisy.json"),
+        "--out",
+        &p("offline.json"),
+    ]);
+    let info = |f: &str| -> serde_json::Value {
+        let text = phrit_cmd(&[
+            "sequence",
+            "info",
+            &p(f),
+            "--json",
+            "--compare",
+            &p("clean.json"),
+        ]);
+        serde_json::from_str(&text).expect("JSON")
+    };
+    let (noisy, out) = (info("noisy.json"), info("offline.json"));
+    assert_eq!(out["frames"], 300);
+    assert_eq!(out["fps"], 30.0);
+    let v = |d: &serde_json::Value, k: &str| d["hands"][0][k].as_f64().expect("a number");
+    assert!(v(&out, "jitter_mm") * 5.0 <= v(&noisy, "jitter_mm"));
+    assert!(v(&out, "keypoint_error_mm") * 2.0 <= v(&noisy, "keypoint_error_mm"));
+    assert!(v(&out, "max_bone_cv_percent") < 0.5);
+    assert!(v(&out, "refilled_keypoints") > 0.0);
+}
