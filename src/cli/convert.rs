@@ -66,22 +66,11 @@ pub fn convert(
     hand: Option<Hand>,
     args: &KeypointArgs,
 ) -> Result<()> {
-    let to = match to {
-        ConvertTo::Keypoints(f) => f,
-        ConvertTo::AnglesCsv => {
-            let mut rec = read_recording(input, &args.options(hand))?;
-            if let Some(h) = hand {
-                rec.hands.retain(|t| t.hand == h);
-            }
-            if let Some(n) = args.frame {
-                rec = one_frame(rec, n, input)?;
-            }
-            return angles_csv(&rec, input, out);
-        }
-    };
-    if !to.info().writable {
+    if let ConvertTo::Keypoints(f) = to
+        && !f.info().writable
+    {
         let names: Vec<&str> = Format::writable().map(Format::name).collect();
-        bail!("--to {to}: phrit writes only {}", names.join(", "));
+        bail!("--to {f}: phrit writes only {}", names.join(", "));
     }
     let mut rec = read_recording(input, &args.options(hand))?;
     if let Some(h) = hand
@@ -92,6 +81,10 @@ pub fn convert(
     if let Some(n) = args.frame {
         rec = one_frame(rec, n, input)?;
     }
+    let to = match to {
+        ConvertTo::Keypoints(f) => f,
+        ConvertTo::AnglesCsv => return angles_csv(&rec, input, out),
+    };
     let written = formats::write(out, &rec, to)?;
     let hands: Vec<&str> = rec.hands.iter().map(|t| t.hand.name()).collect();
     eprintln!(

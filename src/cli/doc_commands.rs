@@ -51,6 +51,26 @@ fn fence(line: &str) -> Option<(&str, &str)> {
     None
 }
 
+/// The lines of a markdown text outside fenced blocks, with their 0-based index.
+fn prose_lines(text: &str) -> Vec<(usize, &str)> {
+    let mut lines = Vec::new();
+    let mut in_fence: Option<&str> = None;
+    for (index, line) in text.lines().enumerate() {
+        if let Some((marker, _)) = fence(line) {
+            match in_fence {
+                None => in_fence = Some(marker),
+                Some(open) if marker.starts_with(open) => in_fence = None,
+                Some(_) => {}
+            }
+            continue;
+        }
+        if in_fence.is_none() {
+            lines.push((index, line));
+        }
+    }
+    lines
+}
+
 /// The commands of a markdown text's shell blocks: (1-based line of the command's first line,
 /// the command with backslash continuations joined). Comments and empty lines are dropped; in
 /// ```console blocks only `$ ` prompt lines are commands.
@@ -341,19 +361,7 @@ fn slug(heading: &str) -> String {
 fn anchors(text: &str) -> Vec<String> {
     let mut anchors = Vec::new();
     let mut seen: HashMap<String, usize> = HashMap::new();
-    let mut in_fence: Option<String> = None;
-    for line in text.lines() {
-        if let Some((marker, _)) = fence(line) {
-            match &in_fence {
-                None => in_fence = Some(marker.to_string()),
-                Some(open) if marker.starts_with(open.as_str()) => in_fence = None,
-                Some(_) => {}
-            }
-            continue;
-        }
-        if in_fence.is_some() {
-            continue;
-        }
+    for (_, line) in prose_lines(text) {
         let hashes = line.len() - line.trim_start_matches('#').len();
         if (1..=6).contains(&hashes) && line[hashes..].starts_with(' ') {
             let base = slug(&line[hashes..]);
@@ -372,19 +380,7 @@ fn anchors(text: &str) -> Vec<String> {
 /// The link targets of a markdown text outside fenced blocks and inline code: (line, target).
 fn link_targets(text: &str) -> Vec<(usize, String)> {
     let mut targets = Vec::new();
-    let mut in_fence: Option<String> = None;
-    for (index, line) in text.lines().enumerate() {
-        if let Some((marker, _)) = fence(line) {
-            match &in_fence {
-                None => in_fence = Some(marker.to_string()),
-                Some(open) if marker.starts_with(open.as_str()) => in_fence = None,
-                Some(_) => {}
-            }
-            continue;
-        }
-        if in_fence.is_some() {
-            continue;
-        }
+    for (index, line) in prose_lines(text) {
         // Drop inline code spans (odd-numbered pieces between backticks).
         let prose: String = line
             .split('`')

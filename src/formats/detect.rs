@@ -7,10 +7,7 @@ use serde_json::Value;
 use super::error::FormatError;
 use super::npy::{self, Npy};
 use super::pickle::{Node, Pickle};
-use super::{
-    Format, MAX_RECORDING_BYTES, folder, freihand, hamer, ho3d, interhand, json, mediapipe, npz,
-    phrit,
-};
+use super::{Format, folder, freihand, hamer, ho3d, interhand, json, mediapipe, npz, phrit};
 use crate::skeleton::NUM_KEYPOINTS;
 
 /// The format of a file from its bytes (`path` only breaks ties: a plain `.npy` array named
@@ -111,13 +108,6 @@ pub fn detect_path(path: &Path) -> Result<Option<Format>, FormatError> {
         }
         return Ok(None);
     }
-    if meta.len() > MAX_RECORDING_BYTES {
-        return Err(FormatError::TooLarge {
-            path: name,
-            len: meta.len(),
-            limit: MAX_RECORDING_BYTES,
-        });
-    }
-    let bytes = std::fs::read(path).map_err(io)?;
+    let bytes = super::read_bounded(path, &name, meta.len())?;
     Ok(detect(path, &bytes))
 }

@@ -32,11 +32,6 @@ pub enum JointOrder {
     Webxr,
 }
 
-/// `MANO[i]`: the mediapipe index of MANO-with-tips joint `i`.
-const MANO: [usize; NUM_KEYPOINTS] = [
-    0, 5, 6, 7, 9, 10, 11, 17, 18, 19, 13, 14, 15, 1, 2, 3, 4, 8, 12, 16, 20,
-];
-
 impl JointOrder {
     /// Every layout.
     pub const ALL: [JointOrder; 7] = [
@@ -77,15 +72,15 @@ impl JointOrder {
     pub fn sources(self) -> Option<[usize; NUM_KEYPOINTS]> {
         let mut out = [0usize; NUM_KEYPOINTS];
         match self {
-            JointOrder::Mediapipe => out = std::array::from_fn(|m| m),
-            JointOrder::Biomech => {
-                let biomech = crate::KeypointOrder::Biomech.map();
-                for (i, &m) in biomech.iter().enumerate() {
-                    out[m] = i;
-                }
-            }
-            JointOrder::Mano => {
-                for (i, &m) in MANO.iter().enumerate() {
+            // phrit's own orders: the inverse of the pose files' map (MANO with tips is
+            // `KeypointOrder::Mano`).
+            JointOrder::Mediapipe | JointOrder::Biomech | JointOrder::Mano => {
+                let order = match self {
+                    JointOrder::Biomech => crate::KeypointOrder::Biomech,
+                    JointOrder::Mano => crate::KeypointOrder::Mano,
+                    _ => crate::KeypointOrder::Mediapipe,
+                };
+                for (i, &m) in order.map().iter().enumerate() {
                     out[m] = i;
                 }
             }

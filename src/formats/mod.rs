@@ -110,14 +110,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, FormatError> {
     let rec = if meta.is_dir() {
         folder::read(path, &name, opts)?
     } else {
-        if meta.len() > MAX_RECORDING_BYTES {
-            return Err(FormatError::TooLarge {
-                path: name,
-                len: meta.len(),
-                limit: MAX_RECORDING_BYTES,
-            });
-        }
-        let bytes = std::fs::read(path).map_err(io)?;
+        let bytes = read_bounded(path, &name, meta.len())?;
         let input = Input {
             name: &name,
             path: Some(path),
@@ -127,6 +120,22 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, FormatError> {
         parse_raw(&input, format, opts)?
     };
     fill::finish(rec, opts, &name)
+}
+
+/// The bytes of file `path` (`len` long, by its metadata), refused above
+/// [`MAX_RECORDING_BYTES`] before anything is read.
+pub(crate) fn read_bounded(path: &Path, name: &str, len: u64) -> Result<Vec<u8>, FormatError> {
+    if len > MAX_RECORDING_BYTES {
+        return Err(FormatError::TooLarge {
+            path: name.to_string(),
+            len,
+            limit: MAX_RECORDING_BYTES,
+        });
+    }
+    std::fs::read(path).map_err(|source| FormatError::Io {
+        path: name.to_string(),
+        source,
+    })
 }
 
 /// Reads keypoints from bytes (no sibling files are consulted); `name` labels errors and
