@@ -16,13 +16,15 @@
 //! - [`model`]: the PHRIT networks, losses and reference inference (burn).
 //! - [`engine`]: the fast per-frame inference engine (gemm + rayon; wgpu compute).
 //! - [`mesh`]: posed render meshes.
-//! - [`export`]: glTF/GLB and OBJ writers, with atomic writes.
+//! - [`export`]: glTF/GLB and OBJ writers (static, skinned, animated), BVH and PC2, with
+//!   atomic writes.
 //! - [`data`]: scans, the synthetic scan generator and datasets on disk.
 //! - [`train`]: the trainer (§3.2), resumable.
 //! - [`eval`]: held-out reconstruction scores (§4, Table 2).
 //! - [`metrics`]: surface distances, IoU, Chamfer and normal consistency.
 //! - [`motion`]: clip clean-up of keypoint sequences (one skeleton per clip, outliers,
 //!   One-Euro and offline smoothing) and its metrics.
+//! - [`animate`]: animated export of a clip (skinned or morph glTF, BVH, PC2 point cache).
 //! - [`fit`]: fitting the model to a point cloud or scan (Table 3).
 //! - [`render`]: a software rasteriser for previews and figures.
 //! - [`bench`](mod@bench): `phrit bench`'s timings.
@@ -32,6 +34,7 @@
 #![warn(missing_docs)]
 #![deny(rustdoc::broken_intra_doc_links)]
 
+pub mod animate;
 #[cfg(feature = "gui")]
 pub mod app;
 pub mod bench;

@@ -215,6 +215,7 @@ pub fn run(cli: Cli) -> Result<()> {
             read,
         } => super::convert::convert(&input, &out, to, hand, &read),
         Command::Sequence { command } => super::sequence::run(command),
+        Command::Animate(args) => super::animate::run(&args),
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use phrit::export;
-use phrit::formats::{self, ReadOptions, Recording};
+use phrit::formats::{self, ReadOptions, Recording, Track};
 use phrit::skeleton::Skeleton;
 use phrit::skeleton::kinematics::NamedPose;
 use phrit::skeleton::topology::{BONES, KEYPOINT_NAMES, NUM_BONES, bone_name};
@@ -13,7 +13,10 @@ use phrit::template::{ImportOptions, import_gltf};
 use phrit::{Hand, Template};
 use serde_json::json;
 
-use super::{KeypointArgs, TemplateArgs};
+use phrit::motion::outliers::OutlierOptions;
+use phrit::motion::{CleanOptions, OfflineOptions, OneEuroOptions, Smoothing};
+
+use super::{KeypointArgs, ReadArgs, SmoothArgs, TemplateArgs};
 
 /// The model folder `--model` names: `None` (the bundled model) when the flag is left out or
 /// says `bundled`.
@@ -49,6 +52,13 @@ pub(super) fn preset_skeleton(t: &Template, name: &str) -> Result<Skeleton> {
 impl KeypointArgs {
     /// The reader's options, with `hand` as the side for files that do not say.
     pub(super) fn options(&self, hand: Option<Hand>) -> ReadOptions {
+        self.read.options(hand)
+    }
+}
+
+impl ReadArgs {
+    /// The reader's options, with `hand` as the side for files that do not say.
+    pub(super) fn options(&self, hand: Option<Hand>) -> ReadOptions {
         ReadOptions {
             format: self.format,
             units: self.units,
@@ -57,6 +67,28 @@ impl KeypointArgs {
             min_confidence: self.min_confidence,
             select: self.select.clone(),
             ..ReadOptions::default()
+        }
+    }
+}
+
+impl SmoothArgs {
+    /// The clean-up these flags ask for.
+    pub(super) fn options(&self) -> CleanOptions {
+        let smoothing = match self.smooth.as_str() {
+            "none" => Smoothing::None,
+            "one-euro" => Smoothing::OneEuro(OneEuroOptions {
+                min_cutoff_hz: self.min_cutoff,
+                beta: self.beta,
+                ..OneEuroOptions::default()
+            }),
+            _ => Smoothing::Offline(OfflineOptions {
+                sigma_s: self.sigma,
+                ..OfflineOptions::default()
+            }),
+        };
+        CleanOptions {
+            outliers: (!self.keep_outliers).then(OutlierOptions::default),
+            smoothing,
         }
     }
 }
@@ -71,14 +103,13 @@ pub(super) fn read_recording(path: &Path, opts: &ReadOptions) -> Result<Recordin
     Ok(rec)
 }
 
-/// The skeleton of one frame of a keypoint file (any format); `hand` picks the hand of a
-/// two-hand file, and overrides the side a one-hand file declares.
-pub(super) fn read_skeleton(
-    path: &Path,
+/// The hand of `rec` that `hand` picks (the only one, or the named one of two) and the side
+/// to treat it as (`hand` overrides the side a one-hand file declares, with a warning).
+pub(super) fn pick_track<'a>(
+    rec: &'a Recording,
     hand: Option<Hand>,
-    args: &KeypointArgs,
-) -> Result<Skeleton> {
-    let rec = read_recording(path, &args.options(hand))?;
+    path: &Path,
+) -> Result<(&'a Track, Hand)> {
     let name = path.display();
     let track = match (rec.hands.as_slice(), hand) {
         ([], _) => bail!("{name}: the file holds no hand"),
@@ -88,16 +119,6 @@ pub(super) fn read_skeleton(
             .with_context(|| format!("{name}: the file holds no {h} hand"))?,
         (_, None) => bail!("{name}: the file holds both hands; choose one with --hand left|right"),
     };
-    let frames = track.frames.len();
-    let frame = args.frame.unwrap_or(0);
-    if frame >= frames {
-        bail!("{name}: --frame {frame}: the file has {frames} frame(s)");
-    }
-    if frames > 1 && args.frame.is_none() {
-        eprintln!(
-            "note: {name}: a sequence of {frames} frames; using frame 0 (--frame N picks another)"
-        );
-    }
     let side = match hand {
         Some(h) if h != track.hand => {
             tracing::warn!(
@@ -108,6 +129,29 @@ pub(super) fn read_skeleton(
         }
         _ => track.hand,
     };
+    Ok((track, side))
+}
+
+/// The skeleton of one frame of a keypoint file (any format); `hand` picks the hand of a
+/// two-hand file, and overrides the side a one-hand file declares.
+pub(super) fn read_skeleton(
+    path: &Path,
+    hand: Option<Hand>,
+    args: &KeypointArgs,
+) -> Result<Skeleton> {
+    let rec = read_recording(path, &args.options(hand))?;
+    let name = path.display();
+    let (track, side) = pick_track(&rec, hand, path)?;
+    let frames = track.frames.len();
+    let frame = args.frame.unwrap_or(0);
+    if frame >= frames {
+        bail!("{name}: --frame {frame}: the file has {frames} frame(s)");
+    }
+    if frames > 1 && args.frame.is_none() {
+        eprintln!(
+            "note: {name}: a sequence of {frames} frames; using frame 0 (--frame N picks another)"
+        );
+    }
     let at = if frames > 1 {
         format!("{name}, frame {frame}")
     } else {
@@ -123,22 +167,14 @@ pub(super) struct ShapeChoice {
     pub(super) code: Option<Vec<f32>>,
 }
 
-/// Poses with a PHRIT model (the bundled one, or a folder) through the fast engine.
-/// `resolution: None` deforms the template mesh itself.
-pub(super) fn pose_with_model(
-    dir: Option<&Path>,
-    t: &Template,
-    skel: &Skeleton,
+/// The shape code `choice` names for `model`: given, from a JSON file, a training identity's,
+/// or the mean.
+pub(super) fn shape_code(
+    model: &phrit::engine::LoadedModel,
     choice: ShapeChoice,
-    resolution: Option<usize>,
-    skinned: bool,
-    gpu: bool,
-) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
-    use phrit::engine::{Engine, LoadedModel};
-    use phrit::model::infer::Canonical;
-    let model = LoadedModel::open(model_dir(dir))?;
+) -> Result<Vec<f32>> {
     let latent = model.weights.latent();
-    let gamma: Vec<f32> = match (choice.code, choice.file) {
+    Ok(match (choice.code, choice.file) {
         (Some(c), _) => c,
         (None, Some(f)) => {
             let text = std::fs::read_to_string(&f)
@@ -155,7 +191,24 @@ pub(super) fn pose_with_model(
             v
         }
         (None, None) => model.gamma(choice.identity)?,
-    };
+    })
+}
+
+/// Poses with a PHRIT model (the bundled one, or a folder) through the fast engine.
+/// `resolution: None` deforms the template mesh itself.
+pub(super) fn pose_with_model(
+    dir: Option<&Path>,
+    t: &Template,
+    skel: &Skeleton,
+    choice: ShapeChoice,
+    resolution: Option<usize>,
+    skinned: bool,
+    gpu: bool,
+) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
+    use phrit::engine::{Engine, LoadedModel};
+    use phrit::model::infer::Canonical;
+    let model = LoadedModel::open(model_dir(dir))?;
+    let gamma = shape_code(&model, choice)?;
     let canonical = match resolution {
         Some(r) => model.canonical(t, r)?,
         None => Canonical::template(t),

@@ -1,5 +1,6 @@
 //! Command-line interface definitions and dispatch.
 
+mod animate;
 mod commands;
 mod common;
 mod convert;
@@ -35,19 +36,26 @@ pub struct Cli {
 }
 
 /// How `--keypoints` files are read: any format `phrit formats` lists, detected from the
-/// content unless `--format` says.
+/// content unless `--format` says; `--frame` picks one frame of a sequence.
 #[derive(Debug, Args, Clone, Default)]
 pub struct KeypointArgs {
-    /// The --keypoints file's format (default: detected from its content; see `phrit formats`).
+    #[command(flatten)]
+    pub read: ReadArgs,
+    /// Which frame of a sequence to use (default: the first).
+    #[arg(long, value_name = "N")]
+    pub frame: Option<usize>,
+}
+
+/// How a keypoint file in any format is read.
+#[derive(Debug, Args, Clone, Default)]
+pub struct ReadArgs {
+    /// The keypoint file's format (default: detected from its content; see `phrit formats`).
     #[arg(long, value_name = "NAME")]
     pub format: Option<Format>,
     /// Units of the keypoints, for formats that do not fix them (OpenPose 3D); default:
     /// guessed from the hand's size, with a note saying so.
     #[arg(long, value_name = "m|cm|mm", value_parser = parse_units)]
     pub units: Option<Units>,
-    /// Which frame of a sequence to use (default: the first).
-    #[arg(long, value_name = "N")]
-    pub frame: Option<usize>,
     /// MediaPipe: the image was mirrored (selfie view) before detection, so its handedness
     /// labels are swapped.
     #[arg(long)]
@@ -60,6 +68,76 @@ pub struct KeypointArgs {
     /// index.
     #[arg(long, value_name = "ID")]
     pub select: Option<String>,
+}
+
+/// How a clip is cleaned up before use: outliers refilled, one skeleton per clip, then a
+/// smoother in joint-rotation space (see docs/motion.md).
+#[derive(Debug, Args, Clone)]
+pub struct SmoothArgs {
+    /// The smoother: none, the online One-Euro filter or the offline zero-lag one.
+    #[arg(long, default_value = "offline", value_parser = ["none", "one-euro", "offline"])]
+    pub smooth: String,
+    /// One-Euro: cutoff frequency at rest (Hz).
+    #[arg(long, default_value_t = 2.0, value_name = "HZ")]
+    pub min_cutoff: f32,
+    /// One-Euro: how fast the cutoff rises with speed.
+    #[arg(long, default_value_t = 1.0)]
+    pub beta: f32,
+    /// Offline: standard deviation of the smoother's Gaussian weights (seconds).
+    #[arg(long, default_value_t = 0.2, value_name = "SECONDS")]
+    pub sigma: f32,
+    /// Keep outlier keypoints (no rejection against the temporal median).
+    #[arg(long)]
+    pub keep_outliers: bool,
+}
+
+/// Options of `phrit animate`.
+#[derive(Debug, Args)]
+pub struct AnimateArgs {
+    /// The clip: a keypoint sequence in any format `phrit formats` lists.
+    #[arg(long, value_name = "SEQ")]
+    pub sequence: PathBuf,
+    /// Output: .glb or .gltf (skinned, or morph targets with --mode morph), .bvh, or .pc2
+    /// (with an .obj of the first frame beside it).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// glTF only: `skin` animates the 16-part skeleton (small, editable); `morph` stores
+    /// PHRIT's exact surface of every frame as morph targets.
+    #[arg(long, default_value = "skin", value_parser = ["skin", "morph"])]
+    pub mode: String,
+    /// Frame rate (default: the file's, else 30); replaces the file's timestamps.
+    #[arg(long, value_name = "N")]
+    pub fps: Option<f32>,
+    /// The hand: picks one from a two-hand file, or overrides the side a file declares.
+    #[arg(long, value_name = "left|right")]
+    pub hand: Option<Hand>,
+    /// Use the LBS baseline instead of the PHRIT model.
+    #[arg(long)]
+    pub lbs: bool,
+    /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
+    #[arg(long, value_name = "MODEL_DIR", conflicts_with = "lbs")]
+    pub model: Option<PathBuf>,
+    /// The shape code of training identity N (default: the mean code), for every frame.
+    #[arg(long, value_name = "N", conflicts_with = "lbs")]
+    pub identity: Option<usize>,
+    /// A shape code from a JSON array of floats, for every frame.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["identity", "lbs"])]
+    pub shape_code: Option<PathBuf>,
+    /// Marching-cubes resolution of the canonical mesh.
+    #[arg(long, default_value_t = phrit::engine::DEFAULT_RESOLUTION, value_name = "R")]
+    pub resolution: usize,
+    /// Deform the template mesh itself (fewer vertices: small morph and PC2 files).
+    #[arg(long, conflicts_with_all = ["lbs", "resolution"])]
+    pub template_resolution: bool,
+    /// Print a JSON summary (frames, fps, files, bytes, seconds).
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub smooth: SmoothArgs,
+    #[command(flatten)]
+    pub template: TemplateArgs,
+    #[command(flatten)]
+    pub read: ReadArgs,
 }
 
 /// `m`, `cm` or `mm`.
@@ -315,6 +393,9 @@ pub enum Command {
         #[command(subcommand)]
         command: DataCommand,
     },
+    /// Animate a keypoint clip: a skinned or morph-target glTF, BVH, or a PC2 point cache (see
+    /// docs/motion.md).
+    Animate(AnimateArgs),
     /// Keypoint sequences: inspect, clean up (one skeleton per clip, smoothing), and the
     /// synthetic test clip (see docs/motion.md).
     Sequence {
@@ -590,21 +671,8 @@ pub enum SequenceCommand {
         /// Output sequence (.json, or .npz / .npy).
         #[arg(long, value_name = "OUT.json")]
         out: PathBuf,
-        /// The smoother: none, the online One-Euro filter or the offline zero-lag one.
-        #[arg(long, default_value = "offline", value_parser = ["none", "one-euro", "offline"])]
-        smooth: String,
-        /// One-Euro: cutoff frequency at rest (Hz).
-        #[arg(long, default_value_t = 2.0, value_name = "HZ")]
-        min_cutoff: f32,
-        /// One-Euro: how fast the cutoff rises with speed.
-        #[arg(long, default_value_t = 1.0)]
-        beta: f32,
-        /// Offline: standard deviation of the smoother's Gaussian weights (seconds).
-        #[arg(long, default_value_t = 0.2, value_name = "SECONDS")]
-        sigma: f32,
-        /// Keep outlier keypoints (no rejection against the temporal median).
-        #[arg(long)]
-        keep_outliers: bool,
+        #[command(flatten)]
+        smooth: SmoothArgs,
         /// Keep only this hand of a two-hand file.
         #[arg(long, value_name = "left|right")]
         hand: Option<Hand>,

@@ -7,8 +7,7 @@ use anyhow::{Context, Result, bail};
 use phrit::Hand;
 use phrit::formats::{self, Format, ReadOptions, Recording, Track};
 use phrit::motion::clean::REFILLED_CONFIDENCE;
-use phrit::motion::outliers::OutlierOptions;
-use phrit::motion::{self, CleanOptions, NoiseOptions, OfflineOptions, OneEuroOptions, Smoothing};
+use phrit::motion::{self, NoiseOptions};
 use phrit::skeleton::topology::bone_name;
 use serde_json::json;
 
@@ -27,28 +26,9 @@ pub(super) fn run(command: SequenceCommand) -> Result<()> {
             seq,
             out,
             smooth,
-            min_cutoff,
-            beta,
-            sigma,
-            keep_outliers,
             hand,
         } => {
-            let smoothing = match smooth.as_str() {
-                "none" => Smoothing::None,
-                "one-euro" => Smoothing::OneEuro(OneEuroOptions {
-                    min_cutoff_hz: min_cutoff,
-                    beta,
-                    ..OneEuroOptions::default()
-                }),
-                _ => Smoothing::Offline(OfflineOptions {
-                    sigma_s: sigma,
-                    ..OfflineOptions::default()
-                }),
-            };
-            let opts = CleanOptions {
-                outliers: (!keep_outliers).then(OutlierOptions::default),
-                smoothing,
-            };
+            let opts = smooth.options();
             let rec = read(&seq, hand)?;
             let (cleaned, report) =
                 motion::clean(&rec, &opts).with_context(|| format!("{}", seq.display()))?;

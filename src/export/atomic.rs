@@ -153,3 +153,42 @@ pub fn write_all_atomic(files: &[(&Path, &[u8])]) -> std::io::Result<()> {
     }
     Ok(())
 }
+
+/// A file written as a stream and renamed into place only by [`AtomicFile::commit`]: until
+/// then the data lives in a hidden temporary file in the destination's folder, removed if the
+/// writer is dropped (an error, a cancelled job), so a reader never sees a partial file.
+pub struct AtomicFile {
+    path: PathBuf,
+    out: std::io::BufWriter<tempfile::NamedTempFile>,
+}
+
+impl AtomicFile {
+    /// Starts writing `path`.
+    pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
+        let tmp = tempfile::Builder::new()
+            .prefix(".phrit-")
+            .suffix(".tmp")
+            .tempfile_in(folder(path))?;
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            out: std::io::BufWriter::with_capacity(1 << 20, tmp),
+        })
+    }
+
+    /// Flushes the data to disk and renames the file over the destination.
+    pub fn commit(self) -> std::io::Result<()> {
+        let tmp = self.out.into_inner().map_err(|e| e.into_error())?;
+        finish(tmp.as_file())?;
+        tmp.persist(&self.path).map(|_| ()).map_err(|e| e.error)
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.out.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+}

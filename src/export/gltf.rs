@@ -10,16 +10,17 @@ use gltf_json as json;
 use json::validation::Checked::Valid;
 use json::validation::USize64;
 
+use super::anim::JointAnimation;
 use super::{ExportError, ExportMesh};
 
 /// Builds the buffer: each `push` appends 4-byte-aligned data and returns a view.
-struct BufferBuilder {
-    data: Vec<u8>,
-    views: Vec<json::buffer::View>,
+pub(super) struct BufferBuilder {
+    pub(super) data: Vec<u8>,
+    pub(super) views: Vec<json::buffer::View>,
 }
 
 impl BufferBuilder {
-    fn push(
+    pub(super) fn push(
         &mut self,
         bytes: &[u8],
         target: Option<json::buffer::Target>,
@@ -43,7 +44,7 @@ impl BufferBuilder {
     }
 }
 
-fn accessor(
+pub(super) fn accessor(
     view: json::Index<json::buffer::View>,
     count: usize,
     component: json::accessor::ComponentType,
@@ -80,6 +81,28 @@ fn trs(node: &mut json::Node, local: Affine3A) {
 
 /// Encodes the export as GLB bytes (`binary`) or as a self-contained `.gltf` JSON.
 pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError> {
+    encode_animated(export, None, binary)
+}
+
+/// The default skin material: a matte base colour, or the texture when one is given.
+pub(super) fn skin_material() -> json::Material {
+    let mut material = json::Material {
+        name: Some("skin".into()),
+        ..Default::default()
+    };
+    material.pbr_metallic_roughness.base_color_factor =
+        json::material::PbrBaseColorFactor([0.87, 0.72, 0.63, 1.0]);
+    material.pbr_metallic_roughness.metallic_factor = json::material::StrengthFactor(0.0);
+    material.pbr_metallic_roughness.roughness_factor = json::material::StrengthFactor(0.6);
+    material
+}
+
+/// Like [`encode`], with an animation of the skin's joints (ignored without a skin).
+pub fn encode_animated(
+    export: &ExportMesh,
+    animation: Option<&JointAnimation>,
+    binary: bool,
+) -> Result<Vec<u8>, ExportError> {
     use json::accessor::{ComponentType as C, Type as T};
     let m = export.mesh;
     let n = m.positions.len();
@@ -154,14 +177,7 @@ pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError>
     );
     let idx = root.push(accessor(v, indices.len(), C::U32, T::Scalar, None));
 
-    let mut material = json::Material {
-        name: Some("skin".into()),
-        ..Default::default()
-    };
-    material.pbr_metallic_roughness.base_color_factor =
-        json::material::PbrBaseColorFactor([0.87, 0.72, 0.63, 1.0]);
-    material.pbr_metallic_roughness.metallic_factor = json::material::StrengthFactor(0.0);
-    material.pbr_metallic_roughness.roughness_factor = json::material::StrengthFactor(0.6);
+    let mut material = skin_material();
     if let Some(tex) = export.texture {
         let image = if binary {
             let view = buf.push(&tex.bytes, None);
@@ -273,6 +289,10 @@ pub fn encode(export: &ExportMesh, binary: bool) -> Result<Vec<u8>, ExportError>
         });
         mesh_node.skin = Some(skin_index);
         scene_nodes.push(json::Index::new(first + root_joint as u32));
+        if let Some(anim) = animation {
+            let animation = super::anim::channels(&mut root, &mut buf, skin, anim, first)?;
+            root.push(animation);
+        }
     }
     let mesh_node = root.push(mesh_node);
     scene_nodes.insert(0, mesh_node);

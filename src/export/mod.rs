@@ -1,14 +1,23 @@
 //! Writers for posed meshes: glTF 2.0 (`.glb` binary and `.gltf` with embedded buffers), static
-//! or skinned with the 16-part skeleton, and Wavefront OBJ with MTL and a copy of the texture.
-//! Every write is atomic (temporary file, then rename).
+//! or skinned with the 16-part skeleton, and Wavefront OBJ with MTL and a copy of the texture;
+//! and for motion: a skinned glTF with an animation of its joints, a glTF whose morph targets
+//! hold every frame's surface (written as the frames come), BVH and Blender's point cache
+//! (PC2). Every write is atomic (temporary file, then rename).
 
+mod anim;
 mod atomic;
+pub mod bvh;
 mod gltf;
+pub mod morph;
 mod obj;
+pub mod pc2;
 mod skin;
 
-pub use atomic::{write_all_atomic, write_atomic};
-pub use skin::{ExportSkin, skin_for, skin_from_weights};
+pub use anim::JointAnimation;
+pub use atomic::{AtomicFile, write_all_atomic, write_atomic};
+pub use skin::{
+    ExportSkin, joint_hierarchy, joint_keypoints, joint_transforms, skin_for, skin_from_weights,
+};
 
 use std::path::{Path, PathBuf};
 
@@ -155,6 +164,40 @@ pub fn export(path: &Path, export: &ExportMesh) -> Result<Vec<PathBuf>, ExportEr
         }
         Format::Obj => obj::write(path, export).map_err(io),
     }
+}
+
+/// Writes a skinned glTF (`.glb` or `.gltf`) whose animation moves the skin's joints through
+/// `animation`'s frames. The skin's own `world_from_joint` is the bind pose.
+pub fn export_animated(
+    path: &Path,
+    export: &ExportMesh,
+    animation: &JointAnimation,
+) -> Result<Vec<PathBuf>, ExportError> {
+    let format = Format::from_path(path).filter(|f| *f != Format::Obj);
+    let Some(format) = format else {
+        return Err(ExportError::UnknownFormat {
+            path: path.to_path_buf(),
+        });
+    };
+    check_mesh(export)?;
+    if export.skin.is_none() {
+        return Err(ExportError::BadMesh("an animation needs a skin".into()));
+    }
+    let bytes = gltf::encode_animated(export, Some(animation), format == Format::Glb)?;
+    write_atomic(path, &bytes).map_err(|source| ExportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(vec![path.to_path_buf()])
+}
+
+/// Checks a mesh before it is written: not empty, finite, consistent attribute counts.
+pub(crate) fn check_render_mesh(m: &RenderMesh) -> Result<(), ExportError> {
+    check_mesh(&ExportMesh {
+        mesh: m,
+        skin: None,
+        texture: None,
+    })
 }
 
 fn check_mesh(export: &ExportMesh) -> Result<(), ExportError> {

@@ -55,6 +55,32 @@ pub fn skin_for(template: &Template, skeleton: &Skeleton) -> ExportSkin {
 
 /// Builds an export skin for any mesh from its per-vertex part weights.
 pub fn skin_from_weights(vertex_weights: &[PartWeights], skeleton: &Skeleton) -> ExportSkin {
+    let (names, parents) = joint_hierarchy();
+    let (joints, weights) = vertex_weights.iter().map(top4).unzip();
+    ExportSkin {
+        names,
+        parents,
+        world_from_joint: joint_transforms(skeleton),
+        joints,
+        weights,
+    }
+}
+
+/// The export joints' names and parents: the 16 parts (see [`joint_name`], [`part_parent`]),
+/// then the five fingertip leaves `thumb4`, ..., `pinky4`.
+pub fn joint_hierarchy() -> (Vec<String>, Vec<Option<usize>>) {
+    let mut names: Vec<String> = (0..NUM_PARTS).map(joint_name).collect();
+    let mut parents: Vec<Option<usize>> = (0..NUM_PARTS).map(part_parent).collect();
+    for f in Finger::ALL {
+        names.push(format!("{}4", f.name()));
+        parents.push(Some(3 + 3 * f.index()));
+    }
+    (names, parents)
+}
+
+/// `world_from_joint` of the 21 export joints of `skeleton`: each part's LCS rotation at its
+/// proximal keypoint (the wrist for the palm), then each distal part's rotation at its tip.
+pub fn joint_transforms(skeleton: &Skeleton) -> Vec<Affine3A> {
     let mut world_from_joint: Vec<Affine3A> = (0..NUM_PARTS)
         .map(|p| {
             let lcs = skeleton.world_from_lcs(p);
@@ -62,26 +88,26 @@ pub fn skin_from_weights(vertex_weights: &[PartWeights], skeleton: &Skeleton) ->
             Affine3A::from_mat3_translation(lcs.matrix3.into(), skeleton.keypoints()[proximal])
         })
         .collect();
-    let mut names: Vec<String> = (0..NUM_PARTS).map(joint_name).collect();
-    let mut parents: Vec<Option<usize>> = (0..NUM_PARTS).map(part_parent).collect();
     for f in Finger::ALL {
-        let distal = 3 + 3 * f.index();
-        let lcs = skeleton.world_from_lcs(distal);
+        let lcs = skeleton.world_from_lcs(3 + 3 * f.index());
         world_from_joint.push(Affine3A::from_mat3_translation(
             lcs.matrix3.into(),
             skeleton.keypoints()[f.keypoint(3)],
         ));
-        names.push(format!("{}4", f.name()));
-        parents.push(Some(distal));
     }
-    let (joints, weights) = vertex_weights.iter().map(top4).unzip();
-    ExportSkin {
-        names,
-        parents,
-        world_from_joint,
-        joints,
-        weights,
+    world_from_joint
+}
+
+/// The keypoint at each export joint (the joint's origin), in [`joint_hierarchy`] order.
+pub fn joint_keypoints() -> [usize; NUM_PARTS + 5] {
+    let mut k = [0; NUM_PARTS + 5];
+    for (p, slot) in k.iter_mut().enumerate().take(NUM_PARTS).skip(1) {
+        *slot = BONES[part_bone(p)].0;
     }
+    for f in Finger::ALL {
+        k[NUM_PARTS + f.index()] = f.keypoint(3);
+    }
+    k
 }
 
 /// The four largest weights and their parts, renormalised so that they sum to 1 in f32 (the

@@ -1,0 +1,392 @@
+//! Animated export of a keypoint clip: per-frame skeletons of one hand (after the motion
+//! clean-up) go out as a skinned glTF with an animation of its joints, a morph-target glTF of
+//! PHRIT's exact surface per frame, BVH, or a PC2 point cache beside an OBJ of the first frame.
+//!
+//! The bind (rest) pose of the skinned glTF and of the BVH is the template's rest pose with the
+//! clip's bone lengths ([`Clip::bind`]); one shape code holds for every frame.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use rayon::prelude::*;
+use thiserror::Error;
+
+use crate::engine::{Engine, EngineError, LoadedModel};
+use crate::export::{self, ExportError, ExportMesh, JointAnimation};
+use crate::hand::Hand;
+use crate::model::uv::{UvView, transfer_uvs};
+use crate::motion::Frame;
+use crate::motion::clip::clip_bone_lengths;
+use crate::motion::pose::{compose, decompose};
+use crate::skeleton::{NUM_BONES, Skeleton, SkeletonError};
+use crate::template::{PartWeights, RenderMesh, Template};
+
+/// Why an animated export failed. Nothing is left at the destination when it does.
+#[derive(Debug, Error)]
+pub enum AnimateError {
+    /// A frame's keypoints do not make a skeleton.
+    #[error("frame {frame}: {source}")]
+    Skeleton {
+        /// The frame (from 0).
+        frame: usize,
+        /// What is wrong with it.
+        source: SkeletonError,
+    },
+    /// The clip itself is unusable (no frames, times that do not increase).
+    #[error("{0}")]
+    Clip(String),
+    /// The destination's extension is not one we write.
+    #[error("{}: unknown animation format (use .glb, .gltf, .bvh or .pc2)", path.display())]
+    UnknownFormat {
+        /// The destination.
+        path: PathBuf,
+    },
+    /// The model could not pose a frame.
+    #[error("frame {frame}: {source}")]
+    Engine {
+        /// The frame (from 0).
+        frame: usize,
+        /// The engine's error.
+        source: EngineError,
+    },
+    /// The model could not be prepared.
+    #[error(transparent)]
+    Model(#[from] EngineError),
+    /// Writing failed.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+}
+
+/// One hand's motion: a skeleton and a time per frame.
+#[derive(Clone, Debug)]
+pub struct Clip {
+    /// The hand.
+    pub hand: Hand,
+    /// Per frame, the skeleton.
+    pub frames: Vec<Skeleton>,
+    /// Per frame, its time in seconds (strictly increasing, the first 0).
+    pub times: Vec<f32>,
+}
+
+impl Clip {
+    /// A clip from world keypoints (mediapipe order, metres) and frame times in seconds; the
+    /// times are shifted to start at 0.
+    pub fn new(hand: Hand, keypoints: &[Frame], times: &[f32]) -> Result<Clip, AnimateError> {
+        if keypoints.is_empty() {
+            return Err(AnimateError::Clip("the clip has no frames".into()));
+        }
+        if times.len() != keypoints.len() {
+            return Err(AnimateError::Clip(format!(
+                "{} frames but {} times",
+                keypoints.len(),
+                times.len()
+            )));
+        }
+        if let Some(f) = times.iter().position(|t| !t.is_finite()) {
+            return Err(AnimateError::Clip(format!(
+                "frame {f}: the time is not a finite number"
+            )));
+        }
+        if let Some(f) = times.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(AnimateError::Clip(format!(
+                "frame {}: times must increase ({} s after {} s)",
+                f + 1,
+                times[f + 1],
+                times[f]
+            )));
+        }
+        let frames = keypoints
+            .iter()
+            .enumerate()
+            .map(|(frame, k)| {
+                Skeleton::new(*k, hand).map_err(|source| AnimateError::Skeleton { frame, source })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let t0 = times[0];
+        Ok(Clip {
+            hand,
+            frames,
+            times: times.iter().map(|t| t - t0).collect(),
+        })
+    }
+
+    /// Frames per second: the clip's mean rate (30 for a single frame).
+    pub fn fps(&self) -> f32 {
+        let n = self.times.len();
+        if n < 2 {
+            return 30.0;
+        }
+        (n - 1) as f32 / self.times[n - 1]
+    }
+
+    /// The clip's bone lengths (per bone, the median over frames).
+    pub fn bone_lengths(&self) -> [f32; NUM_BONES] {
+        let frames: Vec<Frame> = self.frames.iter().map(|s| *s.keypoints()).collect();
+        clip_bone_lengths(&frames)
+    }
+
+    /// The bind pose: the template's rest pose (`rest`, a right hand, mirrored for a left
+    /// clip) with every bone direction kept and the clip's bone lengths.
+    pub fn bind(&self, rest: &Skeleton) -> Result<Skeleton, AnimateError> {
+        let hand = self.hand;
+        let rest_points: Frame = rest.keypoints().map(|p| hand.mirror_point(p));
+        let keypoints = compose(&decompose(&rest_points, None), &self.bone_lengths());
+        Skeleton::new(keypoints, hand).map_err(|source| AnimateError::Skeleton { frame: 0, source })
+    }
+}
+
+/// The surface that moves: the PHRIT model with one shape code, or the LBS baseline.
+pub enum Surface {
+    /// The PHRIT model through the fast engine.
+    Phrit {
+        /// The engine on its canonical mesh.
+        engine: Box<Engine>,
+        /// The canonical mesh's render view (UVs through the dense correspondence).
+        view: UvView,
+        /// The shape code γ, the same for every frame.
+        gamma: Vec<f32>,
+    },
+    /// The template deformed by linear blend skinning.
+    Lbs,
+}
+
+impl Surface {
+    /// The PHRIT model on the canonical mesh extracted at `resolution` (`None`: the template
+    /// mesh itself), with shape code `gamma`.
+    pub fn phrit(
+        model: &LoadedModel,
+        template: &Template,
+        resolution: Option<usize>,
+        gamma: Vec<f32>,
+    ) -> Result<Surface, AnimateError> {
+        let canonical = match resolution {
+            Some(r) => model.canonical(template, r)?,
+            None => crate::model::infer::Canonical::template(template),
+        };
+        let engine = Engine::new(model.weights.clone(), &template.rest, canonical)?;
+        let view = transfer_uvs(template, &engine.canonical().mesh);
+        Ok(Surface::Phrit {
+            engine: Box::new(engine),
+            view,
+            gamma,
+        })
+    }
+
+    /// The world-space render mesh of `skel`.
+    pub fn mesh(
+        &self,
+        template: &Template,
+        skel: &Skeleton,
+        frame: usize,
+    ) -> Result<RenderMesh, AnimateError> {
+        match self {
+            Surface::Phrit {
+                engine,
+                view,
+                gamma,
+            } => {
+                let posed = engine
+                    .pose(skel, gamma)
+                    .map_err(|source| AnimateError::Engine { frame, source })?;
+                Ok(crate::studio::poser::render_view(
+                    view,
+                    &posed.positions,
+                    &posed.normals,
+                    skel.hand(),
+                ))
+            }
+            Surface::Lbs => Ok(crate::lbs::pose(template, skel)),
+        }
+    }
+
+    /// Per render vertex, its part weights (for the skin).
+    pub fn weights(&self, template: &Template) -> Vec<PartWeights> {
+        match self {
+            Surface::Phrit { engine, view, .. } => view
+                .source
+                .iter()
+                .map(|&g| engine.canonical().weights[g as usize])
+                .collect(),
+            Surface::Lbs => template
+                .render_to_geometry
+                .iter()
+                .map(|&g| template.weights[g as usize])
+                .collect(),
+        }
+    }
+}
+
+/// What an animated export writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    /// A skinned glTF whose animation drives the joints (`binary`: `.glb`).
+    Skin {
+        /// `.glb` rather than `.gltf`.
+        binary: bool,
+    },
+    /// A glTF with every frame's surface as a morph target.
+    Morph {
+        /// `.glb` rather than `.gltf`.
+        binary: bool,
+    },
+    /// BVH motion of the 21 keypoints.
+    Bvh,
+    /// A PC2 point cache, with an OBJ of the first frame beside it.
+    Pc2,
+}
+
+impl Target {
+    /// The target a path's extension names; `morph` picks morph targets over a skin for glTF.
+    pub fn from_path(path: &Path, morph: bool) -> Option<Target> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        Some(match (ext.as_str(), morph) {
+            ("glb", false) => Target::Skin { binary: true },
+            ("gltf", false) => Target::Skin { binary: false },
+            ("glb", true) => Target::Morph { binary: true },
+            ("gltf", true) => Target::Morph { binary: false },
+            ("bvh", _) => Target::Bvh,
+            ("pc2", _) => Target::Pc2,
+            _ => return None,
+        })
+    }
+}
+
+/// What an export wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    /// Frames written.
+    pub frames: usize,
+    /// The clip's frame rate.
+    pub fps: f32,
+    /// Vertices of the exported mesh (0 for BVH).
+    pub vertices: usize,
+    /// The files written, the animation first.
+    pub files: Vec<PathBuf>,
+    /// Their total size in bytes.
+    pub bytes: u64,
+}
+
+/// Frames posed at once in the streaming exports: enough to keep every core busy, few enough
+/// to hold in memory.
+fn batch_size() -> usize {
+    2 * rayon::current_num_threads().max(1)
+}
+
+/// Writes `clip` to `path` as `target`, posing `surface` on `template`. `progress` is called
+/// with the number of frames done so far.
+pub fn export(
+    path: &Path,
+    target: Target,
+    clip: &Clip,
+    surface: &Surface,
+    template: &Template,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Summary, AnimateError> {
+    let frames = clip.frames.len();
+    let mut vertices = 0;
+    let files = match target {
+        Target::Skin { .. } => {
+            let bind = clip.bind(&template.rest)?;
+            let mesh = surface.mesh(template, &bind, 0)?;
+            vertices = mesh.positions.len();
+            let skin = export::skin_from_weights(&surface.weights(template), &bind);
+            let animation = JointAnimation {
+                times: clip.times.clone(),
+                world_from_joint: clip.frames.iter().map(export::joint_transforms).collect(),
+            };
+            let files = export::export_animated(
+                path,
+                &ExportMesh {
+                    mesh: &mesh,
+                    skin: Some(&skin),
+                    texture: None,
+                },
+                &animation,
+            )?;
+            progress(frames);
+            files
+        }
+        Target::Bvh => {
+            let bind = clip.bind(&template.rest)?;
+            export::bvh::write(path, &bind, &clip.frames, 1.0 / clip.fps())?;
+            progress(frames);
+            vec![path.to_path_buf()]
+        }
+        Target::Morph { .. } => {
+            let first = surface.mesh(template, &clip.frames[0], 0)?;
+            vertices = first.positions.len();
+            let mut writer = export::morph::MorphWriter::create(path, &first, &clip.times)?;
+            progress(1);
+            stream(clip, surface, template, 1, progress, |mesh| {
+                writer.push(mesh)
+            })?;
+            writer.finish()?;
+            vec![path.to_path_buf()]
+        }
+        Target::Pc2 => {
+            let first = surface.mesh(template, &clip.frames[0], 0)?;
+            vertices = first.positions.len();
+            let obj = path.with_extension("obj");
+            let mut writer = export::pc2::Pc2Writer::create(path, vertices, frames, 0.0)?;
+            writer.push(&first.positions)?;
+            progress(1);
+            stream(clip, surface, template, 1, progress, |mesh| {
+                writer.push(&mesh.positions)
+            })?;
+            let mut files = vec![path.to_path_buf()];
+            files.extend(export::export(
+                &obj,
+                &ExportMesh {
+                    mesh: &first,
+                    skin: None,
+                    texture: None,
+                },
+            )?);
+            writer.finish()?;
+            files
+        }
+    };
+    let bytes = files
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok())
+        .map(|m| m.len())
+        .sum();
+    Ok(Summary {
+        frames,
+        fps: clip.fps(),
+        vertices,
+        files,
+        bytes,
+    })
+}
+
+/// Poses frames `start..` in parallel batches and hands each mesh, in order, to `sink`.
+fn stream(
+    clip: &Clip,
+    surface: &Surface,
+    template: &Template,
+    start: usize,
+    progress: &(dyn Fn(usize) + Sync),
+    mut sink: impl FnMut(&RenderMesh) -> Result<(), ExportError>,
+) -> Result<(), AnimateError> {
+    let frames = clip.frames.len();
+    let mut at = start;
+    while at < frames {
+        let end = (at + batch_size()).min(frames);
+        let meshes: Vec<RenderMesh> = (at..end)
+            .into_par_iter()
+            .map(|f| surface.mesh(template, &clip.frames[f], f))
+            .collect::<Result<_, _>>()?;
+        for (mesh, f) in meshes.iter().zip(at..end) {
+            if let Some(v) = mesh.positions.iter().position(|p: &Vec3| !p.is_finite()) {
+                return Err(AnimateError::Clip(format!(
+                    "frame {f}: the model produced a non-finite vertex ({v})"
+                )));
+            }
+            sink(mesh)?;
+        }
+        at = end;
+        progress(at);
+    }
+    Ok(())
+}
