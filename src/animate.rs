@@ -390,3 +390,186 @@ fn stream(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::synthetic::synthetic_frames;
+    use glam::{Affine3A, Quat};
+
+    fn clip(hand: Hand, frames: usize) -> (Template, Clip) {
+        let t = Template::bundled().expect("bundled template");
+        let rest = Skeleton::new(t.rest.keypoints().map(|p| hand.mirror_point(p)), hand)
+            .expect("rest");
+        let keypoints = synthetic_frames(&rest, 7, frames);
+        let times: Vec<f32> = (0..frames).map(|f| 0.5 + f as f32 / 30.0).collect();
+        let clip = Clip::new(hand, &keypoints, &times).expect("clip");
+        (t, clip)
+    }
+
+    fn nothing(_: usize) {}
+
+    #[test]
+    fn clips_start_at_zero_and_refuse_bad_times_and_keypoints() {
+        let (_, c) = clip(Hand::Right, 4);
+        assert_eq!(c.times[0], 0.0);
+        assert!((c.fps() - 30.0).abs() < 1e-3);
+        let k: Vec<Frame> = c.frames.iter().map(|s| *s.keypoints()).collect();
+        let err = Clip::new(Hand::Right, &k, &[0.0, 0.1, 0.1, 0.2]).expect_err("equal times");
+        assert!(err.to_string().contains("frame 2"), "{err}");
+        let mut bad = k.clone();
+        bad[3][5] = bad[3][6];
+        let err = Clip::new(Hand::Right, &bad, &[0.0, 0.1, 0.2, 0.3]).expect_err("zero bone");
+        assert!(err.to_string().starts_with("frame 3"), "{err}");
+        assert!(Clip::new(Hand::Right, &[], &[]).is_err());
+    }
+
+    #[test]
+    fn the_bind_pose_has_the_clips_bone_lengths() {
+        for hand in [Hand::Right, Hand::Left] {
+            let (t, c) = clip(hand, 12);
+            let bind = c.bind(&t.rest).expect("bind");
+            assert_eq!(bind.hand(), hand);
+            for (a, b) in bind.bone_lengths().iter().zip(c.bone_lengths()) {
+                assert!((a - b).abs() < 1e-6);
+            }
+        }
+    }
+
+    /// World transforms of the glTF's nodes at keyframe `f`, from the animation's samplers.
+    fn animated_joints(doc: &gltf::Document, buffers: &[gltf::buffer::Data], f: usize) -> Vec<Vec3> {
+        let anim = doc.animations().next().expect("an animation");
+        let mut local: Vec<Affine3A> = doc
+            .nodes()
+            .map(|n| {
+                let (t, r, _) = n.transform().decomposed();
+                Affine3A::from_rotation_translation(Quat::from_array(r), Vec3::from(t))
+            })
+            .collect();
+        let mut t_of = vec![None; local.len()];
+        let mut r_of = vec![None; local.len()];
+        for ch in anim.channels() {
+            let reader = ch.reader(|b| Some(&buffers[b.index()]));
+            let node = ch.target().node().index();
+            match reader.read_outputs().expect("outputs") {
+                gltf::animation::util::ReadOutputs::Translations(it) => {
+                    t_of[node] = it.map(Vec3::from).nth(f)
+                }
+                gltf::animation::util::ReadOutputs::Rotations(it) => {
+                    r_of[node] = it.into_f32().map(Quat::from_array).nth(f)
+                }
+                _ => {}
+            }
+        }
+        for (k, l) in local.iter_mut().enumerate() {
+            if let (Some(t), Some(r)) = (t_of[k], r_of[k]) {
+                *l = Affine3A::from_rotation_translation(r, t);
+            }
+        }
+        let mut parent = vec![None; local.len()];
+        for n in doc.nodes() {
+            for c in n.children() {
+                parent[c.index()] = Some(n.index());
+            }
+        }
+        let world = |mut k: usize| {
+            let mut m = local[k];
+            while let Some(p) = parent[k] {
+                m = local[p] * m;
+                k = p;
+            }
+            m
+        };
+        let skin = doc.skins().next().expect("a skin");
+        skin.joints().map(|j| world(j.index()).translation.into()).collect()
+    }
+
+    #[test]
+    fn a_skinned_clip_puts_every_joint_on_its_keypoint_for_both_hands() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        for hand in [Hand::Right, Hand::Left] {
+            let (t, c) = clip(hand, 9);
+            let path = dir.path().join(format!("{hand}.glb"));
+            let target = Target::from_path(&path, false).expect("glb");
+            let s = export(&path, target, &c, &Surface::Lbs, &t, &nothing).expect("export");
+            assert_eq!((s.frames, s.files.len()), (9, 1));
+            let (doc, buffers, _) = gltf::import(&path).expect("readable glTF");
+            let anim = doc.animations().next().expect("animation");
+            assert_eq!(anim.channels().count(), 2 * 21);
+            let keys = export::joint_keypoints();
+            for f in [0, 4, 8] {
+                let joints = animated_joints(&doc, &buffers, f);
+                for (k, p) in joints.iter().enumerate() {
+                    let want = c.frames[f].keypoints()[keys[k]];
+                    assert!((*p - want).length() < 1e-5, "{hand} frame {f} joint {k}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn morph_targets_and_the_point_cache_hold_every_frames_surface() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (t, c) = clip(Hand::Left, 5);
+        let want: Vec<RenderMesh> = c
+            .frames
+            .iter()
+            .map(|s| Surface::Lbs.mesh(&t, s, 0).expect("mesh"))
+            .collect();
+        for name in ["m.glb", "m.gltf"] {
+            let path = dir.path().join(name);
+            let done = std::sync::Mutex::new(Vec::new());
+            let target = Target::from_path(&path, true).expect("morph");
+            export(&path, target, &c, &Surface::Lbs, &t, &|n| {
+                done.lock().expect("lock").push(n)
+            })
+            .expect("export");
+            assert_eq!(done.into_inner().expect("lock").last(), Some(&5));
+            let (doc, buffers, _) = gltf::import(&path).expect("readable glTF");
+            let prim = doc.meshes().next().expect("mesh").primitives().next().expect("prim");
+            let reader = prim.reader(|b| Some(&buffers[b.index()]));
+            let base: Vec<Vec3> = reader.read_positions().expect("positions").map(Vec3::from).collect();
+            let targets: Vec<Vec<Vec3>> = reader
+                .read_morph_targets()
+                .map(|(p, _, _)| p.expect("positions").map(Vec3::from).collect())
+                .collect();
+            assert_eq!(targets.len(), 4, "{name}");
+            for (f, mesh) in want.iter().enumerate() {
+                for (v, p) in mesh.positions.iter().enumerate() {
+                    let got = if f == 0 { base[v] } else { base[v] + targets[f - 1][v] };
+                    assert!((got - *p).length() < 1e-6, "{name} frame {f} vertex {v}");
+                }
+            }
+        }
+        let path = dir.path().join("c.pc2");
+        let s = export(&path, Target::Pc2, &c, &Surface::Lbs, &t, &nothing).expect("export");
+        assert!(s.files.iter().any(|f| f.extension().is_some_and(|e| e == "obj")));
+        let (start, frames) = export::pc2::read(&std::fs::read(&path).expect("read")).expect("pc2");
+        assert_eq!((start, frames.len()), (0.0, 5));
+        for (got, mesh) in frames.iter().zip(&want) {
+            assert_eq!(got, &mesh.positions);
+        }
+    }
+
+    #[test]
+    fn a_failed_export_leaves_no_file() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (_, c) = clip(Hand::Right, 3);
+        let first = Surface::Lbs
+            .mesh(&Template::bundled().expect("template"), &c.frames[0], 0)
+            .expect("mesh");
+        let path = dir.path().join("x.glb");
+        let mut w = export::morph::MorphWriter::create(&path, &first, &c.times).expect("writer");
+        let mut short = first.clone();
+        short.positions.pop();
+        assert!(w.push(&short).is_err());
+        assert!(w.finish().is_err(), "two of three frames are missing");
+        let mut pc = export::pc2::Pc2Writer::create(&dir.path().join("x.pc2"), 3, 2, 0.0)
+            .expect("pc2");
+        pc.push(&[Vec3::ZERO; 3]).expect("a frame");
+        assert!(pc.finish().is_err());
+        let left: Vec<_> = std::fs::read_dir(dir.path()).expect("dir").collect();
+        assert!(left.is_empty(), "files left behind: {left:?}");
+        assert!(Target::from_path(Path::new("a.fbx"), false).is_none());
+    }
+}

@@ -145,3 +145,74 @@ fn the_cli_round_trip_meets_the_targets_from_files() {
     assert!(v(&out, "max_bone_cv_percent") < 0.5);
     assert!(v(&out, "refilled_keypoints") > 0.0);
 }
+
+fn phrit_fails(args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phrit"))
+        .args(args)
+        .output()
+        .expect("runs phrit");
+    assert!(!out.status.success(), "phrit {args:?} should fail");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn animate_writes_every_kind_with_a_summary_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let p = |n: &str| dir.path().join(n).display().to_string();
+    phrit_cmd(&["sequence", "demo", "--out", &p("demo.json"), "--frames", "12"]);
+    let run = |out: &str, extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["animate", "--sequence", &p("demo.json")]
+            .into_iter()
+            .map(String::from)
+            .collect::<Vec<_>>();
+        args.extend(["--out".into(), p(out), "--json".into()]);
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        serde_json::from_str(&phrit_cmd(&a)).expect("JSON summary")
+    };
+    for (out, extra, kind, files) in [
+        ("skin.glb", &["--lbs"][..], "skin", 1),
+        ("morph.gltf", &["--mode", "morph", "--template-resolution"][..], "morph", 1),
+        ("clip.bvh", &["--lbs"][..], "bvh", 1),
+        ("cache.pc2", &["--lbs", "--smooth", "none"][..], "pc2", 3),
+    ] {
+        let s = run(out, extra);
+        assert_eq!(s["kind"], kind, "{out}");
+        assert_eq!(s["frames"], 12, "{out}");
+        assert_eq!(s["fps"], 30.0, "{out}");
+        assert_eq!(s["files"].as_array().expect("files").len(), files, "{out}");
+        let size = std::fs::metadata(p(out)).expect("written").len();
+        assert!(s["bytes"].as_u64().expect("bytes") >= size, "{out}");
+    }
+    let s = run("slow.glb", &["--lbs", "--fps", "12"]);
+    assert_eq!(s["fps"], 12.0);
+    assert!((s["duration_s"].as_f64().expect("duration") - 11.0 / 12.0).abs() < 1e-5);
+
+    let err = phrit_fails(&["animate", "--sequence", &p("demo.json"), "--out", &p("x.fbx")]);
+    assert!(err.contains("unknown animation format"), "{err}");
+    let err = phrit_fails(&[
+        "animate",
+        "--sequence",
+        &p("demo.json"),
+        "--out",
+        &p("x.bvh"),
+        "--mode",
+        "morph",
+    ]);
+    assert!(err.contains("--mode morph is for glTF"), "{err}");
+    let err = phrit_fails(&["animate", "--sequence", &p("missing.json"), "--out", &p("y.glb")]);
+    assert!(err.contains("missing.json"), "{err}");
+    let err = phrit_fails(&[
+        "animate",
+        "--sequence",
+        &p("demo.json"),
+        "--out",
+        &p("z.glb"),
+        "--fps",
+        "0",
+    ]);
+    assert!(err.contains("--fps"), "{err}");
+    for f in ["x.fbx", "x.bvh", "y.glb", "z.glb"] {
+        assert!(!dir.path().join(f).exists(), "{f} left behind");
+    }
+}
