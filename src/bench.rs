@@ -28,6 +28,9 @@ pub struct BenchOptions {
     pub frames: usize,
     /// Frames for the (slow) framework forward.
     pub framework_frames: usize,
+    /// Frames of the `phrit animate` measurement (a morph-target GLB of a synthetic clip at
+    /// the default resolution); 0 skips it.
+    pub animate_frames: usize,
 }
 
 impl Default for BenchOptions {
@@ -38,6 +41,7 @@ impl Default for BenchOptions {
             drag_resolution: crate::engine::DRAG_RESOLUTION,
             frames: 20,
             framework_frames: 3,
+            animate_frames: 1000,
         }
     }
 }
@@ -78,6 +82,46 @@ pub struct BenchRow {
     pub extract_256_ms: f64,
     /// Framework ms / engine ms.
     pub speedup_vs_framework: f64,
+    /// Default row: frames of the animate measurement (0 when skipped).
+    pub animate_frames: usize,
+    /// Default row: `phrit animate`'s export of `animate_frames` frames as morph targets
+    /// (posing, streaming and writing the GLB), ms.
+    pub animate_ms: Option<f64>,
+    /// `animate_ms` when `animate_frames` is 1,000 (the default).
+    pub animate_1000_ms: Option<f64>,
+    /// `animate_ms` / (`animate_frames` × `phrit_ms`): the export's cost over the engine's own
+    /// frames (the target is at most 2).
+    pub animate_vs_engine: Option<f64>,
+    /// Size of the animate measurement's GLB (bytes).
+    pub animate_bytes: Option<u64>,
+}
+
+/// Times `phrit animate`'s morph export of a synthetic clip of `frames` frames on `engine`
+/// (into a temporary folder, removed after): `(ms, bytes)`.
+fn animate_ms(engine: Engine, template: &Template, gamma: &[f32], frames: usize) -> (f64, u64) {
+    use crate::animate::{Clip, Surface, Target};
+    let view = crate::model::uv::transfer_uvs(template, &engine.canonical().mesh);
+    let surface = Surface::Phrit {
+        engine: Box::new(engine),
+        view,
+        gamma: gamma.to_vec(),
+    };
+    let keypoints = crate::motion::synthetic::synthetic_frames(&template.rest, 1, frames);
+    let times: Vec<f32> = (0..frames).map(|f| f as f32 / 30.0).collect();
+    let clip = Clip::new(template.rest.hand(), &keypoints, &times).expect("the synthetic clip");
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let path = dir.path().join("bench.glb");
+    let start = Instant::now();
+    let summary = crate::animate::export(
+        &path,
+        Target::Morph { binary: true },
+        &clip,
+        &surface,
+        template,
+        &|_| {},
+    )
+    .expect("the morph export");
+    (start.elapsed().as_secs_f64() * 1e3, summary.bytes)
 }
 
 /// Median wall time of `f` over `n` runs (after one warm-up run), in ms.
@@ -236,6 +280,13 @@ pub fn run(
                 std::hint::black_box(crate::geometry::vertex_normals(&p, &c.mesh.triangles));
             });
             let gflops_needed = e.flops_per_frame() as f64 / 1e9;
+            let animate_frames = if r == opts.default_resolution {
+                opts.animate_frames
+            } else {
+                0
+            };
+            let animate = (animate_frames > 0)
+                .then(|| animate_ms(engine_for(r), template, &gamma, animate_frames));
             BenchRow {
                 resolution: r,
                 default: r == opts.default_resolution,
@@ -253,6 +304,11 @@ pub fn run(
                 drag_lod_vertices: drag.canonical().mesh.positions.len(),
                 extract_256_ms,
                 speedup_vs_framework: framework_ms / phrit_ms,
+                animate_frames,
+                animate_ms: animate.map(|a| a.0),
+                animate_1000_ms: animate.filter(|_| animate_frames == 1000).map(|a| a.0),
+                animate_vs_engine: animate.map(|a| a.0 / (animate_frames as f64 * phrit_ms)),
+                animate_bytes: animate.map(|a| a.1),
             }
         })
         .collect()

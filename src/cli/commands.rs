@@ -131,9 +131,16 @@ pub fn run(cli: Cli) -> Result<()> {
             model,
             resolutions,
             frames,
+            animate_frames,
             json,
             out,
-        } => bench(model.as_deref(), resolutions, frames, json, out.as_deref()),
+        } => bench(
+            model.as_deref(),
+            resolutions,
+            (frames, animate_frames),
+            json,
+            out.as_deref(),
+        ),
         Command::Train(args) => super::data::train(&args),
         Command::Eval {
             model,
@@ -268,7 +275,7 @@ fn skeleton_json(s: &Skeleton) -> serde_json::Value {
 fn bench(
     model: Option<&Path>,
     resolutions: Vec<usize>,
-    frames: usize,
+    (frames, animate_frames): (usize, usize),
     json: bool,
     out: Option<&Path>,
 ) -> Result<()> {
@@ -281,6 +288,7 @@ fn bench(
     let opts = phrit::bench::BenchOptions {
         resolutions,
         frames,
+        animate_frames,
         ..Default::default()
     };
     let rows = phrit::bench::run(&weights, &framework, &t, &opts);
@@ -335,6 +343,21 @@ fn bench(
     }
     if let Some(a) = &r0.gpu_adapter {
         println!("gpu: {a}");
+    }
+    for r in rows.iter().filter(|r| r.animate_frames > 0) {
+        if let (Some(ms), Some(ratio), Some(bytes)) =
+            (r.animate_ms, r.animate_vs_engine, r.animate_bytes)
+        {
+            println!(
+                "animate: {} frames at resolution {} as morph targets in {:.0} ms ({:.2} × the \
+                 engine's frames), {:.0} MB",
+                r.animate_frames,
+                r.resolution,
+                ms,
+                ratio,
+                bytes as f64 / 1e6
+            );
+        }
     }
     Ok(())
 }

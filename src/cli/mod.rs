@@ -380,6 +380,10 @@ pub enum Command {
         /// Frames timed per measurement (the median is reported).
         #[arg(long, default_value_t = 20)]
         frames: usize,
+        /// Frames of the animate measurement (a morph-target GLB at the default resolution);
+        /// 0 skips it.
+        #[arg(long, default_value_t = 1000, value_name = "N")]
+        animate_frames: usize,
         /// Print JSON (one object per resolution).
         #[arg(long)]
         json: bool,
