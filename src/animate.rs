@@ -399,8 +399,8 @@ mod tests {
 
     fn clip(hand: Hand, frames: usize) -> (Template, Clip) {
         let t = Template::bundled().expect("bundled template");
-        let rest = Skeleton::new(t.rest.keypoints().map(|p| hand.mirror_point(p)), hand)
-            .expect("rest");
+        let rest =
+            Skeleton::new(t.rest.keypoints().map(|p| hand.mirror_point(p)), hand).expect("rest");
         let keypoints = synthetic_frames(&rest, 7, frames);
         let times: Vec<f32> = (0..frames).map(|f| 0.5 + f as f32 / 30.0).collect();
         let clip = Clip::new(hand, &keypoints, &times).expect("clip");
@@ -437,7 +437,11 @@ mod tests {
     }
 
     /// World transforms of the glTF's nodes at keyframe `f`, from the animation's samplers.
-    fn animated_joints(doc: &gltf::Document, buffers: &[gltf::buffer::Data], f: usize) -> Vec<Vec3> {
+    fn animated_joints(
+        doc: &gltf::Document,
+        buffers: &[gltf::buffer::Data],
+        f: usize,
+    ) -> Vec<Vec3> {
         let anim = doc.animations().next().expect("an animation");
         let mut local: Vec<Affine3A> = doc
             .nodes()
@@ -481,7 +485,9 @@ mod tests {
             m
         };
         let skin = doc.skins().next().expect("a skin");
-        skin.joints().map(|j| world(j.index()).translation.into()).collect()
+        skin.joints()
+            .map(|j| world(j.index()).translation.into())
+            .collect()
     }
 
     #[test]
@@ -526,9 +532,19 @@ mod tests {
             .expect("export");
             assert_eq!(done.into_inner().expect("lock").last(), Some(&5));
             let (doc, buffers, _) = gltf::import(&path).expect("readable glTF");
-            let prim = doc.meshes().next().expect("mesh").primitives().next().expect("prim");
+            let prim = doc
+                .meshes()
+                .next()
+                .expect("mesh")
+                .primitives()
+                .next()
+                .expect("prim");
             let reader = prim.reader(|b| Some(&buffers[b.index()]));
-            let base: Vec<Vec3> = reader.read_positions().expect("positions").map(Vec3::from).collect();
+            let base: Vec<Vec3> = reader
+                .read_positions()
+                .expect("positions")
+                .map(Vec3::from)
+                .collect();
             let targets: Vec<Vec<Vec3>> = reader
                 .read_morph_targets()
                 .map(|(p, _, _)| p.expect("positions").map(Vec3::from).collect())
@@ -536,14 +552,22 @@ mod tests {
             assert_eq!(targets.len(), 4, "{name}");
             for (f, mesh) in want.iter().enumerate() {
                 for (v, p) in mesh.positions.iter().enumerate() {
-                    let got = if f == 0 { base[v] } else { base[v] + targets[f - 1][v] };
+                    let got = if f == 0 {
+                        base[v]
+                    } else {
+                        base[v] + targets[f - 1][v]
+                    };
                     assert!((got - *p).length() < 1e-6, "{name} frame {f} vertex {v}");
                 }
             }
         }
         let path = dir.path().join("c.pc2");
         let s = export(&path, Target::Pc2, &c, &Surface::Lbs, &t, &nothing).expect("export");
-        assert!(s.files.iter().any(|f| f.extension().is_some_and(|e| e == "obj")));
+        assert!(
+            s.files
+                .iter()
+                .any(|f| f.extension().is_some_and(|e| e == "obj"))
+        );
         let (start, frames) = export::pc2::read(&std::fs::read(&path).expect("read")).expect("pc2");
         assert_eq!((start, frames.len()), (0.0, 5));
         for (got, mesh) in frames.iter().zip(&want) {
@@ -564,8 +588,8 @@ mod tests {
         short.positions.pop();
         assert!(w.push(&short).is_err());
         assert!(w.finish().is_err(), "two of three frames are missing");
-        let mut pc = export::pc2::Pc2Writer::create(&dir.path().join("x.pc2"), 3, 2, 0.0)
-            .expect("pc2");
+        let mut pc =
+            export::pc2::Pc2Writer::create(&dir.path().join("x.pc2"), 3, 2, 0.0).expect("pc2");
         pc.push(&[Vec3::ZERO; 3]).expect("a frame");
         assert!(pc.finish().is_err());
         let left: Vec<_> = std::fs::read_dir(dir.path()).expect("dir").collect();

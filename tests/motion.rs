@@ -159,7 +159,14 @@ fn phrit_fails(args: &[&str]) -> String {
 fn animate_writes_every_kind_with_a_summary_and_refuses_bad_input() {
     let dir = tempfile::tempdir().expect("temp dir");
     let p = |n: &str| dir.path().join(n).display().to_string();
-    phrit_cmd(&["sequence", "demo", "--out", &p("demo.json"), "--frames", "12"]);
+    phrit_cmd(&[
+        "sequence",
+        "demo",
+        "--out",
+        &p("demo.json"),
+        "--frames",
+        "12",
+    ]);
     let run = |out: &str, extra: &[&str]| -> serde_json::Value {
         let mut args = vec!["animate", "--sequence", &p("demo.json")]
             .into_iter()
@@ -172,7 +179,12 @@ fn animate_writes_every_kind_with_a_summary_and_refuses_bad_input() {
     };
     for (out, extra, kind, files) in [
         ("skin.glb", &["--lbs"][..], "skin", 1),
-        ("morph.gltf", &["--mode", "morph", "--template-resolution"][..], "morph", 1),
+        (
+            "morph.gltf",
+            &["--mode", "morph", "--template-resolution"][..],
+            "morph",
+            1,
+        ),
         ("clip.bvh", &["--lbs"][..], "bvh", 1),
         ("cache.pc2", &["--lbs", "--smooth", "none"][..], "pc2", 3),
     ] {
@@ -188,7 +200,13 @@ fn animate_writes_every_kind_with_a_summary_and_refuses_bad_input() {
     assert_eq!(s["fps"], 12.0);
     assert!((s["duration_s"].as_f64().expect("duration") - 11.0 / 12.0).abs() < 1e-5);
 
-    let err = phrit_fails(&["animate", "--sequence", &p("demo.json"), "--out", &p("x.fbx")]);
+    let err = phrit_fails(&[
+        "animate",
+        "--sequence",
+        &p("demo.json"),
+        "--out",
+        &p("x.fbx"),
+    ]);
     assert!(err.contains("unknown animation format"), "{err}");
     let err = phrit_fails(&[
         "animate",
@@ -200,7 +218,13 @@ fn animate_writes_every_kind_with_a_summary_and_refuses_bad_input() {
         "morph",
     ]);
     assert!(err.contains("--mode morph is for glTF"), "{err}");
-    let err = phrit_fails(&["animate", "--sequence", &p("missing.json"), "--out", &p("y.glb")]);
+    let err = phrit_fails(&[
+        "animate",
+        "--sequence",
+        &p("missing.json"),
+        "--out",
+        &p("y.glb"),
+    ]);
     assert!(err.contains("missing.json"), "{err}");
     let err = phrit_fails(&[
         "animate",

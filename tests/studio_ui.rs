@@ -302,3 +302,131 @@ fn numeric_editing_moves_the_selected_keypoint() {
     h.run();
     assert_eq!(keypoints(&h), before);
 }
+
+/// Moves the timeline's scrub bar to `frame`.
+fn scrub_to(h: &mut Harness<'static, Studio>, frame: f64) {
+    h.get_by(|n| n.role() == Role::Slider && n.label().is_some_and(|l| l == "frame"))
+        .set_value_accesskit(frame);
+    h.run();
+}
+
+#[test]
+fn the_timeline_keys_edits_interpolates_plays_and_undoes() {
+    let mut h = studio(StudioOptions {
+        preset: Some("spread".into()),
+        ..Default::default()
+    });
+    let rest = phrit::Template::bundled().unwrap().rest;
+    let spread = NamedPose::Spread.keypoints(&rest);
+    let fist = NamedPose::Fist.keypoints(&rest);
+    h.get_by_label("New clip").click();
+    h.run();
+    let t = h.state().session().timeline.clone().expect("a clip");
+    assert_eq!((t.frames, t.keys.len()), (61, 1));
+    // Scrub to frame 30 and pose there: an edit at a frame sets a keyframe there.
+    scrub_to(&mut h, 30.0);
+    assert_eq!(
+        h.state()
+            .session()
+            .timeline
+            .as_ref()
+            .unwrap()
+            .current_frame(),
+        30
+    );
+    h.get_by_label("fist").click();
+    h.run();
+    let keys: Vec<usize> = h
+        .state()
+        .session()
+        .timeline
+        .as_ref()
+        .unwrap()
+        .keys
+        .keys()
+        .copied()
+        .collect();
+    assert_eq!(keys, vec![0, 30]);
+    // Scrubbing shows each frame's pose: the keys exactly, and in between an interpolation
+    // that keeps bone lengths (and is not the straight-line average).
+    scrub_to(&mut h, 0.0);
+    assert!(max_distance(&keypoints(&h), &spread) < 1e-6);
+    scrub_to(&mut h, 15.0);
+    let mid = keypoints(&h);
+    for (a, b) in bone_lengths(&mid).iter().zip(bone_lengths(&spread)) {
+        assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+    }
+    assert!(max_distance(&mid, &spread) > 1e-3 && max_distance(&mid, &fist) > 1e-3);
+    let straight: [Vec3; 21] = std::array::from_fn(|k| (spread[k] + fist[k]) * 0.5);
+    assert!(max_distance(&mid, &straight) > 1e-3);
+    assert!(h.state().mesh_ready());
+    // Play advances the playhead; pause lands on a whole frame.
+    h.get_by_label("Play").click();
+    for _ in 0..10 {
+        h.step();
+    }
+    let playhead = h.state().session().timeline.as_ref().unwrap().playhead;
+    assert!(playhead > 15.0, "playing moved the playhead to {playhead}");
+    h.get_by_label("Pause").click();
+    h.run();
+    let t = h.state().session().timeline.clone().unwrap();
+    assert_eq!(t.playhead, t.current_frame() as f32);
+    assert_eq!(t.keys.len(), 2, "playback sets no keys");
+    // Delete the key at 30, then undo it.
+    scrub_to(&mut h, 30.0);
+    h.get_by_label("Delete key").click();
+    h.run();
+    assert_eq!(h.state().session().timeline.as_ref().unwrap().keys.len(), 1);
+    assert!(
+        max_distance(&keypoints(&h), &spread) < 1e-6,
+        "one key holds everywhere"
+    );
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert_eq!(h.state().session().timeline.as_ref().unwrap().keys.len(), 2);
+    assert!(max_distance(&keypoints(&h), &fist) < 1e-6);
+}
+
+#[test]
+fn a_sequence_opens_on_the_timeline_and_saves_and_exports() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("clip.json");
+    let rec = phrit::motion::synthetic_clip(3, 24).unwrap();
+    phrit::formats::write(&seq, &rec, phrit::formats::Format::Phrit).unwrap();
+    let mut h = studio(StudioOptions {
+        sequence: Some(seq.clone()),
+        lbs: true,
+        ..Default::default()
+    });
+    let t = h
+        .state()
+        .session()
+        .timeline
+        .clone()
+        .expect("the clip is open");
+    assert_eq!((t.frames, t.keys.len(), t.fps), (24, 24, 30.0));
+    scrub_to(&mut h, 10.0);
+    assert!(max_distance(&keypoints(&h), &rec.hands[0].frames[10]) < 1e-6);
+    // Export the animation (as File › Export animation… does), then save the clip.
+    h.state_mut().export_animation(&dir.path().join("clip.bvh"));
+    for _ in 0..200 {
+        h.run();
+        if !h.state().exporting_animation() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(!h.state().exporting_animation(), "the export finished");
+    assert_eq!(
+        h.state().status().map(|s| s.1),
+        Some(false),
+        "{:?}",
+        h.state().status()
+    );
+    let bvh = std::fs::read_to_string(dir.path().join("clip.bvh")).unwrap();
+    assert!(bvh.contains("Frames: 24"));
+    h.state_mut().save_sequence(&dir.path().join("again.json"));
+    let back = phrit::formats::read(&dir.path().join("again.json"), &Default::default()).unwrap();
+    assert_eq!(back.hands[0].frames.len(), 24);
+    assert!(max_distance(&back.hands[0].frames[5], &rec.hands[0].frames[5]) < 1e-5);
+}

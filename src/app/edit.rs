@@ -41,10 +41,15 @@ impl Studio {
         }
     }
 
-    /// Mirrors the hand left/right (keypoints, handedness and camera), as one edit.
+    /// Mirrors the hand left/right (keypoints, the clip's keyframes, handedness and camera), as
+    /// one edit.
     pub(super) fn mirror(&mut self) {
         self.edit(|s| {
-            s.keypoints = s.keypoints.map(|p| Vec3::new(-p.x, p.y, p.z));
+            let flip = |k: [Vec3; 21]| k.map(|p| Vec3::new(-p.x, p.y, p.z));
+            s.keypoints = flip(s.keypoints);
+            if let Some(t) = &mut s.timeline {
+                t.keys.values_mut().for_each(|k| *k = flip(*k));
+            }
             s.hand = match s.hand {
                 Hand::Left => Hand::Right,
                 Hand::Right => Hand::Left,

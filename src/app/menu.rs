@@ -1,4 +1,5 @@
-//! The menu bar: File (poses, scans and fitting, export, render, texture, quit), Edit (undo,
+//! The menu bar: File (poses, sequences, scans and fitting, export, animation, render,
+//! texture, quit), Edit (undo,
 //! redo, mirror) and View (framing, standard views, display toggles). Each item only asks for
 //! a file where needed and calls the studio's action; the actions live with their concern.
 
@@ -63,6 +64,10 @@ impl Studio {
                 self.load_pose(&p);
             }
         }
+        if ui.button("Open sequence…").clicked() {
+            ui.close();
+            self.open_sequence_dialog();
+        }
         ui.menu_button("Open recent", |ui| {
             let recent = self.recent.0.clone();
             if recent.is_empty() {
@@ -106,7 +111,22 @@ impl Studio {
                 self.save_pose(&p);
             }
         }
+        let clip = self.session.timeline.is_some();
+        if ui
+            .add_enabled(clip, egui::Button::new("Save sequence…"))
+            .clicked()
+        {
+            ui.close();
+            self.save_sequence_dialog();
+        }
         ui.separator();
+        if ui
+            .add_enabled(clip, egui::Button::new("Export animation…"))
+            .clicked()
+        {
+            ui.close();
+            self.export_animation_dialog();
+        }
         if ui.button("Export mesh…").clicked() {
             ui.close();
             self.export_dialog();

@@ -18,6 +18,7 @@ mod pose_panel;
 mod render_panel;
 mod shape_panel;
 mod status_bar;
+mod timeline_panel;
 
 // --- The viewport: rendering, what it draws, and mouse input
 mod interact;
@@ -59,6 +60,7 @@ use loss_window::LossWindow;
 use overlays_panel::Overlays;
 use status_bar::FrameClock;
 use texture::Textures;
+use timeline_panel::Player;
 use viewport::Viewport;
 
 /// How the studio starts.
@@ -82,6 +84,8 @@ pub struct StudioOptions {
     pub size: Option<(f32, f32)>,
     /// Neither restore nor write the autosaved session (tests, throwaway sessions).
     pub no_autosave: bool,
+    /// A keypoint sequence to open as the clip on the timeline.
+    pub sequence: Option<PathBuf>,
 }
 
 /// Opens the studio window and runs until it is closed. Without a display (no X11 or Wayland
@@ -152,6 +156,8 @@ pub struct Studio {
     losses: LossWindow,
     /// Frame count and rate.
     frames: FrameClock,
+    /// The timeline's playback and settings.
+    player: Player,
 
     // --- Fitting (see `jobs`)
     /// The scan loaded for fitting, its file and a subsample of it drawn as dots.
@@ -176,8 +182,10 @@ impl eframe::App for Studio {
         self.frames.tick();
         self.shortcuts(&ctx);
         self.poll_fit();
+        self.play_timeline(&ctx);
         egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_panel(ui));
         egui::Panel::left("controls")
             .default_size(270.0)
             .show(ui, |ui| self.left_panel(ui));
@@ -187,6 +195,7 @@ impl eframe::App for Studio {
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.central(ui));
+        self.key_edits();
         self.automate(&ctx);
         self.autosave.tick(
             &ctx,

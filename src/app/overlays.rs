@@ -39,6 +39,22 @@ pub(super) fn paint(
             }
         }
     }
+    if let (true, Some(t)) = (shown.onion, &session.timeline) {
+        let (before, after) = t.neighbours();
+        for (key, colour) in [
+            (before, Color32::from_rgba_unmultiplied(255, 150, 90, 90)),
+            (after, Color32::from_rgba_unmultiplied(110, 200, 255, 90)),
+        ] {
+            let Some(ghost) = key.and_then(|k| t.keys.get(&k)) else {
+                continue;
+            };
+            for &(a, b) in &BONES {
+                if let (Some(pa), Some(pb)) = (to_screen(ghost[a]), to_screen(ghost[b])) {
+                    painter.line_segment([pa, pb], Stroke::new(3.0, colour));
+                }
+            }
+        }
+    }
     let kp = &session.keypoints;
     let skeleton = Skeleton::new(session.keypoints, session.hand).ok();
     let bad: Vec<usize> = skeleton

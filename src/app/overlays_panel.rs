@@ -1,5 +1,5 @@
 //! The right panel's Overlays section and the state it edits: which of the skeleton, the
-//! keypoint labels and the parts' LCS triads are drawn over the viewport. [`super::overlays`]
+//! keypoint labels, the parts' LCS triads and the clip's onion skin are drawn over the viewport. [`super::overlays`]
 //! paints them; the View menu toggles the same flags.
 
 use eframe::egui;
@@ -16,6 +16,8 @@ pub(super) struct Overlays {
     pub(super) labels: bool,
     /// Per part, whether its LCS triad is drawn.
     pub(super) lcs: [bool; NUM_PARTS],
+    /// With a clip: the previous and next keyframes' skeletons as faint ghosts.
+    pub(super) onion: bool,
 }
 
 impl Default for Overlays {
@@ -24,6 +26,7 @@ impl Default for Overlays {
             skeleton: true,
             labels: false,
             lcs: [false; NUM_PARTS],
+            onion: true,
         }
     }
 }
@@ -35,10 +38,12 @@ impl Overlays {
             skeleton,
             labels,
             lcs,
+            onion,
         } = self;
         ui.heading("Overlays");
         ui.checkbox(skeleton, "skeleton");
         ui.checkbox(labels, "keypoint labels");
+        ui.checkbox(onion, "onion skin (clip keyframes)");
         ui.horizontal(|ui| {
             if ui.button("all LCS").clicked() {
                 *lcs = [true; NUM_PARTS];

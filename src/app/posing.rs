@@ -1,6 +1,6 @@
 //! From the session to the mesh shown: the session's skeleton, its shape code γ (`None` in LBS
 //! mode), and re-posing the mesh once a frame when the session changed (at the coarse level
-//! of detail while a drag or a fit runs).
+//! of detail while a drag, a fit or playback runs, refined when it ends).
 
 use super::Studio;
 use crate::skeleton::Skeleton;
@@ -31,10 +31,12 @@ impl Studio {
 
     /// Re-poses the mesh if the session changed (coarse while dragging).
     pub(super) fn update_mesh(&mut self) {
-        if !self.dirty {
+        let coarse = self.tool.dragging().is_some() || self.fit.is_some() || self.player.playing;
+        // A coarse mesh left from a drag, a fit or playback is refined once they end.
+        let refine = !coarse && self.mesh.as_ref().is_some_and(|m| m.coarse);
+        if !self.dirty && !refine {
             return;
         }
-        let coarse = self.tool.dragging().is_some() || self.fit.is_some();
         let gamma = self.gamma();
         match self.poser.pose(
             &self.session.keypoints,

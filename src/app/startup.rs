@@ -53,6 +53,7 @@ impl Studio {
             identity: None,
             code: None,
             camera: OrbitCamera::default(),
+            timeline: None,
         };
         if let Some(name) = &opts.preset {
             match NamedPose::from_name(name) {
@@ -115,6 +116,7 @@ impl Studio {
             export: Default::default(),
             losses: LossWindow::new(losses),
             frames: Default::default(),
+            player: Default::default(),
             scan: None,
             show_scan: true,
             fit: None,
@@ -122,6 +124,10 @@ impl Studio {
             automation: Automation::new(opts.screenshot, opts.exit_after_screenshot, opts.fit),
             autosave: Autosaver::new(!opts.no_autosave),
         };
+        if let Some(p) = &opts.sequence {
+            s.open_sequence(p);
+            s.history = History::default();
+        }
         if !was_restored {
             s.home_view();
             s.frame_hand();

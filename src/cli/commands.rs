@@ -375,6 +375,7 @@ fn studio(a: StudioArgs) -> Result<()> {
         fit: a.fit,
         size: a.size,
         no_autosave: a.no_autosave,
+        sequence: a.sequence,
     })
     .map_err(anyhow::Error::msg)?;
     if let Some(p) = screenshot

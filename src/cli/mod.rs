@@ -439,6 +439,10 @@ pub struct StudioArgs {
     /// Neither restore nor write the autosaved session.
     #[arg(long)]
     pub no_autosave: bool,
+    /// A keypoint sequence (any format `phrit formats` lists) to open as the clip on the
+    /// timeline.
+    #[arg(long, value_name = "SEQ")]
+    pub sequence: Option<PathBuf>,
 }
 
 /// Parses `WxH` (64 to 16384 each) for `--size`.

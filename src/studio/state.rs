@@ -80,6 +80,9 @@ pub struct Session {
     pub code: Option<Vec<f32>>,
     /// The view.
     pub camera: OrbitCamera,
+    /// The clip being edited, if any (File › Open sequence, or made from scratch).
+    #[serde(default)]
+    pub timeline: Option<super::Timeline>,
 }
 
 /// Undo/redo stacks of sessions.
@@ -299,6 +302,7 @@ mod tests {
             identity: None,
             code: None,
             camera: OrbitCamera::default(),
+            timeline: None,
         }
     }
 
