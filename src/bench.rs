@@ -94,6 +94,41 @@ pub struct BenchRow {
     pub animate_vs_engine: Option<f64>,
     /// Size of the animate measurement's GLB (bytes).
     pub animate_bytes: Option<u64>,
+    /// Default row: studio timeline playback at the drag level of detail, ms per frame (the
+    /// pose interpolated between keyframes, the skeleton, the engine, the render view).
+    pub playback_drag_ms: Option<f64>,
+    /// The same at full (this row's) resolution, as shown when paused.
+    pub playback_full_ms: Option<f64>,
+}
+
+/// Median ms per frame of timeline playback on `engine`: a clip keyed every 10 frames,
+/// sampled at fractional frames, each pose interpolated, skinned by the engine and turned
+/// into the render mesh.
+fn playback_ms(engine: &Engine, template: &Template, gamma: &[f32], n: usize) -> f64 {
+    use crate::studio::Timeline;
+    let frames = crate::motion::synthetic::synthetic_frames(&template.rest, 2, 121);
+    let mut t = Timeline::new(frames[0], frames.len(), 30.0);
+    for f in (0..frames.len()).step_by(10) {
+        t.set_key(f, frames[f]);
+    }
+    let view = crate::model::uv::transfer_uvs(template, &engine.canonical().mesh);
+    let hand = template.rest.hand();
+    let mut at = 0.0f32;
+    median_ms(n, || {
+        at = (at + 1.37) % 120.0;
+        let Some(k) = t.pose_at(at) else { return };
+        let Ok(s) = Skeleton::new(k, hand) else {
+            return;
+        };
+        if let Ok(p) = engine.pose(&s, gamma) {
+            std::hint::black_box(crate::studio::poser::render_view(
+                &view,
+                &p.positions,
+                &p.normals,
+                hand,
+            ));
+        }
+    })
 }
 
 /// Times `phrit animate`'s morph export of a synthetic clip of `frames` frames on `engine`
@@ -287,6 +322,12 @@ pub fn run(
             };
             let animate = (animate_frames > 0)
                 .then(|| animate_ms(engine_for(r), template, &gamma, animate_frames));
+            let playback = (r == opts.default_resolution).then(|| {
+                (
+                    playback_ms(&drag, template, &gamma, opts.frames),
+                    playback_ms(&e, template, &gamma, opts.frames),
+                )
+            });
             BenchRow {
                 resolution: r,
                 default: r == opts.default_resolution,
@@ -309,6 +350,8 @@ pub fn run(
                 animate_1000_ms: animate.filter(|_| animate_frames == 1000).map(|a| a.0),
                 animate_vs_engine: animate.map(|a| a.0 / (animate_frames as f64 * phrit_ms)),
                 animate_bytes: animate.map(|a| a.1),
+                playback_drag_ms: playback.map(|p| p.0),
+                playback_full_ms: playback.map(|p| p.1),
             }
         })
         .collect()

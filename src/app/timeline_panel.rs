@@ -90,11 +90,7 @@ impl Studio {
             if ui.button("First").on_hover_text("first frame").clicked() {
                 self.seek(0);
             }
-            let label = if self.player.playing {
-                "Pause"
-            } else {
-                "Play"
-            };
+            let label = if self.player.playing { "Pause" } else { "Play" };
             if ui.button(label).clicked() {
                 self.toggle_play();
             }
@@ -187,13 +183,16 @@ impl Studio {
     /// The scrub bar: a slider over the frames with a tick per keyframe below it.
     fn scrub_bar(&mut self, ui: &mut egui::Ui, t: &Timeline) {
         let mut f = t.current_frame();
-        let width = ui.available_width() - 60.0;
-        ui.spacing_mut().slider_width = width.max(100.0);
-        let r = ui.add(
-            egui::Slider::new(&mut f, 0..=t.frames - 1)
-                .show_value(false)
-                .text("frame"),
-        );
+        let r = ui
+            .scope(|ui| {
+                ui.spacing_mut().slider_width = (ui.available_width() - 60.0).max(100.0);
+                ui.add(
+                    egui::Slider::new(&mut f, 0..=t.frames - 1)
+                        .show_value(false)
+                        .text("frame"),
+                )
+            })
+            .inner;
         if r.changed() {
             self.seek(f);
         }

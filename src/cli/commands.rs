@@ -344,6 +344,15 @@ fn bench(
     if let Some(a) = &r0.gpu_adapter {
         println!("gpu: {a}");
     }
+    for r in rows.iter().filter(|r| r.default) {
+        if let (Some(d), Some(f)) = (r.playback_drag_ms, r.playback_full_ms) {
+            println!(
+                "timeline playback: {d:.1} ms per frame at the drag level of detail, {f:.1} ms at \
+                 resolution {}",
+                r.resolution
+            );
+        }
+    }
     for r in rows.iter().filter(|r| r.animate_frames > 0) {
         if let (Some(ms), Some(ratio), Some(bytes)) =
             (r.animate_ms, r.animate_vs_engine, r.animate_bytes)
