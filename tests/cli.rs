@@ -757,6 +757,60 @@ fn keypoints_in_other_formats() {
         &phrit(&["skeleton", "--keypoints", "two.json"], d),
         "both hands",
     );
+    // `phrit pose` writes both hands into one file unless --hand picks one.
+    ok(phrit(
+        &[
+            "pose",
+            "--keypoints",
+            "two.json",
+            "--out",
+            "both.glb",
+            "--lbs",
+            "--skinned",
+        ],
+        d,
+    ));
+    let (doc, _, _) = gltf::import(d.join("both.glb")).unwrap();
+    let names: Vec<String> = doc
+        .meshes()
+        .map(|m| m.name().unwrap_or("").to_string())
+        .collect();
+    assert_eq!(names, ["right hand", "left hand"]);
+    assert_eq!(doc.skins().count(), 2);
+    ok(phrit(
+        &[
+            "pose",
+            "--keypoints",
+            "two.json",
+            "--out",
+            "both.obj",
+            "--lbs",
+        ],
+        d,
+    ));
+    let obj = std::fs::read_to_string(d.join("both.obj")).unwrap();
+    assert_eq!(obj.lines().filter(|l| l.starts_with("g ")).count(), 2);
+    let (models, _) = tobj::load_obj(d.join("both.obj"), &tobj::LoadOptions::default()).unwrap();
+    assert_eq!(models.len(), 2);
+    assert_eq!(
+        models[0].mesh.positions.len(),
+        models[1].mesh.positions.len()
+    );
+    ok(phrit(
+        &[
+            "pose",
+            "--keypoints",
+            "two.json",
+            "--hand",
+            "left",
+            "--out",
+            "left.glb",
+            "--lbs",
+        ],
+        d,
+    ));
+    let (doc, _, _) = gltf::import(d.join("left.glb")).unwrap();
+    assert_eq!(doc.meshes().count(), 1);
     let o = ok(phrit(
         &["skeleton", "--keypoints", "two.json", "--hand", "left"],
         d,

@@ -13,7 +13,7 @@ use serde_json::json;
 
 use super::common::{
     JOINT_CONVENTION, ShapeChoice, joint_angles_json, load_template, model_dir, pose_with_model,
-    preset_skeleton, read_skeleton,
+    preset_skeleton, read_skeleton, read_skeletons,
 };
 use super::{Cli, Command, StudioArgs};
 
@@ -92,38 +92,68 @@ pub fn run(cli: Cli) -> Result<()> {
                 );
             }
             let t = load_template(&template)?;
-            let skel = match (keypoints, preset) {
-                (Some(k), _) => read_skeleton(&k, hand, &input)?,
+            let skels = match (keypoints, preset) {
+                (Some(k), _) => read_skeletons(&k, hand, &input, true)?,
                 (None, Some(name)) => {
                     let s = preset_skeleton(&t, &name)?;
                     let hand = hand.unwrap_or(Hand::Right);
-                    Skeleton::new(s.keypoints().map(|p| hand.mirror_point(p)), hand)?
+                    vec![Skeleton::new(
+                        s.keypoints().map(|p| hand.mirror_point(p)),
+                        hand,
+                    )?]
                 }
                 (None, None) => bail!("give --keypoints FILE or --preset NAME"),
             };
             let texture = texture.as_deref().map(Texture::from_file).transpose()?;
-            let (mesh, skin) = if lbs {
-                (
-                    lbs::pose(&t, &skel),
-                    skinned.then(|| export::skin_for(&t, &skel)),
-                )
+            let mut posed = Vec::with_capacity(skels.len());
+            for skel in &skels {
+                posed.push(if lbs {
+                    (
+                        lbs::pose(&t, skel),
+                        skinned.then(|| export::skin_for(&t, skel)),
+                    )
+                } else {
+                    let code = ShapeChoice {
+                        identity,
+                        file: shape_code.clone(),
+                        code: None,
+                    };
+                    let resolution = (!template_resolution).then_some(resolution);
+                    pose_with_model(model.as_deref(), &t, skel, code, resolution, skinned, gpu)?
+                });
+            }
+            let exports: Vec<(ExportMesh, String)> = posed
+                .iter()
+                .zip(&skels)
+                .map(|((mesh, skin), s)| {
+                    (
+                        ExportMesh {
+                            mesh,
+                            skin: skin.as_ref(),
+                            texture: texture.as_ref(),
+                        },
+                        format!("{} hand", s.hand()),
+                    )
+                })
+                .collect();
+            if let [(one, _)] = exports.as_slice() {
+                export::export(&out, one)?;
             } else {
-                let code = ShapeChoice {
-                    identity,
-                    file: shape_code,
-                    code: None,
-                };
-                let resolution = (!template_resolution).then_some(resolution);
-                pose_with_model(model.as_deref(), &t, &skel, code, resolution, skinned, gpu)?
-            };
-            export::export(
-                &out,
-                &ExportMesh {
-                    mesh: &mesh,
-                    skin: skin.as_ref(),
-                    texture: texture.as_ref(),
-                },
-            )?;
+                let named: Vec<(ExportMesh, &str)> = exports
+                    .iter()
+                    .map(|(e, n)| (e.clone(), n.as_str()))
+                    .collect();
+                export::export_scene(&out, &named)?;
+                eprintln!(
+                    "wrote {}: both hands ({})",
+                    out.display(),
+                    exports
+                        .iter()
+                        .map(|(_, n)| n.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
             Ok(())
         }
         Command::Data { command } => super::data::run(command),

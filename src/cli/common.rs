@@ -139,25 +139,49 @@ pub(super) fn read_skeleton(
     hand: Option<Hand>,
     args: &KeypointArgs,
 ) -> Result<Skeleton> {
+    let mut s = read_skeletons(path, hand, args, false)?;
+    Ok(s.remove(0))
+}
+
+/// The skeletons of one frame of a keypoint file: of both hands of a two-hand file when
+/// `both` and `hand` is `None` (the right hand first), else of the
+/// one hand [`pick_track`] picks.
+pub(super) fn read_skeletons(
+    path: &Path,
+    hand: Option<Hand>,
+    args: &KeypointArgs,
+    both: bool,
+) -> Result<Vec<Skeleton>> {
     let rec = read_recording(path, &args.options(hand))?;
     let name = path.display();
-    let (track, side) = pick_track(&rec, hand, path)?;
-    let frames = track.frames.len();
-    let frame = args.frame.unwrap_or(0);
-    if frame >= frames {
-        bail!("{name}: --frame {frame}: the file has {frames} frame(s)");
-    }
-    if frames > 1 && args.frame.is_none() {
-        eprintln!(
-            "note: {name}: a sequence of {frames} frames; using frame 0 (--frame N picks another)"
-        );
-    }
-    let at = if frames > 1 {
-        format!("{name}, frame {frame}")
+    let tracks: Vec<(&Track, Hand)> = if both && hand.is_none() && rec.hands.len() > 1 {
+        let mut t: Vec<(&Track, Hand)> = rec.hands.iter().map(|t| (t, t.hand)).collect();
+        t.sort_by_key(|(_, h)| *h != Hand::Right);
+        t
     } else {
-        name.to_string()
+        vec![pick_track(&rec, hand, path)?]
     };
-    Skeleton::new(track.frames[frame], side).with_context(|| at)
+    let frame = args.frame.unwrap_or(0);
+    let mut out = Vec::with_capacity(tracks.len());
+    for (track, side) in tracks {
+        let frames = track.frames.len();
+        if frame >= frames {
+            bail!("{name}: --frame {frame}: the file has {frames} frame(s)");
+        }
+        if frames > 1 && args.frame.is_none() && out.is_empty() {
+            eprintln!(
+                "note: {name}: a sequence of {frames} frames; using frame 0 (--frame N picks another)"
+            );
+        }
+        let at = match (frames > 1, rec.hands.len() > 1) {
+            (true, true) => format!("{name}, {side} hand, frame {frame}"),
+            (true, false) => format!("{name}, frame {frame}"),
+            (false, true) => format!("{name}, {side} hand"),
+            (false, false) => name.to_string(),
+        };
+        out.push(Skeleton::new(track.frames[frame], side).with_context(|| at)?);
+    }
+    Ok(out)
 }
 
 /// Which shape code `phrit pose --model` uses.

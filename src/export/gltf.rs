@@ -103,9 +103,15 @@ pub fn encode_animated(
     animation: Option<&JointAnimation>,
     binary: bool,
 ) -> Result<Vec<u8>, ExportError> {
-    use json::accessor::{ComponentType as C, Type as T};
-    let m = export.mesh;
-    let n = m.positions.len();
+    encode_scene(&[(export, animation, "hand")], binary)
+}
+
+/// Encodes several hands in one scene (e.g. a left and a right one): per hand a mesh, its
+/// material, and with a skin its own joints (and animation), each named `name`.
+pub fn encode_scene(
+    hands: &[(&ExportMesh, Option<&JointAnimation>, &str)],
+    binary: bool,
+) -> Result<Vec<u8>, ExportError> {
     let mut root = json::Root {
         asset: json::Asset {
             generator: Some(format!("phrit {}", env!("CARGO_PKG_VERSION"))),
@@ -117,6 +123,70 @@ pub fn encode_animated(
         data: Vec::new(),
         views: Vec::new(),
     };
+    let mut scene_nodes = Vec::new();
+    for (export, animation, name) in hands {
+        scene_nodes.extend(add_hand(
+            &mut root, &mut buf, export, *animation, name, binary,
+        )?);
+    }
+    let scene = root.push(json::Scene {
+        extensions: None,
+        extras: Default::default(),
+        name: Some("phrit".into()),
+        nodes: scene_nodes,
+    });
+    root.scene = Some(scene);
+
+    while !buf.data.len().is_multiple_of(4) {
+        buf.data.push(0);
+    }
+    root.buffer_views = buf.views;
+    let bin = buf.data;
+    root.buffers = vec![json::Buffer {
+        byte_length: USize64::from(bin.len()),
+        name: None,
+        uri: (!binary).then(|| {
+            format!(
+                "data:application/octet-stream;base64,{}",
+                base64::engine::general_purpose::STANDARD.encode(&bin)
+            )
+        }),
+        extensions: None,
+        extras: Default::default(),
+    }];
+
+    let to_err = |e: json::Error| ExportError::BadMesh(format!("glTF serialisation failed: {e}"));
+    if binary {
+        let json_bytes = root.to_vec().map_err(to_err)?;
+        let glb = gltf::binary::Glb {
+            header: gltf::binary::Header {
+                magic: *b"glTF",
+                version: 2,
+                length: 0, // Computed by the writer.
+            },
+            json: json_bytes.into(),
+            bin: Some(bin.into()),
+        };
+        glb.to_vec()
+            .map_err(|e| ExportError::BadMesh(format!("GLB encoding failed: {e}")))
+    } else {
+        root.to_vec_pretty().map_err(to_err)
+    }
+}
+
+/// Adds one hand (mesh, material, skin and animation) to `root` and `buf`; returns its scene
+/// nodes.
+fn add_hand(
+    root: &mut json::Root,
+    buf: &mut BufferBuilder,
+    export: &ExportMesh,
+    animation: Option<&JointAnimation>,
+    name: &str,
+    binary: bool,
+) -> Result<Vec<json::Index<json::Node>>, ExportError> {
+    use json::accessor::{ComponentType as C, Type as T};
+    let m = export.mesh;
+    let n = m.positions.len();
     let target = Some(json::buffer::Target::ArrayBuffer);
 
     let lo = m
@@ -228,7 +298,7 @@ pub fn encode_animated(
     let material = root.push(material);
 
     let mesh = root.push(json::Mesh {
-        name: Some("hand".into()),
+        name: Some(name.into()),
         primitives: vec![json::mesh::Primitive {
             attributes,
             extensions: None,
@@ -245,7 +315,7 @@ pub fn encode_animated(
 
     let mut scene_nodes = Vec::new();
     let mut mesh_node = json::Node {
-        name: Some("hand".into()),
+        name: Some(name.into()),
         mesh: Some(mesh),
         ..Default::default()
     };
@@ -284,59 +354,17 @@ pub fn encode_animated(
             extras: Default::default(),
             inverse_bind_matrices: Some(ibm),
             joints,
-            name: Some("hand-skeleton".into()),
+            name: Some(format!("{name}-skeleton")),
             skeleton: Some(json::Index::new(first + root_joint as u32)),
         });
         mesh_node.skin = Some(skin_index);
         scene_nodes.push(json::Index::new(first + root_joint as u32));
         if let Some(anim) = animation {
-            let animation = super::anim::channels(&mut root, &mut buf, skin, anim, first)?;
+            let animation = super::anim::channels(root, buf, skin, anim, first)?;
             root.push(animation);
         }
     }
     let mesh_node = root.push(mesh_node);
     scene_nodes.insert(0, mesh_node);
-    let scene = root.push(json::Scene {
-        extensions: None,
-        extras: Default::default(),
-        name: Some("phrit".into()),
-        nodes: scene_nodes,
-    });
-    root.scene = Some(scene);
-
-    while !buf.data.len().is_multiple_of(4) {
-        buf.data.push(0);
-    }
-    root.buffer_views = buf.views;
-    let bin = buf.data;
-    root.buffers = vec![json::Buffer {
-        byte_length: USize64::from(bin.len()),
-        name: None,
-        uri: (!binary).then(|| {
-            format!(
-                "data:application/octet-stream;base64,{}",
-                base64::engine::general_purpose::STANDARD.encode(&bin)
-            )
-        }),
-        extensions: None,
-        extras: Default::default(),
-    }];
-
-    let to_err = |e: json::Error| ExportError::BadMesh(format!("glTF serialisation failed: {e}"));
-    if binary {
-        let json_bytes = root.to_vec().map_err(to_err)?;
-        let glb = gltf::binary::Glb {
-            header: gltf::binary::Header {
-                magic: *b"glTF",
-                version: 2,
-                length: 0, // Computed by the writer.
-            },
-            json: json_bytes.into(),
-            bin: Some(bin.into()),
-        };
-        glb.to_vec()
-            .map_err(|e| ExportError::BadMesh(format!("GLB encoding failed: {e}")))
-    } else {
-        root.to_vec_pretty().map_err(to_err)
-    }
+    Ok(scene_nodes)
 }

@@ -166,6 +166,41 @@ pub fn export(path: &Path, export: &ExportMesh) -> Result<Vec<PathBuf>, ExportEr
     }
 }
 
+/// Writes several hands (a scene: usually a left and a right one) into one file: a glTF with a
+/// mesh, material and (when given) skin per hand, or one OBJ with an object and group per
+/// hand. `hands` pairs each export with its name (`"left hand"`, `"right hand"`).
+pub fn export_scene(
+    path: &Path,
+    hands: &[(ExportMesh, &str)],
+) -> Result<Vec<PathBuf>, ExportError> {
+    let format = Format::from_path(path).ok_or_else(|| ExportError::UnknownFormat {
+        path: path.to_path_buf(),
+    })?;
+    if hands.is_empty() {
+        return Err(ExportError::BadMesh("the scene has no hands".into()));
+    }
+    for (e, _) in hands {
+        check_mesh(e)?;
+    }
+    let io = |source| ExportError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    match format {
+        Format::Glb | Format::Gltf => {
+            let items: Vec<(&ExportMesh, Option<&JointAnimation>, &str)> =
+                hands.iter().map(|(e, n)| (e, None, *n)).collect();
+            let bytes = gltf::encode_scene(&items, format == Format::Glb)?;
+            write_atomic(path, &bytes).map_err(io)?;
+            Ok(vec![path.to_path_buf()])
+        }
+        Format::Obj => {
+            let items: Vec<(&ExportMesh, &str)> = hands.iter().map(|(e, n)| (e, *n)).collect();
+            obj::write_groups(path, &items).map_err(io)
+        }
+    }
+}
+
 /// Writes a skinned glTF (`.glb` or `.gltf`) whose animation moves the skin's joints through
 /// `animation`'s frames. The skin's own `world_from_joint` is the bind pose.
 pub fn export_animated(
