@@ -140,7 +140,7 @@ pub fn encode(bind: &Skeleton, frames: &[Skeleton], frame_time: f32) -> String {
         }
         let _ = writeln!(out, "{pad}}}");
     }
-    joint(&mut out, 0, 0, &rest);
+    joint(&mut out, 0, 0, rest);
     let _ = writeln!(
         out,
         "MOTION\nFrames: {}\nFrame Time: {:.7}",
@@ -244,7 +244,7 @@ mod tests {
                 .collect();
             let rest = bind.keypoints();
             for (s, row) in frames.iter().zip(channel_rows(&bind, &frames)) {
-                let got = forward(&rest, &row);
+                let got = forward(rest, &row);
                 for (j, (a, b)) in got.iter().zip(s.keypoints()).enumerate() {
                     assert!(
                         (*a - b).length() < 1e-5,
