@@ -66,7 +66,7 @@ pub fn skin_from_weights(vertex_weights: &[PartWeights], skeleton: &Skeleton) ->
     }
 }
 
-/// The export joints' names and parents: the 16 parts (see [`joint_name`], [`part_parent`]),
+/// The export joints' names and parents: the 16 parts (`wrist`, `thumb1`, ..., MANO-style),
 /// then the five fingertip leaves `thumb4`, ..., `pinky4`.
 pub fn joint_hierarchy() -> (Vec<String>, Vec<Option<usize>>) {
     let mut names: Vec<String> = (0..NUM_PARTS).map(joint_name).collect();
