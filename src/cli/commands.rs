@@ -126,6 +126,7 @@ pub fn run(cli: Cli) -> Result<()> {
             )?;
             Ok(())
         }
+        Command::Render(args) => super::render::run(args),
         Command::Data { command } => super::data::run(command),
         Command::Bench {
             model,

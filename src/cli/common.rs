@@ -123,22 +123,14 @@ pub(super) struct ShapeChoice {
     pub(super) code: Option<Vec<f32>>,
 }
 
-/// Poses with a PHRIT model (the bundled one, or a folder) through the fast engine.
-/// `resolution: None` deforms the template mesh itself.
-pub(super) fn pose_with_model(
-    dir: Option<&Path>,
-    t: &Template,
-    skel: &Skeleton,
+/// The shape code `choice` picks from `model`: the code given, a JSON file of one, a training
+/// identity's, or the mean.
+pub(super) fn shape_code(
+    model: &phrit::engine::LoadedModel,
     choice: ShapeChoice,
-    resolution: Option<usize>,
-    skinned: bool,
-    gpu: bool,
-) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
-    use phrit::engine::{Engine, LoadedModel};
-    use phrit::model::infer::Canonical;
-    let model = LoadedModel::open(model_dir(dir))?;
+) -> Result<Vec<f32>> {
     let latent = model.weights.latent();
-    let gamma: Vec<f32> = match (choice.code, choice.file) {
+    Ok(match (choice.code, choice.file) {
         (Some(c), _) => c,
         (None, Some(f)) => {
             let text = std::fs::read_to_string(&f)
@@ -155,7 +147,24 @@ pub(super) fn pose_with_model(
             v
         }
         (None, None) => model.gamma(choice.identity)?,
-    };
+    })
+}
+
+/// Poses with a PHRIT model (the bundled one, or a folder) through the fast engine.
+/// `resolution: None` deforms the template mesh itself.
+pub(super) fn pose_with_model(
+    dir: Option<&Path>,
+    t: &Template,
+    skel: &Skeleton,
+    choice: ShapeChoice,
+    resolution: Option<usize>,
+    skinned: bool,
+    gpu: bool,
+) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
+    use phrit::engine::{Engine, LoadedModel};
+    use phrit::model::infer::Canonical;
+    let model = LoadedModel::open(model_dir(dir))?;
+    let gamma = shape_code(&model, choice)?;
     let canonical = match resolution {
         Some(r) => model.canonical(t, r)?,
         None => Canonical::template(t),

@@ -5,6 +5,7 @@ mod common;
 mod convert;
 mod data;
 mod fit;
+mod render;
 mod sequence;
 
 #[cfg(test)]
@@ -203,6 +204,9 @@ pub enum Command {
         #[command(flatten)]
         input: KeypointArgs,
     },
+    /// Render a pose or a clip as the studio's viewport shows it, offscreen: a PNG, a folder of
+    /// PNG frames, an animated GIF or an MP4 (through ffmpeg).
+    Render(render::RenderArgs),
     /// List the named preset poses.
     Presets,
     /// List the keypoint file formats phrit reads (and writes), with their joint orders,

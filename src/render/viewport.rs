@@ -1,7 +1,7 @@
 //! The studio viewport's look without a GPU: the orbit camera's perspective, the shader's key,
 //! fill and specular lights (`shaders/mesh.wgsl`), its shaded, textured, part-colour and normal
 //! modes, the ground grid and the dark background, rasterised in software with 2×2
-//! supersampling (the viewport's MSAA) into an sRGB image. `phrit render` draws with it.
+//! supersampling (the viewport's MSAA), into an image with the window's pixel values. `phrit render` draws with it.
 
 use std::str::FromStr;
 
@@ -178,15 +178,11 @@ pub fn fit_camera(cam: &mut OrbitCamera, lo: Vec3, hi: Vec3, aspect: f32) {
     cam.distance = d.clamp(0.02, 10.0);
 }
 
-/// sRGB encoding of a linear value in [0, 1].
-fn encode_srgb(c: f32) -> u8 {
-    let c = c.clamp(0.0, 1.0);
-    let s = if c <= 0.003_130_8 {
-        c * 12.92
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0 + 0.5) as u8
+/// A shader output in [0, 1] as the studio displays it: egui samples the viewport's sRGB target
+/// back to linear values and shows those as they are, so the window shows `c × 255` (its
+/// background, 0.035, is pixel value 9), and so do these images.
+fn display(c: f32) -> u8 {
+    (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
 }
 
 /// The linear value of each 8-bit sRGB level.
@@ -440,7 +436,7 @@ fn draw_grid(t: &mut Target, clip_from_world: &Mat4, g: Grid, width: u32) {
 }
 
 /// Renders `surfaces` as the studio's viewport shows them, from `shot.camera`, into a
-/// `shot.width`×`shot.height` sRGB image (2×2 supersampled up to 4 megapixels).
+/// `shot.width`×`shot.height` image (2×2 supersampled up to 4 megapixels).
 pub fn render_shot(surfaces: &[Surface], shot: &Shot) -> RgbImage {
     let (w, h) = (shot.width.max(1), shot.height.max(1));
     let ss: u32 = if (w as u64) * (h as u64) <= 4 << 20 {
@@ -473,7 +469,7 @@ pub fn render_shot(surfaces: &[Surface], shot: &Shot) -> RgbImage {
             }
         }
         let c = sum * scale;
-        Rgb([encode_srgb(c.x), encode_srgb(c.y), encode_srgb(c.z)])
+        Rgb([display(c.x), display(c.y), display(c.z)])
     })
 }
 
@@ -544,7 +540,7 @@ mod tests {
     #[test]
     fn the_square_fills_the_frame_and_normals_face_the_camera() {
         let mesh = square();
-        let bg = BACKGROUND.map(encode_srgb);
+        let bg = BACKGROUND.map(display);
         for (from, flip) in [(Vec3::Z, false), (Vec3::NEG_Z, true)] {
             let cam = camera_on_square(from);
             let s = [Surface {
@@ -594,7 +590,7 @@ mod tests {
         let world = Vec3::ZERO;
         let expect = lit(Vec3::from(SKIN), Vec3::Z, world, cam.eye())
             .to_array()
-            .map(encode_srgb);
+            .map(display);
         for k in 0..3 {
             assert!(
                 (shaded[k] as i32 - expect[k] as i32).abs() <= 2,
@@ -626,7 +622,7 @@ mod tests {
                 ..shot(cam)
             },
         );
-        let bg = BACKGROUND.map(encode_srgb);
+        let bg = BACKGROUND.map(display);
         let lines = with
             .pixels()
             .zip(plain.pixels())
