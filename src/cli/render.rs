@@ -675,6 +675,14 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
     let start = Instant::now();
     let kind = out_kind(&args.out)?;
     let (w, h) = args.size;
+    let folder = parent(&args.out);
+    if !folder.is_dir() {
+        bail!(
+            "{}: cannot write: no folder {}",
+            args.out.display(),
+            folder.display()
+        );
+    }
     if kind == OutKind::Mp4 {
         if w % 2 == 1 || h % 2 == 1 {
             bail!("--size {w}x{h}: MP4 (yuv420p) needs an even width and height");
