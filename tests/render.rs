@@ -197,10 +197,12 @@ fn a_clip_renders_one_image_per_frame() {
         &["sequence", "demo", "--out", "clip.json", "--frames", "12"],
         d,
     ));
-    let fast = ["--template-resolution", "--size", "32x24"];
     let render = |out: &str, seq: &str, extra: &[&str]| {
         let mut args = vec!["render", "--sequence", seq, "--out", out];
-        args.extend_from_slice(&fast);
+        args.push("--template-resolution");
+        if !extra.contains(&"--size") {
+            args.extend_from_slice(&["--size", "32x24"]);
+        }
         args.extend_from_slice(extra);
         phrit(&args, d)
     };
@@ -248,6 +250,40 @@ fn a_clip_renders_one_image_per_frame() {
         .unwrap();
     let delays: Vec<u16> = dec.into_iter().map(|f| f.unwrap().delay).collect();
     assert_eq!(delays, vec![10; 12]);
+
+    // Both hands of a two-hand clip (the left one the right's mirror image, 20 cm over) are
+    // shown, in one camera; --hand keeps one.
+    let one: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("clip.json")).unwrap()).unwrap();
+    let mirror = |f: &serde_json::Value| {
+        let kp: Vec<Vec<f64>> = serde_json::from_value(f["keypoints"].clone()).unwrap();
+        let kp: Vec<Vec<f64>> = kp.iter().map(|p| vec![0.2 - p[0], p[1], p[2]]).collect();
+        serde_json::json!({ "keypoints": kp })
+    };
+    let frames = one["frames"].as_array().unwrap();
+    let two = serde_json::json!({
+        "fps": 30,
+        "hands": { "right": frames, "left": frames.iter().map(mirror).collect::<Vec<_>>() },
+    });
+    std::fs::write(d.join("two.json"), two.to_string()).unwrap();
+    let wide = ["--no-grid", "--size", "64x32"];
+    ok(&render("both/", "two.json", &wide));
+    ok(&render(
+        "right/",
+        "two.json",
+        &[&wide[..], &["--hand", "right"]].concat(),
+    ));
+    // Runs of image columns with hand pixels in them: two hands side by side, or one.
+    let runs = |path: &str| {
+        let img = load(&d.join(path));
+        let cols: Vec<bool> = (0..img.width())
+            .map(|x| (0..img.height()).any(|y| img.get_pixel(x, y).0 != BACKGROUND))
+            .collect();
+        cols.windows(2).filter(|w| w[1] && !w[0]).count() + usize::from(cols[0])
+    };
+    assert_eq!(runs("both/frame_00000.png"), 2);
+    assert_eq!(runs("right/frame_00000.png"), 1);
+
     // No temporary files are left beside the outputs.
     assert!(
         files(d).iter().all(|n| !n.starts_with(".phrit")),
