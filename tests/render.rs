@@ -152,6 +152,22 @@ fn a_pose_renders_a_hand_in_every_view_and_mode() {
     let mean = |k: usize| hand.iter().map(|p| p[k] as f32).sum::<f32>() / hand.len() as f32;
     assert!(mean(2) > 2.0 * mean(0), "not blue: {} {}", mean(0), mean(2));
 
+    // A one-frame "sequence" (a pose file: no fps, nothing to smooth) is one image.
+    ok(&phrit(
+        &[
+            "render",
+            "--sequence",
+            "ok.json",
+            "--out",
+            "seq.png",
+            "--size",
+            "96x72",
+            "--no-grid",
+        ],
+        d,
+    ));
+    assert_eq!(load(&d.join("seq.png")), plain);
+
     // The LBS baseline and presets render too; a left hand is the mirror image of the right.
     let right = render("right.png", &["--no-grid", "--lbs", "--view", "back"]);
     ok(&phrit(

@@ -222,6 +222,8 @@ fn load_sequence(
         rec.fps = fps;
     }
     let smoothing = match smooth {
+        // One frame has nothing to smooth (and often no frame rate).
+        _ if rec.frame_count() == 1 => Smoothing::None,
         "none" => Smoothing::None,
         "one-euro" => Smoothing::OneEuro(OneEuroOptions::default()),
         _ => Smoothing::Offline(OfflineOptions::default()),
