@@ -389,6 +389,33 @@ fn mp4_without_ffmpeg_says_what_to_install() {
     assert_fails(&out, "needs ffmpeg");
     assert_fails(&out, "apt install ffmpeg");
     assert_eq!(files(d), ["rest.json"]);
+
+    // An ffmpeg that fails mid-way: its message comes through, and no file is left.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let fake = empty.path().join("ffmpeg");
+        std::fs::write(
+            &fake,
+            "#!/bin/sh\n[ \"$1\" = -version ] && exit 0\necho 'encoder exploded' >&2\nexit 3\n",
+        )
+        .unwrap();
+        std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let out = phrit_with_path(
+            &[
+                "render",
+                "--keypoints",
+                "rest.json",
+                "--out",
+                "a.mp4",
+                "--lbs",
+            ],
+            d,
+            Some(empty.path()),
+        );
+        assert_fails(&out, "encoder exploded");
+        assert_eq!(files(d), ["rest.json"]);
+    }
 }
 
 #[test]

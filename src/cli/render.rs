@@ -548,7 +548,15 @@ impl Sink {
                     .with_context(|| format!("{}: cannot write", out.display()))?;
                 *count += 1;
             }
-            (Sink::Mp4 { stdin, .. }, Prepared::Raw(img)) => {
+            (
+                Sink::Mp4 {
+                    child,
+                    stdin,
+                    stderr,
+                    ..
+                },
+                Prepared::Raw(img),
+            ) => {
                 let broken = match stdin.as_mut() {
                     Some(s) => s.write_all(img.as_raw()).is_err(),
                     None => true,
@@ -556,7 +564,15 @@ impl Sink {
                 if broken {
                     // ffmpeg stopped reading: its own message says why.
                     *stdin = None;
-                    return Err(anyhow::anyhow!("ffmpeg stopped reading frames"));
+                    let status = child.wait().context("waiting for ffmpeg")?;
+                    let message = stderr
+                        .take()
+                        .and_then(|h| h.join().ok())
+                        .unwrap_or_default();
+                    bail!(
+                        "ffmpeg stopped reading frames ({status}): {}",
+                        message.trim().replace('\n', "; ")
+                    );
                 }
             }
             _ => bail!("internal: a frame prepared for another output"),
@@ -606,22 +622,16 @@ impl Sink {
         Ok(())
     }
 
-    /// Stops an unfinished output, with ffmpeg's own message when it was ffmpeg that failed.
-    fn abandon(self, err: anyhow::Error) -> anyhow::Error {
+    /// Stops an unfinished output: the temporary files go, and ffmpeg is stopped.
+    fn abandon(self) {
         if let Sink::Mp4 {
-            mut child,
-            stdin,
-            stderr,
-            ..
+            mut child, stdin, ..
         } = self
         {
             drop(stdin);
             let _ = child.kill();
-            if let Err(e) = ffmpeg_result(child, stderr) {
-                return e.context(err.to_string());
-            }
+            let _ = child.wait();
         }
-        err
     }
 }
 
@@ -742,7 +752,11 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
         );
     }
     let fps = args.fps.or(clip.fps).unwrap_or(30.0);
-    if args.fps.is_none() && clip.fps.is_none() && n > 1 {
+    if args.fps.is_none()
+        && clip.fps.is_none()
+        && n > 1
+        && matches!(kind, OutKind::Gif | OutKind::Mp4)
+    {
         eprintln!(
             "note: {}: no frame rate in the file; using 30 fps (--fps N sets it)",
             clip.source
@@ -814,7 +828,10 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
     bar.finish_and_clear();
     match rendered {
         Ok(()) => sink.finish()?,
-        Err(e) => return Err(sink.abandon(e)),
+        Err(e) => {
+            sink.abandon();
+            return Err(e);
+        }
     }
 
     let bytes = match kind {
