@@ -152,6 +152,50 @@ fn a_pose_renders_a_hand_in_every_view_and_mode() {
     let mean = |k: usize| hand.iter().map(|p| p[k] as f32).sum::<f32>() / hand.len() as f32;
     assert!(mean(2) > 2.0 * mean(0), "not blue: {} {}", mean(0), mean(2));
 
+    // --camera takes the camera a --json summary printed (or the studio's session file, where
+    // it sits under session.camera) and gives the same picture; another camera another one.
+    let out = phrit(
+        &[
+            "render",
+            "--keypoints",
+            "ok.json",
+            "--out",
+            "j.png",
+            "--size",
+            "96x72",
+            "--no-grid",
+            "--json",
+        ],
+        d,
+    );
+    ok(&out);
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let session = serde_json::json!({ "session": { "camera": summary["camera"] } });
+    std::fs::write(d.join("session.json"), session.to_string()).unwrap();
+    let same = render("same.png", &["--no-grid", "--camera", "session.json"]);
+    assert_eq!(same, plain);
+    let mut moved = summary["camera"].clone();
+    moved["yaw"] = serde_json::json!(moved["yaw"].as_f64().unwrap() + 1.0);
+    std::fs::write(d.join("moved.json"), moved.to_string()).unwrap();
+    let other = render("moved.png", &["--no-grid", "--camera", "moved.json"]);
+    assert!(differing(&other, &plain) > 500);
+    std::fs::write(d.join("nocam.json"), r#"{"session": {}}"#).unwrap();
+    assert_fails(
+        &phrit(
+            &[
+                "render",
+                "--keypoints",
+                "ok.json",
+                "--out",
+                "x.png",
+                "--camera",
+                "nocam.json",
+            ],
+            d,
+        ),
+        "nocam.json: no camera",
+    );
+
     // A one-frame "sequence" (a pose file: no fps, nothing to smooth) is one image.
     ok(&phrit(
         &[

@@ -18,6 +18,7 @@ use phrit::motion::outliers::OutlierOptions;
 use phrit::motion::{self, CleanOptions, OfflineOptions, OneEuroOptions, Smoothing};
 use phrit::render::viewport::{self, Look, Shot, StandardView, Surface};
 use phrit::skeleton::Skeleton;
+use phrit::studio::OrbitCamera;
 use phrit::template::{PartWeights, RenderMesh};
 use phrit::{Hand, Template, lbs};
 use rayon::prelude::*;
@@ -59,6 +60,11 @@ pub struct RenderArgs {
     /// camera for the whole clip, framed on all its frames.
     #[arg(long, default_value = "three-quarter", value_parser = ["back", "palm", "side", "three-quarter"])]
     view: String,
+    /// A fixed camera instead of --view and the framing: a JSON file with `target`, `yaw`,
+    /// `pitch`, `distance` and `fov_y` (as `--json` prints it), or the studio's session
+    /// autosave (`~/.local/state/phrit/studio-session.json`), to render what the studio showed.
+    #[arg(long, value_name = "FILE", conflicts_with = "view")]
+    camera: Option<PathBuf>,
     /// The colouring, as the studio's render modes: lit skin (or --texture), the 16 part
     /// colours, or normals.
     #[arg(long, default_value = "shaded", value_parser = ["shaded", "parts", "normals"])]
@@ -100,7 +106,7 @@ pub struct RenderArgs {
     /// file gives none).
     #[arg(long, value_name = "N")]
     fps: Option<f32>,
-    /// Print a JSON summary (output, frames, fps, size, seconds).
+    /// Print a JSON summary (output, frames, fps, size, the camera, seconds).
     #[arg(long)]
     json: bool,
     #[command(flatten)]
@@ -180,6 +186,36 @@ fn check_ffmpeg() -> Result<()> {
              PNG frames"
         ),
     }
+}
+
+/// Reads `--camera`: a camera object, or one under `camera` or `session.camera` (the studio's
+/// autosave).
+fn read_camera(path: &Path) -> Result<OrbitCamera> {
+    let name = path.display();
+    let text = std::fs::read_to_string(path).with_context(|| format!("{name}: cannot read"))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{name}: not JSON"))?;
+    let found = [&v, &v["camera"], &v["session"]["camera"]]
+        .into_iter()
+        .find(|c| c.get("yaw").is_some());
+    let cam: OrbitCamera = match found {
+        Some(c) => serde_json::from_value(c.clone()).with_context(|| format!("{name}: camera"))?,
+        None => bail!(
+            "{name}: no camera (expected target, yaw, pitch, distance and fov_y, at the top or \
+             under \"camera\" or \"session.camera\")"
+        ),
+    };
+    let ok = cam.target.is_finite()
+        && [cam.yaw, cam.pitch, cam.distance, cam.fov_y]
+            .iter()
+            .all(|x| x.is_finite())
+        && cam.distance > 0.0
+        && cam.fov_y > 0.0
+        && cam.fov_y < std::f32::consts::PI;
+    if !ok {
+        bail!("{name}: the camera needs finite values, a distance above 0 and fov_y in (0, π)");
+    }
+    Ok(cam)
 }
 
 /// A clip to render: per frame, the hands' skeletons (one or two), its rate where known, and
@@ -710,6 +746,7 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
         bail!("--texture colours --mode shaded, not --mode {}", args.mode);
     }
     let view: StandardView = args.view.parse().map_err(anyhow::Error::msg)?;
+    let fixed_camera = args.camera.as_deref().map(read_camera).transpose()?;
     let texture = args
         .texture
         .as_deref()
@@ -766,7 +803,9 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
     let poser = Poser::new(&args)?;
     let (lo, hi) = clip_bounds(&poser.template, &clip);
     let (dorsal, lateral, hand) = clip_axes(&clip);
-    let camera = viewport::studio_camera(view, dorsal, lateral, hand, lo, hi, w as f32 / h as f32);
+    let camera = fixed_camera.unwrap_or_else(|| {
+        viewport::studio_camera(view, dorsal, lateral, hand, lo, hi, w as f32 / h as f32)
+    });
     let shot = Shot {
         camera,
         width: w,
@@ -854,7 +893,8 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
             "fps": (kind == OutKind::Gif || kind == OutKind::Mp4).then_some(fps),
             "width": w,
             "height": h,
-            "view": view.name(),
+            "view": if args.camera.is_some() { "camera" } else { view.name() },
+            "camera": camera,
             "mode": args.mode,
             "model": if args.lbs { "lbs" } else { "phrit" },
             "bytes": bytes,
