@@ -718,6 +718,32 @@ fn move_frames(out: &Path, tmp: tempfile::TempDir, count: usize) -> Result<()> {
     Ok(())
 }
 
+/// The clip `--sequence`, `--keypoints` or `--preset` names (one frame for the last two).
+fn load_clip(args: &RenderArgs) -> Result<Clip> {
+    Ok(match (&args.sequence, &args.keypoints, &args.preset) {
+        (Some(seq), _, _) => load_sequence(seq, args.hand, &args.input, &args.smooth, args.fps)?,
+        (None, Some(k), _) => Clip {
+            frames: vec![vec![read_skeleton(k, args.hand, &args.input)?]],
+            fps: None,
+            source: k.display().to_string(),
+        },
+        (None, None, Some(name)) => {
+            let t = Template::bundled()?;
+            let s = preset_skeleton(&t, name)?;
+            let hand = args.hand.unwrap_or(Hand::Right);
+            Clip {
+                frames: vec![vec![Skeleton::new(
+                    s.keypoints().map(|p| hand.mirror_point(p)),
+                    hand,
+                )?]],
+                fps: None,
+                source: format!("preset {name}"),
+            }
+        }
+        (None, None, None) => bail!("give --keypoints FILE, --preset NAME or --sequence SEQ"),
+    })
+}
+
 /// Runs `phrit render`.
 pub(super) fn run(args: RenderArgs) -> Result<()> {
     let start = Instant::now();
@@ -758,28 +784,7 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
         })
         .transpose()?;
 
-    let clip = match (&args.sequence, &args.keypoints, &args.preset) {
-        (Some(seq), _, _) => load_sequence(seq, args.hand, &args.input, &args.smooth, args.fps)?,
-        (None, Some(k), _) => Clip {
-            frames: vec![vec![read_skeleton(k, args.hand, &args.input)?]],
-            fps: None,
-            source: k.display().to_string(),
-        },
-        (None, None, Some(name)) => {
-            let t = Template::bundled()?;
-            let s = preset_skeleton(&t, name)?;
-            let hand = args.hand.unwrap_or(Hand::Right);
-            Clip {
-                frames: vec![vec![Skeleton::new(
-                    s.keypoints().map(|p| hand.mirror_point(p)),
-                    hand,
-                )?]],
-                fps: None,
-                source: format!("preset {name}"),
-            }
-        }
-        (None, None, None) => bail!("give --keypoints FILE, --preset NAME or --sequence SEQ"),
-    };
+    let clip = load_clip(&args)?;
     let n = clip.frames.len();
     if kind == OutKind::Png && n > 1 {
         bail!(
@@ -874,14 +879,10 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
     }
 
     let bytes = match kind {
-        OutKind::Frames => std::fs::read_dir(&args.out)
-            .map(|d| {
-                d.flatten()
-                    .filter_map(|e| e.metadata().ok())
-                    .map(|m| m.len())
-                    .sum()
-            })
-            .unwrap_or(0),
+        OutKind::Frames => (0..n)
+            .filter_map(|i| std::fs::metadata(args.out.join(frame_name(i))).ok())
+            .map(|m| m.len())
+            .sum(),
         _ => std::fs::metadata(&args.out).map_or(0, |m| m.len()),
     };
     let seconds = start.elapsed().as_secs_f64();
