@@ -472,6 +472,7 @@ fn bad_input_fails_cleanly() {
         d,
     ));
     std::fs::write(d.join("junk.json"), b"{\"frames\": [1, 2").unwrap();
+    std::fs::write(d.join("plainfile"), b"not a folder").unwrap();
     let before = files(d);
     let run = |args: &[&str]| phrit(args, d);
     assert_fails(
@@ -560,6 +561,17 @@ fn bad_input_fails_cleanly() {
             "--lbs",
         ]),
         "no/such/dir/a.png",
+    );
+    assert_fails(
+        &run(&[
+            "render",
+            "--keypoints",
+            "rest.json",
+            "--out",
+            "plainfile",
+            "--lbs",
+        ]),
+        "plainfile: exists and is not a folder",
     );
     // Sizes are checked by the argument parser (its own, multi-line message).
     for size in ["0x10", "10", "64x0", "99999x64"] {

@@ -757,6 +757,9 @@ pub(super) fn run(args: RenderArgs) -> Result<()> {
             folder.display()
         );
     }
+    if kind == OutKind::Frames && args.out.exists() && !args.out.is_dir() {
+        bail!("{}: exists and is not a folder", args.out.display());
+    }
     if kind == OutKind::Mp4 {
         if w % 2 == 1 || h % 2 == 1 {
             bail!("--size {w}x{h}: MP4 (yuv420p) needs an even width and height");
