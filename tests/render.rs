@@ -283,6 +283,17 @@ fn a_clip_renders_one_image_per_frame() {
     ok(&render("frames", "short.json", &[]));
     assert_eq!(files(&d.join("frames")), expect[..5]);
 
+    // The clip is cleaned up first: its smoother changes the (noisy) frames shown.
+    let big = ["--size", "96x72", "--no-grid"];
+    ok(&render("offline/", "clip.json", &big));
+    ok(&render(
+        "raw/",
+        "clip.json",
+        &[&big[..], &["--smooth", "none"]].concat(),
+    ));
+    let frame = |dir: &str| load(&d.join(dir).join("frame_00006.png"));
+    assert!(differing(&frame("offline"), &frame("raw")) > 100);
+
     // A GIF: one image per frame, at the clip's 30 fps (delays in hundredths of a second).
     let out = render("clip.gif", "clip.json", &["--json"]);
     ok(&out);
