@@ -14,8 +14,7 @@ use glam::Vec3;
 use image::RgbImage;
 use phrit::engine::{Engine, LoadedModel};
 use phrit::model::uv::{UvView, transfer_uvs};
-use phrit::motion::outliers::OutlierOptions;
-use phrit::motion::{self, CleanOptions, OfflineOptions, OneEuroOptions, Smoothing};
+use phrit::motion::{self, Smoothing};
 use phrit::render::viewport::{self, Look, Shot, StandardView, Surface};
 use phrit::skeleton::Skeleton;
 use phrit::studio::OrbitCamera;
@@ -24,10 +23,10 @@ use phrit::{Hand, Template, lbs};
 use rayon::prelude::*;
 use serde_json::json;
 
-use super::KeypointArgs;
 use super::common::{
     ShapeChoice, model_dir, preset_skeleton, read_recording, read_skeleton, shape_code,
 };
+use super::{KeypointArgs, SmoothArgs};
 
 /// The options of `phrit render`.
 #[derive(Debug, Args)]
@@ -98,10 +97,9 @@ pub struct RenderArgs {
     /// Deform the template mesh itself instead of RefNet's surface (faster, coarser).
     #[arg(long, conflicts_with_all = ["lbs", "resolution"])]
     template_resolution: bool,
-    /// The smoother applied to a --sequence: none, the online One-Euro filter or the offline
-    /// zero-lag one.
-    #[arg(long, default_value = "offline", value_parser = ["none", "one-euro", "offline"])]
-    smooth: String,
+    /// How a --sequence is cleaned up (the same flags as `phrit sequence clean`).
+    #[command(flatten)]
+    smooth: SmoothArgs,
     /// Frames per second of a .gif or .mp4 (default: the clip's; also the clip's rate when its
     /// file gives none).
     #[arg(long, value_name = "N")]
@@ -243,7 +241,7 @@ fn load_sequence(
     path: &Path,
     hand: Option<Hand>,
     input: &KeypointArgs,
-    smooth: &str,
+    smooth: &SmoothArgs,
     fps: Option<f32>,
 ) -> Result<Clip> {
     let name = path.display();
@@ -257,23 +255,17 @@ fn load_sequence(
     if rec.fps.is_none() && rec.times.is_none() {
         rec.fps = fps;
     }
-    let smoothing = match smooth {
+    let mut opts = smooth.options();
+    if rec.frame_count() == 1 {
         // One frame has nothing to smooth (and often no frame rate).
-        _ if rec.frame_count() == 1 => Smoothing::None,
-        "none" => Smoothing::None,
-        "one-euro" => Smoothing::OneEuro(OneEuroOptions::default()),
-        _ => Smoothing::Offline(OfflineOptions::default()),
-    };
-    if smoothing != Smoothing::None && rec.fps.is_none() && rec.times.is_none() {
+        opts.smoothing = Smoothing::None;
+    }
+    if opts.smoothing != Smoothing::None && rec.fps.is_none() && rec.times.is_none() {
         bail!(
             "{name}: the file gives neither fps nor timestamps, which smoothing needs: give \
              --fps N (the clip's rate) or --smooth none"
         );
     }
-    let opts = CleanOptions {
-        outliers: Some(OutlierOptions::default()),
-        smoothing,
-    };
     let (rec, _) = motion::clean(&rec, &opts).with_context(|| format!("{name}"))?;
     let frames = (0..rec.frame_count())
         .map(|i| {
