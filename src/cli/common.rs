@@ -134,8 +134,7 @@ pub(super) fn pose_with_model(
     skinned: bool,
     gpu: bool,
 ) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
-    use phrit::engine::{Engine, LoadedModel};
-    use phrit::model::infer::Canonical;
+    use phrit::engine::{LoadedModel, RenderEngine};
     let model = LoadedModel::open(model_dir(dir))?;
     let latent = model.weights.latent();
     let gamma: Vec<f32> = match (choice.code, choice.file) {
@@ -156,29 +155,14 @@ pub(super) fn pose_with_model(
         }
         (None, None) => model.gamma(choice.identity)?,
     };
-    let canonical = match resolution {
-        Some(r) => model.canonical(t, r)?,
-        None => Canonical::template(t),
-    };
-    let engine = Engine::new(model.weights.clone(), &t.rest, canonical)?;
-    let canonical = engine.canonical();
-    let hand = skel.hand();
+    let render = RenderEngine::new(&model, t, resolution)?;
     let posed = if gpu {
-        pose_on_gpu(&engine, skel, &gamma)?
+        pose_on_gpu(&render.engine, skel, &gamma)?
     } else {
-        engine.pose(skel, &gamma)?
+        render.engine.pose(skel, &gamma)?
     };
-    // The render view: template UVs through the dense correspondence, seams split.
-    let view = phrit::model::uv::transfer_uvs(t, &canonical.mesh);
-    let mesh = phrit::studio::poser::render_view(&view, &posed.positions, &posed.normals, hand);
-    let skin = skinned.then(|| {
-        let weights: Vec<_> = view
-            .source
-            .iter()
-            .map(|&g| canonical.weights[g as usize])
-            .collect();
-        export::skin_from_weights(&weights, skel)
-    });
+    let mesh = render.render(&posed, skel.hand());
+    let skin = skinned.then(|| render.skin(skel));
     Ok((mesh, skin))
 }
 

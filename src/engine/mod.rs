@@ -14,6 +14,7 @@ pub mod act;
 pub mod gpu;
 pub mod kernel;
 pub mod model;
+pub mod view;
 pub mod weights;
 
 use std::cell::RefCell;
@@ -31,6 +32,7 @@ use crate::skeleton::topology::{part_bone, theta_dim};
 use crate::skeleton::{NUM_PARTS, Skeleton};
 use kernel::{BLOCK, Scratch, mlp_tail};
 pub use model::{LoadedModel, ModelFolder};
+pub use view::RenderEngine;
 pub use weights::{Dense, Mlp, Weights};
 
 /// Marching-cubes resolution of the default canonical mesh.

@@ -46,18 +46,7 @@ impl Fitter {
         template: &crate::Template,
         resolution: usize,
     ) -> Result<Fitter, FitError> {
-        let folder = model.folder().map_err(|e| FitError::Input {
-            name: model.source.clone(),
-            problem: format!("cannot unpack: {e}"),
-        })?;
-        let dir = folder.path();
-        let device = burn::tensor::Device::flex().autodiff();
-        let (net, _, _) = crate::train::load_model(dir, &device).map_err(|e| FitError::Input {
-            name: dir.display().to_string(),
-            problem: e.to_string(),
-        })?;
-        let canonical = model.canonical(template, resolution)?;
-        let surface = DiffSurface::phrit(&net, &device, &canonical, &template.rest);
+        let surface = phrit_surface(model, template, resolution)?;
         let lbs = DiffSurface::lbs(
             &crate::model::infer::Canonical::template(template),
             &template.rest,
@@ -74,4 +63,25 @@ impl Fitter {
     pub fn has_shape_code(&self) -> bool {
         self.surface.has_shape_code()
     }
+}
+
+/// `model`'s canonical mesh at `resolution` (cached) as a differentiable surface through the
+/// training framework with autodiff.
+pub(super) fn phrit_surface(
+    model: &crate::engine::LoadedModel,
+    template: &crate::Template,
+    resolution: usize,
+) -> Result<DiffSurface, FitError> {
+    let folder = model.folder().map_err(|e| FitError::Input {
+        name: model.source.clone(),
+        problem: format!("cannot unpack: {e}"),
+    })?;
+    let dir = folder.path();
+    let device = burn::tensor::Device::flex().autodiff();
+    let (net, _, _) = crate::train::load_model(dir, &device).map_err(|e| FitError::Input {
+        name: dir.display().to_string(),
+        problem: e.to_string(),
+    })?;
+    let canonical = model.canonical(template, resolution)?;
+    Ok(DiffSurface::phrit(&net, &device, &canonical, &template.rest))
 }

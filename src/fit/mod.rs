@@ -18,7 +18,8 @@
 //! - `optimise`: Adam with per-parameter rates and the descent loop;
 //! - `init`: the orientation and pose hypotheses from the cloud's principal axes;
 //! - `schedule`: a whole fit (hypotheses, pose phase, shape phase);
-//! - `score`: distances between a fitted mesh and its scan, and confidence warnings.
+//! - `score`: distances between a fitted mesh and its scan, and confidence warnings;
+//! - [`vjp`]: the posed surface's vector-Jacobian product with respect to keypoints and γ.
 
 pub mod cloud;
 mod energy;
@@ -31,6 +32,7 @@ mod report;
 mod schedule;
 mod score;
 pub mod surface;
+pub mod vjp;
 
 pub use cloud::Cloud;
 pub use fitter::Fitter;
@@ -38,3 +40,4 @@ pub use options::{FitError, FitOptions};
 pub use report::{FitResult, Progress, Terms};
 pub use score::{FitScores, confidence_warnings, score};
 pub use surface::DiffSurface;
+pub use vjp::{PoseGradient, PoseVjp};

@@ -1,0 +1,122 @@
+"""Type stubs of phrit's extension module (re-exported by ``phrit``)."""
+
+from os import PathLike
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_Path = Union[str, "PathLike[str]"]
+_Array = npt.ArrayLike
+
+__version__: str
+DEFAULT_RESOLUTION: int
+
+class Error(Exception):
+    """Base class of every error phrit raises."""
+
+class InputError(Error, ValueError):
+    """Bad input: an array's shape, dtype or values, a name, or a file's contents."""
+
+class MissingFileError(Error, FileNotFoundError):
+    """A file or folder does not exist."""
+
+class FileError(Error, OSError):
+    """Reading or writing a file failed."""
+
+class Posed:
+    """A posed hand (render vertices, as ``phrit pose`` writes them)."""
+
+    vertices: npt.NDArray[np.float32]
+    """(V, 3) or (B, V, 3) float32, metres, world space."""
+    normals: npt.NDArray[np.float32]
+    """Unit vertex normals, shaped like ``vertices``."""
+    faces: npt.NDArray[np.int64]
+    """(F, 3) int64 triangles, counter-clockwise from outside."""
+    uv: npt.NDArray[np.float32]
+    """(V, 2) float32 texture coordinates (glTF convention)."""
+    hand: str
+    """"left" or "right"."""
+
+class Model:
+    """A PHRIT hand model: the bundled one, a model folder, or the LBS baseline."""
+
+    def __init__(self, path: Optional[_Path] = None) -> None: ...
+    @staticmethod
+    def lbs() -> "Model": ...
+    @property
+    def source(self) -> str: ...
+    @property
+    def latent(self) -> int: ...
+    @property
+    def identities(self) -> int: ...
+    def pose(
+        self,
+        keypoints: _Array,
+        hand: str = "right",
+        gamma: Optional[_Array] = None,
+        resolution: Optional[int] = 160,
+        order: str = "mediapipe",
+        units: str = "m",
+    ) -> Posed: ...
+    def mean_gamma(self) -> npt.NDArray[np.float32]: ...
+    def identity(self, n: int) -> npt.NDArray[np.float32]: ...
+    def shape(self, pca: _Array) -> npt.NDArray[np.float32]: ...
+    def shape_space(self) -> Dict[str, npt.NDArray[np.float32]]: ...
+    def pose_vjp(
+        self,
+        keypoints: _Array,
+        gamma: Optional[_Array],
+        grad_vertices: _Array,
+        hand: str = "right",
+        resolution: int = 160,
+        order: str = "mediapipe",
+        units: str = "m",
+    ) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
+    def fit(
+        self,
+        points: _Array,
+        normals: Optional[_Array] = None,
+        keypoints: Optional[_Array] = None,
+        iterations: int = 150,
+        hand: str = "right",
+        resolution: int = 160,
+        fit_resolution: int = 64,
+        time_limit: float = 300.0,
+        trim: float = 0.0,
+    ) -> Dict[str, Any]: ...
+
+def skeleton(
+    keypoints: _Array, hand: str = "right", order: str = "mediapipe", units: str = "m"
+) -> Dict[str, Any]: ...
+def read_keypoints(
+    path: _Path,
+    format: str = "auto",
+    hand: Optional[str] = None,
+    units: Optional[str] = None,
+    mirrored_image: bool = False,
+    min_confidence: float = 0.0,
+    select: Optional[str] = None,
+    fill_gaps: bool = True,
+) -> Dict[str, Any]: ...
+def write_pose(
+    path: _Path,
+    keypoints: _Array,
+    hand: str = "right",
+    order: str = "mediapipe",
+    units: str = "m",
+    fps: Optional[float] = None,
+    confidence: Optional[_Array] = None,
+) -> List[str]: ...
+def export(
+    path: _Path,
+    vertices: _Array,
+    faces: _Array,
+    uv: Optional[_Array] = None,
+    texture: Optional[_Path] = None,
+    normals: Optional[_Array] = None,
+) -> List[str]: ...
+def bench_engine(resolutions: Sequence[int] = ..., frames: int = 20) -> str: ...
+def threads() -> int: ...
+def preset(name: str = "rest", hand: str = "right") -> npt.NDArray[np.float32]: ...
+def presets() -> List[str]: ...
