@@ -168,6 +168,9 @@ impl From<FormatError> for Fail {
 impl From<ExportError> for Fail {
     fn from(e: ExportError) -> Fail {
         let kind = match &e {
+            ExportError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+                Kind::Missing
+            }
             ExportError::Io { .. } => Kind::File,
             ExportError::BadTexture { path, .. } => missing_or(path, Kind::Input),
             _ => Kind::Input,

@@ -1,0 +1,401 @@
+"""The Python package against the crate's CLI and against itself."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import phrit
+from conftest import RES, read_glb
+
+DATA = Path(__file__).parent / "data"
+
+
+def mirror(p):
+    return p * np.array([-1.0, 1.0, 1.0], dtype=p.dtype)
+
+
+# --- Shapes and dtypes
+
+
+def test_pose_shapes_and_dtypes(model, fist):
+    p = model.pose(fist, resolution=RES)
+    v = p.vertices
+    assert v.ndim == 2 and v.shape[1] == 3 and v.dtype == np.float32
+    assert p.normals.shape == v.shape and p.normals.dtype == np.float32
+    assert np.allclose(np.linalg.norm(p.normals, axis=1), 1.0, atol=1e-4)
+    assert p.faces.ndim == 2 and p.faces.shape[1] == 3 and p.faces.dtype == np.int64
+    assert p.faces.min() == 0 and p.faces.max() == len(v) - 1
+    assert p.uv.shape == (len(v), 2) and p.uv.dtype == np.float32
+    assert p.hand == "right"
+    # Any float dtype, lists too, give the same vertices.
+    for kp in (fist.astype(np.float64), fist.astype(np.float16).astype(np.float32), fist.tolist()):
+        q = model.pose(kp, resolution=RES).vertices
+        assert q.shape == v.shape
+    assert np.array_equal(model.pose(fist.astype(np.float64), resolution=RES).vertices, v)
+    # The hand spans a plausible size (metres).
+    assert 0.1 < np.ptp(v, axis=0).max() < 0.3
+
+
+def test_units_and_order(model, fist):
+    base = model.pose(fist, resolution=RES).vertices
+    assert np.allclose(model.pose(fist * 100.0, resolution=RES, units="cm").vertices, base, atol=1e-6)
+    # mano order: the same points permuted give the same hand.
+    mano = phrit.read_keypoints(DATA / "fist.json")["keypoints"][0]
+    path = DATA.parent / "_tmp_mano.json"
+    try:
+        phrit.write_pose(path, mano, order="mano")
+        text = json.loads(path.read_text())
+        kp_mano = np.array(text["keypoints"], dtype=np.float64)
+        assert text["order"] == "mano"
+        assert np.allclose(model.pose(kp_mano, order="mano", resolution=RES).vertices, base, atol=1e-6)
+    finally:
+        path.unlink(missing_ok=True)
+
+
+# --- Agreement with the CLI (`phrit pose` writes the same vertices)
+
+
+@pytest.mark.parametrize(
+    "file,hand,args,kwargs",
+    [
+        ("fist.json", "right", [], {}),
+        ("pinch-left.json", "left", ["--identity", "3"], {"identity": 3}),
+        ("fist.json", "right", ["--resolution", "64"], {"resolution": 64}),
+        ("fist.json", "right", ["--template-resolution"], {"resolution": None}),
+        ("fist.json", "right", ["--lbs"], {"lbs": True}),
+    ],
+)
+def test_cli_agreement(cli, model, tmp_path, file, hand, args, kwargs):
+    out = tmp_path / "cli.glb"
+    cli("pose", "--keypoints", DATA / file, "--out", out, *args)
+    g = read_glb(out)
+    kp = phrit.read_keypoints(DATA / file)["keypoints"][0]
+    m = phrit.Model.lbs() if kwargs.get("lbs") else model
+    gamma = model.identity(kwargs["identity"]) if "identity" in kwargs else None
+    res = kwargs.get("resolution", 160)
+    p = m.pose(kp, hand=hand, gamma=gamma, resolution=res)
+    assert g["vertices"].shape == p.vertices.shape
+    assert np.abs(g["vertices"] - p.vertices).max() <= 1e-6
+    assert np.array_equal(g["faces"], p.faces)
+    assert np.abs(g["normals"] - p.normals).max() <= 1e-5
+    if g["uv"] is not None:
+        assert np.abs(g["uv"] - p.uv).max() <= 1e-6
+
+
+def test_cli_preset_keypoints(cli, tmp_path):
+    for name, hand in [("rest", "right"), ("ok", "left")]:
+        out = tmp_path / "t.json"
+        args = [] if name == "rest" else ["--preset", name]
+        cli("template", "--out", out, "--hand", hand, *args)
+        assert np.abs(phrit.read_keypoints(out)["keypoints"][0] - phrit.preset(name, hand)).max() <= 1e-6
+
+
+def test_cli_skeleton(cli, fist):
+    s = phrit.skeleton(fist)
+    j = json.loads(cli("skeleton", "--keypoints", DATA / "fist.json"))
+    for p, part in enumerate(j["parts"]):
+        m = s["lcs"][p]
+        assert np.allclose(m[:3, 3], part["origin"], atol=1e-6)
+        assert np.allclose(m[:3, 0], part["x_axis"], atol=1e-6)
+        assert np.allclose(m[:3, 2], part["z_axis"], atol=1e-6)
+        assert np.allclose(s["theta"][p], part["theta"], atol=1e-6)
+    assert np.allclose(s["bone_lengths"], [b["length"] for b in j["bones"]], atol=1e-7)
+    assert np.allclose(s["flexion"], [b["flexion"] for b in j["bones"]], atol=1e-6)
+
+
+# --- Batches, left hands, shape codes
+
+
+def test_batch_equals_loop(model, fist):
+    rng = np.random.default_rng(1)
+    batch = fist[None] + rng.normal(0, 0.002, (5, 21, 3)).astype(np.float32)
+    b = model.pose(batch, resolution=RES)
+    assert b.vertices.shape[0] == 5 and b.vertices.ndim == 3
+    for i in range(5):
+        one = model.pose(batch[i], resolution=RES)
+        assert np.array_equal(b.vertices[i], one.vertices)
+        assert np.array_equal(b.normals[i], one.normals)
+    # One code per frame.
+    codes = np.stack([model.identity(i) for i in range(5)])
+    bc = model.pose(batch, gamma=codes, resolution=RES)
+    for i in range(5):
+        assert np.array_equal(bc.vertices[i], model.pose(batch[i], gamma=codes[i], resolution=RES).vertices)
+
+
+def test_left_hand_is_the_mirror(model, fist):
+    r = model.pose(fist, resolution=RES)
+    l = model.pose(mirror(fist), hand="left", resolution=RES)
+    assert l.hand == "left"
+    assert np.allclose(l.vertices, mirror(r.vertices), atol=1e-6)
+    # Mirroring flips the winding, so the faces are reversed.
+    assert np.array_equal(l.faces, r.faces[:, [0, 2, 1]])
+    sr, sl = phrit.skeleton(fist), phrit.skeleton(mirror(fist), hand="left")
+    assert np.allclose(sr["bone_lengths"], sl["bone_lengths"], atol=1e-7)
+    assert np.allclose(sr["flexion"], sl["flexion"], atol=1e-5)
+
+
+def test_shape_codes(model, fist):
+    d = model.latent
+    mean = model.mean_gamma()
+    assert mean.shape == (d,) and mean.dtype == np.float32 and d > 0
+    assert model.identities > 1
+    a, b = model.identity(0), model.identity(1)
+    assert a.shape == (d,) and not np.allclose(a, b)
+    space = model.shape_space()
+    assert space["directions"].shape[1] == d and np.all(space["sigma"] > 0)
+    assert np.allclose(model.shape([]), space["mean"])
+    s = model.shape([1.0, -0.5])
+    expect = space["mean"] + space["sigma"][0] * space["directions"][0] - 0.5 * space["sigma"][1] * space["directions"][1]
+    assert np.allclose(s, expect, atol=1e-5)
+    v0 = model.pose(fist, resolution=RES).vertices
+    v1 = model.pose(fist, gamma=model.shape([2.0]), resolution=RES).vertices
+    assert np.abs(v1 - v0).max() > 1e-4  # the shape code moves the surface
+    assert np.array_equal(model.pose(fist, gamma=mean, resolution=RES).vertices, v0)
+    with pytest.raises(phrit.InputError, match="identity"):
+        model.identity(10_000)
+    with pytest.raises(phrit.InputError):
+        model.shape(np.zeros(1000))
+
+
+# --- Skeleton, files, export
+
+
+def test_skeleton(fist):
+    s = phrit.skeleton(fist)
+    lcs = s["lcs"]
+    assert lcs.shape == (16, 4, 4)
+    assert np.allclose(lcs[:, 3], [0, 0, 0, 1])
+    r = lcs[:, :3, :3]
+    assert np.allclose(r @ r.transpose(0, 2, 1), np.eye(3), atol=1e-5)
+    assert len(s["theta"]) == 16 and all(t.ndim == 1 for t in s["theta"])
+    assert s["bone_lengths"].shape == (20,) and np.all(s["bone_lengths"] > 0.005)
+    # The wrist → thumb CMC bone is the first bone.
+    assert np.isclose(s["bone_lengths"][0], np.linalg.norm(fist[1] - fist[0]), atol=1e-6)
+    assert s["flexion"].shape == (20,) and s["quaternions"].shape == (20, 4)
+    assert np.allclose(np.linalg.norm(s["quaternions"], axis=1), 1.0, atol=1e-5)
+    b = phrit.skeleton(np.stack([fist, fist]))
+    assert b["lcs"].shape == (2, 16, 4, 4) and np.array_equal(b["lcs"][1], lcs)
+
+
+def test_read_write_roundtrip(tmp_path, fist):
+    rng = np.random.default_rng(2)
+    seq = fist[None] + rng.normal(0, 0.001, (4, 21, 3)).astype(np.float32)
+    for name in ["seq.json", "seq.npz", "seq.npy"]:
+        phrit.write_pose(tmp_path / name, seq, hand="left", fps=30.0 if name != "seq.npy" else None)
+        r = phrit.read_keypoints(tmp_path / name, hand="left")
+        assert r["format"] == "phrit" and r["frames"] == 4
+        assert r["keypoints"].shape == (4, 21, 3)
+        assert np.allclose(r["keypoints"], seq, atol=1e-6)
+        if name != "seq.npy":
+            assert r["fps"] == 30.0 and r["hand"] == "left"
+    phrit.write_pose(tmp_path / "one.json", fist, units="cm", order="biomech")
+    text = json.loads((tmp_path / "one.json").read_text())
+    assert text["units"] == "cm" and text["order"] == "biomech"
+    assert np.allclose(phrit.read_keypoints(tmp_path / "one.json")["keypoints"][0], fist, atol=1e-6)
+
+
+def test_read_other_formats(tmp_path, fist):
+    # A FreiHAND xyz file (a list of 21×3 frames, metres) is detected and read.
+    (tmp_path / "training_xyz.json").write_text(json.dumps([fist.tolist(), fist.tolist()]))
+    r = phrit.read_keypoints(tmp_path / "training_xyz.json")
+    assert r["format"] == "freihand" and r["keypoints"].shape == (2, 21, 3)
+    assert np.allclose(r["keypoints"][1], fist, atol=1e-6)
+    r = phrit.read_keypoints(tmp_path / "training_xyz.json", format="freihand")
+    assert r["format"] == "freihand"
+
+
+def test_export(tmp_path, model, fist):
+    p = model.pose(fist, resolution=RES)
+    files = phrit.export(tmp_path / "hand.glb", p.vertices, p.faces, uv=p.uv)
+    assert [Path(f) for f in files] == [tmp_path / "hand.glb"]
+    g = read_glb(tmp_path / "hand.glb")
+    assert np.array_equal(g["vertices"], p.vertices) and np.array_equal(g["faces"], p.faces)
+    files = phrit.export(tmp_path / "hand.obj", p.vertices, p.faces)
+    assert (tmp_path / "hand.obj").stat().st_size > 1000
+    lines = [l for l in (tmp_path / "hand.obj").read_text().splitlines() if l.startswith("v ")]
+    assert len(lines) == len(p.vertices)
+    with pytest.raises(phrit.InputError, match="faces"):
+        phrit.export(tmp_path / "bad.glb", p.vertices, p.faces + len(p.vertices))
+    with pytest.raises(phrit.InputError, match="unknown output format"):
+        phrit.export(tmp_path / "bad.xyz", p.vertices, p.faces)
+    with pytest.raises(phrit.MissingFileError):
+        phrit.export(tmp_path / "t.glb", p.vertices, p.faces, uv=p.uv, texture=tmp_path / "none.png")
+    assert not (tmp_path / "bad.glb").exists() and not (tmp_path / "t.glb").exists()
+
+
+# --- Bad input raises (and never crashes)
+
+
+def test_bad_input(model, fist, tmp_path):
+    bad = fist.copy()
+    bad[3, 1] = np.nan
+    for call in (lambda k: model.pose(k, resolution=RES), phrit.skeleton):
+        with pytest.raises(phrit.InputError, match="non-finite"):
+            call(bad)
+        with pytest.raises(ValueError):
+            call(bad)
+        with pytest.raises(phrit.InputError, match="shape"):
+            call(fist[:20])
+        with pytest.raises(phrit.InputError, match="shape"):
+            call(np.zeros((2, 3, 21, 3)))
+        with pytest.raises(phrit.InputError):
+            call(np.array([["a"] * 3] * 21))
+        with pytest.raises(phrit.InputError):
+            call(np.array([[object()] * 3] * 21, dtype=object))
+        with pytest.raises(phrit.InputError, match="scale"):
+            call(fist * 100)  # centimetres passed as metres
+    batch = np.stack([fist, bad])
+    with pytest.raises(phrit.InputError, match=r"keypoints\[1\]"):
+        model.pose(batch, resolution=RES)
+    with pytest.raises(phrit.InputError, match="hand"):
+        model.pose(fist, hand="middle")
+    with pytest.raises(phrit.InputError, match="units"):
+        model.pose(fist, units="inch")
+    with pytest.raises(phrit.InputError, match="shape code|gamma"):
+        model.pose(fist, gamma=np.zeros(3), resolution=RES)
+    with pytest.raises(phrit.InputError, match="non-finite"):
+        model.pose(fist, gamma=np.full(model.latent, np.inf), resolution=RES)
+    with pytest.raises(phrit.InputError, match="resolution"):
+        model.pose(fist, resolution=4)
+    with pytest.raises(phrit.InputError, match="LBS"):
+        phrit.Model.lbs().pose(fist, gamma=model.mean_gamma())
+    with pytest.raises(phrit.MissingFileError) as e:
+        phrit.read_keypoints(tmp_path / "nope.json")
+    assert isinstance(e.value, FileNotFoundError) and "nope.json" in str(e.value)
+    with pytest.raises(phrit.MissingFileError, match="nope"):
+        phrit.Model(tmp_path / "nope")
+    (tmp_path / "junk.json").write_text("{not json")
+    with pytest.raises(phrit.InputError, match="junk.json"):
+        phrit.read_keypoints(tmp_path / "junk.json")
+    with pytest.raises(phrit.InputError, match="format"):
+        phrit.read_keypoints(tmp_path / "junk.json", format="nosuch")
+    with pytest.raises(phrit.Error):
+        phrit.write_pose(tmp_path / "missing-dir" / "x" / "p.json", fist)
+
+
+def test_no_leak_over_1000_calls(model, fist):
+    def rss_mb():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4096 / 2**20
+
+    for _ in range(50):
+        model.pose(fist, resolution=32)
+        phrit.skeleton(fist)
+    before = rss_mb()
+    for _ in range(1000):
+        p = model.pose(fist, resolution=32)
+        phrit.skeleton(fist)
+        try:
+            model.pose(fist[:20])
+        except phrit.InputError:
+            pass
+    del p
+    grown = rss_mb() - before
+    assert grown < 20, f"RSS grew {grown:.1f} MB over 1000 calls"
+
+
+# --- Differentiable
+
+
+def test_pose_vjp_matches_finite_differences(model, fist):
+    kp = fist.astype(np.float64)
+    g0 = model.mean_gamma().astype(np.float64)
+    v = model.pose(kp, resolution=RES).vertices
+    rng = np.random.default_rng(3)
+    grad = rng.standard_normal(v.shape)
+    dk, dg = model.pose_vjp(kp, g0, grad, resolution=RES)
+    assert dk.shape == (21, 3) and dg.shape == (model.latent,)
+
+    def loss(k, g):
+        return float((grad * model.pose(k, gamma=g, resolution=RES).vertices.astype(np.float64)).sum())
+
+    num, ana = [], []
+    for j, a in [(0, 0), (0, 2), (4, 1), (8, 2), (12, 0), (16, 1), (20, 1), (5, 0)]:
+        h = 1e-3
+        kp_p, kp_m = kp.copy(), kp.copy()
+        kp_p[j, a] += h
+        kp_m[j, a] -= h
+        num.append((loss(kp_p, g0) - loss(kp_m, g0)) / (2 * h))
+        ana.append(dk[j, a])
+    num, ana = np.array(num), np.array(ana)
+    assert np.linalg.norm(num - ana) <= 0.02 * np.linalg.norm(num), (num, ana)
+    num, ana = [], []
+    for i in [0, 5, 40, 77, 127]:
+        h = 1e-2
+        gp, gm = g0.copy(), g0.copy()
+        gp[i] += h
+        gm[i] -= h
+        num.append((loss(kp, gp) - loss(kp, gm)) / (2 * h))
+        ana.append(dg[i])
+    num, ana = np.array(num), np.array(ana)
+    assert np.linalg.norm(num - ana) <= 0.02 * np.linalg.norm(num), (num, ana)
+
+
+def test_pose_vjp_left_batch_and_units(model, fist):
+    left = mirror(fist).astype(np.float64)
+    g0 = model.mean_gamma()
+    v = model.pose(left, hand="left", resolution=RES).vertices
+    rng = np.random.default_rng(4)
+    grad = rng.standard_normal(v.shape)
+    dk, _ = model.pose_vjp(left, g0, grad, hand="left", resolution=RES)
+
+    def loss(k):
+        return float((grad * model.pose(k, hand="left", resolution=RES).vertices.astype(np.float64)).sum())
+
+    h, j, a = 1e-3, 8, 0
+    kp_p, kp_m = left.copy(), left.copy()
+    kp_p[j, a] += h
+    kp_m[j, a] -= h
+    num = (loss(kp_p) - loss(kp_m)) / (2 * h)
+    assert abs(num - dk[j, a]) <= 0.03 * abs(num) + 1e-2, (num, dk[j, a])
+    # A batch is the frames' VJPs; one shared code gets their sum.
+    dkb, dgb = model.pose_vjp(np.stack([left, left]), g0, np.stack([grad, 2 * grad]), hand="left", resolution=RES)
+    assert np.allclose(dkb[0], dk, rtol=1e-4, atol=1e-4) and np.allclose(dkb[1], 2 * dk, rtol=1e-4, atol=1e-3)
+    _, dg1 = model.pose_vjp(left, g0, grad, hand="left", resolution=RES)
+    assert np.allclose(dgb, 3 * dg1, rtol=1e-3, atol=1e-4)
+    # Centimetres: the gradient per centimetre is a hundredth of the gradient per metre.
+    dkc, _ = model.pose_vjp(left * 100, g0, grad, hand="left", resolution=RES, units="cm")
+    assert np.allclose(dkc, dk / 100, rtol=1e-4, atol=1e-5)
+    with pytest.raises(phrit.InputError, match="grad_vertices"):
+        model.pose_vjp(left, g0, grad[:-1], hand="left", resolution=RES)
+
+
+# --- Fitting
+
+
+def test_fit_small_synthetic_scan(model):
+    # The scan: the model's own surface at a known pose and identity, subsampled.
+    truth = phrit.preset("ok")
+    code = model.identity(2)
+    scan = model.pose(truth, gamma=code, resolution=64)
+    rng = np.random.default_rng(5)
+    pick = rng.choice(len(scan.vertices), 3000, replace=False)
+    pts, nrm = scan.vertices[pick], scan.normals[pick]
+    start = phrit.preset("rest")
+    r = model.fit(pts, normals=nrm, keypoints=start, iterations=60, resolution=64, fit_resolution=32)
+    assert r["keypoints"].shape == (21, 3) and r["gamma"].shape == (model.latent,)
+    assert isinstance(r["posed"], phrit.Posed) and r["posed"].vertices.shape[1] == 3
+    s = r["scores"]
+    assert s["v2s_scan_to_fit_mm"] < 3.0, s
+    err = np.linalg.norm(r["keypoints"] - truth, axis=1).mean() * 1e3
+    before = np.linalg.norm(start - truth, axis=1).mean() * 1e3
+    assert err < 0.5 * before, (err, before)
+    with pytest.raises(phrit.InputError):
+        model.fit(pts[:3])
+    with pytest.raises(phrit.InputError, match="points"):
+        model.fit(np.full((100, 3), np.nan))
+
+
+# --- Errors are the documented classes
+
+
+def test_error_classes():
+    assert issubclass(phrit.InputError, phrit.Error) and issubclass(phrit.InputError, ValueError)
+    assert issubclass(phrit.MissingFileError, FileNotFoundError)
+    assert issubclass(phrit.FileError, OSError)
+    assert phrit.Error.__module__ == "phrit"
+    assert "keypoints" in (phrit.Model.pose.__doc__ or "")
