@@ -99,6 +99,7 @@ def read_keypoints(
     select: Optional[str] = None,
     fill_gaps: bool = True,
 ) -> Dict[str, Any]: ...
+def read_scan(path: _Path, to_metres: float = 1.0) -> Dict[str, Any]: ...
 def write_pose(
     path: _Path,
     keypoints: _Array,

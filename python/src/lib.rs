@@ -1197,6 +1197,31 @@ fn export(
     })?)
 }
 
+/// Reads a scan as `phrit fit --points` does: a PLY point cloud (normals optional) or a
+/// PLY/OBJ mesh (its surface sampled), coordinates times `to_metres`. Returns a dict with
+/// `points` and `normals` `(N, 3)` float32 (normals estimated when the file has none) and
+/// `oriented` (whether the normals' signs are known).
+#[pyfunction]
+#[pyo3(signature = (path, to_metres=1.0))]
+fn read_scan<'py>(py: Python<'py>, path: PathBuf, to_metres: f32) -> PyResult<Bound<'py, PyDict>> {
+    if !(to_metres > 0.0 && to_metres.is_finite()) {
+        return Err(input("to_metres must be a positive number").into());
+    }
+    if !path.exists() {
+        return Err(Fail {
+            kind: Kind::Missing,
+            msg: format!("{}: no such file", path.display()),
+        }
+        .into());
+    }
+    let cloud = py.detach(|| Cloud::load(&path, to_metres).map_err(Fail::from))?;
+    let d = PyDict::new(py);
+    d.set_item("points", vec3s_array(py, &cloud.points))?;
+    d.set_item("normals", vec3s_array(py, &cloud.normals))?;
+    d.set_item("oriented", cloud.oriented)?;
+    Ok(d)
+}
+
 /// The Rust engine's `phrit bench` rows (a JSON string) for `resolutions`, measured in this
 /// process by the crate's `phrit::bench::run`, as `phrit bench --json` prints them.
 #[pyfunction]
@@ -1275,6 +1300,7 @@ fn _phrit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(write_pose, m)?)?;
     m.add_function(wrap_pyfunction!(export, m)?)?;
     m.add_function(wrap_pyfunction!(bench_engine, m)?)?;
+    m.add_function(wrap_pyfunction!(read_scan, m)?)?;
     m.add_function(wrap_pyfunction!(threads, m)?)?;
     m.add_function(wrap_pyfunction!(preset, m)?)?;
     m.add_function(wrap_pyfunction!(presets, m)?)?;

@@ -375,15 +375,23 @@ def test_fit_small_synthetic_scan(model):
     rng = np.random.default_rng(5)
     pick = rng.choice(len(scan.vertices), 3000, replace=False)
     pts, nrm = scan.vertices[pick], scan.normals[pick]
+    # From a given starting pose (the rest pose).
     start = phrit.preset("rest")
     r = model.fit(pts, normals=nrm, keypoints=start, iterations=60, resolution=64, fit_resolution=32)
     assert r["keypoints"].shape == (21, 3) and r["gamma"].shape == (model.latent,)
     assert isinstance(r["posed"], phrit.Posed) and r["posed"].vertices.shape[1] == 3
-    s = r["scores"]
-    assert s["v2s_scan_to_fit_mm"] < 3.0, s
+    assert r["hypothesis"] == "keypoints" and r["iterations"] == 60
+    assert r["scores"]["v2s_scan_to_fit_mm"] < 3.0, r["scores"]
     err = np.linalg.norm(r["keypoints"] - truth, axis=1).mean() * 1e3
     before = np.linalg.norm(start - truth, axis=1).mean() * 1e3
     assert err < 0.5 * before, (err, before)
+    # With no keypoints, as `phrit fit` by default: orientation, scale and pose from the cloud.
+    r = model.fit(pts, normals=nrm, iterations=60, resolution=64, fit_resolution=32)
+    assert r["scores"]["v2s_scan_to_fit_mm"] < 1.0, r["scores"]
+    assert np.linalg.norm(r["keypoints"] - truth, axis=1).mean() * 1e3 < 3.0
+    # The fitted mesh is the model posed at the fitted keypoints and code.
+    again = model.pose(r["keypoints"], gamma=r["gamma"], resolution=64)
+    assert np.array_equal(again.vertices, r["posed"].vertices)
     with pytest.raises(phrit.InputError):
         model.fit(pts[:3])
     with pytest.raises(phrit.InputError, match="points"):
