@@ -97,7 +97,11 @@ fn errors(py: Python<'_>) -> PyResult<&'static Errors> {
                 "Bad input: an array's shape, dtype or values, a name, or a file's contents.",
                 "ValueError",
             )?,
-            missing: sub("MissingFileError", "A file or folder does not exist.", "FileNotFoundError")?,
+            missing: sub(
+                "MissingFileError",
+                "A file or folder does not exist.",
+                "FileNotFoundError",
+            )?,
             file: sub("FileError", "Reading or writing a file failed.", "OSError")?,
             base,
         })
@@ -214,8 +218,7 @@ fn parse_hand(s: &str) -> Res<Hand> {
 }
 
 fn parse_order(s: &str) -> Res<KeypointOrder> {
-    s.parse()
-        .map_err(|e| input(format!("order: {e}")))
+    s.parse().map_err(|e| input(format!("order: {e}")))
 }
 
 fn parse_units(s: &str) -> Res<Units> {
@@ -231,9 +234,9 @@ fn parse_units(s: &str) -> Res<Units> {
 
 /// Any array-like of numbers as an `f64` array (NumPy converts the dtype).
 fn float_array(obj: &Bound<'_, PyAny>, what: &str) -> Res<ArrayD<f64>> {
-    let a: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj.extract().map_err(|e| {
-        input(format!("{what}: expected an array of numbers ({e})"))
-    })?;
+    let a: PyArrayLikeDyn<'_, f64, AllowTypeChange> = obj
+        .extract()
+        .map_err(|e| input(format!("{what}: expected an array of numbers ({e})")))?;
     Ok(a.as_array().to_owned())
 }
 
@@ -350,7 +353,12 @@ impl Posed {
 }
 
 /// The arrays of posed render meshes (one frame, or a batch when `batched`).
-fn posed_from_meshes(py: Python<'_>, meshes: &[RenderMesh], hand: Hand, batched: bool) -> Res<Posed> {
+fn posed_from_meshes(
+    py: Python<'_>,
+    meshes: &[RenderMesh],
+    hand: Hand,
+    batched: bool,
+) -> Res<Posed> {
     let first = meshes.first().ok_or_else(|| input("an empty batch"))?;
     let (b, v) = (meshes.len(), first.positions.len());
     let pack = |f: fn(&RenderMesh) -> &Vec<Vec3>| -> Vec<f32> {
@@ -376,7 +384,12 @@ fn posed_from_meshes(py: Python<'_>, meshes: &[RenderMesh], hand: Hand, batched:
                 .into_any()
         }
     };
-    let faces: Vec<i64> = first.triangles.iter().flatten().map(|&i| i as i64).collect();
+    let faces: Vec<i64> = first
+        .triangles
+        .iter()
+        .flatten()
+        .map(|&i| i as i64)
+        .collect();
     let uv: Vec<f32> = first.uvs.iter().flat_map(|u| u.to_array()).collect();
     Ok(Posed {
         vertices: arr(pos).unbind(),
@@ -541,7 +554,9 @@ impl Model {
     /// itself, as `phrit pose --template-resolution`). A batch runs in parallel with the GIL
     /// released. Returns a `Posed`: the same vertices `phrit pose` writes.
     #[pyo3(signature = (keypoints, hand="right", gamma=None, resolution=Some(160), order="mediapipe", units="m"))]
-    #[pyo3(text_signature = "(self, keypoints, hand='right', gamma=None, resolution=160, order='mediapipe', units='m')")]
+    #[pyo3(
+        text_signature = "(self, keypoints, hand='right', gamma=None, resolution=160, order='mediapipe', units='m')"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn pose(
         &self,
@@ -578,12 +593,20 @@ impl Model {
 
     /// The mean training shape code, `(D,)` float32.
     fn mean_gamma<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        Ok(f32_array(py, self.loaded("mean_gamma")?.weights.mean_code()))
+        Ok(f32_array(
+            py,
+            self.loaded("mean_gamma")?.weights.mean_code(),
+        ))
     }
 
     /// Training identity `n`'s shape code, `(D,)` float32.
     fn identity<'py>(&self, py: Python<'py>, n: usize) -> PyResult<Bound<'py, PyAny>> {
-        Ok(f32_array(py, self.loaded("identity")?.gamma(Some(n)).map_err(Fail::from)?))
+        Ok(f32_array(
+            py,
+            self.loaded("identity")?
+                .gamma(Some(n))
+                .map_err(Fail::from)?,
+        ))
     }
 
     /// The shape code at `pca` (in standard deviations along the training codes' principal
@@ -815,10 +838,11 @@ impl Model {
                 trim,
                 ..Default::default()
             };
-            let result = fitter
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .fit(&cloud, &opts, &mut |_| true)?;
+            let result =
+                fitter
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .fit(&cloud, &opts, &mut |_| true)?;
             let skel = Skeleton::new(result.keypoints, result.hand)?;
             let mesh = match &result.gamma {
                 Some(g) if !lbs => self.engine(Some(resolution))?.pose(&skel, g)?,
@@ -843,7 +867,10 @@ impl Model {
             "posed",
             Py::new(py, posed_from_meshes(py, &[mesh], result.hand, false)?)?,
         )?;
-        d.set_item("scores", json_to_py(py, &serde_json::to_value(scores).map_err(other)?)?)?;
+        d.set_item(
+            "scores",
+            json_to_py(py, &serde_json::to_value(scores).map_err(other)?)?,
+        )?;
         d.set_item(
             "energy",
             json_to_py(py, &serde_json::to_value(result.terms).map_err(other)?)?,
@@ -910,7 +937,8 @@ fn skeleton<'py>(
             .into_pyarray(py)
             .into_any())
     };
-    let per = |f: &dyn Fn(&Skeleton) -> Vec<f32>| -> Vec<f32> { skels.iter().flat_map(f).collect() };
+    let per =
+        |f: &dyn Fn(&Skeleton) -> Vec<f32>| -> Vec<f32> { skels.iter().flat_map(f).collect() };
     let d = PyDict::new(py);
     d.set_item(
         "lcs",
@@ -990,7 +1018,10 @@ fn read_keypoints<'py>(
     let opts = ReadOptions {
         format: match format {
             "auto" => None,
-            f => Some(f.parse::<Format>().map_err(|e| input(format!("format: {e}")))?),
+            f => Some(
+                f.parse::<Format>()
+                    .map_err(|e| input(format!("format: {e}")))?,
+            ),
         },
         units: units.map(parse_units).transpose()?,
         hand: hand.map(parse_hand).transpose()?,
@@ -1013,7 +1044,12 @@ fn read_keypoints<'py>(
     let track_dict = |t: &Track| -> PyResult<Bound<'py, PyDict>> {
         let h = PyDict::new(py);
         let n = t.frames.len();
-        let kp: Vec<f32> = t.frames.iter().flatten().flat_map(|p| p.to_array()).collect();
+        let kp: Vec<f32> = t
+            .frames
+            .iter()
+            .flatten()
+            .flat_map(|p| p.to_array())
+            .collect();
         h.set_item(
             "keypoints",
             Array3::from_shape_vec((n, NUM_KEYPOINTS, 3), kp)
@@ -1087,10 +1123,9 @@ fn write_pose(
         return Ok(vec![path]);
     }
     if file_order != KeypointOrder::Mediapipe || file_units != Units::M {
-        return Err(input(
-            "sequences and NumPy files are written in mediapipe order and metres",
-        )
-        .into());
+        return Err(
+            input("sequences and NumPy files are written in mediapipe order and metres").into(),
+        );
     }
     let mut track = Track::new(hand, frames);
     if let Some(c) = confidence.filter(|c| !c.is_none()) {
@@ -1145,7 +1180,9 @@ fn export(
     let mut triangles = Vec::with_capacity(f.shape()[0]);
     for (i, r) in f.rows().into_iter().enumerate() {
         let t: [f64; 3] = [r[0], r[1], r[2]];
-        if t.iter().any(|&x| !(x >= 0.0 && x < n as f64 && x.fract() == 0.0)) {
+        if t.iter()
+            .any(|&x| !(x >= 0.0 && x < n as f64 && x.fract() == 0.0))
+        {
             return Err(input(format!(
                 "faces: row {i} {t:?} is not three vertex indices in 0..{n}"
             ))
@@ -1161,7 +1198,9 @@ fn export(
         Some(x) => {
             let a = float_array(x, "uv")?;
             if a.shape() != [n, 2] {
-                return Err(input(format!("uv: expected shape ({n}, 2), got {:?}", a.shape())).into());
+                return Err(
+                    input(format!("uv: expected shape ({n}, 2), got {:?}", a.shape())).into(),
+                );
             }
             let v: Vec<Vec2> = a
                 .rows()

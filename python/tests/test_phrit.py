@@ -407,3 +407,14 @@ def test_error_classes():
     assert issubclass(phrit.FileError, OSError)
     assert phrit.Error.__module__ == "phrit"
     assert "keypoints" in (phrit.Model.pose.__doc__ or "")
+
+
+def test_readme_example_runs(tmp_path, monkeypatch):
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    block = readme.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    scope = {}
+    exec(compile(block, "README.md", "exec"), scope)
+    assert scope["hand"].vertices.shape[1] == 3 and scope["batch"].vertices.shape[0] == 2
+    assert scope["lcs"].shape == (16, 4, 4) and scope["dk"].shape == (21, 3)
+    assert (tmp_path / "ok.glb").stat().st_size > 10_000

@@ -83,5 +83,10 @@ pub(super) fn phrit_surface(
         problem: e.to_string(),
     })?;
     let canonical = model.canonical(template, resolution)?;
-    Ok(DiffSurface::phrit(&net, &device, &canonical, &template.rest))
+    Ok(DiffSurface::phrit(
+        &net,
+        &device,
+        &canonical,
+        &template.rest,
+    ))
 }
