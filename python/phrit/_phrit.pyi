@@ -59,6 +59,18 @@ class Model:
         order: str = "mediapipe",
         units: str = "m",
     ) -> Posed: ...
+    def export(
+        self,
+        path: _Path,
+        keypoints: _Array,
+        hand: str = "right",
+        gamma: Optional[_Array] = None,
+        resolution: Optional[int] = 160,
+        skinned: bool = False,
+        texture: Optional[_Path] = None,
+        order: str = "mediapipe",
+        units: str = "m",
+    ) -> List[Any]: ...
     def mean_gamma(self) -> npt.NDArray[np.float32]: ...
     def identity(self, n: int) -> npt.NDArray[np.float32]: ...
     def shape(self, pca: _Array) -> npt.NDArray[np.float32]: ...

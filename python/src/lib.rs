@@ -591,6 +591,64 @@ impl Model {
         Ok(posed_from_meshes(py, &meshes, hand, batched)?)
     }
 
+    /// Poses one frame `(21, 3)` and writes it as `phrit pose --out PATH` does: glTF (`.glb`,
+    /// `.gltf`) or OBJ, optionally `skinned` (the skeleton and weights, re-posable in Blender)
+    /// and with a `texture` (PNG or JPEG). Returns the files written.
+    #[pyo3(signature = (path, keypoints, hand="right", gamma=None, resolution=Some(160), skinned=false, texture=None, order="mediapipe", units="m"))]
+    #[pyo3(text_signature = "(self, path, keypoints, hand='right', gamma=None, resolution=160, skinned=False, texture=None, order='mediapipe', units='m')")]
+    #[allow(clippy::too_many_arguments)]
+    fn export(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        keypoints: &Bound<'_, PyAny>,
+        hand: &str,
+        gamma: Option<&Bound<'_, PyAny>>,
+        resolution: Option<usize>,
+        skinned: bool,
+        texture: Option<PathBuf>,
+        order: &str,
+        units: &str,
+    ) -> PyResult<Vec<PathBuf>> {
+        let hand = parse_hand(hand)?;
+        let (frames, batched) = keypoint_frames(keypoints, order, units)?;
+        if batched {
+            return Err(input("keypoints: export takes one (21, 3) frame").into());
+        }
+        let skel = skeletons(&frames, hand, false)?.remove(0);
+        let gammas = match self.model {
+            Some(_) => self.gammas(gamma, 1)?,
+            None if gamma.is_some_and(|g| !g.is_none()) => {
+                return Err(input("gamma: the LBS baseline has no shape code").into());
+            }
+            None => Vec::new(),
+        };
+        Ok(py.detach(|| -> Res<Vec<PathBuf>> {
+            if phrit::export::Format::from_path(&path).is_none() {
+                return Err(ExportError::UnknownFormat { path: path.clone() }.into());
+            }
+            let texture = texture.as_deref().map(Texture::from_file).transpose()?;
+            let (mesh, skin) = match &self.model {
+                Some(_) => {
+                    let e = self.engine(resolution)?;
+                    (e.pose(&skel, &gammas[0])?, skinned.then(|| e.skin(&skel)))
+                }
+                None => (
+                    phrit::lbs::pose(&self.template, &skel),
+                    skinned.then(|| phrit::export::skin_for(&self.template, &skel)),
+                ),
+            };
+            Ok(phrit::export::export(
+                &path,
+                &ExportMesh {
+                    mesh: &mesh,
+                    skin: skin.as_ref(),
+                    texture: texture.as_ref(),
+                },
+            )?)
+        })?)
+    }
+
     /// The mean training shape code, `(D,)` float32.
     fn mean_gamma<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         Ok(f32_array(

@@ -86,6 +86,20 @@ def test_cli_agreement(cli, model, tmp_path, file, hand, args, kwargs):
         assert np.abs(g["uv"] - p.uv).max() <= 1e-6
 
 
+@pytest.mark.parametrize(
+    "file,hand,args",
+    [("fist.json", "right", ["--skinned"]), ("pinch-left.json", "left", ["--skinned", "--identity", "2"]), ("fist.json", "right", ["--lbs", "--skinned"])],
+)
+def test_cli_skinned_export_is_the_same_file(cli, model, tmp_path, file, hand, args):
+    cli("pose", "--keypoints", DATA / file, "--out", tmp_path / "cli.glb", *args)
+    kp = phrit.read_keypoints(DATA / file)["keypoints"][0]
+    m = phrit.Model.lbs() if "--lbs" in args else model
+    gamma = model.identity(2) if "--identity" in args else None
+    files = m.export(tmp_path / "py.glb", kp, hand=hand, gamma=gamma, skinned=True)
+    assert [Path(f).name for f in files] == ["py.glb"]
+    assert (tmp_path / "py.glb").read_bytes() == (tmp_path / "cli.glb").read_bytes()
+
+
 def test_cli_preset_keypoints(cli, tmp_path):
     for name, hand in [("rest", "right"), ("ok", "left")]:
         out = tmp_path / "t.json"
