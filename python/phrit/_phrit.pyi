@@ -2,7 +2,7 @@
 
 from os import PathLike
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -25,6 +25,7 @@ class MissingFileError(Error, FileNotFoundError):
 class FileError(Error, OSError):
     """Reading or writing a file failed."""
 
+@final
 class Posed:
     """A posed hand (render vertices, as ``phrit pose`` writes them)."""
 
@@ -39,10 +40,11 @@ class Posed:
     hand: str
     """"left" or "right"."""
 
+@final
 class Model:
     """A PHRIT hand model: the bundled one, a model folder, or the LBS baseline."""
 
-    def __init__(self, path: Optional[_Path] = None) -> None: ...
+    def __new__(cls, path: Optional[_Path] = None) -> "Model": ...
     @staticmethod
     def lbs() -> "Model": ...
     @property
@@ -133,4 +135,4 @@ def export(
 def bench_engine(resolutions: Sequence[int] = ..., frames: int = 20) -> str: ...
 def threads() -> int: ...
 def preset(name: str = "rest", hand: str = "right") -> npt.NDArray[np.float32]: ...
-def presets() -> List[Path]: ...
+def presets() -> List[str]: ...
