@@ -374,6 +374,17 @@ def test_pose_vjp_left_batch_and_units(model, fist):
     # Centimetres: the gradient per centimetre is a hundredth of the gradient per metre.
     dkc, _ = model.pose_vjp(left * 100, g0, grad, hand="left", resolution=RES, units="cm")
     assert np.allclose(dkc, dk / 100, rtol=1e-4, atol=1e-5)
+    # Another joint order: the gradient rows follow the keypoints' rows.
+    mano_path = DATA.parent / "_tmp_vjp_mano.json"
+    try:
+        phrit.write_pose(mano_path, left, hand="left", order="mano")
+        kp_mano = np.array(json.loads(mano_path.read_text())["keypoints"], dtype=np.float64)
+    finally:
+        mano_path.unlink(missing_ok=True)
+    perm = [int(np.argmin(np.linalg.norm(left - k, axis=1))) for k in kp_mano]
+    assert sorted(perm) == list(range(21))
+    dkm, _ = model.pose_vjp(kp_mano, g0, grad, hand="left", resolution=RES, order="mano")
+    assert np.allclose(dkm, dk[perm], rtol=1e-3, atol=1e-3)
     with pytest.raises(phrit.InputError, match="grad_vertices"):
         model.pose_vjp(left, g0, grad[:-1], hand="left", resolution=RES)
 
