@@ -80,7 +80,7 @@ def save_npz(path, **arrays):
 class Worker:
     """One model per Ray actor; each call poses (or fits) one batch and writes its shard."""
 
-    def __init__(self, out, resolution, fit, iterations, model):
+    def __init__(self, out, resolution, fit, iterations, fit_resolution, model):
         import phrit
 
         self.phrit = phrit
@@ -89,6 +89,7 @@ class Worker:
         self.resolution = resolution
         self.fit = fit
         self.iterations = iterations
+        self.fit_resolution = fit_resolution
 
     def __call__(self, batch):
         t0 = time.perf_counter()
@@ -106,6 +107,7 @@ class Worker:
                         hand=hand,
                         iterations=self.iterations,
                         resolution=self.resolution,
+                        fit_resolution=self.fit_resolution,
                     )
                 )
             shard["keypoints"] = np.stack([r["keypoints"] for r in fits])
@@ -142,6 +144,7 @@ def main(argv=None):
     ap.add_argument("--batch", type=int, default=64, help="frames per batch and shard (default 64)")
     ap.add_argument("--resolution", type=int, default=160, help="canonical-mesh resolution (default 160)")
     ap.add_argument("--iterations", type=int, default=150, help="fit steps per scan with --fit (default 150)")
+    ap.add_argument("--fit-resolution", type=int, default=64, help="canonical-mesh resolution the fit deforms (default 64)")
     ap.add_argument("--model", help="a model folder (default: the bundled model)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     a = ap.parse_args(argv)
@@ -176,7 +179,7 @@ def main(argv=None):
         ds = ray.data.from_items(rows, override_num_blocks=max(1, min(len(rows) // a.batch, 4 * a.workers)))
         ds = ds.map_batches(
             Worker,
-            fn_constructor_kwargs=dict(out=str(out), resolution=a.resolution, fit=a.fit, iterations=a.iterations, model=a.model),
+            fn_constructor_kwargs=dict(out=str(out), resolution=a.resolution, fit=a.fit, iterations=a.iterations, fit_resolution=a.fit_resolution, model=a.model),
             batch_size=a.batch,
             batch_format="numpy",
             concurrency=a.workers,

@@ -68,3 +68,28 @@ def test_ray_batch_equals_loop_and_resumes(tmp_path, model):
     s = run(inp, out)
     assert s["skipped"] == 8 and s["done"] == 4
     assert len(list(out.glob("shard-*.npz"))) == 3
+
+
+def test_ray_fit_equals_loop(tmp_path, model):
+    inp, out = tmp_path / "scans", tmp_path / "out"
+    inp.mkdir()
+    # A point cloud (ASCII PLY with normals) of the model's own surface.
+    p = model.pose(phrit.preset("ok"), gamma=model.identity(2), resolution=64)
+    pick = np.random.default_rng(7).choice(len(p.vertices), 3000, replace=False)
+    rows = np.hstack([p.vertices[pick], p.normals[pick]])
+    head = "ply\nformat ascii 1.0\nelement vertex %d\n" % len(rows)
+    head += "".join(f"property float {c}\n" for c in ["x", "y", "z", "nx", "ny", "nz"]) + "end_header\n"
+    (inp / "a.ply").write_text(head + "\n".join(" ".join(f"{x:.9g}" for x in r) for r in rows) + "\n")
+    s = run(inp, out, "--fit", "--iterations", "20", "--fit-resolution", "32")
+    assert s["frames"] == 1 and s["done"] == 1
+    with np.load(next(out.glob("shard-*.npz"))) as z:
+        assert list(z["id"]) == ["a"]
+        for j, name in enumerate(["a"]):
+            scan = phrit.read_scan(inp / f"{name}.ply")
+            assert scan["points"].shape == (3000, 3) and scan["oriented"]
+            r = model.fit(scan["points"], normals=scan["normals"], iterations=20, resolution=RES, fit_resolution=32)
+            assert np.abs(z["keypoints"][j] - r["keypoints"]).max() < 1e-4
+            assert np.abs(z["gamma"][j] - r["gamma"]).max() < 1e-3
+            assert np.isclose(z["v2s_scan_to_fit_mm"][j], r["scores"]["v2s_scan_to_fit_mm"], rtol=1e-2)
+            assert z["vertices"][j].shape == r["posed"].vertices.shape
+            assert z["v2s_scan_to_fit_mm"][j] < 2.0
