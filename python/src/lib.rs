@@ -551,8 +551,9 @@ impl Model {
     ///
     /// `gamma` is a shape code `(D,)` (or `(B, D)`, one per frame; the mean code when None).
     /// `resolution` is the canonical mesh's marching-cubes resolution (None: the template mesh
-    /// itself, as `phrit pose --template-resolution`). A batch runs in parallel with the GIL
-    /// released. Returns a `Posed`: the same vertices `phrit pose` writes.
+    /// itself, as `phrit pose --template-resolution`; the LBS baseline always deforms the
+    /// template mesh). A batch runs in parallel with the GIL released. Returns a `Posed`: the
+    /// same vertices `phrit pose` writes.
     #[pyo3(signature = (keypoints, hand="right", gamma=None, resolution=Some(160), order="mediapipe", units="m"))]
     #[pyo3(
         text_signature = "(self, keypoints, hand='right', gamma=None, resolution=160, order='mediapipe', units='m')"
@@ -595,7 +596,9 @@ impl Model {
     /// `.gltf`) or OBJ, optionally `skinned` (the skeleton and weights, re-posable in Blender)
     /// and with a `texture` (PNG or JPEG). Returns the files written.
     #[pyo3(signature = (path, keypoints, hand="right", gamma=None, resolution=Some(160), skinned=false, texture=None, order="mediapipe", units="m"))]
-    #[pyo3(text_signature = "(self, path, keypoints, hand='right', gamma=None, resolution=160, skinned=False, texture=None, order='mediapipe', units='m')")]
+    #[pyo3(
+        text_signature = "(self, path, keypoints, hand='right', gamma=None, resolution=160, skinned=False, texture=None, order='mediapipe', units='m')"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn export(
         &self,
