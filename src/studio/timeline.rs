@@ -251,4 +251,15 @@ mod tests {
         assert!(t.playhead < 6.0 + 1e-3, "wrapped: {}", t.playhead);
         assert_eq!(t.current_frame(), t.playhead.round() as usize);
     }
+
+    #[test]
+    fn a_clip_survives_the_autosave_format() {
+        let (a, b) = poses();
+        let mut t = Timeline::new(a, 31, 24.0);
+        t.set_key(30, b);
+        t.playhead = 12.0;
+        let text = serde_json::to_string(&t).expect("serialises");
+        let back: Timeline = serde_json::from_str(&text).expect("reads back");
+        assert_eq!(back, t);
+    }
 }
