@@ -74,6 +74,19 @@ class Model:
         order: str = "mediapipe",
         units: str = "m",
     ) -> List[Path]: ...
+    def animate(
+        self,
+        path: _Path,
+        keypoints: _Array,
+        fps: float = 30.0,
+        hand: str = "right",
+        gamma: Optional[_Array] = None,
+        resolution: Optional[int] = 160,
+        mode: str = "skin",
+        smooth: str = "offline",
+        order: str = "mediapipe",
+        units: str = "m",
+    ) -> Dict[str, Any]: ...
     def mean_gamma(self) -> npt.NDArray[np.float32]: ...
     def identity(self, n: int) -> npt.NDArray[np.float32]: ...
     def shape(self, pca: _Array) -> npt.NDArray[np.float32]: ...

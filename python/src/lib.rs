@@ -186,6 +186,17 @@ impl From<ExportError> for Fail {
     }
 }
 
+impl From<phrit::animate::AnimateError> for Fail {
+    fn from(e: phrit::animate::AnimateError) -> Fail {
+        use phrit::animate::AnimateError as A;
+        match e {
+            A::Export(x) => x.into(),
+            A::Model(x) => x.into(),
+            other => input(other.to_string()),
+        }
+    }
+}
+
 impl From<FitError> for Fail {
     fn from(e: FitError) -> Fail {
         match e {
@@ -650,6 +661,105 @@ impl Model {
                 },
             )?)
         })?)
+    }
+
+    /// Writes a clip `(T, 21, 3)` at `fps` as `phrit animate --out PATH` does: `.glb`/`.gltf`
+    /// (`mode="skin"`: the skinned hand and a joint animation; `mode="morph"`: every frame's
+    /// surface as morph targets), `.bvh`, or `.pc2` beside an `.obj` of the first frame. The
+    /// clip is cleaned up first (outliers, one skeleton, then `smooth`: "offline", "one-euro"
+    /// or "none"); one shape code `gamma` holds for every frame. Returns a summary dict
+    /// (`frames`, `fps`, `vertices`, `files`, `bytes`).
+    #[pyo3(signature = (path, keypoints, fps=30.0, hand="right", gamma=None, resolution=Some(160), mode="skin", smooth="offline", order="mediapipe", units="m"))]
+    #[pyo3(
+        text_signature = "(self, path, keypoints, fps=30.0, hand='right', gamma=None, resolution=160, mode='skin', smooth='offline', order='mediapipe', units='m')"
+    )]
+    #[allow(clippy::too_many_arguments)]
+    fn animate<'py>(
+        &self,
+        py: Python<'py>,
+        path: PathBuf,
+        keypoints: &Bound<'py, PyAny>,
+        fps: f32,
+        hand: &str,
+        gamma: Option<&Bound<'py, PyAny>>,
+        resolution: Option<usize>,
+        mode: &str,
+        smooth: &str,
+        order: &str,
+        units: &str,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        use phrit::animate::{Clip, Surface, Target};
+        use phrit::motion::{CleanOptions, Smoothing};
+        let hand = parse_hand(hand)?;
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(input(format!("fps: must be a positive number, not {fps}")).into());
+        }
+        let morph = match mode {
+            "skin" => false,
+            "morph" => true,
+            m => return Err(input(format!("mode: {m:?} (expected skin or morph)")).into()),
+        };
+        let smoothing = match smooth {
+            "offline" => Smoothing::Offline(Default::default()),
+            "one-euro" => Smoothing::OneEuro(Default::default()),
+            "none" => Smoothing::None,
+            s => {
+                return Err(input(format!(
+                    "smooth: {s:?} (expected offline, one-euro or none)"
+                ))
+                .into());
+            }
+        };
+        let target = Target::from_path(&path, morph).ok_or_else(|| {
+            input(format!(
+                "{}: unknown animation format (use .glb, .gltf, .bvh or .pc2)",
+                path.display()
+            ))
+        })?;
+        let (frames, _) = keypoint_frames(keypoints, order, units)?;
+        // Every frame must make a skeleton before anything is cleaned or written.
+        skeletons(&frames, hand, true)?;
+        let gamma = match self.model {
+            Some(_) => Some(self.gammas(gamma, 1)?.remove(0)),
+            None if gamma.is_some_and(|g| !g.is_none()) => {
+                return Err(input("gamma: the LBS baseline has no shape code").into());
+            }
+            None => None,
+        };
+        let summary = py.detach(|| -> Res<phrit::animate::Summary> {
+            let times: Vec<f32> = (0..frames.len()).map(|f| f as f32 / fps).collect();
+            let opts = CleanOptions {
+                smoothing: if frames.len() > 1 {
+                    smoothing
+                } else {
+                    Smoothing::None
+                },
+                ..CleanOptions::default()
+            };
+            let valid = vec![[true; NUM_KEYPOINTS]; frames.len()];
+            let cleaned = phrit::motion::clean::clean_frames(&frames, &valid, Some(&times), &opts)
+                .map_err(|e| input(e.to_string()))?;
+            let clip = Clip::new(hand, &cleaned.frames, &times)?;
+            let surface = match (&self.model, gamma) {
+                (Some(m), Some(g)) => Surface::phrit(m, &self.template, resolution, g)?,
+                _ => Surface::Lbs,
+            };
+            Ok(phrit::animate::export(
+                &path,
+                target,
+                &clip,
+                &surface,
+                &self.template,
+                &|_| {},
+            )?)
+        })?;
+        let d = PyDict::new(py);
+        d.set_item("frames", summary.frames)?;
+        d.set_item("fps", summary.fps)?;
+        d.set_item("vertices", summary.vertices)?;
+        d.set_item("files", summary.files)?;
+        d.set_item("bytes", summary.bytes)?;
+        Ok(d)
     }
 
     /// The mean training shape code, `(D,)` float32.

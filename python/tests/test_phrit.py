@@ -443,3 +443,29 @@ def test_readme_example_runs(tmp_path, monkeypatch):
     assert scope["hand"].vertices.shape[1] == 3 and scope["batch"].vertices.shape[0] == 2
     assert scope["lcs"].shape == (16, 4, 4) and scope["dk"].shape == (21, 3)
     assert (tmp_path / "ok.glb").stat().st_size > 10_000
+
+
+def test_animate_matches_the_cli(cli, model, tmp_path):
+    seq = tmp_path / "clip.json"
+    cli("sequence", "demo", "--out", seq, "--frames", "12")
+    kp = phrit.read_keypoints(seq)["keypoints"]
+    assert kp.shape == (12, 21, 3)
+    lbs = phrit.Model.lbs()
+    for name, m, args in [("clip.bvh", lbs, []), ("skin.glb", lbs, ["--lbs"])]:
+        cli("animate", "--sequence", seq, "--out", tmp_path / ("cli-" + name), *args)
+        s = m.animate(tmp_path / ("py-" + name), kp, fps=30.0)
+        assert s["frames"] == 12 and s["fps"] == pytest.approx(30.0)
+        assert (tmp_path / ("py-" + name)).read_bytes() == (tmp_path / ("cli-" + name)).read_bytes(), name
+    s = model.animate(tmp_path / "morph.glb", kp, mode="morph", resolution=None)
+    assert s["frames"] == 12 and s["vertices"] > 1000
+    s = model.animate(tmp_path / "cache.pc2", kp, resolution=None, smooth="none")
+    assert [Path(f).suffix for f in s["files"]] == [".pc2", ".mtl", ".obj"]
+    with pytest.raises(phrit.InputError, match="unknown animation format"):
+        model.animate(tmp_path / "x.fbx", kp)
+    with pytest.raises(phrit.InputError, match="mode"):
+        model.animate(tmp_path / "x.glb", kp, mode="bones")
+    bad = kp.copy()
+    bad[4, 8] = np.nan
+    with pytest.raises(phrit.InputError):
+        model.animate(tmp_path / "y.glb", bad)
+    assert not (tmp_path / "x.glb").exists() and not (tmp_path / "y.glb").exists()
