@@ -1,6 +1,6 @@
 //! PHRIT Studio's core, without GUI dependencies: the orbit camera, the editable session and its
 //! history, the shape space over the learned codes, textures, the keyframed clip (timeline), and
-//! the poser that turns the session into a mesh. The window itself is [`crate::app`] (feature `gui`).
+//! the poser that turns the session into a mesh. The window itself is `crate::app` (feature `gui`).
 
 pub mod camera;
 pub mod fitjob;
