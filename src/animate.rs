@@ -82,19 +82,7 @@ impl Clip {
                 times.len()
             )));
         }
-        if let Some(f) = times.iter().position(|t| !t.is_finite()) {
-            return Err(AnimateError::Clip(format!(
-                "frame {f}: the time is not a finite number"
-            )));
-        }
-        if let Some(f) = times.windows(2).position(|w| w[1] <= w[0]) {
-            return Err(AnimateError::Clip(format!(
-                "frame {}: times must increase ({} s after {} s)",
-                f + 1,
-                times[f + 1],
-                times[f]
-            )));
-        }
+        export::check_times(times).map_err(AnimateError::Clip)?;
         let frames = keypoints
             .iter()
             .enumerate()

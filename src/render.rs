@@ -42,6 +42,14 @@ pub enum Paint<'a> {
 
 /// Bilinear, wrapping texture lookup at `uv` (origin top-left), as linear 0..1 colour.
 fn sample(img: &RgbImage, uv: Vec2) -> Vec3 {
+    bilinear(img, uv, |c| {
+        Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) / 255.0
+    })
+}
+
+/// Bilinear, wrapping lookup of `img` at `uv` (origin top-left), each texel turned into a
+/// colour by `texel` before blending.
+pub(crate) fn bilinear(img: &RgbImage, uv: Vec2, texel: impl Fn([u8; 3]) -> Vec3) -> Vec3 {
     let (w, h) = (img.width().max(1), img.height().max(1));
     let x = uv.x.rem_euclid(1.0) * w as f32 - 0.5;
     let y = uv.y.rem_euclid(1.0) * h as f32 - 0.5;
@@ -50,8 +58,7 @@ fn sample(img: &RgbImage, uv: Vec2) -> Vec3 {
     let at = |dx: f32, dy: f32| {
         let px = ((x0 + dx) as i64).rem_euclid(w as i64) as u32;
         let py = ((y0 + dy) as i64).rem_euclid(h as i64) as u32;
-        let c = img.get_pixel(px, py).0;
-        Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) / 255.0
+        texel(img.get_pixel(px, py).0)
     };
     let top = at(0.0, 0.0).lerp(at(1.0, 0.0), fx);
     let bottom = at(0.0, 1.0).lerp(at(1.0, 1.0), fx);

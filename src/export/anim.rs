@@ -37,17 +37,7 @@ impl JointAnimation {
         if let Some(f) = self.world_from_joint.iter().position(|p| p.len() != joints) {
             return bad(format!("frame {f}: expected {joints} joint transforms"));
         }
-        if let Some(f) = self.times.iter().position(|t| !t.is_finite()) {
-            return bad(format!("frame {f}: the time is not a finite number"));
-        }
-        if let Some(f) = self.times.windows(2).position(|w| w[1] <= w[0]) {
-            return bad(format!(
-                "frame {}: times must increase ({} s after {} s)",
-                f + 1,
-                self.times[f + 1],
-                self.times[f]
-            ));
-        }
+        super::check_times(&self.times).map_err(ExportError::BadMesh)?;
         for (f, pose) in self.world_from_joint.iter().enumerate() {
             if pose.iter().any(|a| !a.is_finite()) {
                 return bad(format!("frame {f}: a joint transform is not finite"));

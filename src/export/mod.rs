@@ -226,6 +226,23 @@ pub fn export_animated(
     Ok(vec![path.to_path_buf()])
 }
 
+/// Checks a clip's frame times: every one finite, each after the one before. The error names
+/// the first frame that is not.
+pub fn check_times(times: &[f32]) -> Result<(), String> {
+    if let Some(f) = times.iter().position(|t| !t.is_finite()) {
+        return Err(format!("frame {f}: the time is not a finite number"));
+    }
+    if let Some(f) = times.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(format!(
+            "frame {}: times must increase ({} s after {} s)",
+            f + 1,
+            times[f + 1],
+            times[f]
+        ));
+    }
+    Ok(())
+}
+
 /// Checks a mesh before it is written: not empty, finite, consistent attribute counts.
 pub(crate) fn check_render_mesh(m: &RenderMesh) -> Result<(), ExportError> {
     check_mesh(&ExportMesh {

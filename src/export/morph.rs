@@ -74,17 +74,7 @@ impl MorphWriter {
         if times.is_empty() {
             return Err(ExportError::BadMesh("the clip has no frames".into()));
         }
-        if let Some(f) = times
-            .windows(2)
-            .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-        {
-            return Err(ExportError::BadMesh(format!(
-                "frame {}: times must increase ({} s after {} s)",
-                f + 1,
-                times[f + 1],
-                times[f]
-            )));
-        }
+        super::check_times(times).map_err(ExportError::BadMesh)?;
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),

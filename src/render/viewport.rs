@@ -199,24 +199,13 @@ fn srgb_table() -> [f32; 256] {
 
 /// Bilinear, wrapping lookup of an sRGB texture at `uv` (origin top-left), in linear colour.
 fn sample_linear(img: &RgbImage, table: &[f32; 256], uv: Vec2) -> Vec3 {
-    let (w, h) = (img.width().max(1), img.height().max(1));
-    let x = uv.x.rem_euclid(1.0) * w as f32 - 0.5;
-    let y = uv.y.rem_euclid(1.0) * h as f32 - 0.5;
-    let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = (x - x0, y - y0);
-    let at = |dx: f32, dy: f32| {
-        let px = ((x0 + dx) as i64).rem_euclid(w as i64) as u32;
-        let py = ((y0 + dy) as i64).rem_euclid(h as i64) as u32;
-        let c = img.get_pixel(px, py).0;
+    super::bilinear(img, uv, |c| {
         Vec3::new(
             table[c[0] as usize],
             table[c[1] as usize],
             table[c[2] as usize],
         )
-    };
-    let top = at(0.0, 0.0).lerp(at(1.0, 0.0), fx);
-    let bottom = at(0.0, 1.0).lerp(at(1.0, 1.0), fx);
-    top.lerp(bottom, fy)
+    })
 }
 
 /// The linear colour buffer and depth of one image, at the supersampled resolution.
