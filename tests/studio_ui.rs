@@ -430,3 +430,192 @@ fn a_sequence_opens_on_the_timeline_and_saves_and_exports() {
     assert_eq!(back.hands[0].frames.len(), 24);
     assert!(max_distance(&back.hands[0].frames[5], &rec.hands[0].frames[5]) < 1e-5);
 }
+
+/// Where world point `p` is drawn in the viewport (window points).
+fn on_screen(h: &Harness<'_, Studio>, p: Vec3) -> egui::Pos2 {
+    let rect = h.state().viewport_rect().expect("the viewport was drawn");
+    let s = h
+        .state()
+        .session()
+        .camera
+        .project(p, glam::Vec2::new(rect.width(), rect.height()))
+        .expect("in front of the camera");
+    rect.min + egui::vec2(s.x, s.y)
+}
+
+#[test]
+fn two_hands_add_pick_pose_export_and_remove() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = studio(StudioOptions {
+        preset: Some("open".into()),
+        ..Default::default()
+    });
+    let right = keypoints(&h);
+    let one_hand = mesh_sum(&h);
+    assert!(h.state().session().other.is_none());
+    h.get_by_label("Add left hand").click();
+    h.run();
+    let s = h.state().session().clone();
+    assert_eq!(s.hand, phrit::Hand::Left, "the new hand is edited");
+    assert_eq!(
+        s.other.as_ref().map(|o| (o.hand, o.keypoints)),
+        Some((phrit::Hand::Right, right))
+    );
+    phrit::Skeleton::new(s.keypoints, phrit::Hand::Left).expect("a valid left hand");
+    assert!(h.state().mesh_ready());
+    assert!(h.state().other_mesh().is_some(), "both hands are shown");
+    assert!(
+        (mesh_sum(&h) - one_hand).abs() > 1e-3,
+        "the edited mesh is the left one"
+    );
+    // Both hands are in the picture: the viewport has hand pixels around each wrist.
+    let img = h.state().viewport_image().expect("a viewport render");
+    let bg = img.get_pixel(2, 2).0;
+    let rect = h.state().viewport_rect().unwrap();
+    let lit = |p: egui::Pos2| {
+        let scale = img.width() as f32 / rect.width();
+        let (x, y) = ((p.x - rect.left()) * scale, (p.y - rect.top()) * scale);
+        let mut n = 0;
+        for dy in -6..=6 {
+            for dx in -6..=6 {
+                let (px, py) = ((x as i32 + dx) as u32, (y as i32 + dy) as u32);
+                if px < img.width()
+                    && py < img.height()
+                    && img
+                        .get_pixel(px, py)
+                        .0
+                        .iter()
+                        .zip(bg)
+                        .any(|(a, b)| a.abs_diff(b) > 40)
+                {
+                    n += 1;
+                }
+            }
+        }
+        n
+    };
+    let middle_root = |k: &[Vec3; 21]| (k[0] + k[9]) / 2.0;
+    assert!(
+        lit(on_screen(&h, middle_root(&s.keypoints))) > 100,
+        "the left hand is drawn"
+    );
+    assert!(
+        lit(on_screen(&h, middle_root(&right))) > 100,
+        "the right hand is drawn"
+    );
+
+    // A preset acts on the edited (left) hand only.
+    h.get_by_label("fist").click();
+    h.run();
+    let left_fist = keypoints(&h);
+    assert!(max_distance(&left_fist, &s.keypoints) > 0.02);
+    assert_eq!(h.state().session().other.as_ref().unwrap().keypoints, right);
+    assert!(
+        (left_fist[0] - s.keypoints[0]).length() < 1e-6,
+        "the preset keeps the wrist where it is"
+    );
+
+    // A click on the other hand's palm makes it the edited one.
+    let palm = on_screen(&h, middle_root(&right));
+    h.hover_at(palm);
+    h.run();
+    h.drag_at(palm); // press …
+    h.step();
+    h.drop_at(palm); // … and release in place: a click
+    h.run();
+    assert_eq!(
+        h.state().session().hand,
+        phrit::Hand::Right,
+        "{:?}",
+        h.state().status()
+    );
+    assert_eq!(keypoints(&h), right);
+    // The hands row (and H) switches back.
+    h.get_by_label("left hand").click();
+    h.run();
+    assert_eq!(h.state().session().hand, phrit::Hand::Left);
+    h.key_press(Key::H);
+    h.run();
+    assert_eq!(h.state().session().hand, phrit::Hand::Right);
+
+    // Export writes both hands into one file: a glTF with two meshes and two skins.
+    h.state_mut().export_mesh(&dir.path().join("hands.glb"));
+    h.run();
+    assert_eq!(
+        h.state().status().map(|s| s.1),
+        Some(false),
+        "{:?}",
+        h.state().status()
+    );
+    let (doc, _, _) = gltf::import(dir.path().join("hands.glb")).unwrap();
+    let names: Vec<_> = doc
+        .meshes()
+        .map(|m| m.name().unwrap_or("").to_string())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    assert_eq!(doc.skins().count(), 2);
+    // And the pose file holds both, which opens as both again.
+    h.state_mut().save_pose(&dir.path().join("hands.json"));
+    let rec = phrit::formats::read(&dir.path().join("hands.json"), &Default::default()).unwrap();
+    assert_eq!(rec.hands.len(), 2);
+    assert_eq!(rec.track(phrit::Hand::Left).unwrap().frames[0], left_fist);
+
+    // Remove the edited (right) hand: the left one is left, as the edited hand.
+    h.get_by_label("Remove hand").click();
+    h.run();
+    let s = h.state().session().clone();
+    assert_eq!((s.hand, s.other.is_none()), (phrit::Hand::Left, true));
+    assert!(h.state().other_mesh().is_none());
+    // Undo brings it back; opening the two-hand pose file restores both hands.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert!(h.state().session().other.is_some());
+    h.get_by_label("Remove hand").click();
+    h.run();
+    h.state_mut().load_pose(&dir.path().join("hands.json"));
+    h.run();
+    let s = h.state().session().clone();
+    assert_eq!(s.hand, phrit::Hand::Left, "the edited side stays edited");
+    assert_eq!(s.keypoints, left_fist);
+    assert_eq!(
+        s.other.as_ref().map(|o| (o.hand, o.keypoints)),
+        Some((phrit::Hand::Right, right))
+    );
+}
+
+#[test]
+fn a_two_hand_clip_plays_both_hands() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("two.json");
+    let mut rec = phrit::motion::synthetic_clip(3, 12).unwrap();
+    let left: Vec<[Vec3; 21]> = rec.hands[0]
+        .frames
+        .iter()
+        .map(|k| k.map(|p| Vec3::new(-p.x - 0.25, p.y, p.z)))
+        .collect();
+    rec.hands
+        .push(phrit::formats::Track::new(phrit::Hand::Left, left.clone()));
+    phrit::formats::write(&seq, &rec, phrit::formats::Format::Phrit).unwrap();
+    let mut h = studio(StudioOptions {
+        sequence: Some(seq.clone()),
+        lbs: true,
+        ..Default::default()
+    });
+    let s = h.state().session().clone();
+    assert_eq!(s.hand, phrit::Hand::Right, "{:?}", h.state().status());
+    let other = s.other.as_ref().expect("both hands are open");
+    assert_eq!(other.hand, phrit::Hand::Left);
+    assert_eq!(other.timeline.as_ref().map(|t| t.frames), Some(12));
+    scrub_to(&mut h, 7.0);
+    assert!(max_distance(&keypoints(&h), &rec.hands[0].frames[7]) < 1e-6);
+    let o = h.state().session().other.clone().unwrap();
+    assert!(
+        max_distance(&o.keypoints, &left[7]) < 1e-6,
+        "the left hand follows the playhead"
+    );
+    // Saving the clip writes both hands.
+    h.state_mut().save_sequence(&dir.path().join("again.json"));
+    let back = phrit::formats::read(&dir.path().join("again.json"), &Default::default()).unwrap();
+    assert_eq!(back.hands.len(), 2);
+    assert!(max_distance(&back.track(phrit::Hand::Left).unwrap().frames[4], &left[4]) < 1e-5);
+}

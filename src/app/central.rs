@@ -1,7 +1,7 @@
-//! The central panel, the viewport's frame: take the mouse ([`super::interact`]), pose the mesh
-//! if the session changed, write the probe, upload a changed texture, build the frame's
-//! vertices ([`super::scene`]), render them ([`super::viewport`]), show the image, and paint
-//! the overlays on top ([`super::overlays`]).
+//! The central panel, the viewport's frame: take the mouse ([`super::interact`]; a click on the
+//! other hand makes it the edited one), pose the meshes if the session changed, write the
+//! probe, upload a changed texture, build the frame's vertices ([`super::scene`]), render them
+//! ([`super::viewport`]), show the image, and paint the overlays on top ([`super::overlays`]).
 
 use eframe::egui;
 
@@ -22,6 +22,9 @@ impl Studio {
             &mut self.session,
             &mut self.history,
         );
+        if std::mem::take(&mut self.tool.clicked_other) {
+            self.switch_hand();
+        }
         self.update_mesh();
         if self.automation.probing() {
             let json = self.probe_json(ui.ctx(), rect);
@@ -40,20 +43,19 @@ impl Studio {
             (rect.height() * ppp).round().max(1.0) as u32,
         ];
         self.refresh_heat();
-        let vertices = self.mesh.as_ref().map_or_else(Vec::new, |m| {
-            scene::mesh_vertices(m, self.render_mode, self.heat.as_deref())
-        });
-        let lines = scene::line_vertices(
+        let (vertices, triangles) = scene::scene_mesh(
             self.mesh.as_ref(),
+            self.other_posed(),
+            self.render_mode,
+            self.heat.as_deref(),
+        );
+        let meshes: Vec<_> = self.mesh.iter().chain(self.other_posed()).collect();
+        let lines = scene::line_vertices(
+            &meshes,
             self.session.camera.target,
             self.grid,
             self.wireframe,
         );
-        let triangles: Vec<[u32; 3]> = self
-            .mesh
-            .as_ref()
-            .map(|m| m.mesh.triangles.clone())
-            .unwrap_or_default();
         let cam = self.session.camera;
         let mode = self.render_mode.shader_index();
         if let Some(v) = &mut self.viewport {

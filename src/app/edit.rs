@@ -2,10 +2,7 @@
 //! wrapper, undo and redo, mirroring, the named presets, and the status message. Mouse drags
 //! are in [`super::interact`]; fits in [`super::jobs`].
 
-use glam::Vec3;
-
 use super::Studio;
-use crate::hand::Hand;
 use crate::skeleton::kinematics::NamedPose;
 use crate::studio::Session;
 
@@ -41,29 +38,22 @@ impl Studio {
         }
     }
 
-    /// Mirrors the hand left/right (keypoints, the clip's keyframes, handedness and camera), as
-    /// one edit.
+    /// Mirrors the scene left/right (every hand's keypoints, clip keyframes and side, and the
+    /// camera), as one edit.
     pub(super) fn mirror(&mut self) {
-        self.edit(|s| {
-            let flip = |k: [Vec3; 21]| k.map(|p| Vec3::new(-p.x, p.y, p.z));
-            s.keypoints = flip(s.keypoints);
-            if let Some(t) = &mut s.timeline {
-                t.keys.values_mut().for_each(|k| *k = flip(*k));
-            }
-            s.hand = match s.hand {
-                Hand::Left => Hand::Right,
-                Hand::Right => Hand::Left,
-            };
-            s.camera.target.x = -s.camera.target.x;
-            s.camera.yaw = -s.camera.yaw;
-        });
+        self.edit(Session::mirror_scene);
     }
 
-    /// Poses the hand as preset `p` (mirrored for a left hand), as one edit.
+    /// Poses the edited hand as preset `p` (mirrored for a left hand), as one edit. With two
+    /// hands the preset keeps the hand's wrist where it is, so the hands stay apart.
     pub(super) fn apply_preset(&mut self, p: NamedPose) {
         let rest = self.poser.template.rest.clone();
         let hand = self.session.hand;
-        let kp = p.keypoints(&rest).map(|q| hand.mirror_point(q));
+        let mut kp = p.keypoints(&rest).map(|q| hand.mirror_point(q));
+        if self.session.other.is_some() {
+            let shift = self.session.keypoints[0] - kp[0];
+            kp = kp.map(|q| q + shift);
+        }
         self.edit(|s| s.keypoints = kp);
     }
 }

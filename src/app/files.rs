@@ -1,78 +1,122 @@
-//! Files the studio reads and writes on the user's request: pose files (open, save), the mesh
-//! export (with the Export section's settings), the render as PNG, and a texture image. Each
-//! reports in the status bar and adds what it touched to the recent files.
+//! Files the studio reads and writes on the user's request: pose files (open, save; one hand
+//! or two), the mesh export (every hand, with the Export section's settings), the render as
+//! PNG, and a texture image. Each reports in the status bar and adds what it touched to the
+//! recent files.
 
 use std::path::{Path, PathBuf};
 
-use super::Studio;
+use glam::Vec3;
+
 use super::viewport::Viewport;
-use crate::export::{self, ExportMesh, Texture};
+use super::{Studio, hands};
+use crate::export::{self, ExportMesh, ExportSkin, Texture};
+use crate::formats::{self, Format, Recording, Track};
+use crate::hand::Hand;
+use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
 use crate::studio::{Mode, RenderMode};
+use crate::template::RenderMesh;
 
 impl Studio {
-    /// Opens keypoint file `path` (any format `phrit formats` lists), as one edit.
-    pub(super) fn load_pose(&mut self, path: &Path) {
-        match crate::formats::read_first_pose(path, Some(self.session.hand)) {
-            Ok(first) => {
-                let f = first.pose;
-                let hand = f.hand.unwrap_or(self.session.hand);
-                self.edit(|s| {
-                    s.keypoints = f.keypoints;
-                    s.hand = hand;
-                });
-                self.recent.add(path.to_path_buf());
-                let mut status = format!("opened {}", path.display());
-                if first.frames > 1 || first.hands > 1 {
-                    status += &format!(
-                        " (the first frame of {} and the {hand} hand of {}: one pose is edited)",
-                        first.frames, first.hands
-                    );
-                }
-                self.set_status(status, false);
-            }
-            Err(e) => self.set_status(e.to_string(), true),
+    /// Opens keypoint file `path` (any format `phrit formats` lists), as one edit: its first
+    /// frame's hands (one or two) become the scene's.
+    pub fn load_pose(&mut self, path: &Path) {
+        let file = match hands::read_poses(path) {
+            Ok(f) => f,
+            Err(e) => return self.set_status(e, true),
+        };
+        let mut ok = false;
+        self.edit(|s| ok = s.set_poses(&file.poses).is_some());
+        if !ok {
+            return self.set_status(format!("{}: cannot open these hands", path.display()), true);
         }
+        self.tool.selected = None;
+        self.recent.add(path.to_path_buf());
+        let sides: Vec<&str> = file.poses.iter().map(|(h, _)| h.name()).collect();
+        let mut status = format!("opened {} ({} hand)", path.display(), sides.join(" and "));
+        if file.frames > 1 {
+            status += &format!(
+                ": the first frame of {} (File › Open sequence… opens them all)",
+                file.frames
+            );
+        }
+        self.set_status(status, false);
     }
 
-    /// Saves the pose to `path` (MediaPipe order, metres).
-    pub(super) fn save_pose(&mut self, path: &Path) {
-        let r = crate::pose_file::write(
-            path,
-            &self.session.keypoints,
-            self.session.hand,
-            crate::skeleton::KeypointOrder::Mediapipe,
-            crate::pose_file::Units::M,
-        );
+    /// Saves the pose to `path` (MediaPipe order, metres): phrit's pose file for one hand, a
+    /// one-frame phrit sequence with both hands for two.
+    pub fn save_pose(&mut self, path: &Path) {
+        let r = if self.session.other.is_some() {
+            let mut rec = Recording::new(Format::Phrit);
+            let mut hands = self.session.hands();
+            hands.sort_by_key(|(h, _)| *h != Hand::Right);
+            rec.hands = hands
+                .into_iter()
+                .map(|(h, k)| Track::new(h, vec![k]))
+                .collect();
+            formats::write(path, &rec, Format::Phrit)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        } else {
+            crate::pose_file::write(
+                path,
+                &self.session.keypoints,
+                self.session.hand,
+                crate::skeleton::KeypointOrder::Mediapipe,
+                crate::pose_file::Units::M,
+            )
+            .map_err(|e| format!("{}: cannot write: {e}", path.display()))
+        };
         match r {
             Ok(()) => {
                 self.recent.add(path.to_path_buf());
                 self.set_status(format!("saved {}", path.display()), false);
             }
-            Err(e) => self.set_status(format!("{}: cannot write: {e}", path.display()), true),
+            Err(e) => self.set_status(e, true),
         }
     }
 
-    /// Exports the posed mesh (full resolution or the chosen one) to `path`.
-    pub(super) fn export_mesh(&mut self, path: &Path) {
+    /// One hand's export: its mesh (full resolution or the chosen one) and, when asked, its
+    /// skin.
+    fn export_hand(
+        &self,
+        keypoints: &[Vec3; NUM_KEYPOINTS],
+        hand: Hand,
+        gamma: Option<&[f32]>,
+    ) -> Result<(RenderMesh, Option<ExportSkin>), String> {
+        let skel = Skeleton::new(*keypoints, hand)
+            .map_err(|e| format!("the {hand} hand's pose is not a valid hand: {e}"))?;
+        let (mesh, weights) = match gamma {
+            Some(g) => self
+                .poser
+                .pose_at(keypoints, hand, g, self.export.resolution)?,
+            None => {
+                let m = self.poser.pose(keypoints, hand, None, false)?;
+                (m.mesh, m.weights)
+            }
+        };
+        let skin = self.export.skinned.then(|| match self.mode {
+            Mode::Lbs => export::skin_for(&self.poser.template, &skel),
+            Mode::Phrit => export::skin_from_weights(&weights, &skel),
+        });
+        Ok((mesh, skin))
+    }
+
+    /// Exports the posed hands to `path`: one hand as one mesh, two as one file with a mesh
+    /// (and skin) per hand, the right hand first.
+    pub fn export_mesh(&mut self, path: &Path) {
         let result = (|| -> Result<Vec<PathBuf>, String> {
-            let skel = self.skeleton().ok_or("the pose is not a valid hand")?;
-            let hand = self.session.hand;
-            let (mesh, weights) = match self.gamma() {
-                Some(g) => {
-                    self.poser
-                        .pose_at(&self.session.keypoints, hand, &g, self.export.resolution)?
-                }
-                None => {
-                    let m = self
-                        .poser
-                        .pose(&self.session.keypoints, hand, None, false)?;
-                    (m.mesh, m.weights)
-                }
-            };
-            let skin = self.export.skinned.then(|| match self.mode {
-                Mode::Lbs => export::skin_for(&self.poser.template, &skel),
-                Mode::Phrit => export::skin_from_weights(&weights, &skel),
-            });
+            let s = &self.session;
+            let mut hands =
+                vec![self.export_hand(&s.keypoints, s.hand, self.gamma().as_deref())?];
+            let mut sides = vec![s.hand];
+            if let Some(o) = &s.other {
+                hands.push(self.export_hand(
+                    &o.keypoints,
+                    o.hand,
+                    self.other_gamma().as_deref(),
+                )?);
+                sides.push(o.hand);
+            }
             let texture = if self.export.texture {
                 let mut bytes = Vec::new();
                 self.texture
@@ -86,15 +130,32 @@ impl Studio {
             } else {
                 None
             };
-            export::export(
-                path,
-                &ExportMesh {
-                    mesh: &mesh,
-                    skin: skin.as_ref(),
-                    texture: texture.as_ref(),
-                },
-            )
-            .map_err(|e| e.to_string())
+            let mut items: Vec<(ExportMesh, &str)> = hands
+                .iter()
+                .zip(&sides)
+                .map(|((mesh, skin), side)| {
+                    let e = ExportMesh {
+                        mesh,
+                        skin: skin.as_ref(),
+                        texture: texture.as_ref(),
+                    };
+                    (
+                        e,
+                        if *side == Hand::Right {
+                            "right hand"
+                        } else {
+                            "left hand"
+                        },
+                    )
+                })
+                .collect();
+            items.sort_by_key(|(_, name)| *name != "right hand");
+            let r = if items.len() == 1 {
+                export::export(path, &items[0].0)
+            } else {
+                export::export_scene(path, &items)
+            };
+            r.map_err(|e| e.to_string())
         })();
         match result {
             Ok(files) => {

@@ -1,6 +1,6 @@
-//! Camera moves the menus and shortcuts ask for: framing the hand or the selected finger, the
-//! start-up view, and the standard palm, back and side views. The mouse's orbit, pan and zoom
-//! are in [`super::interact`].
+//! Camera moves the menus and shortcuts ask for: framing the hands, the edited hand or the
+//! selected finger, the start-up view, and the standard palm, back and side views. The
+//! mouse's orbit, pan and zoom are in [`super::interact`].
 
 use glam::Vec3;
 
@@ -17,19 +17,30 @@ impl Studio {
         self.session.camera.frame(lo - pad, hi + pad);
     }
 
-    /// Frames the mesh shown (the keypoints before there is one).
-    pub(super) fn frame_hand(&mut self) {
-        let pts: Vec<Vec3> = match &self.mesh {
+    /// Frames every hand of the scene: the meshes shown, or the keypoints of a hand not yet
+    /// posed.
+    pub(super) fn frame_scene(&mut self) {
+        let mut pts: Vec<Vec3> = match &self.mesh {
             Some(m) => m.mesh.positions.clone(),
             None => self.session.keypoints.to_vec(),
         };
+        if let Some(o) = &self.session.other {
+            match self.other_posed() {
+                Some(m) => pts.extend(&m.mesh.positions),
+                None => pts.extend(o.keypoints),
+            }
+        }
         self.frame_points(&pts);
     }
 
-    /// Frames the selected keypoint's finger (the whole hand without a selection).
+    /// Frames the selected keypoint's finger (the edited hand without a selection).
     pub(super) fn frame_selected(&mut self) {
         let Some(k) = self.tool.selected else {
-            return self.frame_hand();
+            let pts: Vec<Vec3> = match &self.mesh {
+                Some(m) => m.mesh.positions.clone(),
+                None => self.session.keypoints.to_vec(),
+            };
+            return self.frame_points(&pts);
         };
         let pts: Vec<Vec3> = match ik::finger_joint(k) {
             Some((f, _)) => (0..4)

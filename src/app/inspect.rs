@@ -23,6 +23,11 @@ impl Studio {
         self.mesh.as_ref()
     }
 
+    /// The other hand's mesh on screen, when the scene has two hands.
+    pub fn other_mesh(&self) -> Option<&PosedHand> {
+        self.other_posed()
+    }
+
     /// Whether the shown mesh is up to date with the session.
     pub fn mesh_ready(&self) -> bool {
         self.mesh.is_some() && !self.dirty

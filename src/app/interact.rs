@@ -1,12 +1,14 @@
 //! Mouse input in the viewport, apart from drawing: picking a keypoint handle, the drag state
 //! machine (press → drag → release, one undo step per drag), the gizmo modes that turn a drag
-//! into new keypoints (IK, rotate, free with an axis lock, whole hand), and the camera's orbit,
-//! pan and zoom when no handle is grabbed.
+//! into new keypoints (IK, rotate, free with an axis lock, whole hand), the camera's orbit,
+//! pan and zoom when no handle is grabbed, and a click on the other hand (which the central
+//! panel turns into editing that hand).
 
 use eframe::egui;
 use egui::Pos2;
 use glam::{Quat, Vec2, Vec3};
 
+use crate::skeleton::topology::BONES;
 use crate::skeleton::{NUM_KEYPOINTS, ik, limits};
 use crate::studio::{EditMode, History, Session};
 
@@ -36,6 +38,8 @@ pub(super) struct Tool {
     pub(super) hover: Option<usize>,
     /// The drag in progress.
     drag: Option<Drag>,
+    /// Set when a click lands on the other hand (not on a handle); the viewport takes it.
+    pub(super) clicked_other: bool,
 }
 
 impl Default for Tool {
@@ -47,6 +51,7 @@ impl Default for Tool {
             selected: None,
             hover: None,
             drag: None,
+            clicked_other: false,
         }
     }
 }
@@ -80,6 +85,47 @@ fn pick(session: &Session, pos: Pos2, rect: egui::Rect) -> Option<usize> {
         })
         .min_by(|a, b| (a.1 + a.2 * 10.0).total_cmp(&(b.1 + b.2 * 10.0)))
         .map(|(i, _, _)| i)
+}
+
+/// How near (points) a click must land to one of the other hand's bones to pick that hand.
+const HAND_PICK: f32 = 15.0;
+
+/// Whether window position `pos` lands on the other hand, as drawn in a viewport in `rect`:
+/// within [`HAND_PICK`] of one of its bones, or inside its palm (the wrist, thumb base and four
+/// finger roots).
+pub(super) fn on_other_hand(session: &Session, pos: Pos2, rect: egui::Rect) -> bool {
+    let Some(o) = &session.other else {
+        return false;
+    };
+    let size = Vec2::new(rect.width(), rect.height());
+    let at = Vec2::new(pos.x - rect.left(), pos.y - rect.top());
+    let screen: Vec<Option<Vec2>> = o
+        .keypoints
+        .iter()
+        .map(|&p| session.camera.project(p, size))
+        .collect();
+    let near_bone = BONES.iter().any(|&(a, b)| match (screen[a], screen[b]) {
+        (Some(a), Some(b)) => {
+            let ab = b - a;
+            let t = ((at - a).dot(ab) / ab.length_squared().max(1e-9)).clamp(0.0, 1.0);
+            (a + ab * t).distance(at) < HAND_PICK
+        }
+        _ => false,
+    });
+    let palm: Option<Vec<Vec2>> = [0, 2, 5, 9, 13, 17].iter().map(|&k| screen[k]).collect();
+    near_bone || palm.is_some_and(|poly| inside(&poly, at))
+}
+
+/// Whether `p` is inside polygon `poly` (even-odd rule).
+fn inside(poly: &[Vec2], p: Vec2) -> bool {
+    let mut inside = false;
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        if (a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x) {
+            inside = !inside;
+        }
+    }
+    inside
 }
 
 impl Tool {
@@ -179,6 +225,11 @@ impl Tool {
         }
         if response.clicked() {
             self.selected = self.hover;
+            if self.hover.is_none()
+                && let Some(p) = response.interact_pointer_pos()
+            {
+                self.clicked_other = on_other_hand(session, p, rect);
+            }
         }
         dirty
     }

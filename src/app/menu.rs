@@ -1,7 +1,7 @@
 //! The menu bar: File (poses, sequences, scans and fitting, export, animation, render,
-//! texture, quit), Edit (undo,
-//! redo, mirror) and View (framing, standard views, display toggles). Each item only asks for
-//! a file where needed and calls the studio's action; the actions live with their concern.
+//! texture, quit), Edit (undo, redo, mirror; add, switch and remove hands) and View (framing,
+//! standard views, display toggles). Each item only asks for a file where needed and calls
+//! the studio's action; the actions live with their concern.
 
 use eframe::egui;
 
@@ -29,10 +29,36 @@ impl Studio {
                 if ui.button("Mirror left/right").clicked() {
                     self.mirror();
                 }
+                ui.separator();
+                for side in [crate::Hand::Left, crate::Hand::Right] {
+                    let missing = !self.session.has_hand(side);
+                    if ui
+                        .add_enabled(missing, egui::Button::new(format!("Add {side} hand")))
+                        .clicked()
+                    {
+                        ui.close();
+                        self.add_hand(side);
+                    }
+                }
+                let two = self.session.other.is_some();
+                if ui
+                    .add_enabled(two, egui::Button::new("Switch hand (H)"))
+                    .clicked()
+                {
+                    ui.close();
+                    self.switch_hand();
+                }
+                if ui
+                    .add_enabled(two, egui::Button::new("Remove hand"))
+                    .clicked()
+                {
+                    ui.close();
+                    self.remove_hand();
+                }
             });
             ui.menu_button("View", |ui| {
-                if ui.button("Frame hand (F)").clicked() {
-                    self.frame_hand();
+                if ui.button("Frame hands (F)").clicked() {
+                    self.frame_scene();
                 }
                 if ui.button("Frame selected (Shift+F)").clicked() {
                     self.frame_selected();

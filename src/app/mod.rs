@@ -33,6 +33,7 @@ mod display;
 mod edit;
 mod files;
 mod framing;
+mod hands;
 mod inspect;
 mod jobs;
 mod posing;
@@ -126,8 +127,10 @@ pub struct Studio {
     recent: RecentFiles,
     /// The status-bar message and whether it is an error.
     status: Option<(String, bool)>,
-    /// The mesh shown.
+    /// The edited hand's mesh shown.
     mesh: Option<PosedHand>,
+    /// The other hand's mesh shown, and what it was posed from.
+    other_mesh: posing::OtherMesh,
     /// Whether the session changed since the mesh was posed.
     dirty: bool,
 

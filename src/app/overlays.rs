@@ -1,6 +1,6 @@
 //! What egui paints over the viewport's image, without depth: the scan's points, the skeleton
-//! (bones and keypoint handles, coloured by selection, hover and joint limits), keypoint labels
-//! and the parts' LCS triads. Which of them are drawn is [`Overlays`]; the renderer's own lines
+//! (bones and keypoint handles, coloured by selection, hover and joint limits; the other
+//! hand's bones faint, without handles), keypoint labels and the parts' LCS triads. Which of them are drawn is [`Overlays`]; the renderer's own lines
 //! (grid, wireframe) are in [`super::scene`].
 
 use eframe::egui;
@@ -52,6 +52,15 @@ pub(super) fn paint(
                 if let (Some(pa), Some(pb)) = (to_screen(ghost[a]), to_screen(ghost[b])) {
                     painter.line_segment([pa, pb], Stroke::new(3.0, colour));
                 }
+            }
+        }
+    }
+    if let (true, Some(o)) = (shown.skeleton, &session.other) {
+        // The other hand's bones, faint and without handles: a click on it edits it.
+        let c = Color32::from_rgba_unmultiplied(200, 200, 215, 110);
+        for &(a, b) in &BONES {
+            if let (Some(pa), Some(pb)) = (to_screen(o.keypoints[a]), to_screen(o.keypoints[b])) {
+                painter.line_segment([pa, pb], Stroke::new(1.5, c));
             }
         }
     }

@@ -1,4 +1,5 @@
-//! The left panel's Pose section: the named presets, mirroring, the drag modes and the joint
+//! The left panel's Pose section: the named presets, the hands row ([`super::hands`]),
+//! mirroring, the drag modes and the joint
 //! limits switch of [`super::interact::Tool`], the selected keypoint's coordinates, and the
 //! joints outside their typical ranges.
 
@@ -25,12 +26,14 @@ impl Studio {
                 }
             }
         });
-        ui.horizontal(|ui| {
-            if ui.button("Mirror").clicked() {
-                self.mirror();
-            }
-            ui.label(format!("{} hand", self.session.hand.name()));
-        });
+        self.hands_row(ui);
+        if ui
+            .button("Mirror")
+            .on_hover_text("mirror the scene left/right (every hand)")
+            .clicked()
+        {
+            self.mirror();
+        }
         ui.label("Drag mode");
         ui.horizontal_wrapped(|ui| {
             for (m, name) in [

@@ -1,10 +1,27 @@
-//! From the session to the mesh shown: the session's skeleton, its shape code γ (`None` in LBS
-//! mode), and re-posing the mesh once a frame when the session changed (at the coarse level
-//! of detail while a drag, a fit or playback runs, refined when it ends).
+//! From the session to the meshes shown: the edited hand's skeleton, a hand's shape code γ
+//! (`None` in LBS mode), and re-posing the meshes once a frame when the session changed (at
+//! the coarse level of detail while a drag, a fit or playback runs, refined when it ends): the
+//! edited hand's when it is marked dirty, the other hand's when its pose, shape or the model
+//! changed since it was posed.
+
+use glam::Vec3;
 
 use super::Studio;
-use crate::skeleton::Skeleton;
-use crate::studio::Mode;
+use crate::hand::Hand;
+use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
+use crate::studio::{Mode, PosedHand};
+
+/// What the other hand's mesh was posed from: re-posed when this changes.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct PosedFrom {
+    keypoints: [Vec3; NUM_KEYPOINTS],
+    hand: Hand,
+    gamma: Option<Vec<f32>>,
+    mode: Mode,
+}
+
+/// What the other hand's mesh was last posed from, and the mesh (`None` when posing failed).
+pub(super) type OtherMesh = Option<(PosedFrom, Option<PosedHand>)>;
 
 impl Studio {
     /// The session's skeleton (`None` when the keypoints are not a valid hand).
@@ -12,26 +29,47 @@ impl Studio {
         Skeleton::new(self.session.keypoints, self.session.hand).ok()
     }
 
-    /// The shape code for the current session (`None` in LBS mode).
+    /// The edited hand's shape code (`None` in LBS mode).
     pub(super) fn gamma(&self) -> Option<Vec<f32>> {
+        let s = &self.session;
+        self.gamma_of(&s.shape, s.identity, s.code.as_deref())
+    }
+
+    /// The other hand's shape code (`None` in LBS mode or without another hand).
+    pub(super) fn other_gamma(&self) -> Option<Vec<f32>> {
+        let o = self.session.other.as_ref()?;
+        self.gamma_of(&o.shape, o.identity, o.code.as_deref())
+    }
+
+    /// The other hand's mesh on screen.
+    pub(super) fn other_posed(&self) -> Option<&PosedHand> {
+        self.other_mesh.as_ref().and_then(|(_, m)| m.as_ref())
+    }
+
+    /// The shape code for slider values `shape` on the base `code`, else training identity
+    /// `identity`, else the mean (`None` in LBS mode).
+    fn gamma_of(
+        &self,
+        shape: &[f32],
+        identity: Option<usize>,
+        code: Option<&[f32]>,
+    ) -> Option<Vec<f32>> {
         if self.mode == Mode::Lbs {
             return None;
         }
         let model = self.poser.model.as_ref()?;
-        let base = self.session.code.as_ref().or_else(|| {
-            self.session
-                .identity
+        let base = code.or_else(|| {
+            identity
                 .and_then(|i| model.weights.codes.get(i))
+                .map(Vec::as_slice)
         });
-        Some(
-            self.shape_space
-                .code(&self.session.shape, base.map(Vec::as_slice)),
-        )
+        Some(self.shape_space.code(shape, base))
     }
 
-    /// Re-poses the mesh if the session changed (coarse while dragging).
+    /// Re-poses the meshes if the session changed (coarse while dragging).
     pub(super) fn update_mesh(&mut self) {
         let coarse = self.tool.dragging().is_some() || self.fit.is_some() || self.player.playing;
+        self.update_other_mesh(coarse);
         // A coarse mesh left from a drag, a fit or playback is refined once they end.
         let refine = !coarse && self.mesh.as_ref().is_some_and(|m| m.coarse);
         if !self.dirty && !refine {
@@ -56,5 +94,38 @@ impl Studio {
             Err(e) => self.set_status(format!("pose: {e}"), true),
         }
         self.dirty = false;
+    }
+
+    /// Re-poses the other hand's mesh if its pose, shape or the model changed since it was
+    /// posed, or refines a coarse one; drops it when there is no other hand.
+    fn update_other_mesh(&mut self, coarse: bool) {
+        let Some(o) = &self.session.other else {
+            self.other_mesh = None;
+            return;
+        };
+        let from = PosedFrom {
+            keypoints: o.keypoints,
+            hand: o.hand,
+            gamma: self.other_gamma(),
+            mode: self.mode,
+        };
+        let refine = !coarse
+            && self
+                .other_mesh
+                .as_ref()
+                .is_some_and(|(_, m)| m.as_ref().is_some_and(|m| m.coarse));
+        if !refine && self.other_mesh.as_ref().is_some_and(|(f, _)| *f == from) {
+            return;
+        }
+        match self
+            .poser
+            .pose(&from.keypoints, from.hand, from.gamma.as_deref(), coarse)
+        {
+            Ok(m) => self.other_mesh = Some((from, Some(m))),
+            Err(e) => {
+                self.set_status(format!("pose ({} hand): {e}", from.hand), true);
+                self.other_mesh = Some((from, None));
+            }
+        }
     }
 }

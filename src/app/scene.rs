@@ -1,5 +1,6 @@
-//! The viewport's vertex building: the posed mesh as GPU [`Vertex`]es coloured by render mode
-//! (skin, blended part colours, the scan-distance heat map), and the depth-tested line list
+//! The viewport's vertex building: the posed meshes (the edited hand, and the other hand a
+//! little darker) as GPU [`Vertex`]es coloured by render mode (skin, blended part colours, the
+//! scan-distance heat map) in one vertex and triangle list, and the depth-tested line list
 //! (ground grid, wireframe). [`super::viewport`] draws them; [`super::overlays`] paints what
 //! goes on top without depth.
 
@@ -11,6 +12,32 @@ use crate::studio::{PosedHand, RenderMode};
 
 /// The skin colour of the shaded and textured modes (and where a heat value is missing).
 const SKIN: [f32; 3] = [0.8, 0.6, 0.5];
+
+/// How much the hand not being edited is darkened, so the edited one stands out.
+const OTHER_SHADE: f32 = 0.72;
+
+/// One vertex and triangle list for the edited hand's mesh `edited` (coloured by `mode`,
+/// `heat` its per-vertex scan distance) and the other hand's `other` (darkened by
+/// [`OTHER_SHADE`]).
+pub(super) fn scene_mesh(
+    edited: Option<&PosedHand>,
+    other: Option<&PosedHand>,
+    mode: RenderMode,
+    heat: Option<&[f32]>,
+) -> (Vec<Vertex>, Vec<[u32; 3]>) {
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for (m, heat, shade) in [(edited, heat, 1.0), (other, None, OTHER_SHADE)] {
+        let Some(m) = m else { continue };
+        let base = vertices.len() as u32;
+        vertices.extend(mesh_vertices(m, mode, heat).into_iter().map(|mut v| {
+            v.color = v.color.map(|c| c * shade);
+            v
+        }));
+        triangles.extend(m.mesh.triangles.iter().map(|t| t.map(|i| i + base)));
+    }
+    (vertices, triangles)
+}
 
 /// The mesh's vertices for render mode `mode`; `heat` is the per-vertex distance to the scan
 /// (mm) that the error mode shows.
@@ -46,10 +73,10 @@ pub(super) fn mesh_vertices(m: &PosedHand, mode: RenderMode, heat: Option<&[f32]
         .collect()
 }
 
-/// Line-list vertices (pairs): the ground grid around `target` just below the mesh when
-/// `grid`, and the mesh's edges when `wireframe`.
+/// Line-list vertices (pairs): the ground grid around `target` just below the meshes when
+/// `grid`, and the meshes' edges when `wireframe`.
 pub(super) fn line_vertices(
-    mesh: Option<&PosedHand>,
+    meshes: &[&PosedHand],
     target: Vec3,
     grid: bool,
     wireframe: bool,
@@ -66,16 +93,11 @@ pub(super) fn line_vertices(
     };
     if grid {
         // The floor lies just below the hand as shown (the view's up is world −y).
-        let y = mesh
-            .map(|m| {
-                m.mesh
-                    .positions
-                    .iter()
-                    .map(|p| p.y)
-                    .fold(f32::NEG_INFINITY, f32::max)
-            })
-            .unwrap_or(0.0)
-            + 0.005;
+        let lowest = meshes
+            .iter()
+            .flat_map(|m| m.mesh.positions.iter().map(|p| p.y))
+            .fold(f32::NEG_INFINITY, f32::max);
+        let y = if lowest.is_finite() { lowest } else { 0.0 } + 0.005;
         let c = target;
         let (n, step) = (20, 0.02);
         for i in -n..=n {
@@ -94,7 +116,7 @@ pub(super) fn line_vertices(
             );
         }
     }
-    if wireframe && let Some(m) = mesh {
+    for m in meshes.iter().filter(|_| wireframe) {
         for t in &m.mesh.triangles {
             for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
                 if a < b {

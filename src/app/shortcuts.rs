@@ -1,6 +1,7 @@
 //! The keyboard: undo (Ctrl+Z) and redo (Ctrl+Shift+Z, Ctrl+Y) always; framing (F,
-//! Shift+F), the standard views (1, 2, 3), clearing the selection (Esc) and the free drag's
-//! axis lock (hold X, Y or Z) only while no text field has the keyboard.
+//! Shift+F), the standard views (1, 2, 3), switching the edited hand (H), clearing the
+//! selection (Esc) and the free drag's axis lock (hold X, Y or Z) only while no text field
+//! has the keyboard.
 
 use eframe::egui;
 
@@ -31,7 +32,7 @@ impl Studio {
             if ctx.input(|i| i.modifiers.shift) {
                 self.frame_selected();
             } else {
-                self.frame_hand();
+                self.frame_scene();
             }
         }
         if pressed(Key::Num1) {
@@ -42,6 +43,9 @@ impl Studio {
         }
         if pressed(Key::Num3) {
             self.standard_view("side");
+        }
+        if pressed(Key::H) {
+            self.switch_hand();
         }
         if pressed(Key::Escape) {
             self.tool.selected = None;

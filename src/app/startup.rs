@@ -6,7 +6,7 @@ use super::automation::Automation;
 use super::autosave::{self, Autosave, Autosaver};
 use super::loss_window::{LossWindow, parse_losses};
 use super::viewport::Viewport;
-use super::{Studio, StudioOptions};
+use super::{Studio, StudioOptions, hands};
 use crate::hand::Hand;
 use crate::skeleton::kinematics::NamedPose;
 use crate::studio::state::RecentFiles;
@@ -54,6 +54,7 @@ impl Studio {
             code: None,
             camera: OrbitCamera::default(),
             timeline: None,
+            other: None,
         };
         if let Some(name) = &opts.preset {
             match NamedPose::from_name(name) {
@@ -67,8 +68,14 @@ impl Studio {
         let mut was_restored = false;
         if let Some(a) = restored {
             recent.0 = a.recent;
+            let other_fits = a.session.other.as_ref().is_none_or(|o| {
+                o.shape.len() == session.shape.len()
+                    && o.hand != a.session.hand
+                    && o.keypoints.iter().all(|p| p.is_finite())
+            });
             let fits = a.session.shape.len() == session.shape.len()
-                && a.session.keypoints.iter().all(|p| p.is_finite());
+                && a.session.keypoints.iter().all(|p| p.is_finite())
+                && other_fits;
             if opts.keypoints.is_none() && opts.preset.is_none() && fits {
                 session = a.session;
                 was_restored = true;
@@ -76,14 +83,13 @@ impl Studio {
             }
         }
         if let Some(path) = &opts.keypoints {
-            match crate::formats::read_first_pose(path, None) {
-                Ok(first) => {
-                    let f = first.pose;
-                    session.keypoints = f.keypoints;
-                    session.hand = f.hand.unwrap_or(Hand::Right);
+            match hands::read_poses(path) {
+                Ok(file) => {
+                    session.hand = file.poses[0].0;
+                    session.set_poses(&file.poses);
                     recent.add(path.clone());
                 }
-                Err(e) => status = Some((e.to_string(), true)),
+                Err(e) => status = Some((e, true)),
             }
         }
         let viewport = cc.wgpu_render_state.as_ref().map(Viewport::new);
@@ -104,6 +110,7 @@ impl Studio {
             recent,
             status,
             mesh: None,
+            other_mesh: None,
             dirty: true,
             viewport,
             view_rect: None,
@@ -130,7 +137,7 @@ impl Studio {
         }
         if !was_restored {
             s.home_view();
-            s.frame_hand();
+            s.frame_scene();
         }
         Ok(s)
     }

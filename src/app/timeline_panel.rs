@@ -13,6 +13,7 @@ use eframe::egui;
 use super::Studio;
 use crate::animate::{Clip, Summary, Surface, Target};
 use crate::formats::{self, Format, ReadOptions, Recording, Track};
+use crate::hand::Hand;
 use crate::motion::{self, CleanOptions, Frame, OfflineOptions, OneEuroOptions, Smoothing};
 use crate::studio::timeline::DEFAULT_FPS;
 use crate::studio::{Mode, Timeline};
@@ -38,9 +39,9 @@ pub(super) struct Player {
     pub(super) looping: bool,
     /// Playback speed (1 = the clip's fps).
     pub(super) speed: f32,
-    /// The loaded clip as read, which the clean-up smooths.
-    source: Option<Vec<Frame>>,
-    /// The clean-up applied to `source`.
+    /// The loaded clip as read, per hand, which the clean-up smooths.
+    sources: Vec<(Hand, Vec<Frame>)>,
+    /// The clean-up applied to `sources`.
     pub(super) clean: CleanUp,
     /// Its strength (see [`CleanUp`]).
     pub(super) strength: f32,
@@ -56,7 +57,7 @@ impl Default for Player {
             playing: false,
             looping: true,
             speed: 1.0,
-            source: None,
+            sources: Vec::new(),
             clean: CleanUp::Off,
             strength: 0.2,
             morph: false,
@@ -249,8 +250,13 @@ impl Studio {
         }
         if ui.button("Close clip").clicked() {
             self.player.playing = false;
-            self.player.source = None;
-            self.edit(|s| s.timeline = None);
+            self.player.sources.clear();
+            self.edit(|s| {
+                s.timeline = None;
+                if let Some(o) = &mut s.other {
+                    o.timeline = None;
+                }
+            });
         }
     }
 
@@ -295,8 +301,10 @@ impl Studio {
     }
 
     /// Once a frame, before the panels: advances playback by the frame's time.
+    /// The other hand's clip, if any, follows the edited clip's playhead.
     pub(super) fn play_timeline(&mut self, ctx: &egui::Context) {
         self.poll_animation_export();
+        self.session.follow_playhead();
         if !self.player.playing {
             return;
         }
@@ -311,6 +319,7 @@ impl Studio {
             self.session.keypoints = p;
             self.dirty = true;
         }
+        self.session.follow_playhead();
         if going {
             ctx.request_repaint();
         } else {
@@ -353,23 +362,24 @@ impl Studio {
     }
 
     /// Opens a keypoint sequence (any format `phrit formats` lists) as the clip, one keyframe
-    /// per frame, as one edit; of a two-hand file, the session's hand.
+    /// per frame, as one edit. Every hand of the file gets its clip (the session's hand stays
+    /// edited when the file has it); the scene's other hands are replaced.
     pub(super) fn open_sequence(&mut self, path: &Path) {
-        let opts = ReadOptions {
-            hand: Some(self.session.hand),
-            ..ReadOptions::default()
-        };
-        let rec = match formats::read(path, &opts) {
+        let rec = match formats::read(path, &ReadOptions::default()) {
             Ok(r) => r,
             Err(e) => return self.set_status(e.to_string(), true),
         };
-        let Some(track) = rec
-            .track(self.session.hand)
-            .or_else(|| rec.hands.first())
+        let mut tracks: Vec<Track> = rec
+            .hands
+            .iter()
+            .filter(|t| !t.frames.is_empty())
             .cloned()
-        else {
+            .collect();
+        tracks.sort_by_key(|t| t.hand != Hand::Right);
+        tracks.dedup_by_key(|t| t.hand);
+        if tracks.is_empty() {
             return self.set_status(format!("{}: the file holds no hand", path.display()), true);
-        };
+        }
         let fps = rec.fps.unwrap_or_else(|| {
             motion::clean::frame_times(&rec)
                 .filter(|t| t.len() > 1 && t[t.len() - 1] > t[0])
@@ -377,79 +387,115 @@ impl Studio {
                     (t.len() - 1) as f32 / (t[t.len() - 1] - t[0])
                 })
         });
-        let timeline = Timeline::from_frames(&track.frames, fps);
-        let first = track.frames[0];
+        let poses: Vec<(Hand, Frame)> = tracks.iter().map(|t| (t.hand, t.frames[0])).collect();
         self.player = Player {
-            source: Some(track.frames.clone()),
+            sources: tracks.iter().map(|t| (t.hand, t.frames.clone())).collect(),
             ..Player::default()
         };
         self.edit(|s| {
-            s.timeline = Some(timeline);
-            s.keypoints = first;
-            s.hand = track.hand;
+            s.set_poses(&poses);
+            for t in &tracks {
+                let clip = Some(Timeline::from_frames(&t.frames, fps));
+                match &mut s.other {
+                    Some(o) if o.hand == t.hand => o.timeline = clip,
+                    _ => s.timeline = clip,
+                }
+            }
         });
+        self.tool.selected = None;
         self.recent.add(path.to_path_buf());
-        let mut status = format!(
-            "opened clip {}: {} frames at {fps:.3} fps",
+        let sides: Vec<&str> = tracks.iter().map(|t| t.hand.name()).collect();
+        let status = format!(
+            "opened clip {}: {} frames at {fps:.3} fps ({} hand)",
             path.display(),
-            track.frames.len()
+            rec.frame_count(),
+            sides.join(" and ")
         );
-        if rec.hands.len() > 1 {
-            status += &format!(" (the {} hand of two)", track.hand);
-        }
         self.set_status(status, false);
     }
 
-    /// Re-cleans the loaded clip with the current clean-up settings, as one edit.
-    fn apply_clean_up(&mut self) {
-        let Some(t) = &self.session.timeline else {
-            return;
-        };
-        let source = self.player.source.get_or_insert_with(|| t.sample()).clone();
-        let times: Vec<f32> = (0..source.len()).map(|f| f as f32 / t.fps).collect();
-        let smoothing = match self.player.clean {
-            CleanUp::Off => {
-                let timeline = Timeline {
-                    playhead: t.playhead,
-                    ..Timeline::from_frames(&source, t.fps)
-                };
-                return self.replace_clip(timeline);
-            }
-            CleanUp::Skeleton => Smoothing::None,
-            CleanUp::Offline => Smoothing::Offline(OfflineOptions {
-                sigma_s: self.player.strength,
-                ..OfflineOptions::default()
-            }),
-            CleanUp::OneEuro => Smoothing::OneEuro(OneEuroOptions {
-                min_cutoff_hz: 1.0 / self.player.strength.max(1e-3),
-                ..OneEuroOptions::default()
-            }),
-        };
-        let valid = vec![[true; 21]; source.len()];
-        let opts = CleanOptions {
-            smoothing,
-            ..CleanOptions::default()
-        };
-        match motion::clean::clean_frames(&source, &valid, Some(&times), &opts) {
-            Ok(c) => {
-                let timeline = Timeline {
-                    playhead: t.playhead,
-                    ..Timeline::from_frames(&c.frames, t.fps)
-                };
-                self.replace_clip(timeline);
-            }
-            Err(e) => self.set_status(format!("clean-up: {e}"), true),
+    /// The loaded clip of `hand` as read (its timeline sampled when nothing was loaded).
+    fn source_of(&mut self, hand: Hand, timeline: &Timeline) -> Vec<Frame> {
+        if let Some((_, f)) = self.player.sources.iter().find(|(h, _)| *h == hand) {
+            return f.clone();
         }
+        let f = timeline.sample();
+        self.player.sources.push((hand, f.clone()));
+        f
     }
 
-    /// Replaces the clip (keys and all), showing the playhead's pose, as one edit.
-    fn replace_clip(&mut self, timeline: Timeline) {
+    /// Re-cleans the loaded clip (every hand's) with the current clean-up settings, as one
+    /// edit.
+    fn apply_clean_up(&mut self) {
+        let Some(t) = self.session.timeline.clone() else {
+            return;
+        };
+        let other = self
+            .session
+            .other
+            .as_ref()
+            .and_then(|o| Some((o.hand, o.timeline.clone()?)));
+        let edited = match self.clean_clip(self.session.hand, &t) {
+            Ok(c) => c,
+            Err(e) => return self.set_status(format!("clean-up: {e}"), true),
+        };
+        let other = match other.map(|(h, t)| self.clean_clip(h, &t)).transpose() {
+            Ok(c) => c,
+            Err(e) => return self.set_status(format!("clean-up: {e}"), true),
+        };
+        self.replace_clip(edited, other);
+    }
+
+    /// `hand`'s loaded clip cleaned with the current settings, on `timeline`'s fps and
+    /// playhead.
+    fn clean_clip(&mut self, hand: Hand, timeline: &Timeline) -> Result<Timeline, String> {
+        let source = self.source_of(hand, timeline);
+        let fps = timeline.fps;
+        let times: Vec<f32> = (0..source.len()).map(|f| f as f32 / fps).collect();
+        let smoothing = match self.player.clean {
+            CleanUp::Off => None,
+            CleanUp::Skeleton => Some(Smoothing::None),
+            CleanUp::Offline => Some(Smoothing::Offline(OfflineOptions {
+                sigma_s: self.player.strength,
+                ..OfflineOptions::default()
+            })),
+            CleanUp::OneEuro => Some(Smoothing::OneEuro(OneEuroOptions {
+                min_cutoff_hz: 1.0 / self.player.strength.max(1e-3),
+                ..OneEuroOptions::default()
+            })),
+        };
+        let frames = match smoothing {
+            None => source,
+            Some(smoothing) => {
+                let valid = vec![[true; 21]; source.len()];
+                let opts = CleanOptions {
+                    smoothing,
+                    ..CleanOptions::default()
+                };
+                motion::clean::clean_frames(&source, &valid, Some(&times), &opts)
+                    .map_err(|e| e.to_string())?
+                    .frames
+            }
+        };
+        Ok(Timeline {
+            playhead: timeline.playhead,
+            ..Timeline::from_frames(&frames, fps)
+        })
+    }
+
+    /// Replaces the edited hand's clip (keys and all) and, when given, the other hand's,
+    /// showing the playhead's pose, as one edit.
+    fn replace_clip(&mut self, timeline: Timeline, other: Option<Timeline>) {
         let pose = timeline.pose_at(timeline.playhead);
         self.edit(|s| {
             s.timeline = Some(timeline);
             if let Some(p) = pose {
                 s.keypoints = p;
             }
+            if let (Some(o), Some(t)) = (&mut s.other, other) {
+                o.timeline = Some(t);
+            }
+            s.follow_playhead();
         });
     }
 
@@ -464,7 +510,8 @@ impl Studio {
         }
     }
 
-    /// Writes the clip to `path` (every frame sampled from the keyframes).
+    /// Writes the clip to `path` (every frame sampled from the keyframes): both hands when
+    /// both have clips of the same length, else the edited hand's.
     pub fn save_sequence(&mut self, path: &Path) {
         let Some(t) = &self.session.timeline else {
             return self.set_status("there is no clip to save", true);
@@ -472,6 +519,12 @@ impl Studio {
         let mut rec = Recording::new(Format::Phrit);
         rec.fps = Some(t.fps);
         rec.hands = vec![Track::new(self.session.hand, t.sample())];
+        if let Some(o) = &self.session.other
+            && let Some(ot) = o.timeline.as_ref().filter(|ot| ot.frames == t.frames)
+        {
+            rec.hands.push(Track::new(o.hand, ot.sample()));
+            rec.hands.sort_by_key(|t| t.hand != Hand::Right);
+        }
         match formats::write(path, &rec, Format::Phrit) {
             Ok(_) => {
                 self.recent.add(path.to_path_buf());
@@ -540,8 +593,13 @@ impl Studio {
             let _ = tx.send(r);
         });
         self.player.export = Some((path.to_path_buf(), rx));
+        let whose = if self.session.other.is_some() {
+            format!(" (the {} hand's clip)", self.session.hand)
+        } else {
+            String::new()
+        };
         self.set_status(
-            format!("exporting the animation to {}…", path.display()),
+            format!("exporting the animation to {}{whose}…", path.display()),
             false,
         );
     }

@@ -1,14 +1,17 @@
-//! PHRIT Studio's core, without GUI dependencies: the orbit camera, the editable session and its
-//! history, the shape space over the learned codes, textures, the keyframed clip (timeline), and
-//! the poser that turns the session into a mesh. The window itself is `crate::app` (feature `gui`).
+//! PHRIT Studio's core, without GUI dependencies: the orbit camera, the editable session (one
+//! or two hands) and its history, the shape space over the learned codes, textures, the
+//! keyframed clip (timeline), and the poser that turns the session into a mesh. The window
+//! itself is `crate::app` (feature `gui`).
 
 pub mod camera;
 pub mod fitjob;
+pub mod hands;
 pub mod poser;
 pub mod state;
 pub mod timeline;
 
 pub use camera::OrbitCamera;
+pub use hands::SceneHand;
 pub use poser::{PosedHand, Poser};
 pub use state::{EditMode, History, Mode, RenderMode, Session, ShapeSpace};
 pub use timeline::Timeline;

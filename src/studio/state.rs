@@ -83,6 +83,9 @@ pub struct Session {
     /// The clip being edited, if any (File › Open sequence, or made from scratch).
     #[serde(default)]
     pub timeline: Option<super::Timeline>,
+    /// The scene's other hand, of the other side, if any (see [`super::hands`]).
+    #[serde(default)]
+    pub other: Option<super::SceneHand>,
 }
 
 /// Undo/redo stacks of sessions.
@@ -303,6 +306,7 @@ mod tests {
             code: None,
             camera: OrbitCamera::default(),
             timeline: None,
+            other: None,
         }
     }
 
