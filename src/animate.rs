@@ -1,6 +1,7 @@
 //! Animated export of a keypoint clip: per-frame skeletons of one hand (after the motion
 //! clean-up) go out as a skinned glTF with an animation of its joints, a morph-target glTF of
 //! PHRIT's exact surface per frame, BVH, or a PC2 point cache beside an OBJ of the first frame.
+//! Two hands ([`export_hands`]) share one skinned glTF, or write a file per hand.
 //!
 //! The bind (rest) pose of the skinned glTF and of the BVH is the template's rest pose with the
 //! clip's bone lengths ([`Clip::bind`]); one shape code holds for every frame.
@@ -348,6 +349,119 @@ pub fn export(
     })
 }
 
+/// The file a two-hand export writes for `hand` in the formats that hold one hand per file
+/// (morph glTF, BVH, PC2): `clip.bvh` → `clip-right.bvh`, `clip-left.bvh`.
+pub fn hand_path(path: &Path, hand: Hand) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "clip".to_string(), |s| s.to_string_lossy().into_owned());
+    let name = match path.extension() {
+        Some(e) => format!("{stem}-{hand}.{}", e.to_string_lossy()),
+        None => format!("{stem}-{hand}"),
+    };
+    path.with_file_name(name)
+}
+
+/// Exports one clip per hand (one or two, the same frames and times): a skinned glTF holds
+/// every hand in one file (a mesh and skin per hand, named `right hand` and `left hand`, one
+/// animation moving them all); the other targets hold one hand per file, so two hands write
+/// one file each at [`hand_path`]. One shape code holds for both hands.
+pub fn export_hands(
+    path: &Path,
+    target: Target,
+    clips: &[Clip],
+    surface: &Surface,
+    template: &Template,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Summary, AnimateError> {
+    match clips {
+        [] => return Err(AnimateError::Clip("no hands to animate".into())),
+        [one] => return export(path, target, one, surface, template, progress),
+        _ => {}
+    }
+    let (first, rest) = clips.split_first().expect("two or more");
+    if let Some(c) = rest.iter().find(|c| c.times != first.times) {
+        return Err(AnimateError::Clip(format!(
+            "the {} hand's frame times differ from the {} hand's",
+            c.hand, first.hand
+        )));
+    }
+    let frames = first.frames.len();
+    if let Target::Skin { .. } = target {
+        let mut parts = Vec::new();
+        for c in clips {
+            let bind = c.bind(&template.rest)?;
+            let mesh = surface.mesh(template, &bind, 0)?;
+            let skin = export::skin_from_weights(&surface.weights(template), &bind);
+            let animation = JointAnimation {
+                times: c.times.clone(),
+                world_from_joint: c.frames.iter().map(export::joint_transforms).collect(),
+            };
+            parts.push((c.hand, mesh, skin, animation));
+        }
+        let items: Vec<(ExportMesh, &JointAnimation, &str)> = parts
+            .iter()
+            .map(|(hand, mesh, skin, animation)| {
+                let e = ExportMesh {
+                    mesh,
+                    skin: Some(skin),
+                    texture: None,
+                };
+                let name = match hand {
+                    Hand::Right => "right hand",
+                    Hand::Left => "left hand",
+                };
+                (e, animation, name)
+            })
+            .collect();
+        let files = export::export_animated_scene(path, &items)?;
+        progress(frames);
+        let bytes = files
+            .iter()
+            .filter_map(|f| std::fs::metadata(f).ok())
+            .map(|m| m.len())
+            .sum();
+        return Ok(Summary {
+            frames,
+            fps: first.fps(),
+            vertices: parts.iter().map(|p| p.1.positions.len()).sum(),
+            files,
+            bytes,
+        });
+    }
+    let mut total = Summary {
+        frames,
+        fps: first.fps(),
+        vertices: 0,
+        files: Vec::new(),
+        bytes: 0,
+    };
+    for c in clips {
+        match export(
+            &hand_path(path, c.hand),
+            target,
+            c,
+            surface,
+            template,
+            progress,
+        ) {
+            Ok(s) => {
+                total.vertices += s.vertices;
+                total.files.extend(s.files);
+                total.bytes += s.bytes;
+            }
+            Err(e) => {
+                // All or nothing: the other hand's files go too.
+                for f in &total.files {
+                    let _ = std::fs::remove_file(f);
+                }
+                return Err(e);
+            }
+        }
+    }
+    Ok(total)
+}
+
 /// Poses frames `start..` in parallel batches and hands each mesh, in order, to `sink`.
 fn stream(
     clip: &Clip,
@@ -424,11 +538,22 @@ mod tests {
         }
     }
 
-    /// World transforms of the glTF's nodes at keyframe `f`, from the animation's samplers.
+    /// World positions of the first skin's joints at keyframe `f`, from the animation's
+    /// samplers.
     fn animated_joints(
         doc: &gltf::Document,
         buffers: &[gltf::buffer::Data],
         f: usize,
+    ) -> Vec<Vec3> {
+        animated_skin_joints(doc, buffers, f, 0)
+    }
+
+    /// World positions of skin `which`'s joints at keyframe `f`, from the animation's samplers.
+    fn animated_skin_joints(
+        doc: &gltf::Document,
+        buffers: &[gltf::buffer::Data],
+        f: usize,
+        which: usize,
     ) -> Vec<Vec3> {
         let anim = doc.animations().next().expect("an animation");
         let mut local: Vec<Affine3A> = doc
@@ -472,7 +597,7 @@ mod tests {
             }
             m
         };
-        let skin = doc.skins().next().expect("a skin");
+        let skin = doc.skins().nth(which).expect("a skin");
         skin.joints()
             .map(|j| world(j.index()).translation.into())
             .collect()
@@ -499,6 +624,67 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn two_hands_share_one_skinned_gltf_or_write_a_file_each() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (t, right) = clip(Hand::Right, 7);
+        let (_, left) = clip(Hand::Left, 7);
+        let clips = [right, left];
+        let path = dir.path().join("both.glb");
+        let target = Target::from_path(&path, false).expect("glb");
+        let s = export_hands(&path, target, &clips, &Surface::Lbs, &t, &nothing).expect("export");
+        assert_eq!((s.frames, s.files.len()), (7, 1));
+        let (doc, buffers, _) = gltf::import(&path).expect("readable glTF");
+        let names: Vec<_> = doc.meshes().filter_map(|m| m.name()).collect();
+        assert_eq!(names, ["right hand", "left hand"]);
+        assert_eq!(
+            doc.animations().count(),
+            1,
+            "one animation moves both hands"
+        );
+        let anim = doc.animations().next().expect("animation");
+        assert_eq!(anim.channels().count(), 2 * 2 * 21);
+        let keys = export::joint_keypoints();
+        for (which, c) in clips.iter().enumerate() {
+            for f in [0, 6] {
+                let joints = animated_skin_joints(&doc, &buffers, f, which);
+                for (k, p) in joints.iter().enumerate() {
+                    let want = c.frames[f].keypoints()[keys[k]];
+                    assert!(
+                        (*p - want).length() < 1e-5,
+                        "{} frame {f} joint {k}",
+                        c.hand
+                    );
+                }
+            }
+        }
+        // One hand per file in the other formats.
+        let bvh = dir.path().join("both.bvh");
+        let s = export_hands(&bvh, Target::Bvh, &clips, &Surface::Lbs, &t, &nothing).expect("bvh");
+        assert_eq!(
+            s.files,
+            [
+                dir.path().join("both-right.bvh"),
+                dir.path().join("both-left.bvh")
+            ]
+        );
+        assert!(s.files.iter().all(|f| f.exists()) && !bvh.exists());
+        // Clips on different clocks are refused, and nothing is written.
+        let (_, short) = clip(Hand::Left, 5);
+        let clips = [clips[0].clone(), short];
+        let err = export_hands(
+            &dir.path().join("x.glb"),
+            target,
+            &clips,
+            &Surface::Lbs,
+            &t,
+            &nothing,
+        )
+        .expect_err("different times");
+        assert!(err.to_string().contains("frame times differ"), "{err}");
+        assert!(!dir.path().join("x.glb").exists());
     }
 
     #[test]

@@ -240,3 +240,41 @@ fn animate_writes_every_kind_with_a_summary_and_refuses_bad_input() {
         assert!(!dir.path().join(f).exists(), "{f} left behind");
     }
 }
+
+#[test]
+fn animate_takes_both_hands_of_a_two_hand_clip() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let p = |n: &str| dir.path().join(n).display().to_string();
+    let mut rec = synthetic_clip(2, 8).expect("bundled template");
+    let left: Vec<motion::Frame> = rec.hands[0]
+        .frames
+        .iter()
+        .map(|k| k.map(|q| glam::Vec3::new(-q.x - 0.25, q.y, q.z)))
+        .collect();
+    rec.hands
+        .push(phrit::formats::Track::new(phrit::Hand::Left, left));
+    phrit::formats::write(
+        std::path::Path::new(&p("two.json")),
+        &rec,
+        phrit::formats::Format::Phrit,
+    )
+    .expect("written");
+    let run = |out: &str, extra: &[&str]| -> serde_json::Value {
+        let seq = p("two.json");
+        let mut args = vec!["animate", "--sequence", &seq, "--lbs", "--json"];
+        let o = p(out);
+        args.extend(["--out", &o]);
+        args.extend(extra);
+        serde_json::from_str(&phrit_cmd(&args)).expect("JSON summary")
+    };
+    let s = run("both.glb", &[]);
+    assert_eq!(s["hands"], serde_json::json!(["right", "left"]));
+    assert_eq!(s["files"].as_array().expect("files").len(), 1);
+    let (doc, _, _) = gltf::import(p("both.glb")).expect("readable glTF");
+    assert_eq!((doc.skins().count(), doc.animations().count()), (2, 1));
+    let s = run("both.bvh", &[]);
+    assert_eq!(s["files"].as_array().expect("files").len(), 2);
+    assert!(dir.path().join("both-left.bvh").exists());
+    let s = run("one.glb", &["--hand", "left"]);
+    assert_eq!(s["hands"], serde_json::json!(["left"]));
+}

@@ -4,9 +4,9 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use phrit::Template;
 use phrit::animate::{self, Clip, Surface, Target};
 use phrit::engine::LoadedModel;
+use phrit::{Hand, Template};
 use serde_json::json;
 
 use super::AnimateArgs;
@@ -35,19 +35,27 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
     {
         bail!("--fps must be a positive number, not {fps}");
     }
-    let clip = read_clip(a)?;
+    let clips = read_clips(a)?;
     let t = load_template(&a.template)?;
     let surface = surface(a, &t)?;
 
-    let bar = indicatif::ProgressBar::new(clip.frames.len() as u64);
+    let frames = clips[0].frames.len();
+    let bar = indicatif::ProgressBar::new((frames * clips.len()) as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{bar:40} {pos}/{len} frames, {elapsed} (eta {eta})",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let summary = animate::export(&a.out, target, &clip, &surface, &t, &|done| {
-        bar.set_position(done as u64)
+    // Two hands in separate files report each file's frames in turn.
+    let done_before = std::sync::atomic::AtomicUsize::new(0);
+    let last = std::sync::atomic::AtomicUsize::new(0);
+    let summary = animate::export_hands(&a.out, target, &clips, &surface, &t, &|done| {
+        use std::sync::atomic::Ordering::Relaxed;
+        if done < last.swap(done, Relaxed) {
+            done_before.fetch_add(frames, Relaxed);
+        }
+        bar.set_position((done_before.load(Relaxed) + done) as u64)
     })
     .with_context(|| format!("{}", a.out.display()))?;
     bar.finish_and_clear();
@@ -69,7 +77,8 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
             "kind": kind,
             "frames": summary.frames,
             "fps": summary.fps,
-            "duration_s": clip.times.last().copied().unwrap_or(0.0),
+            "duration_s": clips[0].times.last().copied().unwrap_or(0.0),
+            "hands": clips.iter().map(|c| c.hand.name()).collect::<Vec<_>>(),
             "vertices": summary.vertices,
             "files": files,
             "bytes": summary.bytes,
@@ -98,15 +107,22 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
     Ok(())
 }
 
-/// The clip: one hand of the sequence, timed (`--fps`, the file's timing, else 30 fps) and
-/// cleaned up (`--smooth` and friends).
-fn read_clip(a: &AnimateArgs) -> Result<Clip> {
+/// The clips: every hand of the sequence (a two-hand file without `--hand`: both), timed
+/// (`--fps`, the file's timing, else 30 fps) and cleaned up (`--smooth` and friends).
+fn read_clips(a: &AnimateArgs) -> Result<Vec<Clip>> {
     let path = &a.sequence;
     let name = path.display();
     let mut rec = read_recording(path, &a.read.options(a.hand))?;
-    let (track, side) = pick_track(&rec, a.hand, path)?;
-    let track = track.clone();
-    rec.hands = vec![track];
+    let mut sides = Vec::new();
+    if rec.hands.len() > 1 && a.hand.is_none() {
+        rec.hands.sort_by_key(|t| t.hand != Hand::Right);
+        sides.extend(rec.hands.iter().map(|t| t.hand));
+    } else {
+        let (track, side) = pick_track(&rec, a.hand, path)?;
+        let track = track.clone();
+        rec.hands = vec![track];
+        sides.push(side);
+    }
     match a.fps {
         Some(fps) => {
             rec.fps = Some(fps);
@@ -122,8 +138,14 @@ fn read_clip(a: &AnimateArgs) -> Result<Clip> {
         phrit::motion::clean(&rec, &a.smooth.options()).with_context(|| format!("{name}"))?;
     let times = phrit::motion::clean::frame_times(&cleaned)
         .with_context(|| format!("{name}: the frames have no times"))?;
-    let frames = &cleaned.hands[0].frames;
-    Clip::new(side, frames, &times).with_context(|| format!("{name}"))
+    cleaned
+        .hands
+        .iter()
+        .zip(sides)
+        .map(|(t, side)| {
+            Clip::new(side, &t.frames, &times).with_context(|| format!("{name}: the {side} hand"))
+        })
+        .collect()
 }
 
 /// The surface `--lbs`, `--model`, `--identity`/`--shape-code` and the resolution flags name.

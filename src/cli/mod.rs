@@ -109,7 +109,9 @@ pub struct AnimateArgs {
     /// Frame rate (default: the file's, else 30); replaces the file's timestamps.
     #[arg(long, value_name = "N")]
     pub fps: Option<f32>,
-    /// The hand: picks one from a two-hand file, or overrides the side a file declares.
+    /// The hand: picks one from a two-hand file (without it, both are animated: one skinned
+    /// glTF with both hands, or for morph, BVH and PC2 one file per hand, `NAME-right.EXT` and
+    /// `NAME-left.EXT`), or overrides the side a one-hand file declares.
     #[arg(long, value_name = "left|right")]
     pub hand: Option<Hand>,
     /// Use the LBS baseline instead of the PHRIT model.

@@ -107,7 +107,8 @@ pub fn encode_animated(
 }
 
 /// Encodes several hands in one scene (e.g. a left and a right one): per hand a mesh, its
-/// material, and with a skin its own joints (and animation), each named `name`.
+/// material, and with a skin its own joints, each named `name`; the hands' joint animations
+/// are one glTF animation, `clip`.
 pub fn encode_scene(
     hands: &[(&ExportMesh, Option<&JointAnimation>, &str)],
     binary: bool,
@@ -129,6 +130,7 @@ pub fn encode_scene(
             &mut root, &mut buf, export, *animation, name, binary,
         )?);
     }
+    merge_animations(&mut root);
     let scene = root.push(json::Scene {
         extensions: None,
         extras: Default::default(),
@@ -172,6 +174,24 @@ pub fn encode_scene(
     } else {
         root.to_vec_pretty().map_err(to_err)
     }
+}
+
+/// Joins the hands' animations into one `clip` (their samplers and channels side by side), so
+/// that viewers which play one animation at a time play every hand together.
+fn merge_animations(root: &mut json::Root) {
+    let mut all = std::mem::take(&mut root.animations).into_iter();
+    let Some(mut merged) = all.next() else {
+        return;
+    };
+    for a in all {
+        let offset = merged.samplers.len() as u32;
+        merged.samplers.extend(a.samplers);
+        merged.channels.extend(a.channels.into_iter().map(|mut c| {
+            c.sampler = json::Index::new(c.sampler.value() as u32 + offset);
+            c
+        }));
+    }
+    root.animations = vec![merged];
 }
 
 /// Adds one hand (mesh, material, skin and animation) to `root` and `buf`; returns its scene

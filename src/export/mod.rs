@@ -226,6 +226,34 @@ pub fn export_animated(
     Ok(vec![path.to_path_buf()])
 }
 
+/// Writes several skinned hands with their joint animations into one glTF or GLB (one mesh
+/// and skin per hand, named as given, and one animation that moves them all).
+pub fn export_animated_scene(
+    path: &Path,
+    hands: &[(ExportMesh, &JointAnimation, &str)],
+) -> Result<Vec<PathBuf>, ExportError> {
+    let format = Format::from_path(path).filter(|f| *f != Format::Obj);
+    let Some(format) = format else {
+        return Err(ExportError::UnknownFormat {
+            path: path.to_path_buf(),
+        });
+    };
+    for (e, _, _) in hands {
+        check_mesh(e)?;
+        if e.skin.is_none() {
+            return Err(ExportError::BadMesh("an animation needs a skin".into()));
+        }
+    }
+    let items: Vec<(&ExportMesh, Option<&JointAnimation>, &str)> =
+        hands.iter().map(|(e, a, n)| (e, Some(*a), *n)).collect();
+    let bytes = gltf::encode_scene(&items, format == Format::Glb)?;
+    write_atomic(path, &bytes).map_err(|source| ExportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(vec![path.to_path_buf()])
+}
+
 /// Checks a clip's frame times: every one finite, each after the one before. The error names
 /// the first frame that is not.
 pub fn check_times(times: &[f32]) -> Result<(), String> {

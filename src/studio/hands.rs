@@ -262,7 +262,10 @@ mod tests {
         Skeleton::new(other, Hand::Left).expect("a valid left hand");
         let n = (turned[5] - turned[17]).normalize();
         let lo = other.iter().map(|p| p.dot(n)).fold(f32::INFINITY, f32::min);
-        let hi = turned.iter().map(|p| p.dot(n)).fold(f32::NEG_INFINITY, f32::max);
+        let hi = turned
+            .iter()
+            .map(|p| p.dot(n))
+            .fold(f32::NEG_INFINITY, f32::max);
         assert!((lo - hi - ADD_GAP).abs() < 1e-5);
         assert_eq!(s.add_hand(Hand::Left), None, "two hands at most");
         assert_eq!(s.add_hand(Hand::Right), None);
