@@ -221,6 +221,68 @@ fn phrit_gradients_match_finite_differences() {
 }
 
 #[test]
+fn the_reverse_pass_matches_the_training_frameworks_autodiff() {
+    let t = template();
+    let model = phrit::engine::LoadedModel::bundled().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    phrit::engine::LoadedModel::write_bundled(dir.path()).unwrap();
+    let device = burn::tensor::Device::flex().autodiff();
+    let (net, _, _) = phrit::train::load_model(dir.path(), &device).unwrap();
+    let canonical = model.canonical(&t, 24).unwrap();
+    let reference = DiffSurface::phrit(&net, &device, &canonical, &t.rest);
+    let fast = DiffSurface::phrit_fast(&model.weights, &canonical, &t.rest);
+    let skel = NamedPose::Claw.skeleton(&t.rest).unwrap();
+    // Bone lengths and part scales away from the rest hand's, so every input matters.
+    let mut feats = Features::of(&t.rest, &skel);
+    feats
+        .lengths
+        .iter_mut()
+        .enumerate()
+        .for_each(|(b, l)| *l *= 1.0 + 0.01 * b as f32);
+    feats.scale[3] *= Vec3::new(1.1, 0.9, 1.05);
+    let gamma = model.gamma(Some(5)).unwrap();
+    let n = reference.vertices();
+    let dirs: Vec<Vec3> = (0..n)
+        .map(|i| Vec3::new((i as f32 * 1.3).sin(), (i as f32 * 0.7).cos(), 0.3))
+        .collect();
+    let (a, b) = (
+        reference.forward(&feats, &gamma),
+        fast.forward(&feats, &gamma),
+    );
+    let worst = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-5, "the two forward passes differ by {worst} m");
+    let (ga, gb) = (
+        reference.backward(&feats, a, &dirs),
+        fast.backward(&feats, b, &dirs),
+    );
+    let close = |name: &str, x: &[f32], y: &[f32]| {
+        assert_eq!(x.len(), y.len(), "{name}");
+        let scale = x.iter().map(|v| v.abs()).fold(1e-3f32, f32::max);
+        for (k, (u, v)) in x.iter().zip(y).enumerate() {
+            assert!(
+                (u - v).abs() < 2e-3 * scale,
+                "{name}[{k}]: autodiff {u}, reverse pass {v}"
+            );
+        }
+    };
+    close("γ", &ga.gamma, &gb.gamma);
+    close("lengths", &ga.features.lengths, &gb.features.lengths);
+    for p in 0..ga.features.theta.len() {
+        close(
+            &format!("θ[{p}]"),
+            &ga.features.theta[p],
+            &gb.features.theta[p],
+        );
+    }
+    close("the rest", &ga.features.flatten(), &gb.features.flatten());
+}
+
+#[test]
 fn phrit_fit_recovers_a_pose_synthesised_by_the_model() {
     let t = template();
     let model = phrit::engine::LoadedModel::bundled().unwrap();

@@ -152,6 +152,16 @@ fn ln_1p_unit_short(u: f32) -> f32 {
 /// Below this β the long polynomials are needed for 1e-6.
 pub const SHARP_BETA: f32 = 50.0;
 
+/// Softplus of `x` and its slope `σ(βx)`, from one shared `e^{-β|x|}` (for reverse passes,
+/// which keep the slope).
+#[inline(always)]
+pub fn softplus_and_slope(x: f32, beta: f32) -> (f32, f32) {
+    let e = exp_nonpositive(-beta * x.abs());
+    let softplus = x.max(0.0) + ln_1p_unit(e) * (1.0 / beta);
+    let inv = 1.0 / (1.0 + e);
+    (softplus, if x >= 0.0 { inv } else { e * inv })
+}
+
 /// Fast softplus of one value (the kernels' formula for any β).
 #[inline(always)]
 pub fn softplus_fast(x: f32, beta: f32) -> f32 {
@@ -233,6 +243,28 @@ dispatched! {
                 for v in col.iter_mut() {
                     *v = softplus_fast(*v + b, beta);
                 }
+            }
+        }
+    }
+}
+
+dispatched! {
+    /// Bias, softplus and its slope over row-major rows (`z`, `slope`: `[rows × width]`,
+    /// `bias`: `[width]`): `slope ← σ(β(z + bias))`, then `z ← softplus(z + bias)`. The reverse
+    /// passes keep the slope.
+    pub fn bias_softplus_slope_rows(z: &mut [f32], slope: &mut [f32], bias: &[f32], beta: f32) {
+        let width = bias.len();
+        if width == 0 {
+            return;
+        }
+        let inv_beta = 1.0 / beta;
+        for (zr, sr) in z.chunks_exact_mut(width).zip(slope.chunks_exact_mut(width)) {
+            for ((v, s), b) in zr.iter_mut().zip(sr.iter_mut()).zip(bias) {
+                let x = *v + b;
+                let e = exp_nonpositive(-beta * x.abs());
+                *v = x.max(0.0) + ln_1p_unit(e) * inv_beta;
+                let inv = 1.0 / (1.0 + e);
+                *s = if x >= 0.0 { inv } else { e * inv };
             }
         }
     }

@@ -39,8 +39,8 @@ impl Fitter {
         Fitter::new(&template.rest, surface, lbs, Vec::new())
     }
 
-    /// PHRIT: `model`'s canonical mesh at `resolution` (cached) moved through the training
-    /// framework with autodiff; the mean training code is the shape prior.
+    /// PHRIT: `model`'s canonical mesh at `resolution` (cached) moved by the DeformNets with
+    /// their hand-written reverse pass; the mean training code is the shape prior.
     pub fn phrit(
         model: &crate::engine::LoadedModel,
         template: &crate::Template,
@@ -66,26 +66,15 @@ impl Fitter {
 }
 
 /// `model`'s canonical mesh at `resolution` (cached) as a differentiable surface through the
-/// training framework with autodiff.
+/// hand-written reverse pass on the engine's weights ([`DiffSurface::phrit_fast`]).
 pub(super) fn phrit_surface(
     model: &crate::engine::LoadedModel,
     template: &crate::Template,
     resolution: usize,
 ) -> Result<DiffSurface, FitError> {
-    let folder = model.folder().map_err(|e| FitError::Input {
-        name: model.source.clone(),
-        problem: format!("cannot unpack: {e}"),
-    })?;
-    let dir = folder.path();
-    let device = burn::tensor::Device::flex().autodiff();
-    let (net, _, _) = crate::train::load_model(dir, &device).map_err(|e| FitError::Input {
-        name: dir.display().to_string(),
-        problem: e.to_string(),
-    })?;
     let canonical = model.canonical(template, resolution)?;
-    Ok(DiffSurface::phrit(
-        &net,
-        &device,
+    Ok(DiffSurface::phrit_fast(
+        &model.weights,
         &canonical,
         &template.rest,
     ))

@@ -10,7 +10,8 @@
 //!
 //! The stages, one file each:
 //! - [`params`]: the 60-parameter hand (bone-length-preserving) and its keypoints;
-//! - [`surface`]: the differentiable posed surface (PHRIT through autodiff, or LBS);
+//! - [`surface`]: the differentiable posed surface (PHRIT or LBS);
+//! - [`reverse`]: the DeformNets' hand-written reverse pass, which PHRIT fits run on;
 //! - [`cloud`]: the scan or point cloud and its principal axes;
 //! - `options`, `report`: what a fit is asked, and what it reports;
 //! - `fitter`: what is fitted (the surface, the LBS template, the shape prior);
@@ -29,6 +30,7 @@ mod optimise;
 mod options;
 pub mod params;
 mod report;
+pub mod reverse;
 mod schedule;
 mod score;
 pub mod surface;

@@ -1,5 +1,6 @@
-//! The surfaces a fit moves, with their vector-Jacobian products: PHRIT (the DeformNets run
-//! through the training framework's autodiff, so gradients reach θ, the bone lengths, γ and the
+//! The surfaces a fit moves, with their vector-Jacobian products: PHRIT (the DeformNets through
+//! the hand-written reverse pass of [`super::reverse`], or as the reference through the
+//! training framework's autodiff; either way gradients reach θ, the bone lengths, γ and the
 //! part scales) and the LBS template (closed form). Both share the blend of inference step 3,
 //! `v = Σ_p w_p (R_p y_p + o_p) / Σ_p w_p`, whose derivatives with respect to the target LCS
 //! (R_p, o_p) are closed form here too.
@@ -9,6 +10,7 @@
 use burn::tensor::{Device, Tensor};
 use glam::{Mat3, Vec3};
 
+use super::reverse::{self, DeformReverse};
 use crate::lbs::part_scale;
 use crate::model::Phrit;
 use crate::model::infer::{Canonical, part_pairs};
@@ -74,7 +76,13 @@ struct PartPairs {
 /// Which model moves the surface.
 enum Kind {
     Lbs,
-    Phrit { model: Box<Phrit>, device: Device },
+    /// Through the training framework's autodiff (the reference).
+    Phrit {
+        model: Box<Phrit>,
+        device: Device,
+    },
+    /// Through the hand-written reverse pass on the engine's weights (what fits use).
+    Fast(Box<DeformReverse>),
 }
 
 /// A differentiable posed surface over one canonical mesh.
@@ -93,6 +101,7 @@ pub struct Forward {
     /// Per part, the deformed LCS points of its pairs.
     y: Vec<Vec<Vec3>>,
     tape: Option<Tape>,
+    fast: Option<reverse::Tape>,
 }
 
 struct Tape {
@@ -166,9 +175,26 @@ impl DiffSurface {
         }
     }
 
+    /// The PHRIT surface of `canonical` under the trained `weights`, differentiated by the
+    /// hand-written reverse pass ([`DeformReverse`]): the same surface and gradients as
+    /// [`Self::phrit`], several times faster.
+    pub fn phrit_fast(
+        weights: &crate::engine::Weights,
+        canonical: &Canonical,
+        rest: &Skeleton,
+    ) -> DiffSurface {
+        let (parts, total) = DiffSurface::pairs(canonical, rest);
+        DiffSurface {
+            kind: Kind::Fast(Box::new(DeformReverse::new(weights))),
+            parts,
+            total,
+            triangles: canonical.mesh.triangles.clone(),
+        }
+    }
+
     /// Whether γ matters.
     pub fn has_shape_code(&self) -> bool {
-        matches!(self.kind, Kind::Phrit { .. })
+        !matches!(self.kind, Kind::Lbs)
     }
 
     /// Number of vertices.
@@ -178,15 +204,14 @@ impl DiffSurface {
 
     /// Poses the surface.
     pub fn forward(&self, f: &Features, gamma: &[f32]) -> Forward {
+        let mut fast = None;
         let (y, tape) = match &self.kind {
-            Kind::Lbs => (
-                self.parts
-                    .iter()
-                    .enumerate()
-                    .map(|(p, pp)| pp.local.iter().map(|l| f.scale[p] * *l).collect())
-                    .collect(),
-                None,
-            ),
+            Kind::Lbs => (self.scaled(f), None),
+            Kind::Fast(deform) => {
+                let (y, t) = deform.forward(&self.scaled(f), &f.theta, gamma, &f.lengths);
+                fast = Some(t);
+                (y, None)
+            }
             Kind::Phrit { model, device } => {
                 let leaf = |v: &[f32], rows: usize| {
                     Tensor::<1>::from_floats(v, device)
@@ -248,7 +273,21 @@ impl DiffSurface {
                 *v /= t;
             }
         }
-        Forward { positions, y, tape }
+        Forward {
+            positions,
+            y,
+            tape,
+            fast,
+        }
+    }
+
+    /// Each part's canonical LCS points scaled by its part scale: the DeformNets' input.
+    fn scaled(&self, f: &Features) -> Vec<Vec<Vec3>> {
+        self.parts
+            .iter()
+            .enumerate()
+            .map(|(p, pp)| pp.local.iter().map(|l| f.scale[p] * *l).collect())
+            .collect()
     }
 
     /// Pulls `dv` (∂E/∂positions) back to the features and γ of `forward`, which it consumes.
@@ -277,6 +316,20 @@ impl DiffSurface {
             })
             .collect();
         let mut gamma = Vec::new();
+        if let (Kind::Fast(deform), Some(tape)) = (&self.kind, &forward.fast) {
+            let r = deform.backward(tape, &dy, &f.theta);
+            g.theta = r.theta;
+            g.lengths = r.lengths;
+            for (p, (pp, d)) in self.parts.iter().zip(&r.points).enumerate() {
+                for (l, dk) in pp.local.iter().zip(d) {
+                    g.scale[p] += *dk * *l;
+                }
+            }
+            return Backward {
+                features: g,
+                gamma: r.gamma,
+            };
+        }
         match (&self.kind, forward.tape) {
             (Kind::Phrit { device, .. }, Some(tape)) => {
                 let mut loss: Option<Tensor<1>> = None;

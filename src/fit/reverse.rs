@@ -1,0 +1,453 @@
+//! The DeformNets' forward pass with a hand-written reverse pass, for fitting: the same
+//! networks as the training framework's (PHRIT §3.1.2: per part, stages `y ← y + s·g(y/s, c)`
+//! of softplus MLPs on the point and the part's condition `c = θ_p ⊕ γ ⊕ F_g ⊕ L_p`), run
+//! on the fast engine's plain weights with `gemm`, in parallel blocks of rows.
+//!
+//! The condition is the same for every row of a part, so it enters each stage's first layer as
+//! a bias, and its gradient is that layer's weight rows times the sum over rows of the first
+//! pre-activation's gradient: one small product per part and stage
+//! ([`DeformReverse::backward`]). Only input gradients are needed (the weights are frozen), so
+//! the tape holds each layer's softplus slope and nothing else. The bone encoder `F_g` is
+//! differentiated by [`mlp_vjp`].
+
+use gemm::{Parallelism, gemm};
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::engine::act::{bias_softplus_slope_rows, softplus_and_slope};
+use crate::engine::{Mlp, Weights};
+use crate::model::phrit::LENGTH_UNIT_M;
+use crate::skeleton::topology::{part_bone, theta_dim};
+use crate::skeleton::{NUM_BONES, NUM_PARTS};
+
+/// Rows per block of the parallel passes.
+const BLOCK: usize = 256;
+
+/// `c ← a·b` (or `c += a·b` when `accumulate`), row-major: `a` `[m × k]`, `c` `[m × n]`, and
+/// `b` `[k × n]`, or `[n × k]` read as its transpose when `b_transposed`.
+#[allow(clippy::too_many_arguments)]
+fn matmul(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    b: &[f32],
+    b_transposed: bool,
+    c: &mut [f32],
+    accumulate: bool,
+) {
+    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
+    if m == 0 || n == 0 {
+        return;
+    }
+    let (rs, cs) = if b_transposed {
+        (1, k as isize)
+    } else {
+        (n as isize, 1)
+    };
+    // SAFETY: the assert above bounds every access of the strided views.
+    unsafe {
+        gemm(
+            m,
+            n,
+            k,
+            c.as_mut_ptr(),
+            1,
+            n as isize,
+            accumulate,
+            a.as_ptr(),
+            1,
+            k as isize,
+            b.as_ptr(),
+            cs,
+            rs,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            Parallelism::None,
+        );
+    }
+}
+
+/// One block's forward record: per stage and hidden layer, the softplus slopes `[rows × w]`.
+pub struct BlockTape {
+    part: usize,
+    start: usize,
+    slopes: Vec<Vec<Vec<f32>>>,
+}
+
+/// A forward pass's record for [`DeformReverse::backward`].
+pub struct Tape {
+    blocks: Vec<BlockTape>,
+    /// The bone encoder's input (lengths in [`LENGTH_UNIT_M`]).
+    lengths: Vec<f32>,
+}
+
+/// Gradients with respect to the inputs of [`DeformReverse::forward`].
+pub struct Gradients {
+    /// Per part, with respect to θ_p.
+    pub theta: Vec<Vec<f32>>,
+    /// With respect to γ.
+    pub gamma: Vec<f32>,
+    /// With respect to the 20 bone lengths (m).
+    pub lengths: [f32; NUM_BONES],
+    /// Per part, with respect to each input point.
+    pub points: Vec<Vec<Vec3>>,
+}
+
+/// The DeformNets of a trained model, for forward and reverse passes.
+pub struct DeformReverse {
+    weights: Weights,
+}
+
+/// A vector-Jacobian product through `mlp` at input `x`: `(∂mlp/∂x)ᵀ · dout`.
+pub fn mlp_vjp(mlp: &Mlp, x: &[f32], dout: &[f32]) -> Vec<f32> {
+    let mut h = x.to_vec();
+    let mut slopes = Vec::new();
+    for layer in &mlp.layers {
+        let z = layer.forward(&h);
+        let (a, s): (Vec<f32>, Vec<f32>) =
+            z.iter().map(|&v| softplus_and_slope(v, mlp.beta)).unzip();
+        slopes.push(s);
+        h = a;
+    }
+    // Back through the output layer, then each hidden layer.
+    let back = |l: &crate::engine::Dense, d: &[f32]| -> Vec<f32> {
+        (0..l.d_in)
+            .map(|i| {
+                l.weight[i * l.d_out..(i + 1) * l.d_out]
+                    .iter()
+                    .zip(d)
+                    .map(|(w, g)| w * g)
+                    .sum()
+            })
+            .collect()
+    };
+    let mut d = back(&mlp.output, dout);
+    for (layer, s) in mlp.layers.iter().zip(&slopes).rev() {
+        let dz: Vec<f32> = d.iter().zip(s).map(|(g, s)| g * s).collect();
+        d = back(layer, &dz);
+    }
+    d
+}
+
+impl DeformReverse {
+    /// The DeformNets of `weights`.
+    pub fn new(weights: &Weights) -> DeformReverse {
+        DeformReverse {
+            weights: weights.clone(),
+        }
+    }
+
+    /// The shape-code width.
+    pub fn latent(&self) -> usize {
+        self.weights.latent()
+    }
+
+    /// Part `p`'s condition `θ_p ⊕ γ ⊕ F_g ⊕ L_p` (the model's `conditions`).
+    fn condition(p: usize, theta: &[f32], gamma: &[f32], fg: &[f32], lengths: &[f32]) -> Vec<f32> {
+        let mut c = theta.to_vec();
+        c.extend_from_slice(gamma);
+        c.extend_from_slice(fg);
+        if p == 0 {
+            c.extend_from_slice(&lengths[..5]);
+        } else {
+            c.push(lengths[part_bone(p)]);
+        }
+        c
+    }
+
+    /// Deforms each part's points `x[p]` (its LCS, m) under θ, γ and the bone lengths (m);
+    /// returns the deformed points and the tape for [`Self::backward`].
+    ///
+    /// # Shapes
+    /// - `x`: per part `[n_p]`, `theta`: per part `[theta_dim(p)]`, `gamma`: `[latent]` →
+    ///   per part `[n_p]`
+    pub fn forward(
+        &self,
+        x: &[Vec<Vec3>],
+        theta: &[Vec<f32>],
+        gamma: &[f32],
+        lengths: &[f32; NUM_BONES],
+    ) -> (Vec<Vec<Vec3>>, Tape) {
+        let w = &self.weights;
+        let units: Vec<f32> = lengths.iter().map(|l| l / LENGTH_UNIT_M).collect();
+        let fg = w.bones.forward(&units);
+        // Per part and stage, the first layer's bias with the condition folded in.
+        let biases: Vec<Vec<Vec<f32>>> = (0..NUM_PARTS)
+            .map(|p| {
+                let c = Self::condition(p, &theta[p], gamma, &fg, &units);
+                w.deform[p]
+                    .iter()
+                    .map(|m| {
+                        let l = &m.layers[0];
+                        let mut b = l.bias.clone();
+                        for (ci, row) in c.iter().zip(l.weight[3 * l.d_out..].chunks_exact(l.d_out))
+                        {
+                            for (o, wv) in b.iter_mut().zip(row) {
+                                *o += ci * wv;
+                            }
+                        }
+                        b
+                    })
+                    .collect()
+            })
+            .collect();
+        let blocks: Vec<(usize, usize, usize)> = (0..NUM_PARTS)
+            .flat_map(|p| {
+                let n = x[p].len();
+                (0..n)
+                    .step_by(BLOCK)
+                    .map(move |s| (p, s, (s + BLOCK).min(n)))
+            })
+            .collect();
+        let scale = w.deform_scale;
+        let results: Vec<(Vec<Vec3>, BlockTape)> = blocks
+            .par_iter()
+            .map(|&(p, start, end)| {
+                let rows = end - start;
+                let mut y: Vec<Vec3> = x[p][start..end].to_vec();
+                let mut slopes = Vec::with_capacity(w.deform[p].len());
+                for (m, bias) in w.deform[p].iter().zip(&biases[p]) {
+                    let (h, s) = stage_forward(m, bias, scale, &y, rows);
+                    for (yk, d) in y.iter_mut().zip(h.chunks_exact(3)) {
+                        *yk += Vec3::from_slice(d) * scale;
+                    }
+                    slopes.push(s);
+                }
+                (
+                    y,
+                    BlockTape {
+                        part: p,
+                        start,
+                        slopes,
+                    },
+                )
+            })
+            .collect();
+        let mut out: Vec<Vec<Vec3>> = x.iter().map(|xp| vec![Vec3::ZERO; xp.len()]).collect();
+        let mut tapes = Vec::with_capacity(results.len());
+        for (y, t) in results {
+            out[t.part][t.start..t.start + y.len()].copy_from_slice(&y);
+            tapes.push(t);
+        }
+        (
+            out,
+            Tape {
+                blocks: tapes,
+                lengths: units,
+            },
+        )
+    }
+
+    /// Pulls `dy` (per part, ∂E/∂ deformed points) back through the pass `tape` recorded.
+    pub fn backward(&self, tape: &Tape, dy: &[Vec<Vec3>], theta: &[Vec<f32>]) -> Gradients {
+        let w = &self.weights;
+        let scale = w.deform_scale;
+        // Per block: ∂E/∂ input points, and per stage ∂E/∂ the first layer's bias.
+        let results: Vec<(Vec<Vec3>, Vec<Vec<f32>>)> = tape
+            .blocks
+            .par_iter()
+            .map(|b| {
+                let rows = b
+                    .slopes
+                    .first()
+                    .map_or(0, |s| s[0].len() / w.deform[b.part][0].width());
+                let mut g: Vec<Vec3> = dy[b.part][b.start..b.start + rows].to_vec();
+                let mut dbias = vec![Vec::new(); b.slopes.len()];
+                for (k, (m, slopes)) in w.deform[b.part].iter().zip(&b.slopes).enumerate().rev() {
+                    let (dx, db) = stage_backward(m, slopes, scale, &g, rows);
+                    for (gk, d) in g.iter_mut().zip(dx) {
+                        *gk += d;
+                    }
+                    dbias[k] = db;
+                }
+                (g, dbias)
+            })
+            .collect();
+        let latent = self.latent();
+        let mut points: Vec<Vec<Vec3>> = dy.iter().map(|d| vec![Vec3::ZERO; d.len()]).collect();
+        let mut dcond: Vec<Vec<f32>> = (0..NUM_PARTS)
+            .map(|p| {
+                vec![0.0; theta_dim(p) + latent + w.bones.output.d_out + if p == 0 { 5 } else { 1 }]
+            })
+            .collect();
+        for (b, (g, dbias)) in tape.blocks.iter().zip(results) {
+            points[b.part][b.start..b.start + g.len()].copy_from_slice(&g);
+            // The condition's rows of each stage's first layer times its bias gradient.
+            for (m, db) in w.deform[b.part].iter().zip(&dbias) {
+                let l = &m.layers[0];
+                for (dc, row) in dcond[b.part]
+                    .iter_mut()
+                    .zip(l.weight[3 * l.d_out..].chunks_exact(l.d_out))
+                {
+                    *dc += row.iter().zip(db).map(|(a, b)| a * b).sum::<f32>();
+                }
+            }
+        }
+        let mut grads = Gradients {
+            theta: Vec::with_capacity(NUM_PARTS),
+            gamma: vec![0.0; latent],
+            lengths: [0.0; NUM_BONES],
+            points,
+        };
+        let nf = w.bones.output.d_out;
+        let mut dfg = vec![0.0f32; nf];
+        let mut dunits = [0.0f32; NUM_BONES];
+        for (p, dc) in dcond.iter().enumerate() {
+            let t = theta[p].len();
+            grads.theta.push(dc[..t].to_vec());
+            for (o, d) in grads.gamma.iter_mut().zip(&dc[t..t + latent]) {
+                *o += d;
+            }
+            for (o, d) in dfg.iter_mut().zip(&dc[t + latent..t + latent + nf]) {
+                *o += d;
+            }
+            let local = &dc[t + latent + nf..];
+            if p == 0 {
+                for (o, d) in dunits[..5].iter_mut().zip(local) {
+                    *o += d;
+                }
+            } else {
+                dunits[part_bone(p)] += local[0];
+            }
+        }
+        for (o, d) in dunits
+            .iter_mut()
+            .zip(mlp_vjp(&w.bones, &tape.lengths, &dfg))
+        {
+            *o += d;
+        }
+        for (o, d) in grads.lengths.iter_mut().zip(dunits) {
+            *o = d / LENGTH_UNIT_M;
+        }
+        grads
+    }
+}
+
+/// One stage's MLP on a block of points `y` (m): returns its output `[rows × 3]` (to be
+/// scaled by `scale` and added) and each hidden layer's softplus slopes `[rows × w]`.
+fn stage_forward(
+    m: &Mlp,
+    bias: &[f32],
+    scale: f32,
+    y: &[Vec3],
+    rows: usize,
+) -> (Vec<f32>, Vec<Vec<f32>>) {
+    let first = &m.layers[0];
+    let width = first.d_out;
+    let mut h = vec![0.0f32; rows * width];
+    let (w0, w1, w2) = (
+        &first.weight[..width],
+        &first.weight[width..2 * width],
+        &first.weight[2 * width..3 * width],
+    );
+    let inv = 1.0 / scale;
+    let mut slopes = Vec::with_capacity(m.layers.len());
+    // The point's part of the first layer; the bias (with the condition) goes in below.
+    for (hr, p) in h.chunks_exact_mut(width).zip(y) {
+        let (a, b, c) = (p.x * inv, p.y * inv, p.z * inv);
+        for (o, v) in hr.iter_mut().enumerate() {
+            *v = a * w0[o] + b * w1[o] + c * w2[o];
+        }
+    }
+    let mut s = vec![0.0f32; rows * width];
+    bias_softplus_slope_rows(&mut h, &mut s, bias, m.beta);
+    slopes.push(s);
+    for layer in &m.layers[1..] {
+        let d = layer.d_out;
+        let mut z = vec![0.0f32; rows * d];
+        matmul(rows, layer.d_in, d, &h, &layer.weight, false, &mut z, false);
+        let mut s = vec![0.0f32; rows * d];
+        bias_softplus_slope_rows(&mut z, &mut s, &layer.bias, m.beta);
+        slopes.push(s);
+        h = z;
+    }
+    let out = &m.output;
+    let mut o = vec![0.0f32; rows * out.d_out];
+    matmul(
+        rows,
+        out.d_in,
+        out.d_out,
+        &h,
+        &out.weight,
+        false,
+        &mut o,
+        false,
+    );
+    for orow in o.chunks_exact_mut(out.d_out) {
+        for (v, b) in orow.iter_mut().zip(&out.bias) {
+            *v += b;
+        }
+    }
+    (o, slopes)
+}
+
+/// The reverse of [`stage_forward`] for `g` = ∂E/∂ the stage's output point: returns ∂E/∂ its
+/// input point through the MLP (the skip connection's identity is the caller's) and ∂E/∂ the
+/// first layer's bias (summed over rows).
+fn stage_backward(
+    m: &Mlp,
+    slopes: &[Vec<f32>],
+    scale: f32,
+    g: &[Vec3],
+    rows: usize,
+) -> (Vec<Vec3>, Vec<f32>) {
+    let out = &m.output;
+    // ∂E/∂ the MLP's output: the stage adds it times `scale`.
+    let dout: Vec<f32> = g.iter().flat_map(|v| (*v * scale).to_array()).collect();
+    let mut d = vec![0.0f32; rows * out.d_in];
+    matmul(
+        rows,
+        out.d_out,
+        out.d_in,
+        &dout,
+        &out.weight,
+        true,
+        &mut d,
+        false,
+    );
+    for (k, layer) in m.layers.iter().enumerate().skip(1).rev() {
+        for (dv, s) in d.iter_mut().zip(&slopes[k]) {
+            *dv *= s;
+        }
+        let mut prev = vec![0.0f32; rows * layer.d_in];
+        matmul(
+            rows,
+            layer.d_out,
+            layer.d_in,
+            &d,
+            &layer.weight,
+            true,
+            &mut prev,
+            false,
+        );
+        d = prev;
+    }
+    for (dv, s) in d.iter_mut().zip(&slopes[0]) {
+        *dv *= s;
+    }
+    let first = &m.layers[0];
+    let width = first.d_out;
+    let mut dbias = vec![0.0f32; width];
+    let inv = 1.0 / scale;
+    let (w0, w1, w2) = (
+        &first.weight[..width],
+        &first.weight[width..2 * width],
+        &first.weight[2 * width..3 * width],
+    );
+    let dx = d
+        .chunks_exact(width)
+        .map(|dr| {
+            let mut v = Vec3::ZERO;
+            for o in 0..width {
+                dbias[o] += dr[o];
+                v += Vec3::new(w0[o], w1[o], w2[o]) * dr[o];
+            }
+            v * inv
+        })
+        .collect();
+    (dx, dbias)
+}
