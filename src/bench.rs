@@ -33,6 +33,18 @@ pub struct BenchOptions {
     pub animate_frames: usize,
 }
 
+/// The fitting measurement's inputs ([`fit`]).
+pub struct FitInputs<'a> {
+    /// The model as the engine loads it.
+    pub model: &'a crate::engine::LoadedModel,
+    /// The same model on an autodiff device (the reference step).
+    pub framework: &'a Phrit,
+    /// That device.
+    pub device: &'a burn::tensor::Device,
+    /// Whole fits timed per kind.
+    pub runs: usize,
+}
+
 impl Default for BenchOptions {
     fn default() -> Self {
         BenchOptions {
@@ -99,6 +111,138 @@ pub struct BenchRow {
     pub playback_drag_ms: Option<f64>,
     /// The same at full (this row's) resolution, as shown when paused.
     pub playback_full_ms: Option<f64>,
+    /// Default row: the fitting measurement (see [`fit`]), when asked for.
+    pub fit: Option<FitBench>,
+}
+
+/// Fitting times on one fixed synthetic scan ([`fit_scan`]): whole fits as `phrit fit` runs
+/// them, and one PHRIT step through the hand-written reverse pass against the same step
+/// through the training framework's autodiff.
+#[derive(Clone, Debug, Serialize)]
+pub struct FitBench {
+    /// The scan (its id in the generator's set).
+    pub scan: String,
+    /// Its points.
+    pub points: usize,
+    /// A PHRIT fit without keypoints (hypotheses, pose phase, full fit), ms (median).
+    pub fit_phrit_ms: f64,
+    /// An LBS-template fit without keypoints, ms.
+    pub fit_lbs_ms: f64,
+    /// A PHRIT fit from the scan's keypoints, ms.
+    pub fit_keypoints_ms: f64,
+    /// The PHRIT fit's mean keypoint error (mm), so speed is not bought with accuracy.
+    pub fit_phrit_keypoint_mm: f64,
+    /// The PHRIT fit's energy terms' scan → model distance (mm, Huber).
+    pub fit_phrit_scan_to_model: f64,
+    /// One PHRIT forward + backward pass at the fit resolution, reverse pass, ms.
+    pub step_reverse_ms: f64,
+    /// The same through the training framework's autodiff, ms.
+    pub step_framework_ms: f64,
+    /// `step_framework_ms / step_reverse_ms`.
+    pub step_speedup: f64,
+    /// Whole fits timed (the median is reported).
+    pub runs: usize,
+}
+
+/// The bench's fixed scan: the first flexed test-split scan of a small generated set (10
+/// identities, 12 poses, 100k points, seed 0).
+pub fn fit_scan(template: &Template) -> Option<crate::data::Scan> {
+    let config = crate::data::synth::SynthConfig {
+        identities: 10,
+        poses: 12,
+        ..Default::default()
+    };
+    let synth = crate::data::synth::Synthesizer::new(config, template.clone()).ok()?;
+    let metas = crate::data::ScanSource::metas(&synth).to_vec();
+    let i = (0..metas.len())
+        .find(|&i| metas[i].split == crate::data::Split::Test && metas[i].pose >= 5)?;
+    synth.generate(i)
+}
+
+/// Times fitting on [`fit_scan`] (`runs` whole fits per kind) and one step of each
+/// differentiable PHRIT surface; `framework` is the model on an autodiff device.
+pub fn fit(
+    model: &crate::engine::LoadedModel,
+    framework: (&Phrit, &burn::tensor::Device),
+    template: &Template,
+    runs: usize,
+) -> Result<FitBench, String> {
+    use crate::fit::surface::{DiffSurface, Features};
+    use crate::fit::{Cloud, FitOptions, Fitter};
+    let scan = fit_scan(template).ok_or("the bench scan could not be generated")?;
+    let cloud = Cloud::from_points(
+        &scan.meta.id,
+        scan.points.clone(),
+        Some(scan.normals.clone()),
+    )
+    .map_err(|e| e.to_string())?;
+    let resolution = 64;
+    let phrit = Fitter::phrit(model, template, resolution).map_err(|e| e.to_string())?;
+    let lbs = Fitter::lbs(template);
+    let quiet = |_: &crate::fit::Progress| true;
+    let mut result = None;
+    let mut time = |fitter: &Fitter, opts: &FitOptions, keep: bool| -> Result<f64, String> {
+        let mut err = None;
+        let ms = median_ms(runs.max(1), || {
+            match fitter.fit(&cloud, opts, &mut { quiet }) {
+                Ok(r) => {
+                    if keep {
+                        result = Some(r);
+                    }
+                }
+                Err(e) => err = Some(e.to_string()),
+            }
+        });
+        err.map_or(Ok(ms), Err)
+    };
+    let plain = FitOptions::default();
+    let fit_phrit_ms = time(&phrit, &plain, true)?;
+    let fit_lbs_ms = time(&lbs, &plain, false)?;
+    let given = FitOptions {
+        keypoints: Some(scan.keypoints),
+        ..FitOptions::default()
+    };
+    let fit_keypoints_ms = time(&phrit, &given, false)?;
+    let r = result.ok_or("no PHRIT fit result")?;
+    let keypoint_mm = r
+        .keypoints
+        .iter()
+        .zip(&scan.keypoints)
+        .map(|(a, b)| a.distance(*b) as f64)
+        .sum::<f64>()
+        / 21.0
+        * 1e3;
+    // One step of each surface, at the fit's pose.
+    let canonical = model
+        .canonical(template, resolution)
+        .map_err(|e| e.to_string())?;
+    let reverse = DiffSurface::phrit_fast(&model.weights, &canonical, &template.rest);
+    let autodiff = DiffSurface::phrit(framework.0, framework.1, &canonical, &template.rest);
+    let skel = Skeleton::new(r.keypoints, crate::hand::Hand::Right).map_err(|e| e.to_string())?;
+    let feats = Features::of(&template.rest, &skel);
+    let gamma = r.gamma.clone().unwrap_or_else(|| model.weights.mean_code());
+    let dv = vec![Vec3::new(0.3, -0.2, 0.1); reverse.vertices()];
+    let step = |s: &DiffSurface, n: usize| {
+        median_ms(n, || {
+            let f = s.forward(&feats, &gamma);
+            std::hint::black_box(s.backward(&feats, f, &dv));
+        })
+    };
+    let step_reverse_ms = step(&reverse, 20);
+    let step_framework_ms = step(&autodiff, 5);
+    Ok(FitBench {
+        scan: scan.meta.id.clone(),
+        points: scan.points.len(),
+        fit_phrit_ms,
+        fit_lbs_ms,
+        fit_keypoints_ms,
+        fit_phrit_keypoint_mm: keypoint_mm,
+        fit_phrit_scan_to_model: r.terms.scan_to_model as f64,
+        step_reverse_ms,
+        step_framework_ms,
+        step_speedup: step_framework_ms / step_reverse_ms,
+        runs: runs.max(1),
+    })
 }
 
 /// Median ms per frame of timeline playback on `engine`: a clip keyed every 10 frames,
@@ -252,7 +396,13 @@ pub fn run(
     framework: &Phrit,
     template: &Template,
     opts: &BenchOptions,
+    fitting: Option<FitInputs>,
 ) -> Vec<BenchRow> {
+    let fit_bench = fitting.and_then(|f| {
+        fit(f.model, (f.framework, f.device), template, f.runs)
+            .map_err(|e| tracing::warn!("fit bench: {e}"))
+            .ok()
+    });
     let device = burn::tensor::Device::flex();
     let poses = bench_poses(template);
     let gamma = weights.mean_code();
@@ -352,6 +502,9 @@ pub fn run(
                 animate_bytes: animate.map(|a| a.1),
                 playback_drag_ms: playback.map(|p| p.0),
                 playback_full_ms: playback.map(|p| p.1),
+                fit: (r == opts.default_resolution)
+                    .then(|| fit_bench.clone())
+                    .flatten(),
             }
         })
         .collect()

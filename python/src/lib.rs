@@ -1448,7 +1448,7 @@ fn bench_engine(py: Python<'_>, resolutions: Vec<usize>, frames: usize) -> PyRes
             frames,
             ..Default::default()
         };
-        let rows = phrit::bench::run(&weights, &framework, &t, &opts);
+        let rows = phrit::bench::run(&weights, &framework, &t, &opts, None);
         serde_json::to_string(&rows).map_err(other)
     })?)
 }

@@ -163,12 +163,13 @@ pub fn run(cli: Cli) -> Result<()> {
             resolutions,
             frames,
             animate_frames,
+            fit_runs,
             json,
             out,
         } => bench(
             model.as_deref(),
             resolutions,
-            (frames, animate_frames),
+            (frames, animate_frames, fit_runs),
             json,
             out.as_deref(),
         ),
@@ -306,7 +307,7 @@ fn skeleton_json(s: &Skeleton) -> serde_json::Value {
 fn bench(
     model: Option<&Path>,
     resolutions: Vec<usize>,
-    (frames, animate_frames): (usize, usize),
+    (frames, animate_frames, fit_runs): (usize, usize, usize),
     json: bool,
     out: Option<&Path>,
 ) -> Result<()> {
@@ -322,7 +323,21 @@ fn bench(
         animate_frames,
         ..Default::default()
     };
-    let rows = phrit::bench::run(&weights, &framework, &t, &opts);
+    let loaded = phrit::engine::LoadedModel::open(model_dir(model))?;
+    let autodiff = burn::tensor::Device::flex().autodiff();
+    let fitting = if fit_runs > 0 {
+        let (net, _, _) = phrit::train::load_model(dir, &autodiff)?;
+        Some(net)
+    } else {
+        None
+    };
+    let inputs = fitting.as_ref().map(|net| phrit::bench::FitInputs {
+        model: &loaded,
+        framework: net,
+        device: &autodiff,
+        runs: fit_runs,
+    });
+    let rows = phrit::bench::run(&weights, &framework, &t, &opts, inputs);
     let text = serde_json::to_string_pretty(&rows)?;
     if let Some(out) = out {
         export::write_atomic(out, text.as_bytes())
@@ -398,6 +413,22 @@ fn bench(
                 bytes as f64 / 1e6
             );
         }
+    }
+    for f in rows.iter().filter_map(|r| r.fit.as_ref()) {
+        println!(
+            "fit ({}, {} points, median of {}): PHRIT {:.0} ms ({:.2} mm keypoints), LBS {:.0} ms, \
+             PHRIT from keypoints {:.0} ms; one PHRIT step {:.1} ms (autodiff {:.1} ms, {:.1}×)",
+            f.scan,
+            f.points,
+            f.runs,
+            f.fit_phrit_ms,
+            f.fit_phrit_keypoint_mm,
+            f.fit_lbs_ms,
+            f.fit_keypoints_ms,
+            f.step_reverse_ms,
+            f.step_framework_ms,
+            f.step_speedup
+        );
     }
     Ok(())
 }

@@ -198,8 +198,8 @@ pub fn fit(a: FitArgs) -> Result<()> {
     Ok(())
 }
 
-/// One method's Table 3 scores, averaged over scans.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+/// One method's Table 3 scores, averaged over scans, with its worst scan.
+#[derive(Clone, Debug, Default, Serialize)]
 struct FitRow {
     v2v_fit_to_scan_mm: f32,
     v2s_fit_to_scan_mm: f32,
@@ -208,10 +208,20 @@ struct FitRow {
     keypoint_error_mm: f32,
     seconds: f32,
     scans: usize,
+    /// The largest per-scan mean keypoint error (mm), and its scan.
+    worst_keypoint_mm: f32,
+    worst_scan: String,
+    /// Scans whose mean keypoint error is over 5 mm.
+    scans_over_5mm: usize,
 }
 
 impl FitRow {
-    fn add(&mut self, s: &phrit::eval::Scores, kp_mm: f32, seconds: f32) {
+    fn add(&mut self, id: &str, s: &phrit::eval::Scores, kp_mm: f32, seconds: f32) {
+        if kp_mm > self.worst_keypoint_mm {
+            self.worst_keypoint_mm = kp_mm;
+            self.worst_scan = id.to_string();
+        }
+        self.scans_over_5mm += usize::from(kp_mm > 5.0);
         self.v2v_fit_to_scan_mm += s.v2v_recon_to_scan_mm;
         self.v2s_fit_to_scan_mm += s.v2s_recon_to_scan_mm;
         self.v2v_scan_to_fit_mm += s.v2v_scan_to_recon_mm;
@@ -289,13 +299,13 @@ pub fn eval_fit(
         let recon = engine.pose_mesh(&skel, &gamma)?;
         let sp = phrit::eval::score(&recon, &scan, 20_000)?;
         let kp_p = keypoint_error_mm(&p.keypoints, &scan.keypoints);
-        rp.add(&sp, kp_p, p.seconds);
+        rp.add(&scan.meta.id, &sp, kp_p, p.seconds);
         let l = run(&lbs_fitter)?;
         let skel = Skeleton::new(l.keypoints, Hand::Right)?;
         let recon = mesh::geometry_view(&t, &lbs::pose_geometry(&t, &skel), Hand::Right);
         let sl = phrit::eval::score(&recon, &scan, 20_000)?;
         let kp_l = keypoint_error_mm(&l.keypoints, &scan.keypoints);
-        rl.add(&sl, kp_l, l.seconds);
+        rl.add(&scan.meta.id, &sl, kp_l, l.seconds);
         per_scan.push(json!({
             "scan": scan.meta.id,
             "phrit": {"v2s_fit_to_scan_mm": sp.v2s_recon_to_scan_mm, "v2s_scan_to_fit_mm": sp.v2s_scan_to_recon_mm, "keypoint_error_mm": kp_p, "initialisation": p.hypothesis},
@@ -312,15 +322,20 @@ pub fn eval_fit(
             "{} scans, no keypoints given (orientation, scale and pose found from the cloud)",
             rp.scans
         );
-        println!("  method  V2V f→s  V2S f→s  V2V s→f  V2S s→f  keypoints  seconds");
+        println!(
+            "  method  V2V f→s  V2S f→s  V2V s→f  V2S s→f  keypoints  worst (scan)        > 5 mm  seconds"
+        );
         for (label, r) in [("PHRIT", &rp), ("LBS", &rl)] {
             println!(
-                "  {label:<6}  {:>7.3}  {:>7.3}  {:>7.3}  {:>7.3}  {:>9.2}  {:>7.1}",
+                "  {label:<6}  {:>7.3}  {:>7.3}  {:>7.3}  {:>7.3}  {:>9.2}  {:>5.2} ({:<9})  {:>6}  {:>7.1}",
                 r.v2v_fit_to_scan_mm,
                 r.v2s_fit_to_scan_mm,
                 r.v2v_scan_to_fit_mm,
                 r.v2s_scan_to_fit_mm,
                 r.keypoint_error_mm,
+                r.worst_keypoint_mm,
+                r.worst_scan,
+                r.scans_over_5mm,
                 r.seconds
             );
         }

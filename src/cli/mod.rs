@@ -390,6 +390,10 @@ pub enum Command {
         /// 0 skips it.
         #[arg(long, default_value_t = 1000, value_name = "N")]
         animate_frames: usize,
+        /// Whole fits timed per kind in the fitting measurement (PHRIT and LBS without
+        /// keypoints, PHRIT from keypoints, on a fixed synthetic scan); 0 skips it.
+        #[arg(long, default_value_t = 1, value_name = "N")]
+        fit_runs: usize,
         /// Print JSON (one object per resolution).
         #[arg(long)]
         json: bool,

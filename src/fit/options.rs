@@ -45,6 +45,11 @@ pub struct FitOptions {
     pub iterations: usize,
     /// Gradient steps per orientation/pose hypothesis (without keypoints).
     pub hypothesis_iterations: usize,
+    /// Steps every hypothesis gets before all but the best [`Self::hypotheses_kept`] are
+    /// dropped (successive halving).
+    pub hypothesis_probe: usize,
+    /// Hypotheses that get all [`Self::hypothesis_iterations`] steps.
+    pub hypotheses_kept: usize,
     /// Wall-clock bound of the whole fit.
     pub time_limit: Duration,
     /// Scan points sampled per step for the scan → model term.
@@ -68,6 +73,8 @@ impl Default for FitOptions {
             keypoints: None,
             iterations: 150,
             hypothesis_iterations: 30,
+            hypothesis_probe: 10,
+            hypotheses_kept: 4,
             time_limit: Duration::from_secs(300),
             samples: 2000,
             trim: 0.0,

@@ -41,39 +41,60 @@ impl Fitter {
                 ("keypoints".to_string(), param, q)
             }
             None => {
-                let mut best: Option<(f32, String, Parameterisation, Params)> = None;
+                // Successive halving: every hypothesis a few steps, then only the most
+                // promising ones the rest of the way.
                 let hyps = self.hypotheses(cloud);
-                let total = hyps.len();
-                for (k, (label, param, q)) in hyps.into_iter().enumerate() {
+                let n = opts.hypothesis_iterations;
+                let probe = opts.hypothesis_probe.clamp(1, n.max(1));
+                let total = hyps.len() * probe + opts.hypotheses_kept * (n - probe);
+                let mut done = 0;
+                let mut run = |param: &Parameterisation, q: Params, steps: usize| {
+                    let start = done;
                     let mut inner = |p: &Progress| {
                         progress(&Progress {
                             stage: "hypotheses",
-                            step: k * opts.hypothesis_iterations + p.step,
-                            steps: total * opts.hypothesis_iterations,
+                            step: start + p.step,
+                            steps: total,
                             ..p.clone()
                         })
                     };
-                    let n = opts.hypothesis_iterations;
-                    let outcome = self.descend(
+                    done += steps;
+                    self.descend(
                         &self.lbs,
-                        &param,
+                        param,
                         q,
                         Vec::new(),
                         cloud,
                         opts,
-                        n,
-                        n,
+                        steps,
+                        steps,
                         deadline,
                         "hypotheses",
                         &mut inner,
-                    );
-                    let (q, terms) = match outcome {
-                        Ok((q, _, terms, _, _)) => (q, terms),
+                    )
+                };
+                let mut scored: Vec<(f32, String, Parameterisation, Params)> = Vec::new();
+                for (label, param, q) in hyps {
+                    match run(&param, q, probe) {
+                        Ok((q, _, terms, _, _)) => scored.push((terms.data(), label, param, q)),
                         Err(FitError::Cancelled) => return Err(FitError::Cancelled),
                         Err(_) if Instant::now() > deadline => break,
                         Err(_) => continue,
+                    }
+                }
+                scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+                scored.truncate(opts.hypotheses_kept.max(1));
+                let mut best: Option<(f32, String, Parameterisation, Params)> = None;
+                for (e0, label, param, q) in scored {
+                    let (e, q) = if n > probe {
+                        match run(&param, q, n - probe) {
+                            Ok((q, _, terms, _, _)) => (terms.data(), q),
+                            Err(FitError::Cancelled) => return Err(FitError::Cancelled),
+                            Err(_) => (e0, q),
+                        }
+                    } else {
+                        (e0, q)
                     };
-                    let e = terms.data();
                     if best.as_ref().is_none_or(|b| e < b.0) {
                         best = Some((e, label, param, q));
                     }
