@@ -219,6 +219,12 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Fit(args) => super::fit::fit(args),
+        Command::EvalFit2d {
+            views,
+            noise_px,
+            seed,
+            json,
+        } => super::fit2d::eval_fit2d(views, noise_px, seed, json),
         Command::EvalFit {
             data,
             model,

@@ -21,7 +21,7 @@ use super::KeypointArgs;
 use super::common::{ShapeChoice, model_dir, pose_with_model, read_skeleton};
 
 /// `NAME.pose.json` / `NAME.gamma.json` beside the output mesh.
-fn beside(out: &Path, suffix: &str) -> PathBuf {
+pub(super) fn beside(out: &Path, suffix: &str) -> PathBuf {
     let stem = out
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())
@@ -29,7 +29,7 @@ fn beside(out: &Path, suffix: &str) -> PathBuf {
     out.with_file_name(format!("{stem}.{suffix}"))
 }
 
-fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
+pub(super) fn progress_bar(quiet: bool) -> indicatif::ProgressBar {
     if quiet {
         return indicatif::ProgressBar::hidden();
     }
@@ -55,6 +55,12 @@ fn report(bar: &indicatif::ProgressBar) -> impl FnMut(&Progress) -> bool + '_ {
 
 /// `phrit fit`.
 pub fn fit(a: FitArgs) -> Result<()> {
+    let points = match (&a.keypoints2d, &a.points) {
+        (Some(_), _) => return super::fit2d::fit2d(a),
+        (None, Some(p)) => p.clone(),
+        (None, None) => bail!("give --points (a scan) or --keypoints2d (a photo's keypoints)"),
+    };
+    let hand = a.hand.unwrap_or_default();
     if export::Format::from_path(&a.out).is_none() {
         bail!(
             "{}: unknown output format (use .glb, .gltf or .obj)",
@@ -73,9 +79,9 @@ pub fn fit(a: FitArgs) -> Result<()> {
         bail!("--time-limit must be a positive number of seconds");
     }
     let t = Template::bundled()?;
-    let cloud = Cloud::load(&a.points, to_metres)?;
+    let cloud = Cloud::load(&points, to_metres)?;
     let keypoints = match &a.keypoints {
-        Some(k) => Some(*read_skeleton(k, Some(a.hand), &KeypointArgs::default())?.keypoints()),
+        Some(k) => Some(*read_skeleton(k, Some(hand), &KeypointArgs::default())?.keypoints()),
         None => None,
     };
     let model = if a.lbs {
@@ -88,7 +94,7 @@ pub fn fit(a: FitArgs) -> Result<()> {
         None => Fitter::lbs(&t),
     };
     let opts = FitOptions {
-        hand: a.hand,
+        hand,
         keypoints,
         iterations: a.iterations,
         time_limit: Duration::from_secs_f32(a.time_limit),
@@ -98,7 +104,7 @@ pub fn fit(a: FitArgs) -> Result<()> {
     let bar = progress_bar(a.json);
     let result = fitter
         .fit(&cloud, &opts, &mut report(&bar))
-        .with_context(|| a.points.display().to_string())?;
+        .with_context(|| points.display().to_string())?;
     bar.finish_and_clear();
     let skel = Skeleton::new(result.keypoints, result.hand)?;
     let (render, skin) = match &result.gamma {
@@ -134,7 +140,10 @@ pub fn fit(a: FitArgs) -> Result<()> {
             texture: None,
         },
     )?;
-    let pose_path = beside(&a.out, "pose.json");
+    let pose_path = a
+        .pose_out
+        .clone()
+        .unwrap_or_else(|| beside(&a.out, "pose.json"));
     pose_file::write(
         &pose_path,
         &result.keypoints,
@@ -154,7 +163,7 @@ pub fn fit(a: FitArgs) -> Result<()> {
         None => None,
     };
     let summary = json!({
-        "scan": a.points,
+        "scan": points,
         "points": cloud.points.len(),
         "method": if a.lbs { "lbs" } else { "phrit" },
         "hand": result.hand.name(),
@@ -176,7 +185,7 @@ pub fn fit(a: FitArgs) -> Result<()> {
     } else {
         println!(
             "fitted {} ({} points) in {:.1} s, {} steps from {}",
-            a.points.display(),
+            points.display(),
             cloud.points.len(),
             result.seconds,
             result.iterations,

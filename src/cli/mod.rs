@@ -6,6 +6,7 @@ mod common;
 mod convert;
 mod data;
 mod fit;
+mod fit2d;
 mod render;
 mod sequence;
 
@@ -343,9 +344,25 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Fit the hand to a point cloud or scan (PLY points or mesh, OBJ mesh) and write the
-    /// fitted mesh, its pose file and shape code.
+    /// Fit the hand to a point cloud or scan (PLY points or mesh, OBJ mesh), or to 2D keypoints
+    /// in a photo with its camera, and write the fitted mesh, its pose file and shape code.
     Fit(FitArgs),
+    /// Fit 2D keypoints of synthetic photos (known camera, pixel noise) and score the 3D hands
+    /// recovered: PA-MPJPE, root-relative error, reprojection, depth (docs/fitting.md).
+    EvalFit2d {
+        /// Number of synthetic views.
+        #[arg(long, default_value_t = 40, value_name = "N")]
+        views: usize,
+        /// Pixel noise added to each keypoint coordinate (standard deviation, px).
+        #[arg(long, default_value_t = 2.0, value_name = "PX")]
+        noise_px: f32,
+        /// Random seed of the views.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print the report as JSON (with every view's scores).
+        #[arg(long)]
+        json: bool,
+    },
     /// Fit PHRIT and the LBS template to held-out scans and score both (Table 3, docs/fitting.md).
     EvalFit {
         /// Dataset folder (`phrit data synth`).
@@ -506,19 +523,44 @@ pub struct TrainArgs {
 #[derive(Debug, Args)]
 pub struct FitArgs {
     /// The scan: a PLY point cloud (normals optional) or a PLY/OBJ mesh.
+    #[arg(long, value_name = "FILE", required_unless_present = "keypoints2d", conflicts_with = "keypoints2d")]
+    pub points: Option<PathBuf>,
+    /// Fit to a photo instead: its 2D keypoints in pixels (phrit's 2D JSON, OpenPose's
+    /// hand_*_keypoints_2d, MediaPipe's image landmarks; see docs/formats.md).
     #[arg(long, value_name = "FILE")]
-    pub points: PathBuf,
+    pub keypoints2d: Option<PathBuf>,
+    /// With --keypoints2d: the photo's pinhole camera, {"fx", "fy", "cx", "cy", "width",
+    /// "height"} (default: focal length = the image's longer side, a 53° field of view,
+    /// principal point at the centre).
+    #[arg(long, value_name = "K.json", requires = "keypoints2d")]
+    pub camera: Option<PathBuf>,
+    /// With --keypoints2d: the photo (PNG or JPEG), for its size and the overlay.
+    #[arg(long, value_name = "IMAGE", requires = "keypoints2d")]
+    pub image: Option<PathBuf>,
+    /// With --image: write the fitted hand drawn over the photo here (PNG).
+    #[arg(long, value_name = "PNG", requires = "image")]
+    pub overlay: Option<PathBuf>,
+    /// Where the pose file goes (default: NAME.pose.json beside the mesh); with --keypoints2d
+    /// it is in the camera's coordinates (x right, y down, z forward, metres).
+    #[arg(long, value_name = "FILE")]
+    pub pose_out: Option<PathBuf>,
+    /// With --keypoints2d: 2D keypoints of lower confidence are not used (at least 8 must
+    /// remain).
+    #[arg(long, default_value_t = 0.3, value_name = "C")]
+    pub min_confidence: f32,
     /// Output mesh (.glb, .gltf or .obj); the pose file and shape code are written beside
     /// it as NAME.pose.json and NAME.gamma.json.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// Initial keypoints (a pose file); without them the fit finds the hand's orientation
-    /// and scale itself.
+    /// and scale itself. With --keypoints2d: 3D keypoints of the hand in any frame
+    /// (MediaPipe's world landmarks, a known skeleton), whose bone lengths and angles then
+    /// bind the fit and give the depth.
     #[arg(long, value_name = "FILE")]
     pub keypoints: Option<PathBuf>,
-    /// Which hand the scan shows.
-    #[arg(long, default_value = "right", value_name = "left|right")]
-    pub hand: Hand,
+    /// Which hand the scan shows (default right; with --keypoints2d, the file's).
+    #[arg(long, value_name = "left|right")]
+    pub hand: Option<Hand>,
     /// Fit the LBS template instead of PHRIT (the baseline).
     #[arg(long)]
     pub lbs: bool,

@@ -20,11 +20,21 @@
 //! - `schedule`: a whole fit (hypotheses, pose phase, shape phase);
 //! - `score`: distances between a fitted mesh and its scan, and confidence warnings;
 //! - [`vjp`]: the posed surface's vector-Jacobian product with respect to keypoints and γ.
+//!
+//! From a photo instead of a scan (2D keypoints and a pinhole camera):
+//! - [`camera`]: the pinhole camera (OpenCV axes), its file and default, the projection;
+//! - [`keypoints2d`]: 2D keypoint files (phrit's, OpenPose's, MediaPipe's) and their checks;
+//! - [`image`]: the 2D fit (reprojection, shape and pose priors, hypotheses, LM);
+//! - [`image_eval`]: its synthetic benchmark and measures (PA-MPJPE, depth error, …).
 
+pub mod camera;
 pub mod cloud;
 mod energy;
 mod fitter;
+pub mod image;
+pub mod image_eval;
 mod init;
+pub mod keypoints2d;
 mod optimise;
 mod options;
 pub mod params;
@@ -34,7 +44,10 @@ mod score;
 pub mod surface;
 pub mod vjp;
 
+pub use camera::{Camera, CameraError};
 pub use cloud::Cloud;
+pub use image::{ImageFit, ImageFitError, ImageFitOptions, ImageObservation, ShapePrior, fit_image};
+pub use keypoints2d::{Keypoints2d, Keypoints2dError, Read2dOptions};
 pub use fitter::Fitter;
 pub use options::{FitError, FitOptions};
 pub use report::{FitResult, Progress, Terms};

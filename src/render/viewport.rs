@@ -2,12 +2,15 @@
 //! fill and specular lights (`shaders/mesh.wgsl`), its shaded, textured, part-colour and normal
 //! modes, the ground grid and the dark background, rasterised in software with 2×2
 //! supersampling (the viewport's MSAA), into an image with the window's pixel values. `phrit render` draws with it.
+//! [`render_pinhole`] draws through a photo's pinhole camera instead, and [`overlay`] blends that
+//! over the photo (`phrit fit --keypoints2d … --overlay`).
 
 use std::str::FromStr;
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use image::{Rgb, RgbImage};
 
+use crate::fit::Camera;
 use crate::hand::Hand;
 use crate::skeleton::Skeleton;
 use crate::studio::OrbitCamera;
@@ -428,6 +431,21 @@ fn draw_grid(t: &mut Target, clip_from_world: &Mat4, g: Grid, width: u32) {
 /// `shot.width`×`shot.height` image (2×2 supersampled up to 4 megapixels).
 pub fn render_shot(surfaces: &[Surface], shot: &Shot) -> RgbImage {
     let (w, h) = (shot.width.max(1), shot.height.max(1));
+    let cam = shot.camera;
+    let clip_from_world = cam.clip_from_world(w as f32 / h as f32);
+    let (t, ss) = rasterise(surfaces, &clip_from_world, cam.eye(), w, h, shot.grid);
+    resolve(&t, ss, w, h).0
+}
+
+/// Rasterises the grid and `surfaces` into a supersampled target for a `w`×`h` image.
+fn rasterise(
+    surfaces: &[Surface],
+    clip_from_world: &Mat4,
+    eye: Vec3,
+    w: u32,
+    h: u32,
+    grid: Option<Grid>,
+) -> (Target, u32) {
     let ss: u32 = if (w as u64) * (h as u64) <= 4 << 20 {
         2
     } else {
@@ -439,26 +457,75 @@ pub fn render_shot(surfaces: &[Surface], shot: &Shot) -> RgbImage {
         colour: vec![Vec3::from(BACKGROUND); (w * ss * h * ss) as usize],
         depth: vec![f32::INFINITY; (w * ss * h * ss) as usize],
     };
-    let cam = shot.camera;
-    let clip_from_world = cam.clip_from_world(w as f32 / h as f32);
-    let eye = cam.eye();
     let table = srgb_table();
-    if let Some(g) = shot.grid {
-        draw_grid(&mut t, &clip_from_world, g, ss);
+    if let Some(g) = grid {
+        draw_grid(&mut t, clip_from_world, g, ss);
     }
     for s in surfaces {
-        draw_surface(&mut t, s, &clip_from_world, eye, &table);
+        draw_surface(&mut t, s, clip_from_world, eye, &table);
     }
+    (t, ss)
+}
+
+/// Averages the supersamples into the image, and the fraction of each pixel's samples that
+/// something covers.
+fn resolve(t: &Target, ss: u32, w: u32, h: u32) -> (RgbImage, Vec<f32>) {
     let scale = 1.0 / (ss * ss) as f32;
-    RgbImage::from_fn(w, h, |x, y| {
+    let mut coverage = vec![0.0f32; (w * h) as usize];
+    let image = RgbImage::from_fn(w, h, |x, y| {
         let mut sum = Vec3::ZERO;
+        let mut covered = 0u32;
         for dy in 0..ss {
             for dx in 0..ss {
-                sum += t.colour[((y * ss + dy) * t.w + x * ss + dx) as usize];
+                let k = ((y * ss + dy) * t.w + x * ss + dx) as usize;
+                sum += t.colour[k];
+                covered += u32::from(t.depth[k].is_finite());
             }
         }
+        coverage[(y * w + x) as usize] = covered as f32 * scale;
         let c = sum * scale;
         Rgb([display(c.x), display(c.y), display(c.z)])
+    });
+    (image, coverage)
+}
+
+/// A render through a photo's camera: the image (the viewport's background where nothing is
+/// drawn) and, per pixel, the fraction of it the surfaces cover (row-major, 0..1).
+#[derive(Clone, Debug)]
+pub struct PhotoLayer {
+    /// The rendered image, the camera's size.
+    pub image: RgbImage,
+    /// Per pixel coverage.
+    pub coverage: Vec<f32>,
+}
+
+/// Near and far planes of [`render_pinhole`] (m).
+const PINHOLE_DEPTH_RANGE: (f32, f32) = (0.01, 100.0);
+
+/// Renders camera-space `surfaces` (OpenCV axes) through the pinhole `camera` at its image
+/// size, lit as the viewport lights them, so that a point lands on the pixel
+/// [`Camera::project`] gives (pixel centres at half-integers).
+pub fn render_pinhole(surfaces: &[Surface], camera: &Camera) -> PhotoLayer {
+    let (near, far) = PINHOLE_DEPTH_RANGE;
+    let clip = camera.clip_from_camera(near, far);
+    let (w, h) = (camera.width, camera.height);
+    let (t, ss) = rasterise(surfaces, &clip, Vec3::ZERO, w, h, None);
+    let (image, coverage) = resolve(&t, ss, w, h);
+    PhotoLayer { image, coverage }
+}
+
+/// The photo with the layer blended over it: `photo·(1 − α·c) + layer·α·c` per pixel, `c`
+/// the layer's coverage and `α` the `opacity`. The photo must have the layer's size.
+pub fn overlay(photo: &RgbImage, layer: &PhotoLayer, opacity: f32) -> RgbImage {
+    let w = layer.image.width();
+    let a = opacity.clamp(0.0, 1.0);
+    RgbImage::from_fn(w, layer.image.height(), |x, y| {
+        let c = layer.coverage[(y * w + x) as usize] * a;
+        let p = photo.get_pixel(x, y).0;
+        let r = layer.image.get_pixel(x, y).0;
+        Rgb(std::array::from_fn(|i| {
+            (p[i] as f32 * (1.0 - c) + r[i] as f32 * c + 0.5).clamp(0.0, 255.0) as u8
+        }))
     })
 }
 
