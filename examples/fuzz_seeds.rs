@@ -124,6 +124,90 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 }
 "#;
     write("dataset", "two-scans.json", index.as_bytes())?;
+
+    // 2D keypoint files and cameras: a synthetic photo's keypoints in each 2D format.
+    use phrit::fit::image_eval::synthetic_views;
+    use phrit::fit::{Camera, Keypoints2d};
+    let views = synthetic_views(&t.rest, 3, 1.0, 5)?;
+    let round = |v: f32| (v * 100.0).round() / 100.0;
+    let right = views
+        .iter()
+        .find(|v| v.hand == Hand::Right && v.camera.width == 640)
+        .ok_or("no right-hand view")?;
+    let mut k = Keypoints2d {
+        hand: Hand::Right,
+        points: right.observed.map(|p| glam::Vec2::new(round(p.x), round(p.y))),
+        confidence: [0.95; 21],
+        image_size: Some((640, 480)),
+        format: "phrit".into(),
+    };
+    k.confidence[20] = 0.2;
+    write("keypoints2d", "phrit-px.json", k.to_json().as_bytes())?;
+    let mut missing = k.clone();
+    missing.points[4] = glam::Vec2::NAN;
+    missing.confidence[4] = 0.0;
+    write("keypoints2d", "phrit-missing-tip.json", missing.to_json().as_bytes())?;
+    let normalised: Vec<String> = k
+        .points
+        .iter()
+        .map(|p| format!("[{}, {}]", p.x / 640.0, p.y / 480.0))
+        .collect();
+    write(
+        "keypoints2d",
+        "phrit-normalized-left.json",
+        format!(
+            "{{\"units\": \"normalized\", \"hand\": \"left\", \"image_size\": [640, 480], \"keypoints\": [{}]}}\n",
+            normalised.join(", ")
+        )
+        .as_bytes(),
+    )?;
+    let flat: Vec<String> = k
+        .points
+        .iter()
+        .map(|p| format!("{}, {}, 0.8", p.x, p.y))
+        .collect();
+    write(
+        "keypoints2d",
+        "openpose-2d.json",
+        format!(
+            "{{\"version\": 1.3, \"people\": [{{\"person_id\": [-1], \"pose_keypoints_2d\": [], \"hand_left_keypoints_2d\": [], \"hand_right_keypoints_2d\": [{}]}}]}}\n",
+            flat.join(", ")
+        )
+        .as_bytes(),
+    )?;
+    let landmarks: Vec<String> = k
+        .points
+        .iter()
+        .map(|p| format!("{{\"x\": {}, \"y\": {}, \"z\": 0.0}}", p.x / 640.0, p.y / 480.0))
+        .collect();
+    let world: Vec<String> = right
+        .keypoints
+        .iter()
+        .map(|p| {
+            let c = right.keypoints[9];
+            format!("{{\"x\": {}, \"y\": {}, \"z\": {}}}", p.x - c.x, p.y - c.y, p.z - c.z)
+        })
+        .collect();
+    write(
+        "keypoints2d",
+        "mediapipe-landmarks.json",
+        format!(
+            "{{\"landmarks\": [[{}]], \"worldLandmarks\": [[{}]], \"handedness\": [[{{\"score\": 0.98, \"index\": 1, \"categoryName\": \"Right\", \"displayName\": \"Right\"}}]]}}\n",
+            landmarks.join(", "),
+            world.join(", ")
+        )
+        .as_bytes(),
+    )?;
+    write(
+        "camera",
+        "opencv-640x480.json",
+        format!("{}\n", right.camera.to_json()).as_bytes(),
+    )?;
+    let phone = Camera::new(1452.3, 1449.8, 961.2, 538.7, 1920, 1080)?;
+    let extra = phone
+        .to_json()
+        .replace('}', ", \"model\": \"pinhole\", \"distortion\": []}");
+    write("camera", "phone-1080p-extra-fields.json", format!("{extra}\n").as_bytes())?;
     println!("wrote fuzz/corpus/*");
     Ok(())
 }

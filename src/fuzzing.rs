@@ -7,13 +7,14 @@ use std::path::Path;
 
 use crate::data::{disk, ply};
 use crate::engine::Weights;
+use crate::fit::{Camera, Keypoints2d, Read2dOptions};
 use crate::formats::{self, Format, ReadOptions, pickle::Pickle};
 use crate::pose_file;
 use crate::skeleton::Skeleton;
 use crate::template::{ImportOptions, import_gltf_slice};
 
 /// The fuzz targets, by name (each has a folder of seeds and one of regressions in `fuzz/`).
-pub const TARGETS: [&str; 9] = [
+pub const TARGETS: [&str; 11] = [
     "pose_json",
     "obj",
     "gltf",
@@ -23,6 +24,8 @@ pub const TARGETS: [&str; 9] = [
     "keypoint_json",
     "numpy",
     "pickle",
+    "keypoints2d",
+    "camera",
 ];
 
 /// Runs target `name` on `data`: `Some(true)` when the input was accepted, `Some(false)` when
@@ -38,6 +41,8 @@ pub fn run(name: &str, data: &[u8]) -> Option<bool> {
         "keypoint_json" => keypoint_json(data),
         "numpy" => numpy(data),
         "pickle" => pickle(data),
+        "keypoints2d" => keypoints2d(data),
+        "camera" => camera(data),
         _ => return None,
     })
 }
@@ -127,4 +132,28 @@ pub fn pickle(data: &[u8]) -> bool {
         ..ReadOptions::default()
     };
     formats::read_bytes(data, "fuzz.pkl", &opts).is_ok()
+}
+
+/// A 2D keypoint file (phrit's 2D JSON, OpenPose 2D, MediaPipe image landmarks) for a
+/// 640×480 image, then the 2D fit's checks against that image's default camera.
+pub fn keypoints2d(data: &[u8]) -> bool {
+    let opts = Read2dOptions {
+        image_size: Some((640, 480)),
+        ..Read2dOptions::default()
+    };
+    let Ok(k) = Keypoints2d::parse(data, "fuzz.json", &opts) else {
+        return false;
+    };
+    let Ok(cam) = Camera::default_for(640, 480) else {
+        return false;
+    };
+    k.check("fuzz.json", &cam, "default camera", 0.3).is_ok()
+}
+
+/// A camera file (pinhole intrinsics and image size).
+pub fn camera(data: &[u8]) -> bool {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return false;
+    };
+    Camera::parse(text, "fuzz/K.json").is_ok()
 }

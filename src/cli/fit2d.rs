@@ -10,7 +10,7 @@ use phrit::fit::image::{ImageFitOptions, ImageObservation, ShapePrior, fit_image
 use phrit::fit::image_eval::{EvalSummary, evaluate, synthetic_views};
 use phrit::fit::{Camera, Keypoints2d, Read2dOptions};
 use phrit::pose_file::{self, Units};
-use phrit::render::viewport::{Look, Surface, overlay, render_pinhole};
+use phrit::render::viewport::{Look, Surface, mark_points, overlay, render_pinhole};
 use phrit::skeleton::{KeypointOrder, Skeleton};
 use phrit::{Template, lbs};
 use serde_json::json;
@@ -136,7 +136,19 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
                 }],
                 &camera,
             );
-            let out = overlay(img, &layer, OVERLAY_OPACITY);
+            let mut out = overlay(img, &layer, OVERLAY_OPACITY);
+            // The keypoints used (green) and where the fitted hand puts them (magenta).
+            let used: Vec<glam::Vec2> = (0..21)
+                .filter(|&k| obs.weights[k] > 0.0)
+                .map(|k| obs.points[k])
+                .collect();
+            let fitted: Vec<glam::Vec2> = fit
+                .keypoints
+                .iter()
+                .filter_map(|p| camera.project(*p))
+                .collect();
+            mark_points(&mut out, &used, [40, 220, 60], 2);
+            mark_points(&mut out, &fitted, [230, 40, 200], 1);
             let mut bytes = Vec::new();
             out.write_to(
                 &mut std::io::Cursor::new(&mut bytes),

@@ -529,6 +529,21 @@ pub fn overlay(photo: &RgbImage, layer: &PhotoLayer, opacity: f32) -> RgbImage {
     })
 }
 
+/// Marks each finite point (pixels, origin at the image's top-left corner) with a filled
+/// square `2·radius + 1` pixels wide, clipped to the image.
+pub fn mark_points(img: &mut RgbImage, points: &[Vec2], colour: [u8; 3], radius: u32) {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let r = radius as i64;
+    for p in points.iter().filter(|p| p.is_finite()) {
+        let (cx, cy) = (p.x.floor() as i64, p.y.floor() as i64);
+        for y in (cy - r).max(0)..=(cy + r).min(h - 1) {
+            for x in (cx - r).max(0)..=(cx + r).min(w - 1) {
+                img.put_pixel(x as u32, y as u32, Rgb(colour));
+            }
+        }
+    }
+}
+
 /// The studio's default camera (its field of view) turned to `view` of the hand and fitted to
 /// the box `lo..hi` padded by 1 cm, for a `width`×`height` image.
 pub fn studio_camera(
