@@ -136,7 +136,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .ok_or("no right-hand view")?;
     let mut k = Keypoints2d {
         hand: Hand::Right,
-        points: right.observed.map(|p| glam::Vec2::new(round(p.x), round(p.y))),
+        points: right
+            .observed
+            .map(|p| glam::Vec2::new(round(p.x), round(p.y))),
         confidence: [0.95; 21],
         image_size: Some((640, 480)),
         format: "phrit".into(),
@@ -146,7 +148,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut missing = k.clone();
     missing.points[4] = glam::Vec2::NAN;
     missing.confidence[4] = 0.0;
-    write("keypoints2d", "phrit-missing-tip.json", missing.to_json().as_bytes())?;
+    write(
+        "keypoints2d",
+        "phrit-missing-tip.json",
+        missing.to_json().as_bytes(),
+    )?;
     let normalised: Vec<String> = k
         .points
         .iter()
@@ -178,14 +184,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let landmarks: Vec<String> = k
         .points
         .iter()
-        .map(|p| format!("{{\"x\": {}, \"y\": {}, \"z\": 0.0}}", p.x / 640.0, p.y / 480.0))
+        .map(|p| {
+            format!(
+                "{{\"x\": {}, \"y\": {}, \"z\": 0.0}}",
+                p.x / 640.0,
+                p.y / 480.0
+            )
+        })
         .collect();
     let world: Vec<String> = right
         .keypoints
         .iter()
         .map(|p| {
             let c = right.keypoints[9];
-            format!("{{\"x\": {}, \"y\": {}, \"z\": {}}}", p.x - c.x, p.y - c.y, p.z - c.z)
+            format!(
+                "{{\"x\": {}, \"y\": {}, \"z\": {}}}",
+                p.x - c.x,
+                p.y - c.y,
+                p.z - c.z
+            )
         })
         .collect();
     write(
@@ -207,7 +224,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let extra = phone
         .to_json()
         .replace('}', ", \"model\": \"pinhole\", \"distortion\": []}");
-    write("camera", "phone-1080p-extra-fields.json", format!("{extra}\n").as_bytes())?;
+    write(
+        "camera",
+        "phone-1080p-extra-fields.json",
+        format!("{extra}\n").as_bytes(),
+    )?;
     println!("wrote fuzz/corpus/*");
     Ok(())
 }

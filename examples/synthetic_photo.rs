@@ -26,7 +26,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let first = args.next().ok_or("usage: synthetic_photo OUT_DIR [VIEW]")?;
     if first == "--side-by-side" {
-        let mut next = || args.next().ok_or("usage: --side-by-side A.png B.png OUT.png");
+        let mut next = || {
+            args.next()
+                .ok_or("usage: --side-by-side A.png B.png OUT.png")
+        };
         let a = image::open(next()?)?.to_rgb8();
         let b = image::open(next()?)?.to_rgb8();
         phrit::render::grid(&[vec![a, b]]).save(next()?)?;

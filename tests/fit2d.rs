@@ -29,7 +29,14 @@ fn views() -> Vec<SyntheticView> {
 #[test]
 fn hands_are_recovered_from_2d_keypoints_within_the_targets() {
     let rest = common::template().rest;
-    let s = evaluate(&rest, &views(), &prior(), &ImageFitOptions::default(), false).unwrap();
+    let s = evaluate(
+        &rest,
+        &views(),
+        &prior(),
+        &ImageFitOptions::default(),
+        false,
+    )
+    .unwrap();
     assert_eq!(s.views, 12);
     assert!(s.pa_mpjpe_mm <= 8.0, "PA-MPJPE {:.2} mm", s.pa_mpjpe_mm);
     assert!(
@@ -86,7 +93,10 @@ fn known_hand() -> (Camera, [Vec3; 21]) {
     let kp = NamedPose::Relaxed.keypoints(&t.rest);
     let centre = kp.iter().copied().sum::<Vec3>() / 21.0;
     let q = Quat::from_rotation_x(2.6) * Quat::from_rotation_z(0.4);
-    (camera, kp.map(|p| q * (p - centre) + Vec3::new(0.01, -0.005, 0.45)))
+    (
+        camera,
+        kp.map(|p| q * (p - centre) + Vec3::new(0.01, -0.005, 0.45)),
+    )
 }
 
 #[test]
@@ -108,10 +118,17 @@ fn the_pinhole_render_lands_on_the_projected_keypoints() {
             continue;
         }
         let uv = camera.project(*p).unwrap();
-        assert!(covered(uv) > 0.0, "keypoint {k} at {uv} is outside the silhouette");
+        assert!(
+            covered(uv) > 0.0,
+            "keypoint {k} at {uv} is outside the silhouette"
+        );
     }
     // The silhouette's extent is the projected mesh's, to the pixel.
-    let proj: Vec<Vec2> = mesh.positions.iter().map(|p| camera.project(*p).unwrap()).collect();
+    let proj: Vec<Vec2> = mesh
+        .positions
+        .iter()
+        .map(|p| camera.project(*p).unwrap())
+        .collect();
     let lo = proj.iter().fold(Vec2::splat(f32::MAX), |a, b| a.min(*b));
     let hi = proj.iter().fold(Vec2::splat(f32::MIN), |a, b| a.max(*b));
     let (mut slo, mut shi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
@@ -187,15 +204,30 @@ fn the_cli_writes_the_mesh_the_camera_space_pose_and_the_overlay() {
     let truth = photo_files(dir.path());
     let o = phrit(
         &[
-            "fit", "--keypoints2d", "k2d.json", "--camera", "K.json", "--image", "photo.png",
-            "--overlay", "over.png", "--keypoints", "world.json", "--out", "hand.glb", "--lbs",
+            "fit",
+            "--keypoints2d",
+            "k2d.json",
+            "--camera",
+            "K.json",
+            "--image",
+            "photo.png",
+            "--overlay",
+            "over.png",
+            "--keypoints",
+            "world.json",
+            "--out",
+            "hand.glb",
+            "--lbs",
             "--json",
         ],
         dir.path(),
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert!(summary["mean_reprojection_px"].as_f64().unwrap() < 2.0, "{summary}");
+    assert!(
+        summary["mean_reprojection_px"].as_f64().unwrap() < 2.0,
+        "{summary}"
+    );
     for f in ["hand.glb", "hand.pose.json", "hand.camera.json", "over.png"] {
         assert!(dir.path().join(f).is_file(), "{f} missing");
     }
@@ -233,7 +265,9 @@ fn bad_photo_input_is_an_error_naming_the_file_and_leaves_nothing() {
         format!("{}[2000, 50]{}", &text[..first], &text[end..]),
     )
     .unwrap();
-    let conf: Vec<&str> = (0..21).map(|k| if k < 5 { "0.9" } else { "0.05" }).collect();
+    let conf: Vec<&str> = (0..21)
+        .map(|k| if k < 5 { "0.9" } else { "0.05" })
+        .collect();
     std::fs::write(
         d.join("few.json"),
         text.replace(
@@ -250,15 +284,42 @@ fn bad_photo_input_is_an_error_naming_the_file_and_leaves_nothing() {
     std::fs::write(d.join("broken.json"), &text[..text.len() / 2]).unwrap();
     let cases: [(&[&str], &str, &str); 6] = [
         (
-            &["--keypoints2d", "k2d.json", "--camera", "K-big.json", "--image", "photo.png"],
+            &[
+                "--keypoints2d",
+                "k2d.json",
+                "--camera",
+                "K-big.json",
+                "--image",
+                "photo.png",
+            ],
             "K-big.json",
             "640×480",
         ),
-        (&["--keypoints2d", "k2d.json", "--camera", "K-big.json"], "K-big.json", "320×240"),
-        (&["--keypoints2d", "outside.json", "--camera", "K.json"], "outside.json", "outside the 320×240 image"),
-        (&["--keypoints2d", "few.json", "--camera", "K.json"], "few.json", "only 5 of 21"),
-        (&["--keypoints2d", "nan.json", "--camera", "K.json"], "nan.json", "JSON"),
-        (&["--keypoints2d", "broken.json", "--camera", "K.json"], "broken.json", "JSON"),
+        (
+            &["--keypoints2d", "k2d.json", "--camera", "K-big.json"],
+            "K-big.json",
+            "320×240",
+        ),
+        (
+            &["--keypoints2d", "outside.json", "--camera", "K.json"],
+            "outside.json",
+            "outside the 320×240 image",
+        ),
+        (
+            &["--keypoints2d", "few.json", "--camera", "K.json"],
+            "few.json",
+            "only 5 of 21",
+        ),
+        (
+            &["--keypoints2d", "nan.json", "--camera", "K.json"],
+            "nan.json",
+            "JSON",
+        ),
+        (
+            &["--keypoints2d", "broken.json", "--camera", "K.json"],
+            "broken.json",
+            "JSON",
+        ),
     ];
     for (args, file, needle) in cases {
         let mut all = vec!["fit", "--out", "bad.glb", "--lbs"];
@@ -269,7 +330,10 @@ fn bad_photo_input_is_an_error_naming_the_file_and_leaves_nothing() {
         let o = phrit(&all, d);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{args:?} succeeded");
-        assert!(err.contains(file) && err.contains(needle), "{args:?}: {err}");
+        assert!(
+            err.contains(file) && err.contains(needle),
+            "{args:?}: {err}"
+        );
         assert!(!err.contains("panicked"), "{err}");
         for f in ["bad.glb", "bad.pose.json", "bad.camera.json", "bad.png"] {
             assert!(!d.join(f).exists(), "{args:?} left {f}");

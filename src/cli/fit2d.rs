@@ -48,9 +48,7 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
         );
     }
     if let Some(o) = &a.overlay
-        && !o
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+        && !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"))
     {
         bail!("{}: the overlay is written as PNG (.png)", o.display());
     }
@@ -91,9 +89,9 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
     }
     keypoints.check(&kp_name, &camera, &camera_name, a.min_confidence)?;
     let world = match &a.keypoints {
-        Some(k) => Some(
-            *read_skeleton(k, Some(keypoints.hand), &KeypointArgs::default())?.keypoints(),
-        ),
+        Some(k) => {
+            Some(*read_skeleton(k, Some(keypoints.hand), &KeypointArgs::default())?.keypoints())
+        }
         None => None,
     };
     let t = Template::bundled()?;
@@ -163,12 +161,8 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| beside(&a.out, "pose.json"));
     let camera_path = beside(&a.out, "camera.json");
-    let mut pose_text = pose_file::to_json(
-        &fit.keypoints,
-        fit.hand,
-        KeypointOrder::Mediapipe,
-        Units::M,
-    );
+    let mut pose_text =
+        pose_file::to_json(&fit.keypoints, fit.hand, KeypointOrder::Mediapipe, Units::M);
     pose_text.push('\n');
     let camera_text = format!("{}\n", camera.to_json());
     export::export(
@@ -295,7 +289,16 @@ pub fn eval_fit2d(views: usize, noise_px: f32, seed: u64, json: bool) -> Result<
         );
         println!(
             "  {:<22} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6}",
-            "input", "PA-MPJPE", "worst", "root-rel", "worst", "reproj", "worst", "depth", "worst", "ms"
+            "input",
+            "PA-MPJPE",
+            "worst",
+            "root-rel",
+            "worst",
+            "reproj",
+            "worst",
+            "depth",
+            "worst",
+            "ms"
         );
         print_row("2D keypoints", &plain);
         print_row("2D + bone lengths", &given);

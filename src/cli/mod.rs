@@ -523,7 +523,12 @@ pub struct TrainArgs {
 #[derive(Debug, Args)]
 pub struct FitArgs {
     /// The scan: a PLY point cloud (normals optional) or a PLY/OBJ mesh.
-    #[arg(long, value_name = "FILE", required_unless_present = "keypoints2d", conflicts_with = "keypoints2d")]
+    #[arg(
+        long,
+        value_name = "FILE",
+        required_unless_present = "keypoints2d",
+        conflicts_with = "keypoints2d"
+    )]
     pub points: Option<PathBuf>,
     /// Fit to a photo instead: its 2D keypoints in pixels (phrit's 2D JSON, OpenPose's
     /// hand_*_keypoints_2d, MediaPipe's image landmarks; see docs/formats.md).

@@ -122,9 +122,7 @@ impl Camera {
             }
         }
         if fx <= 0.0 || fy <= 0.0 {
-            return Err(format!(
-                "focal lengths must be positive (fx {fx}, fy {fy})"
-            ));
+            return Err(format!("focal lengths must be positive (fx {fx}, fy {fy})"));
         }
         // Far outside 0.01..100 × the image size, the "focal length" is in other units.
         let side = width.max(height) as f32;
@@ -153,14 +151,7 @@ impl Camera {
     /// pixels, the principal point at the image centre.
     pub fn default_for(width: u32, height: u32) -> Result<Camera, String> {
         let f = DEFAULT_FOCAL_PER_SIDE * width.max(height) as f32;
-        Camera::new(
-            f,
-            f,
-            width as f32 / 2.0,
-            height as f32 / 2.0,
-            width,
-            height,
-        )
+        Camera::new(f, f, width as f32 / 2.0, height as f32 / 2.0, width, height)
     }
 
     /// Parses a camera file's text; `name` labels errors.
@@ -198,9 +189,7 @@ impl Camera {
         if len > MAX_CAMERA_FILE_BYTES {
             return Err(CameraError::Invalid {
                 path: name,
-                problem: format!(
-                    "{len} bytes; a camera file is at most {MAX_CAMERA_FILE_BYTES}"
-                ),
+                problem: format!("{len} bytes; a camera file is at most {MAX_CAMERA_FILE_BYTES}"),
             });
         }
         let bytes = std::fs::read(path).map_err(io)?;
@@ -243,12 +232,8 @@ impl Camera {
     /// The pinhole projection `u = fx·x/z + cx`, `v = fy·y/z + cy` of a camera-space point;
     /// `None` at or behind the camera (`z ≤ 1 mm`).
     pub fn project(&self, p: Vec3) -> Option<Vec2> {
-        (p.z > 1e-3).then(|| {
-            Vec2::new(
-                self.fx * p.x / p.z + self.cx,
-                self.fy * p.y / p.z + self.cy,
-            )
-        })
+        (p.z > 1e-3)
+            .then(|| Vec2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy))
     }
 
     /// The camera-space point at depth `z` that projects to pixel `uv`.
@@ -284,7 +269,11 @@ mod tests {
     fn the_default_camera_sees_53_degrees_across_the_longer_side() {
         let c = Camera::default_for(640, 480).unwrap();
         let fov = 2.0 * (320.0f32 / c.fx).atan();
-        assert!((fov.to_degrees() - 53.13).abs() < 0.01, "{}", fov.to_degrees());
+        assert!(
+            (fov.to_degrees() - 53.13).abs() < 0.01,
+            "{}",
+            fov.to_degrees()
+        );
         assert_eq!((c.cx, c.cy), (320.0, 240.0));
     }
 

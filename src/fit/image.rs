@@ -313,7 +313,14 @@ impl Problem<'_> {
     fn residuals(&self, q: &Params) -> Option<Vec<f32>> {
         let kp = self.param.keypoints(q).ok()?;
         let mut r = Vec::with_capacity(160);
-        reprojection_residual(self.camera, &kp, &self.obs, &self.weights, self.opts, &mut r);
+        reprojection_residual(
+            self.camera,
+            &kp,
+            &self.obs,
+            &self.weights,
+            self.opts,
+            &mut r,
+        );
         shape_residuals(q, self.prior, &mut r);
         pose_residuals(q, &self.rest_q, &mut r);
         if let Some(g) = &self.given {
@@ -432,7 +439,9 @@ fn rotation_viewing(d: Vec3) -> Mat3 {
 type Rigid = [f32; 6];
 
 fn place(rigid: &Rigid, local: &[Vec3; NUM_KEYPOINTS]) -> [Vec3; NUM_KEYPOINTS] {
-    let r = Mat3::from_quat(Quat::from_scaled_axis(Vec3::new(rigid[0], rigid[1], rigid[2])));
+    let r = Mat3::from_quat(Quat::from_scaled_axis(Vec3::new(
+        rigid[0], rigid[1], rigid[2],
+    )));
     let t = Vec3::new(rigid[3], rigid[4], rigid[5]);
     local.map(|p| r * p + t)
 }

@@ -40,13 +40,7 @@ pub struct SyntheticView {
 
 fn random_rotation(rng: &mut impl Rng) -> Quat {
     let n = Normal::new(0.0f32, 1.0).unwrap_or_else(|_| unreachable!("σ = 1 is valid"));
-    Quat::from_xyzw(
-        n.sample(rng),
-        n.sample(rng),
-        n.sample(rng),
-        n.sample(rng),
-    )
-    .normalize()
+    Quat::from_xyzw(n.sample(rng), n.sample(rng), n.sample(rng), n.sample(rng)).normalize()
 }
 
 /// `n` synthetic views with `noise_px` pixel noise (σ per coordinate), from `seed`; every
@@ -62,8 +56,9 @@ pub fn synthetic_views(
         .unwrap_or_else(|_| unreachable!("a non-negative σ is valid"));
     let mut out = Vec::with_capacity(n);
     for i in 0..n {
-        let mut rng =
-            rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9e37_79b9).wrapping_add(i as u64));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+            seed.wrapping_mul(0x9e37_79b9).wrapping_add(i as u64),
+        );
         let id = IdentityParams::sample(&mut rng, template_rest);
         let id_rest = Skeleton::new(id.rest_keypoints(template_rest)?, Hand::Right)?;
         let (pose_name, deltas) = if i % 2 == 0 {
@@ -149,16 +144,14 @@ fn top_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
                 let t = if theta == 0.0 { 1.0 } else { t };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
-                for k in 0..4 {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
+                for row in a.iter_mut() {
+                    let (akp, akq) = (row[p], row[q]);
+                    row[p] = c * akp - s * akq;
+                    row[q] = s * akp + c * akq;
                 }
-                for k in 0..4 {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
+                let (row_p, row_q) = (a[p], a[q]);
+                a[p] = std::array::from_fn(|k| c * row_p[k] - s * row_q[k]);
+                a[q] = std::array::from_fn(|k| s * row_p[k] + c * row_q[k]);
                 for row in v.iter_mut() {
                     let (vp, vq) = (row[p], row[q]);
                     row[p] = c * vp - s * vq;
@@ -341,7 +334,10 @@ mod tests {
             .map(|i| Vec3::new((i as f32).sin(), (i as f32 * 0.7).cos(), i as f32 * 0.05))
             .collect();
         let q = Quat::from_axis_angle(Vec3::new(0.3, -0.5, 0.8).normalize(), 2.4);
-        let b: Vec<Vec3> = a.iter().map(|&p| 1.7 * (q * p) + Vec3::new(0.1, 2.0, -3.0)).collect();
+        let b: Vec<Vec3> = a
+            .iter()
+            .map(|&p| 1.7 * (q * p) + Vec3::new(0.1, 2.0, -3.0))
+            .collect();
         let (s, r, t) = similarity_align(&a, &b);
         assert!((s - 1.7).abs() < 1e-4, "{s}");
         for (p, q) in a.iter().zip(&b) {

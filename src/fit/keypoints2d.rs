@@ -193,7 +193,7 @@ impl Keypoints2d {
         }
         let (w, h) = (camera.width as f32, camera.height as f32);
         let (mx, my) = (OUTSIDE_MARGIN * w, OUTSIDE_MARGIN * h);
-        for k in 0..NUM_KEYPOINTS {
+        for (k, name) in KEYPOINT_NAMES.iter().enumerate() {
             if !self.is_confident(k, min_confidence) {
                 continue;
             }
@@ -212,8 +212,8 @@ impl Keypoints2d {
                 return Err(invalid(
                     name,
                     format!(
-                        "keypoint {k} ({}) at ({:.1}, {:.1}) px is outside the {}×{} image{hint}",
-                        KEYPOINT_NAMES[k], p.x, p.y, camera.width, camera.height
+                        "keypoint {k} ({name}) at ({:.1}, {:.1}) px is outside the {}×{} image{hint}",
+                        p.x, p.y, camera.width, camera.height
                     ),
                 ));
             }
@@ -295,7 +295,10 @@ fn phrit(
                     .ok_or_else(|| format!("image_size {what} is not a number"))
                     .and_then(|x| image_side(x, &format!("image_size {what}")))
             };
-            Some((side(&a[0], "width").map_err(bad)?, side(&a[1], "height").map_err(bad)?))
+            Some((
+                side(&a[0], "width").map_err(bad)?,
+                side(&a[1], "height").map_err(bad)?,
+            ))
         }
         Some(_) => return Err(bad("\"image_size\" is not [width, height]".into())),
     };
@@ -321,9 +324,7 @@ fn phrit(
                 present[k] = true;
             }
             _ => {
-                return Err(bad(format!(
-                    "keypoint {k} is not an [u, v] pair or null"
-                )));
+                return Err(bad(format!("keypoint {k} is not an [u, v] pair or null")));
             }
         }
     }
@@ -403,7 +404,9 @@ fn openpose(
             .find_map(|p| sides.iter().find(|&&h| has(p, h)).map(|&h| (p, h))),
     };
     let Some((person, hand)) = found else {
-        let which = opts.hand.map_or("hand".to_string(), |h| format!("{h} hand"));
+        let which = opts
+            .hand
+            .map_or("hand".to_string(), |h| format!("{h} hand"));
         return Err(invalid(
             name,
             format!("no person with 2D {which} keypoints (hand_*_keypoints_2d)"),
@@ -423,7 +426,8 @@ fn openpose(
     let mut points = [Vec2::NAN; NUM_KEYPOINTS];
     let mut confidence = [0.0f32; NUM_KEYPOINTS];
     for k in 0..NUM_KEYPOINTS {
-        let n = |i: usize, what: &str| number(&flat[3 * k + i], &format!("{key} keypoint {k} {what}"));
+        let n =
+            |i: usize, what: &str| number(&flat[3 * k + i], &format!("{key} keypoint {k} {what}"));
         let (x, y, c) = (
             n(0, "x").map_err(|e| invalid(name, e))?,
             n(1, "y").map_err(|e| invalid(name, e))?,
@@ -501,7 +505,9 @@ mod tests {
     use super::*;
 
     fn file(points: &str, extra: &str) -> String {
-        format!(r#"{{"order": "mediapipe", "units": "px", "hand": "right"{extra}, "keypoints": {points}}}"#)
+        format!(
+            r#"{{"order": "mediapipe", "units": "px", "hand": "right"{extra}, "keypoints": {points}}}"#
+        )
     }
 
     fn grid() -> String {
@@ -539,14 +545,26 @@ mod tests {
                     .unwrap_or_else(|e| e.to_string()),
             }
         };
-        let conf: Vec<String> = (0..21).map(|k| if k < 7 { "0.9" } else { "0.1" }.to_string()).collect();
-        let few = file(&grid(), &format!(r#", "confidence": [{}]"#, conf.join(", ")));
+        let conf: Vec<String> = (0..21)
+            .map(|k| if k < 7 { "0.9" } else { "0.1" }.to_string())
+            .collect();
+        let few = file(
+            &grid(),
+            &format!(r#", "confidence": [{}]"#, conf.join(", ")),
+        );
         assert!(check(&few).contains("only 7 of 21"), "{}", check(&few));
         let outside = file(&grid().replacen("[100, 100]", "[900, 100]", 1), "");
         let e = check(&outside);
-        assert!(e.contains("keypoint 0 (wrist)") && e.contains("outside the 640×480"), "{e}");
+        assert!(
+            e.contains("keypoint 0 (wrist)") && e.contains("outside the 640×480"),
+            "{e}"
+        );
         let mismatch = file(&grid(), r#", "image_size": [1280, 720]"#);
-        assert!(check(&mismatch).contains("1280×720"), "{}", check(&mismatch));
+        assert!(
+            check(&mismatch).contains("1280×720"),
+            "{}",
+            check(&mismatch)
+        );
         assert!(check(&file("[[1, 2]]", "")).contains("1 keypoints"));
         assert!(check(r#"{"keypoints": [[1, "a"]"#).starts_with("k.json: "));
         let nan = file(&grid().replacen("[100, 100]", "[1e999, 100]", 1), "");
@@ -560,7 +578,14 @@ mod tests {
     #[test]
     fn openpose_2d_arrays_read_with_their_confidence() {
         let flat: Vec<String> = (0..21)
-            .map(|k| format!("{}, {}, {}", 200 + k, 150 + k, if k == 4 { 0.0 } else { 0.8 }))
+            .map(|k| {
+                format!(
+                    "{}, {}, {}",
+                    200 + k,
+                    150 + k,
+                    if k == 4 { 0.0 } else { 0.8 }
+                )
+            })
             .collect();
         let text = format!(
             r#"{{"version": 1.3, "people": [{{"hand_left_keypoints_2d": [], "hand_right_keypoints_2d": [{}]}}]}}"#,

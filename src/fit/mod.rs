@@ -46,9 +46,11 @@ pub mod vjp;
 
 pub use camera::{Camera, CameraError};
 pub use cloud::Cloud;
-pub use image::{ImageFit, ImageFitError, ImageFitOptions, ImageObservation, ShapePrior, fit_image};
-pub use keypoints2d::{Keypoints2d, Keypoints2dError, Read2dOptions};
 pub use fitter::Fitter;
+pub use image::{
+    ImageFit, ImageFitError, ImageFitOptions, ImageObservation, ShapePrior, fit_image,
+};
+pub use keypoints2d::{Keypoints2d, Keypoints2dError, Read2dOptions};
 pub use options::{FitError, FitOptions};
 pub use report::{FitResult, Progress, Terms};
 pub use score::{FitScores, confidence_warnings, score};
