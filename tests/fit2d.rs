@@ -340,3 +340,47 @@ fn bad_photo_input_is_an_error_naming_the_file_and_leaves_nothing() {
         }
     }
 }
+
+#[test]
+fn a_few_wild_keypoints_are_outvoted() {
+    // Two keypoints per view moved 60 px (a detector's mistakes), confidence left at 1: the
+    // pseudo-Huber loss bounds their pull, so the hand is still recovered.
+    let rest = common::template().rest;
+    let wild: Vec<SyntheticView> = views()
+        .into_iter()
+        .take(6)
+        .enumerate()
+        .map(|(i, mut v)| {
+            v.observed[8 + (i % 3) * 4] += Vec2::new(60.0, 0.0);
+            v.observed[3 + (i % 2)] += Vec2::new(0.0, -60.0);
+            v
+        })
+        .collect();
+    let s = evaluate(&rest, &wild, &prior(), &ImageFitOptions::default(), true).unwrap();
+    assert!(s.pa_mpjpe_mm <= 8.0, "PA-MPJPE {:.2} mm", s.pa_mpjpe_mm);
+    assert!(s.depth_error <= 0.05, "depth {:.3}", s.depth_error);
+}
+
+#[test]
+fn without_a_camera_file_the_default_camera_is_used_and_written() {
+    let dir = tempfile::tempdir().unwrap();
+    photo_files(dir.path());
+    let o = phrit(
+        &[
+            "fit",
+            "--keypoints2d",
+            "k2d.json",
+            "--image",
+            "photo.png",
+            "--out",
+            "hand.obj",
+            "--lbs",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(dir.path().join("hand.camera.json")).unwrap();
+    let cam = Camera::parse(&text, "hand.camera.json").unwrap();
+    assert_eq!(cam, Camera::default_for(320, 240).unwrap());
+    assert!(dir.path().join("hand.pose.json").is_file());
+}

@@ -193,7 +193,7 @@ impl Keypoints2d {
         }
         let (w, h) = (camera.width as f32, camera.height as f32);
         let (mx, my) = (OUTSIDE_MARGIN * w, OUTSIDE_MARGIN * h);
-        for (k, name) in KEYPOINT_NAMES.iter().enumerate() {
+        for (k, joint) in KEYPOINT_NAMES.iter().enumerate() {
             if !self.is_confident(k, min_confidence) {
                 continue;
             }
@@ -212,7 +212,7 @@ impl Keypoints2d {
                 return Err(invalid(
                     name,
                     format!(
-                        "keypoint {k} ({name}) at ({:.1}, {:.1}) px is outside the {}×{} image{hint}",
+                        "keypoint {k} ({joint}) at ({:.1}, {:.1}) px is outside the {}×{} image{hint}",
                         p.x, p.y, camera.width, camera.height
                     ),
                 ));
@@ -537,13 +537,16 @@ mod tests {
     fn each_bad_input_says_what_is_wrong() {
         let cam = camera();
         let check = |text: &str| -> String {
-            match Keypoints2d::parse(text.as_bytes(), "k.json", &Read2dOptions::default()) {
+            let e = match Keypoints2d::parse(text.as_bytes(), "k.json", &Read2dOptions::default()) {
                 Err(e) => e.to_string(),
                 Ok(k) => k
                     .check("k.json", &cam, "K.json", 0.3)
                     .map(|_| "ok".to_string())
                     .unwrap_or_else(|e| e.to_string()),
-            }
+            };
+            // Every error names the keypoint file.
+            assert!(e == "ok" || e.contains("k.json"), "{e}");
+            e
         };
         let conf: Vec<String> = (0..21)
             .map(|k| if k < 7 { "0.9" } else { "0.1" }.to_string())
@@ -556,7 +559,9 @@ mod tests {
         let outside = file(&grid().replacen("[100, 100]", "[900, 100]", 1), "");
         let e = check(&outside);
         assert!(
-            e.contains("keypoint 0 (wrist)") && e.contains("outside the 640×480"),
+            e.starts_with("k.json: ")
+                && e.contains("keypoint 0 (wrist)")
+                && e.contains("outside the 640×480"),
             "{e}"
         );
         let mismatch = file(&grid(), r#", "image_size": [1280, 720]"#);
