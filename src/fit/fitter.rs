@@ -10,6 +10,8 @@ use crate::skeleton::Skeleton;
 pub struct Fitter {
     pub(super) rest: Skeleton,
     pub(super) surface: DiffSurface,
+    /// The same model on a coarser canonical mesh, for the fit's first steps.
+    pub(super) coarse: Option<DiffSurface>,
     pub(super) lbs: DiffSurface,
     pub(super) mean_gamma: Vec<f32>,
 }
@@ -26,6 +28,7 @@ impl Fitter {
         Fitter {
             rest: rest.clone(),
             surface,
+            coarse: None,
             lbs,
             mean_gamma,
         }
@@ -40,7 +43,8 @@ impl Fitter {
     }
 
     /// PHRIT: `model`'s canonical mesh at `resolution` (cached) moved by the DeformNets with
-    /// their hand-written reverse pass; the mean training code is the shape prior.
+    /// their hand-written reverse pass (the first 60 % of the steps on a coarser mesh,
+    /// [`coarse_resolution`]); the mean training code is the shape prior.
     pub fn phrit(
         model: &crate::engine::LoadedModel,
         template: &crate::Template,
@@ -51,18 +55,24 @@ impl Fitter {
             &crate::model::infer::Canonical::template(template),
             &template.rest,
         );
-        Ok(Fitter::new(
-            &template.rest,
-            surface,
-            lbs,
-            model.gamma(None)?,
-        ))
+        let mut f = Fitter::new(&template.rest, surface, lbs, model.gamma(None)?);
+        let coarse = coarse_resolution(resolution);
+        if coarse < resolution {
+            f.coarse = Some(phrit_surface(model, template, coarse)?);
+        }
+        Ok(f)
     }
 
     /// Whether the surface has a shape code.
     pub fn has_shape_code(&self) -> bool {
         self.surface.has_shape_code()
     }
+}
+
+/// The canonical-mesh resolution of a PHRIT fit's first, coarse steps for a fit at
+/// `resolution`: three quarters of it (48 for the default 64), none below 32.
+pub fn coarse_resolution(resolution: usize) -> usize {
+    (resolution * 3 / 4).max(32).min(resolution)
 }
 
 /// `model`'s canonical mesh at `resolution` (cached) as a differentiable surface through the

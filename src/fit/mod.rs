@@ -48,7 +48,7 @@ pub mod vjp;
 
 pub use camera::{Camera, CameraError};
 pub use cloud::Cloud;
-pub use fitter::Fitter;
+pub use fitter::{Fitter, coarse_resolution};
 pub use image::{
     ImageFit, ImageFitError, ImageFitOptions, ImageObservation, ShapePrior, fit_image,
 };

@@ -66,8 +66,30 @@ impl Adam {
     }
 }
 
+/// Which steps of a schedule one descent runs: `from..to` of `total` (the learning rates'
+/// cosine decay runs over all `total`), the shape held still for the first `pose_phase`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Steps {
+    pub(super) from: usize,
+    pub(super) to: usize,
+    pub(super) total: usize,
+    pub(super) pose_phase: usize,
+}
+
+impl Steps {
+    /// All `n` steps of a schedule of `n`.
+    pub(super) fn all(n: usize, pose_phase: usize) -> Steps {
+        Steps {
+            from: 0,
+            to: n,
+            total: n,
+            pose_phase,
+        }
+    }
+}
+
 impl Fitter {
-    /// Gradient descent from (param, q, γ) for `steps`; returns the best state seen.
+    /// Gradient descent from (param, q, γ) over `steps`; returns the best state seen.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn descend(
         &self,
@@ -77,8 +99,7 @@ impl Fitter {
         gamma0: Vec<f32>,
         cloud: &Cloud,
         opts: &FitOptions,
-        steps: usize,
-        pose_phase: usize,
+        steps: Steps,
         deadline: Instant,
         stage: &'static str,
         progress: &mut dyn FnMut(&Progress) -> bool,
@@ -97,7 +118,7 @@ impl Fitter {
                 / self.mean_gamma.len().max(1) as f32)
                 .sqrt()
                 .max(0.05);
-        for step in 0..steps {
+        for step in steps.from..steps.to {
             if Instant::now() > deadline {
                 timed_out = true;
                 break;
@@ -121,12 +142,12 @@ impl Fitter {
             if best.as_ref().is_none_or(|b| e < b.0) {
                 best = Some((e, q, gamma.clone(), ev.terms));
             }
-            done = step + 1;
+            done = step + 1 - steps.from;
             let kp = param.keypoints(&q).unwrap_or([Vec3::ZERO; NUM_KEYPOINTS]);
             let keep_going = progress(&Progress {
                 stage,
                 step,
-                steps,
+                steps: steps.total,
                 terms: ev.terms,
                 keypoints: kp.map(|p| opts.hand.mirror_point(p)),
                 gamma: gamma.clone(),
@@ -134,9 +155,9 @@ impl Fitter {
             if !keep_going {
                 return Err(FitError::Cancelled);
             }
-            let t = step as f32 / steps.max(1) as f32;
+            let t = step as f32 / steps.total.max(1) as f32;
             let decay = 0.1 + 0.9 * 0.5 * (1.0 + (std::f32::consts::PI * t).cos());
-            let posing = step < pose_phase;
+            let posing = step < steps.pose_phase;
             adam_q.step(&mut q, &ev.dq, &|i| {
                 if posing && shape_parameter(i) {
                     0.0

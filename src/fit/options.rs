@@ -46,7 +46,9 @@ pub struct FitOptions {
     /// Gradient steps per orientation/pose hypothesis (without keypoints).
     pub hypothesis_iterations: usize,
     /// Steps every hypothesis gets before all but the best [`Self::hypotheses_kept`] are
-    /// dropped (successive halving).
+    /// dropped (successive halving). The default, all of [`Self::hypothesis_iterations`],
+    /// keeps every hypothesis to the end: halving after 10 or 20 steps was as accurate on the
+    /// 24 held-out scans but lost a test scan whose right start only wins late.
     pub hypothesis_probe: usize,
     /// Hypotheses that get all [`Self::hypothesis_iterations`] steps.
     pub hypotheses_kept: usize,
@@ -73,7 +75,7 @@ impl Default for FitOptions {
             keypoints: None,
             iterations: 150,
             hypothesis_iterations: 30,
-            hypothesis_probe: 10,
+            hypothesis_probe: 30,
             hypotheses_kept: 4,
             time_limit: Duration::from_secs(300),
             samples: 2000,

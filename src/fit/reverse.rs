@@ -431,23 +431,28 @@ fn stage_backward(
     }
     let first = &m.layers[0];
     let width = first.d_out;
+    // ∂E/∂bias: the column sums; ∂E/∂point: d · (the point rows)ᵀ / scale.
     let mut dbias = vec![0.0f32; width];
-    let inv = 1.0 / scale;
-    let (w0, w1, w2) = (
-        &first.weight[..width],
-        &first.weight[width..2 * width],
-        &first.weight[2 * width..3 * width],
+    for dr in d.chunks_exact(width) {
+        for (b, v) in dbias.iter_mut().zip(dr) {
+            *b += v;
+        }
+    }
+    let mut dp = vec![0.0f32; rows * 3];
+    matmul(
+        rows,
+        width,
+        3,
+        &d,
+        &first.weight[..3 * width],
+        true,
+        &mut dp,
+        false,
     );
-    let dx = d
-        .chunks_exact(width)
-        .map(|dr| {
-            let mut v = Vec3::ZERO;
-            for o in 0..width {
-                dbias[o] += dr[o];
-                v += Vec3::new(w0[o], w1[o], w2[o]) * dr[o];
-            }
-            v * inv
-        })
+    let inv = 1.0 / scale;
+    let dx = dp
+        .chunks_exact(3)
+        .map(|v| Vec3::from_slice(v) * inv)
         .collect();
     (dx, dbias)
 }

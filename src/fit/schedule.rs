@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use super::cloud::Cloud;
 use super::fitter::Fitter;
+use super::optimise::Steps;
 use super::options::{FitError, FitOptions};
 use super::params::{self, Parameterisation, Params};
 use super::report::{FitResult, Progress};
@@ -48,17 +49,19 @@ impl Fitter {
                 let probe = opts.hypothesis_probe.clamp(1, n.max(1));
                 let total = hyps.len() * probe + opts.hypotheses_kept * (n - probe);
                 let mut done = 0;
-                let mut run = |param: &Parameterisation, q: Params, steps: usize| {
+                // Each hypothesis follows one 30-step schedule (the cosine decay continues
+                // where the probe stopped).
+                let mut run = |param: &Parameterisation, q: Params, from: usize, to: usize| {
                     let start = done;
                     let mut inner = |p: &Progress| {
                         progress(&Progress {
                             stage: "hypotheses",
-                            step: start + p.step,
+                            step: start + p.step - from,
                             steps: total,
                             ..p.clone()
                         })
                     };
-                    done += steps;
+                    done += to - from;
                     self.descend(
                         &self.lbs,
                         param,
@@ -66,8 +69,12 @@ impl Fitter {
                         Vec::new(),
                         cloud,
                         opts,
-                        steps,
-                        steps,
+                        Steps {
+                            from,
+                            to,
+                            total: n,
+                            pose_phase: n,
+                        },
                         deadline,
                         "hypotheses",
                         &mut inner,
@@ -75,7 +82,7 @@ impl Fitter {
                 };
                 let mut scored: Vec<(f32, String, Parameterisation, Params)> = Vec::new();
                 for (label, param, q) in hyps {
-                    match run(&param, q, probe) {
+                    match run(&param, q, 0, probe) {
                         Ok((q, _, terms, _, _)) => scored.push((terms.data(), label, param, q)),
                         Err(FitError::Cancelled) => return Err(FitError::Cancelled),
                         Err(_) if Instant::now() > deadline => break,
@@ -87,7 +94,7 @@ impl Fitter {
                 let mut best: Option<(f32, String, Parameterisation, Params)> = None;
                 for (e0, label, param, q) in scored {
                     let (e, q) = if n > probe {
-                        match run(&param, q, n - probe) {
+                        match run(&param, q, probe, n) {
                             Ok((q, _, terms, _, _)) => (terms.data(), q),
                             Err(FitError::Cancelled) => return Err(FitError::Cancelled),
                             Err(_) => (e0, q),
@@ -137,8 +144,7 @@ impl Fitter {
                             Vec::new(),
                             cloud,
                             opts,
-                            n,
-                            n,
+                            Steps::all(n, n),
                             deadline,
                             "fingers",
                             &mut inner,
@@ -155,20 +161,55 @@ impl Fitter {
                 (label, param, q)
             }
         };
+        // Coarse to fine: most steps on the coarse canonical mesh, the last ones on the fine.
         let steps = opts.iterations;
+        let pose_phase = steps * 3 / 10;
+        let mut q = q;
+        let mut gamma = gamma0;
+        let mut first = 0;
+        let mut fit_iterations = 0;
+        if let Some(coarse) = &self.coarse {
+            first = steps * 6 / 10;
+            let (qc, gc, _, n, timed_out) = self.descend(
+                coarse,
+                &param,
+                q,
+                gamma,
+                cloud,
+                opts,
+                Steps {
+                    from: 0,
+                    to: first,
+                    total: steps,
+                    pose_phase,
+                },
+                deadline,
+                "fit",
+                progress,
+            )?;
+            (q, gamma, fit_iterations) = (qc, gc, n);
+            if timed_out {
+                first = steps;
+            }
+        }
         let (q, gamma, terms, iterations, timed_out) = self.descend(
             &self.surface,
             &param,
             q,
-            gamma0,
+            gamma,
             cloud,
             opts,
-            steps,
-            steps * 3 / 10,
+            Steps {
+                from: first.min(steps.saturating_sub(1)),
+                to: steps,
+                total: steps,
+                pose_phase,
+            },
             deadline,
             "fit",
             progress,
         )?;
+        let iterations = iterations + fit_iterations;
         let kp = param.keypoints(&q)?;
         Ok(FitResult {
             keypoints: kp.map(|p| opts.hand.mirror_point(p)),
