@@ -384,3 +384,68 @@ fn without_a_camera_file_the_default_camera_is_used_and_written() {
     assert_eq!(cam, Camera::default_for(320, 240).unwrap());
     assert!(dir.path().join("hand.pose.json").is_file());
 }
+
+#[test]
+fn mediapipe_results_of_a_mirrored_image_fit_the_other_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    photo_files(dir.path()); // the photo and camera files
+    let (camera, kp) = known_hand();
+    // The same hand as MediaPipe's JavaScript result of a selfie (mirrored) image: normalised
+    // image landmarks, world landmarks, and the handedness label of the mirrored view ("Left").
+    let image: Vec<String> = kp
+        .iter()
+        .map(|p| {
+            let uv = camera.project(*p).unwrap();
+            format!(
+                r#"{{"x": {}, "y": {}, "z": 0.0}}"#,
+                uv.x / camera.width as f32,
+                uv.y / camera.height as f32
+            )
+        })
+        .collect();
+    let world: Vec<String> = kp
+        .iter()
+        .map(|p| {
+            let q = *p - kp[9];
+            format!(r#"{{"x": {}, "y": {}, "z": {}}}"#, q.x, q.y, q.z)
+        })
+        .collect();
+    std::fs::write(
+        dir.path().join("mp.json"),
+        format!(
+            r#"{{"landmarks": [[{}]], "worldLandmarks": [[{}]], "handednesses": [[{{"categoryName": "Left", "score": 0.98}}]]}}"#,
+            image.join(", "),
+            world.join(", ")
+        ),
+    )
+    .unwrap();
+    let o = phrit(
+        &[
+            "fit",
+            "--keypoints2d",
+            "mp.json",
+            "--mirrored-image",
+            "--camera",
+            "K.json",
+            "--image",
+            "photo.png",
+            "--out",
+            "mp.glb",
+            "--lbs",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let pose = phrit::pose_file::read(&dir.path().join("mp.pose.json")).unwrap();
+    assert_eq!(
+        pose.hand,
+        Some(Hand::Right),
+        "the label of a mirrored view is swapped"
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        summary["mean_reprojection_px"].as_f64().unwrap() < 3.0,
+        "{summary}"
+    );
+}

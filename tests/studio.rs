@@ -249,6 +249,7 @@ fn a_crashed_studio_session_is_restored() {
 }
 
 #[test]
+#[cfg(feature = "gui")]
 fn the_poser_can_run_on_the_gpu_with_the_same_result() {
     let t = Template::bundled().unwrap();
     let model = phrit::engine::LoadedModel::bundled().unwrap();

@@ -69,6 +69,7 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
         &Read2dOptions {
             hand: a.hand,
             image_size: size_hint,
+            mirrored_image: a.mirrored_image,
             ..Default::default()
         },
     )?;

@@ -559,6 +559,10 @@ pub struct FitArgs {
     /// remain).
     #[arg(long, default_value_t = 0.3, value_name = "C")]
     pub min_confidence: f32,
+    /// With --keypoints2d, MediaPipe results: the image was mirrored (selfie view) before
+    /// detection, so its handedness labels are swapped.
+    #[arg(long)]
+    pub mirrored_image: bool,
     /// Output mesh (.glb, .gltf or .obj); the pose file and shape code are written beside
     /// it as NAME.pose.json and NAME.gamma.json.
     #[arg(long, value_name = "FILE")]
