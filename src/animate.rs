@@ -275,14 +275,8 @@ pub fn export(
     let mut vertices = 0;
     let files = match target {
         Target::Skin { .. } => {
-            let bind = clip.bind(&template.rest)?;
-            let mesh = surface.mesh(template, &bind, 0)?;
+            let (mesh, skin, animation) = skinned(clip, surface, template)?;
             vertices = mesh.positions.len();
-            let skin = export::skin_from_weights(&surface.weights(template), &bind);
-            let animation = JointAnimation {
-                times: clip.times.clone(),
-                world_from_joint: clip.frames.iter().map(export::joint_transforms).collect(),
-            };
             let files = export::export_animated(
                 path,
                 &ExportMesh {
@@ -335,18 +329,38 @@ pub fn export(
             files
         }
     };
-    let bytes = files
-        .iter()
-        .filter_map(|f| std::fs::metadata(f).ok())
-        .map(|m| m.len())
-        .sum();
     Ok(Summary {
         frames,
         fps: clip.fps(),
         vertices,
+        bytes: total_bytes(&files),
         files,
-        bytes,
     })
+}
+
+/// The size of `files` on disk, in bytes.
+fn total_bytes(files: &[PathBuf]) -> u64 {
+    files
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok())
+        .map(|m| m.len())
+        .sum()
+}
+
+/// A clip's skinned hand: the mesh in the bind pose, its skin, and the joints' animation.
+fn skinned(
+    clip: &Clip,
+    surface: &Surface,
+    template: &Template,
+) -> Result<(RenderMesh, export::ExportSkin, JointAnimation), AnimateError> {
+    let bind = clip.bind(&template.rest)?;
+    let mesh = surface.mesh(template, &bind, 0)?;
+    let skin = export::skin_from_weights(&surface.weights(template), &bind);
+    let animation = JointAnimation {
+        times: clip.times.clone(),
+        world_from_joint: clip.frames.iter().map(export::joint_transforms).collect(),
+    };
+    Ok((mesh, skin, animation))
 }
 
 /// The file a two-hand export writes for `hand` in the formats that hold one hand per file
@@ -388,45 +402,29 @@ pub fn export_hands(
     }
     let frames = first.frames.len();
     if let Target::Skin { .. } = target {
-        let mut parts = Vec::new();
-        for c in clips {
-            let bind = c.bind(&template.rest)?;
-            let mesh = surface.mesh(template, &bind, 0)?;
-            let skin = export::skin_from_weights(&surface.weights(template), &bind);
-            let animation = JointAnimation {
-                times: c.times.clone(),
-                world_from_joint: c.frames.iter().map(export::joint_transforms).collect(),
-            };
-            parts.push((c.hand, mesh, skin, animation));
-        }
-        let items: Vec<(ExportMesh, &JointAnimation, &str)> = parts
+        let parts = clips
             .iter()
-            .map(|(hand, mesh, skin, animation)| {
+            .map(|c| Ok((c.hand, skinned(c, surface, template)?)))
+            .collect::<Result<Vec<_>, AnimateError>>()?;
+        let items: Vec<(ExportMesh, &JointAnimation, Hand)> = parts
+            .iter()
+            .map(|(hand, (mesh, skin, animation))| {
                 let e = ExportMesh {
                     mesh,
                     skin: Some(skin),
                     texture: None,
                 };
-                let name = match hand {
-                    Hand::Right => "right hand",
-                    Hand::Left => "left hand",
-                };
-                (e, animation, name)
+                (e, animation, *hand)
             })
             .collect();
         let files = export::export_animated_scene(path, &items)?;
         progress(frames);
-        let bytes = files
-            .iter()
-            .filter_map(|f| std::fs::metadata(f).ok())
-            .map(|m| m.len())
-            .sum();
         return Ok(Summary {
             frames,
             fps: first.fps(),
-            vertices: parts.iter().map(|p| p.1.positions.len()).sum(),
+            vertices: parts.iter().map(|p| p.1.0.positions.len()).sum(),
+            bytes: total_bytes(&files),
             files,
-            bytes,
         });
     }
     let mut total = Summary {

@@ -130,7 +130,7 @@ impl Studio {
             } else {
                 None
             };
-            let mut items: Vec<(ExportMesh, &str)> = hands
+            let mut items: Vec<(ExportMesh, Hand)> = hands
                 .iter()
                 .zip(&sides)
                 .map(|((mesh, skin), side)| {
@@ -139,23 +139,11 @@ impl Studio {
                         skin: skin.as_ref(),
                         texture: texture.as_ref(),
                     };
-                    (
-                        e,
-                        if *side == Hand::Right {
-                            "right hand"
-                        } else {
-                            "left hand"
-                        },
-                    )
+                    (e, *side)
                 })
                 .collect();
-            items.sort_by_key(|(_, name)| *name != "right hand");
-            let r = if items.len() == 1 {
-                export::export(path, &items[0].0)
-            } else {
-                export::export_scene(path, &items)
-            };
-            r.map_err(|e| e.to_string())
+            items.sort_by_key(|(_, side)| *side != Hand::Right);
+            export::export_hands(path, &items).map_err(|e| e.to_string())
         })();
         match result {
             Ok(files) => {

@@ -9,7 +9,7 @@ use eframe::egui;
 use glam::Vec3;
 
 use super::Studio;
-use crate::formats::{self, ReadOptions};
+use crate::formats::{self, ReadOptions, Recording, Track};
 use crate::hand::Hand;
 use crate::skeleton::NUM_KEYPOINTS;
 
@@ -21,22 +21,30 @@ pub(super) struct FilePoses {
     pub(super) frames: usize,
 }
 
-/// Reads the first frame of each hand in keypoint file `path` (any format `phrit formats`
-/// lists): one or two hands.
-pub(super) fn read_poses(path: &Path) -> Result<FilePoses, String> {
+/// Every hand of keypoint file `path` (any format `phrit formats` lists) as read: the
+/// recording and one track per side that has frames, the right hand first.
+pub(super) fn read_hands(path: &Path) -> Result<(Recording, Vec<Track>), String> {
     let rec = formats::read(path, &ReadOptions::default()).map_err(|e| e.to_string())?;
-    let mut poses: Vec<(Hand, [Vec3; NUM_KEYPOINTS])> = rec
+    let mut tracks: Vec<Track> = rec
         .hands
         .iter()
-        .filter_map(|t| Some((t.hand, *t.frames.first()?)))
+        .filter(|t| !t.frames.is_empty())
+        .cloned()
         .collect();
-    poses.sort_by_key(|(h, _)| *h != Hand::Right);
-    poses.dedup_by_key(|(h, _)| *h);
-    if poses.is_empty() {
+    tracks.sort_by_key(|t| t.hand != Hand::Right);
+    tracks.dedup_by_key(|t| t.hand);
+    if tracks.is_empty() {
         return Err(format!("{}: the file holds no hand", path.display()));
     }
+    Ok((rec, tracks))
+}
+
+/// Reads the first frame of each hand in keypoint file `path` ([`read_hands`]): one or two
+/// hands.
+pub(super) fn read_poses(path: &Path) -> Result<FilePoses, String> {
+    let (rec, tracks) = read_hands(path)?;
     Ok(FilePoses {
-        poses,
+        poses: tracks.iter().map(|t| (t.hand, t.frames[0])).collect(),
         frames: rec.frame_count(),
     })
 }

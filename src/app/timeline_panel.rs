@@ -12,7 +12,7 @@ use eframe::egui;
 
 use super::Studio;
 use crate::animate::{Clip, Summary, Surface, Target};
-use crate::formats::{self, Format, ReadOptions, Recording, Track};
+use crate::formats::{self, Format, Recording, Track};
 use crate::hand::Hand;
 use crate::motion::{self, CleanOptions, Frame, OfflineOptions, OneEuroOptions, Smoothing};
 use crate::studio::timeline::DEFAULT_FPS;
@@ -365,21 +365,10 @@ impl Studio {
     /// per frame, as one edit. Every hand of the file gets its clip (the session's hand stays
     /// edited when the file has it); the scene's other hands are replaced.
     pub(super) fn open_sequence(&mut self, path: &Path) {
-        let rec = match formats::read(path, &ReadOptions::default()) {
+        let (rec, tracks) = match super::hands::read_hands(path) {
             Ok(r) => r,
-            Err(e) => return self.set_status(e.to_string(), true),
+            Err(e) => return self.set_status(e, true),
         };
-        let mut tracks: Vec<Track> = rec
-            .hands
-            .iter()
-            .filter(|t| !t.frames.is_empty())
-            .cloned()
-            .collect();
-        tracks.sort_by_key(|t| t.hand != Hand::Right);
-        tracks.dedup_by_key(|t| t.hand);
-        if tracks.is_empty() {
-            return self.set_status(format!("{}: the file holds no hand", path.display()), true);
-        }
         let fps = rec.fps.unwrap_or_else(|| {
             motion::clean::frame_times(&rec)
                 .filter(|t| t.len() > 1 && t[t.len() - 1] > t[0])

@@ -122,7 +122,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     pose_with_model(model.as_deref(), &t, skel, code, resolution, skinned, gpu)?
                 });
             }
-            let exports: Vec<(ExportMesh, String)> = posed
+            let exports: Vec<(ExportMesh, Hand)> = posed
                 .iter()
                 .zip(&skels)
                 .map(|((mesh, skin), s)| {
@@ -132,24 +132,18 @@ pub fn run(cli: Cli) -> Result<()> {
                             skin: skin.as_ref(),
                             texture: texture.as_ref(),
                         },
-                        format!("{} hand", s.hand()),
+                        s.hand(),
                     )
                 })
                 .collect();
-            if let [(one, _)] = exports.as_slice() {
-                export::export(&out, one)?;
-            } else {
-                let named: Vec<(ExportMesh, &str)> = exports
-                    .iter()
-                    .map(|(e, n)| (e.clone(), n.as_str()))
-                    .collect();
-                export::export_scene(&out, &named)?;
+            export::export_hands(&out, &exports)?;
+            if exports.len() > 1 {
                 eprintln!(
                     "wrote {}: both hands ({})",
                     out.display(),
                     exports
                         .iter()
-                        .map(|(_, n)| n.as_str())
+                        .map(|(_, h)| format!("{h} hand"))
                         .collect::<Vec<_>>()
                         .join(", ")
                 );

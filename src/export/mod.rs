@@ -226,11 +226,31 @@ pub fn export_animated(
     Ok(vec![path.to_path_buf()])
 }
 
+/// Writes the hands of a scene: one as [`export`] writes it, two (or more) into one file as
+/// [`export_scene`] does, each named after its side (`right hand`, `left hand`), in the order
+/// given.
+pub fn export_hands(
+    path: &Path,
+    hands: &[(ExportMesh, crate::hand::Hand)],
+) -> Result<Vec<PathBuf>, ExportError> {
+    if let [(one, _)] = hands {
+        return export(path, one);
+    }
+    let names: Vec<String> = hands.iter().map(|(_, h)| format!("{h} hand")).collect();
+    let named: Vec<(ExportMesh, &str)> = hands
+        .iter()
+        .zip(&names)
+        .map(|((e, _), n)| (e.clone(), n.as_str()))
+        .collect();
+    export_scene(path, &named)
+}
+
 /// Writes several skinned hands with their joint animations into one glTF or GLB (one mesh
-/// and skin per hand, named as given, and one animation that moves them all).
+/// and skin per hand, named after its side as [`export_hands`] names them, and one animation
+/// that moves them all).
 pub fn export_animated_scene(
     path: &Path,
-    hands: &[(ExportMesh, &JointAnimation, &str)],
+    hands: &[(ExportMesh, &JointAnimation, crate::hand::Hand)],
 ) -> Result<Vec<PathBuf>, ExportError> {
     let format = Format::from_path(path).filter(|f| *f != Format::Obj);
     let Some(format) = format else {
@@ -244,8 +264,12 @@ pub fn export_animated_scene(
             return Err(ExportError::BadMesh("an animation needs a skin".into()));
         }
     }
-    let items: Vec<(&ExportMesh, Option<&JointAnimation>, &str)> =
-        hands.iter().map(|(e, a, n)| (e, Some(*a), *n)).collect();
+    let names: Vec<String> = hands.iter().map(|(_, _, h)| format!("{h} hand")).collect();
+    let items: Vec<(&ExportMesh, Option<&JointAnimation>, &str)> = hands
+        .iter()
+        .zip(&names)
+        .map(|((e, a, _), n)| (e, Some(*a), n.as_str()))
+        .collect();
     let bytes = gltf::encode_scene(&items, format == Format::Glb)?;
     write_atomic(path, &bytes).map_err(|source| ExportError::Io {
         path: path.to_path_buf(),
