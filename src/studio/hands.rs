@@ -49,14 +49,6 @@ fn mirror_across(k: &[Vec3; NUM_KEYPOINTS], plane: f32) -> [Vec3; NUM_KEYPOINTS]
     k.map(|p| Vec3::new(2.0 * plane - p.x, p.y, p.z))
 }
 
-/// The other side.
-fn opposite(hand: Hand) -> Hand {
-    match hand {
-        Hand::Left => Hand::Right,
-        Hand::Right => Hand::Left,
-    }
-}
-
 impl Session {
     /// The edited hand as a [`SceneHand`].
     fn edited(&self) -> SceneHand {
@@ -180,11 +172,11 @@ impl Session {
         };
         self.keypoints = flip(self.keypoints);
         flip_clip(&mut self.timeline);
-        self.hand = opposite(self.hand);
+        self.hand = self.hand.opposite();
         if let Some(o) = &mut self.other {
             o.keypoints = flip(o.keypoints);
             flip_clip(&mut o.timeline);
-            o.hand = opposite(o.hand);
+            o.hand = o.hand.opposite();
         }
         self.camera.target.x = -self.camera.target.x;
         self.camera.yaw = -self.camera.yaw;
