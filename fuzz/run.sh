@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 runs=${RUNS:-1000000}
 mkdir -p logs
-for t in ${TARGETS:-pose_json obj gltf ply safetensors dataset keypoint_json numpy pickle keypoints2d camera}; do
+for t in ${TARGETS:-pose_json obj gltf ply safetensors dataset keypoint_json numpy pickle keypoints2d camera depth}; do
   mkdir -p "corpus-run/$t"
   echo "== $t ($runs runs)"
   cargo +nightly fuzz run -O "$t" "corpus-run/$t" "corpus/$t" -- \

@@ -7,14 +7,14 @@ use std::path::Path;
 
 use crate::data::{disk, ply};
 use crate::engine::Weights;
-use crate::fit::{Camera, Keypoints2d, Read2dOptions};
+use crate::fit::{Camera, DepthImage, Keypoints2d, Mask, Read2dOptions};
 use crate::formats::{self, Format, ReadOptions, pickle::Pickle};
 use crate::pose_file;
 use crate::skeleton::Skeleton;
 use crate::template::{ImportOptions, import_gltf_slice};
 
 /// The fuzz targets, by name (each has a folder of seeds and one of regressions in `fuzz/`).
-pub const TARGETS: [&str; 11] = [
+pub const TARGETS: [&str; 12] = [
     "pose_json",
     "obj",
     "gltf",
@@ -26,6 +26,7 @@ pub const TARGETS: [&str; 11] = [
     "pickle",
     "keypoints2d",
     "camera",
+    "depth",
 ];
 
 /// Runs target `name` on `data`: `Some(true)` when the input was accepted, `Some(false)` when
@@ -43,6 +44,7 @@ pub fn run(name: &str, data: &[u8]) -> Option<bool> {
         "pickle" => pickle(data),
         "keypoints2d" => keypoints2d(data),
         "camera" => camera(data),
+        "depth" => depth(data),
         _ => return None,
     })
 }
@@ -156,4 +158,17 @@ pub fn camera(data: &[u8]) -> bool {
         return false;
     };
     Camera::parse(text, "fuzz/K.json").is_ok()
+}
+
+/// A depth image (16-bit PNG or `.npy`) read in its default units, then the crop to the hand
+/// through the default camera of its size; the same bytes as a mask PNG.
+pub fn depth(data: &[u8]) -> bool {
+    let _ = Mask::parse(data, "fuzz-mask.png");
+    let Ok(d) = DepthImage::parse(data, "fuzz-depth", None) else {
+        return false;
+    };
+    let Ok(cam) = Camera::default_for(d.width, d.height) else {
+        return false;
+    };
+    crate::fit::depth::hand_points(&d, &cam, None, "fuzz-depth").is_ok()
 }

@@ -1,8 +1,10 @@
 //! A small software rasteriser for previews and checks: orthographic, z-buffered, Lambert
 //! shading with optional per-vertex heat colours or a texture through per-vertex UVs. It lets
 //! the CLI and the tests "look at" meshes without a GPU (the studio renders with wgpu).
-//! [`viewport`] draws the studio viewport's own look (perspective, its lights and modes).
+//! [`viewport`] draws the studio viewport's own look (perspective, its lights and modes);
+//! [`depth`] renders depth images through a pinhole camera.
 
+pub mod depth;
 pub mod viewport;
 
 use glam::{Mat3, Vec2, Vec3};

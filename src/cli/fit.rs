@@ -53,33 +53,81 @@ fn report(bar: &indicatif::ProgressBar) -> impl FnMut(&Progress) -> bool + '_ {
     }
 }
 
-/// `phrit fit`.
-pub fn fit(a: FitArgs) -> Result<()> {
-    let points = match (&a.keypoints2d, &a.points) {
-        (Some(_), _) => return super::fit2d::fit2d(a),
-        (None, Some(p)) => p.clone(),
-        (None, None) => bail!("give --points (a scan) or --keypoints2d (a photo's keypoints)"),
-    };
-    let hand = a.hand.unwrap_or_default();
+/// What a cloud fit is given besides the cloud: where it was seen from, and a picture to
+/// draw the fitted hand over (with the camera that took it).
+pub(super) struct Evidence {
+    /// The scan's or depth image's file.
+    pub(super) path: PathBuf,
+    /// The camera centre of one-sided evidence.
+    pub(super) viewpoint: Option<Vec3>,
+    /// The picture for `--overlay` and its camera.
+    pub(super) picture: Option<(image::RgbImage, phrit::fit::Camera)>,
+}
+
+/// Checks the options every cloud fit shares.
+pub(super) fn check_cloud_args(a: &FitArgs) -> Result<()> {
     if export::Format::from_path(&a.out).is_none() {
         bail!(
             "{}: unknown output format (use .glb, .gltf or .obj)",
             a.out.display()
         );
     }
-    let to_metres = match a.units.as_str() {
-        "cm" => Units::Cm.to_metres(),
-        "mm" => Units::Mm.to_metres(),
-        _ => 1.0,
-    };
+    if let Some(o) = &a.overlay
+        && !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        bail!("{}: the overlay is written as PNG (.png)", o.display());
+    }
     if !(0.0..0.9).contains(&a.trim) {
         bail!("--trim must be in 0..0.9");
     }
     if !(a.time_limit > 0.0 && a.time_limit.is_finite()) {
         bail!("--time-limit must be a positive number of seconds");
     }
-    let t = Template::bundled()?;
+    Ok(())
+}
+
+/// `phrit fit`.
+pub fn fit(a: FitArgs) -> Result<()> {
+    let points = match (&a.keypoints2d, &a.depth, &a.points) {
+        (Some(_), _, _) => return super::fit2d::fit2d(a),
+        (None, Some(_), _) => return super::depth::fit_depth(a),
+        (None, None, Some(p)) => p.clone(),
+        (None, None, None) => bail!(
+            "give --points (a scan), --depth (a depth image) or --keypoints2d (a photo's keypoints)"
+        ),
+    };
+    check_cloud_args(&a)?;
+    if a.overlay.is_some() {
+        bail!("--overlay needs a picture to draw on: --depth, or --keypoints2d with --image");
+    }
+    if a.camera.is_some() || a.image.is_some() {
+        bail!("--camera and --image go with --keypoints2d or --depth, not --points");
+    }
+    let to_metres = match a.units.as_str() {
+        "cm" => Units::Cm.to_metres(),
+        "mm" => Units::Mm.to_metres(),
+        _ => 1.0,
+    };
+    if let Some(p) = a.seen_from
+        && !p.is_finite()
+    {
+        bail!("--seen-from must be three finite numbers");
+    }
     let cloud = Cloud::load(&points, to_metres)?;
+    let evidence = Evidence {
+        path: points,
+        viewpoint: a.seen_from.map(|p| p * to_metres),
+        picture: None,
+    };
+    fit_cloud(&a, &cloud, evidence)
+}
+
+/// Fits `cloud` and writes the mesh, its pose file, its shape code and the overlay (all or
+/// none of them), then prints the summary.
+pub(super) fn fit_cloud(a: &FitArgs, cloud: &Cloud, evidence: Evidence) -> Result<()> {
+    let hand = a.hand.unwrap_or_default();
+    let points = evidence.path.clone();
+    let t = Template::bundled()?;
     let keypoints = match &a.keypoints {
         Some(k) => Some(*read_skeleton(k, Some(hand), &KeypointArgs::default())?.keypoints()),
         None => None,
@@ -99,11 +147,12 @@ pub fn fit(a: FitArgs) -> Result<()> {
         iterations: a.iterations,
         time_limit: Duration::from_secs_f32(a.time_limit),
         trim: a.trim,
+        viewpoint: evidence.viewpoint,
         ..Default::default()
     };
     let bar = progress_bar(a.json);
     let result = fitter
-        .fit(&cloud, &opts, &mut report(&bar))
+        .fit(cloud, &opts, &mut report(&bar))
         .with_context(|| points.display().to_string())?;
     bar.finish_and_clear();
     let skel = Skeleton::new(result.keypoints, result.hand)?;
@@ -130,8 +179,36 @@ pub fn fit(a: FitArgs) -> Result<()> {
         positions: render.positions.clone(),
         triangles: render.triangles.clone(),
     };
-    let scores = phrit::fit::score(&fitted, &cloud);
+    let scores = phrit::fit::score_from(&fitted, cloud, evidence.viewpoint);
     let warnings = phrit::fit::confidence_warnings(&scores, &result);
+    let overlay_png = match (&evidence.picture, &a.overlay) {
+        (Some((picture, camera)), Some(_)) => Some(super::fit2d::overlay_png(
+            picture,
+            camera,
+            &render,
+            &[],
+            &[],
+        )?),
+        _ => None,
+    };
+    let pose_path = a
+        .pose_out
+        .clone()
+        .unwrap_or_else(|| beside(&a.out, "pose.json"));
+    let mut pose_text = pose_file::to_json(
+        &result.keypoints,
+        result.hand,
+        KeypointOrder::Mediapipe,
+        Units::M,
+    );
+    pose_text.push('\n');
+    let gamma = match &result.gamma {
+        Some(g) => Some((
+            beside(&a.out, "gamma.json"),
+            format!("{}\n", serde_json::to_string(g)?),
+        )),
+        None => None,
+    };
     export::export(
         &a.out,
         &ExportMesh {
@@ -140,28 +217,19 @@ pub fn fit(a: FitArgs) -> Result<()> {
             texture: None,
         },
     )?;
-    let pose_path = a
-        .pose_out
-        .clone()
-        .unwrap_or_else(|| beside(&a.out, "pose.json"));
-    pose_file::write(
-        &pose_path,
-        &result.keypoints,
-        result.hand,
-        KeypointOrder::Mediapipe,
-        Units::M,
-    )
-    .with_context(|| format!("{}: cannot write", pose_path.display()))?;
-    let gamma_path = match &result.gamma {
-        Some(g) => {
-            let p = beside(&a.out, "gamma.json");
-            let text = serde_json::to_string(g)?;
-            export::write_atomic(&p, format!("{text}\n").as_bytes())
-                .with_context(|| format!("{}: cannot write", p.display()))?;
-            Some(p)
-        }
-        None => None,
-    };
+    let mut files: Vec<(&Path, &[u8])> = vec![(&pose_path, pose_text.as_bytes())];
+    if let Some((p, text)) = &gamma {
+        files.push((p, text.as_bytes()));
+    }
+    if let (Some(p), Some(bytes)) = (&a.overlay, &overlay_png) {
+        files.push((p, bytes));
+    }
+    if let Err(e) = export::write_all_atomic(&files) {
+        // Leave no mesh without its pose file.
+        let _ = std::fs::remove_file(&a.out);
+        return Err(e).context(format!("{}: cannot write", pose_path.display()));
+    }
+    let gamma_path = gamma.map(|(p, _)| p);
     let summary = json!({
         "scan": points,
         "points": cloud.points.len(),
@@ -174,10 +242,12 @@ pub fn fit(a: FitArgs) -> Result<()> {
         "energy": result.terms,
         "scores": scores,
         "warnings": warnings,
+        "seen_from": evidence.viewpoint.map(|v| v.to_array()),
         "outputs": {
             "mesh": a.out,
             "pose": pose_path,
             "gamma": gamma_path,
+            "overlay": overlay_png.as_ref().and(a.overlay.as_ref()),
         },
     });
     if a.json {

@@ -36,6 +36,33 @@ fn read_image(path: &Path) -> Result<RgbImage> {
     Ok(img.to_rgb8())
 }
 
+/// The fitted hand (camera coordinates) drawn over `picture` through `camera`, with the
+/// keypoints `used` (green) and the fitted ones (magenta), as PNG bytes.
+pub(super) fn overlay_png(
+    picture: &RgbImage,
+    camera: &Camera,
+    mesh: &phrit::template::RenderMesh,
+    used: &[glam::Vec2],
+    fitted: &[glam::Vec2],
+) -> Result<Vec<u8>> {
+    let layer = render_pinhole(
+        &[Surface {
+            mesh,
+            look: Look::Shaded,
+        }],
+        camera,
+    );
+    let mut out = overlay(picture, &layer, OVERLAY_OPACITY);
+    mark_points(&mut out, used, [40, 220, 60], 2);
+    mark_points(&mut out, fitted, [230, 40, 200], 1);
+    let mut bytes = Vec::new();
+    out.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
+    Ok(bytes)
+}
+
 /// `phrit fit --keypoints2d FILE [--camera K.json] [--image photo --overlay out.png]`.
 pub fn fit2d(a: FitArgs) -> Result<()> {
     let Some(kp_path) = a.keypoints2d.clone() else {
@@ -51,6 +78,9 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
         && !o.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"))
     {
         bail!("{}: the overlay is written as PNG (.png)", o.display());
+    }
+    if a.overlay.is_some() && a.image.is_none() {
+        bail!("--overlay needs --image (the photo to draw the hand on)");
     }
     if !(0.0..1.0).contains(&a.min_confidence) {
         bail!("--min-confidence must be in 0..1");
@@ -128,14 +158,6 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
     };
     let overlay_png = match (&photo, &a.overlay) {
         (Some(img), Some(_)) => {
-            let layer = render_pinhole(
-                &[Surface {
-                    mesh: &render,
-                    look: Look::Shaded,
-                }],
-                &camera,
-            );
-            let mut out = overlay(img, &layer, OVERLAY_OPACITY);
             // The keypoints used (green) and where the fitted hand puts them (magenta).
             let used: Vec<glam::Vec2> = (0..21)
                 .filter(|&k| obs.weights[k] > 0.0)
@@ -146,14 +168,7 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
                 .iter()
                 .filter_map(|p| camera.project(*p))
                 .collect();
-            mark_points(&mut out, &used, [40, 220, 60], 2);
-            mark_points(&mut out, &fitted, [230, 40, 200], 1);
-            let mut bytes = Vec::new();
-            out.write_to(
-                &mut std::io::Cursor::new(&mut bytes),
-                image::ImageFormat::Png,
-            )?;
-            Some(bytes)
+            Some(overlay_png(img, &camera, &render, &used, &fitted)?)
         }
         _ => None,
     };

@@ -5,6 +5,7 @@ mod commands;
 mod common;
 mod convert;
 mod data;
+mod depth;
 mod fit;
 mod fit2d;
 mod render;
@@ -346,8 +347,9 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Fit the hand to a point cloud or scan (PLY points or mesh, OBJ mesh), or to 2D keypoints
-    /// in a photo with its camera, and write the fitted mesh, its pose file and shape code.
+    /// Fit the hand to a point cloud or scan (PLY points or mesh, OBJ mesh), a depth image, or
+    /// 2D keypoints in a photo with its camera, and write the fitted mesh, its pose file and
+    /// shape code.
     Fit(FitArgs),
     /// Fit 2D keypoints of synthetic photos (known camera, pixel noise) and score the 3D hands
     /// recovered: PA-MPJPE, root-relative error, reprojection, depth (docs/fitting.md).
@@ -361,6 +363,37 @@ pub enum Command {
         /// Random seed of the views.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Print the report as JSON (with every view's scores).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Fit PHRIT and the LBS template to depth images rendered from held-out synthetic scans
+    /// and score both on the visible surface and the keypoints (docs/fitting.md).
+    EvalFitDepth {
+        /// Number of held-out scans rendered (evenly spread over the test split).
+        #[arg(long, default_value_t = 24, value_name = "N")]
+        scans: usize,
+        /// Depth noise at 0.5 m (standard deviation, mm; it grows with the depth squared).
+        #[arg(long, default_value_t = 1.0, value_name = "MM")]
+        noise_mm: f32,
+        /// Random seed of the placements and the noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
+        #[arg(long, value_name = "MODEL_DIR")]
+        model: Option<PathBuf>,
+        /// Gradient steps per fit.
+        #[arg(long, default_value_t = 150, value_name = "N")]
+        iterations: usize,
+        /// Canonical-mesh resolution the fit deforms.
+        #[arg(long, default_value_t = phrit::engine::DRAG_RESOLUTION, value_name = "R")]
+        fit_resolution: usize,
+        /// Canonical-mesh resolution scored.
+        #[arg(long, default_value_t = 128, value_name = "R")]
+        resolution: usize,
+        /// Also write each view's depth PNG, camera and true pose into this folder.
+        #[arg(long, value_name = "DIR")]
+        save: Option<PathBuf>,
         /// Print the report as JSON (with every view's scores).
         #[arg(long)]
         json: bool,
@@ -472,6 +505,19 @@ pub struct StudioArgs {
     pub sequence: Option<PathBuf>,
 }
 
+/// Parses `X,Y,Z` (three finite numbers) for a point.
+fn parse_point(s: &str) -> Result<glam::Vec3, String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|c| c.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{s:?}: expected X,Y,Z, e.g. 0,0,-0.5"))?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(glam::Vec3::new(*x, *y, *z)),
+        _ => Err(format!("{s:?}: expected three finite numbers X,Y,Z")),
+    }
+}
+
 /// Parses `WxH` (64 to 16384 each) for `--size`.
 fn parse_size(s: &str) -> Result<(f32, f32), String> {
     let (w, h) = s
@@ -532,24 +578,42 @@ pub struct FitArgs {
     #[arg(
         long,
         value_name = "FILE",
-        required_unless_present = "keypoints2d",
-        conflicts_with = "keypoints2d"
+        required_unless_present_any = ["keypoints2d", "depth"],
+        conflicts_with_all = ["keypoints2d", "depth"]
     )]
     pub points: Option<PathBuf>,
+    /// With --points: the scan shows one side of the hand only, as seen from this point
+    /// (x,y,z in the scan's units, e.g. a depth camera's centre): the unseen back goes free.
+    #[arg(long, value_name = "X,Y,Z", requires = "points", value_parser = parse_point)]
+    pub seen_from: Option<glam::Vec3>,
+    /// Fit to a depth image instead: a 16-bit PNG (millimetres) or a .npy array (floats in
+    /// metres, integers in millimetres); needs --camera. Only the side the camera sees is
+    /// fitted.
+    #[arg(long, value_name = "FILE", conflicts_with = "keypoints2d")]
+    pub depth: Option<PathBuf>,
+    /// With --depth: the hand's pixels (a PNG, the hand not black); without it, the nearest
+    /// hand-sized blob.
+    #[arg(long, value_name = "PNG", requires = "depth")]
+    pub mask: Option<PathBuf>,
+    /// With --depth: metres per stored depth unit (default 0.001 for integer images, 1 for
+    /// float arrays).
+    #[arg(long, value_name = "S", requires = "depth")]
+    pub depth_scale: Option<f32>,
     /// Fit to a photo instead: its 2D keypoints in pixels (phrit's 2D JSON, OpenPose's
     /// hand_*_keypoints_2d, MediaPipe's image landmarks; see docs/formats.md).
     #[arg(long, value_name = "FILE")]
     pub keypoints2d: Option<PathBuf>,
-    /// With --keypoints2d: the photo's pinhole camera, {"fx", "fy", "cx", "cy", "width",
-    /// "height"} (default: focal length = the image's longer side, a 53° field of view,
-    /// principal point at the centre).
-    #[arg(long, value_name = "K.json", requires = "keypoints2d")]
+    /// With --keypoints2d or --depth: the pinhole camera, {"fx", "fy", "cx", "cy", "width",
+    /// "height"} (for a photo, by default: focal length = the image's longer side, a 53°
+    /// field of view, principal point at the centre; a depth image needs its own).
+    #[arg(long, value_name = "K.json")]
     pub camera: Option<PathBuf>,
     /// With --keypoints2d: the photo (PNG or JPEG), for its size and the overlay.
     #[arg(long, value_name = "IMAGE", requires = "keypoints2d")]
     pub image: Option<PathBuf>,
-    /// With --image: write the fitted hand drawn over the photo here (PNG).
-    #[arg(long, value_name = "PNG", requires = "image")]
+    /// With --image or --depth: write the fitted hand drawn over the photo (or the depth
+    /// image) here (PNG).
+    #[arg(long, value_name = "PNG")]
     pub overlay: Option<PathBuf>,
     /// Where the pose file goes (default: NAME.pose.json beside the mesh); with --keypoints2d
     /// it is in the camera's coordinates (x right, y down, z forward, metres).

@@ -192,6 +192,17 @@ impl Cloud {
         })
     }
 
+    /// Turns every normal to face `eye` (what a camera at `eye` sees faces it) and marks
+    /// the normals oriented.
+    pub fn orient_towards(&mut self, eye: Vec3) {
+        for (n, p) in self.normals.iter_mut().zip(&self.points) {
+            if n.dot(eye - *p) < 0.0 {
+                *n = -*n;
+            }
+        }
+        self.oriented = true;
+    }
+
     /// Index and squared distance of the cloud point nearest to `p`.
     pub fn nearest(&self, p: Vec3) -> (usize, f32) {
         let r = self

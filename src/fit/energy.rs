@@ -11,6 +11,7 @@ use super::options::FitOptions;
 use super::params::{self, DIM, Parameterisation, Params};
 use super::report::Terms;
 use super::surface::{DiffSurface, Features};
+use super::visibility::visible_from;
 use crate::geometry::TriMesh;
 use crate::geometry::bvh::Bvh;
 use crate::model::infer::barycentric;
@@ -178,6 +179,10 @@ impl Fitter {
             positions: pos.clone(),
             triangles: tris.clone(),
         });
+        // One-sided evidence: only the surface its camera sees is asked to lie on it.
+        let seen = opts
+            .viewpoint
+            .map(|eye| visible_from(&pos, &normals, &bvh, eye));
         let hits: Vec<Option<(u32, Vec3, Vec3)>> = samples
             .par_iter()
             .map(|&i| {
@@ -218,8 +223,9 @@ impl Fitter {
         let pairs: Vec<Option<(usize, f32, f32)>> = pos
             .par_iter()
             .zip(&normals)
-            .map(|(p, nv)| {
-                if *nv == Vec3::ZERO {
+            .enumerate()
+            .map(|(v, (p, nv))| {
+                if *nv == Vec3::ZERO || seen.as_ref().is_some_and(|s| !s[v]) {
                     return None;
                 }
                 let (j, d2) = cloud.nearest(*p);

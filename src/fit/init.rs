@@ -7,14 +7,23 @@ use super::cloud::{self, Cloud};
 use super::fitter::Fitter;
 use super::params::{self, Parameterisation, Params};
 use super::surface::Features;
+use super::visibility::visible_from;
+use crate::geometry::TriMesh;
+use crate::geometry::bvh::Bvh;
 use crate::hand::Hand;
 use crate::skeleton::Skeleton;
 use crate::skeleton::kinematics::{Articulation, NamedPose};
 
 impl Fitter {
     /// Initial hypotheses from the cloud's principal axes: for each of three poses (flat,
-    /// relaxed, fist) and the four right-handed sign choices of the two main axes.
-    pub(super) fn hypotheses(&self, cloud: &Cloud) -> Vec<(String, Parameterisation, Params)> {
+    /// relaxed, fist) and the four right-handed sign choices of the two main axes. A cloud
+    /// seen from `viewpoint` only is matched by the centroid of the part of the hand seen
+    /// from there, not of the whole hand.
+    pub(super) fn hypotheses(
+        &self,
+        cloud: &Cloud,
+        viewpoint: Option<Vec3>,
+    ) -> Vec<(String, Parameterisation, Params)> {
         let (c_scan, a_scan, e_scan) = cloud::principal_axes(&cloud.points);
         let mut out = Vec::new();
         for pose in [NamedPose::Flat, NamedPose::Relaxed, NamedPose::Fist] {
@@ -53,8 +62,26 @@ impl Fitter {
                     .forward(&Features::of(&self.rest, &sk), &[])
                     .positions;
                 let c = v.iter().copied().sum::<Vec3>() / v.len().max(1) as f32;
+                let mut shift = c_scan - c;
+                if let Some(eye) = viewpoint {
+                    let placed: Vec<Vec3> = v.iter().map(|p| *p + shift).collect();
+                    let normals = crate::geometry::vertex_normals(&placed, &self.lbs.triangles);
+                    let bvh = Bvh::new(TriMesh {
+                        positions: placed.clone(),
+                        triangles: self.lbs.triangles.clone(),
+                    });
+                    let seen = visible_from(&placed, &normals, &bvh, eye);
+                    let (sum, n) = placed
+                        .iter()
+                        .zip(&seen)
+                        .filter(|(_, s)| **s)
+                        .fold((Vec3::ZERO, 0usize), |(a, n), (p, _)| (a + *p, n + 1));
+                    if n > 0 {
+                        shift += c_scan - sum / n as f32;
+                    }
+                }
                 for k in 0..3 {
-                    qh[params::TRANSLATION + k] = c_scan[k] - c[k];
+                    qh[params::TRANSLATION + k] = shift[k];
                 }
                 out.push((format!("{}, axes {s0:+} {s1:+}", pose.name()), param, qh));
             }

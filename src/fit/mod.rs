@@ -27,9 +27,16 @@
 //! - [`keypoints2d`]: 2D keypoint files (phrit's, OpenPose's, MediaPipe's) and their checks;
 //! - [`image`]: the 2D fit (reprojection, shape and pose priors, hypotheses, LM);
 //! - [`image_eval`]: its synthetic benchmark and measures (PA-MPJPE, depth error, …).
+//!
+//! From a depth image (one camera, one side of the hand):
+//! - [`depth`]: depth PNG/NPY files, masks, the crop to the hand and its back-projection;
+//! - [`visibility`]: what one camera sees of the fitted surface (the one-sided terms);
+//! - [`depth_eval`]: depth images rendered from held-out synthetic scans, and the measures.
 
 pub mod camera;
 pub mod cloud;
+pub mod depth;
+pub mod depth_eval;
 mod energy;
 mod fitter;
 pub mod image;
@@ -44,10 +51,12 @@ pub mod reverse;
 mod schedule;
 mod score;
 pub mod surface;
+pub mod visibility;
 pub mod vjp;
 
 pub use camera::{Camera, CameraError};
 pub use cloud::Cloud;
+pub use depth::{DepthError, DepthImage, HandPoints, Mask};
 pub use fitter::{Fitter, coarse_resolution};
 pub use image::{
     ImageFit, ImageFitError, ImageFitOptions, ImageObservation, ShapePrior, fit_image,
@@ -55,6 +64,6 @@ pub use image::{
 pub use keypoints2d::{Keypoints2d, Keypoints2dError, Read2dOptions};
 pub use options::{FitError, FitOptions};
 pub use report::{FitResult, Progress, Terms};
-pub use score::{FitScores, confidence_warnings, score};
+pub use score::{FitScores, confidence_warnings, score, score_from};
 pub use surface::DiffSurface;
 pub use vjp::{PoseGradient, PoseVjp};

@@ -29,6 +29,9 @@ pub enum FitError {
     /// The model could not be used.
     #[error(transparent)]
     Engine(#[from] EngineError),
+    /// The depth image (or its mask) cannot be used.
+    #[error(transparent)]
+    Depth(#[from] crate::fit::depth::DepthError),
     /// The caller cancelled the fit.
     #[error("the fit was cancelled")]
     Cancelled,
@@ -66,6 +69,10 @@ pub struct FitOptions {
     pub fit_shape: bool,
     /// Random seed (sampling).
     pub seed: u64,
+    /// Where the cloud was seen from, when it shows one side of the hand only (a depth
+    /// camera's centre, in the cloud's coordinates): only the fitted surface visible from
+    /// there is asked to lie on the cloud, and the unseen back goes free.
+    pub viewpoint: Option<Vec3>,
 }
 
 impl Default for FitOptions {
@@ -84,6 +91,7 @@ impl Default for FitOptions {
             huber_mm: 2.0,
             fit_shape: true,
             seed: 1,
+            viewpoint: None,
         }
     }
 }

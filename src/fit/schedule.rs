@@ -23,12 +23,16 @@ impl Fitter {
     ) -> Result<FitResult, FitError> {
         let start = Instant::now();
         let deadline = start + opts.time_limit;
-        let mirrored;
-        let cloud = if opts.hand == Hand::Left {
+        let (mirrored, mirrored_opts);
+        let (cloud, opts) = if opts.hand == Hand::Left {
             mirrored = cloud.mirrored()?;
-            &mirrored
+            mirrored_opts = FitOptions {
+                viewpoint: opts.viewpoint.map(|e| opts.hand.mirror_point(e)),
+                ..opts.clone()
+            };
+            (&mirrored, &mirrored_opts)
         } else {
-            cloud
+            (cloud, opts)
         };
         let gamma0 = if self.surface.has_shape_code() {
             self.mean_gamma.clone()
@@ -44,7 +48,7 @@ impl Fitter {
             None => {
                 // Successive halving: every hypothesis a few steps, then only the most
                 // promising ones the rest of the way.
-                let hyps = self.hypotheses(cloud);
+                let hyps = self.hypotheses(cloud, opts.viewpoint);
                 let n = opts.hypothesis_iterations;
                 let probe = opts.hypothesis_probe.clamp(1, n.max(1));
                 let total = hyps.len() * probe + opts.hypotheses_kept * (n - probe);

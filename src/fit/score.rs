@@ -1,11 +1,13 @@
 //! Scores of a finished fit: distances between the fitted mesh and its scan, and warnings
 //! for a fit that may not be trustworthy.
 
+use glam::Vec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
 use super::cloud::Cloud;
 use super::report::FitResult;
+use super::visibility::visible_from;
 use crate::geometry::TriMesh;
 use crate::geometry::bvh::Bvh;
 
@@ -27,10 +29,31 @@ pub struct FitScores {
 
 /// Scores a fitted mesh (world space) against `cloud`.
 pub fn score(fitted: &TriMesh, cloud: &Cloud) -> FitScores {
-    let n_fit = fitted.positions.len().max(1) as f32;
+    score_from(fitted, cloud, None)
+}
+
+/// Scores a fitted mesh against `cloud`; for a cloud seen from `viewpoint` only, the fit →
+/// scan distances are over the fitted vertices seen from there
+/// ([`super::visibility::visible_from`]).
+pub fn score_from(fitted: &TriMesh, cloud: &Cloud, viewpoint: Option<Vec3>) -> FitScores {
+    let bvh = Bvh::new(fitted.clone());
+    let seen: Vec<Vec3> = match viewpoint {
+        Some(eye) => {
+            let normals = fitted.vertex_normals();
+            let v = visible_from(&fitted.positions, &normals, &bvh, eye);
+            fitted
+                .positions
+                .iter()
+                .zip(&v)
+                .filter(|(_, s)| **s)
+                .map(|(p, _)| *p)
+                .collect()
+        }
+        None => fitted.positions.clone(),
+    };
+    let n_fit = seen.len().max(1) as f32;
     let n_scan = cloud.points.len().max(1) as f32;
-    let v2v_fit: f32 = fitted
-        .positions
+    let v2v_fit: f32 = seen
         .par_iter()
         .map(|p| cloud.nearest(*p).1.sqrt())
         .sum::<f32>()
@@ -38,17 +61,10 @@ pub fn score(fitted: &TriMesh, cloud: &Cloud) -> FitScores {
     let v2s_fit: f32 = match &cloud.mesh {
         Some(m) => {
             let bvh = Bvh::new(m.clone());
-            fitted
-                .positions
-                .par_iter()
-                .map(|p| bvh.distance(*p))
-                .sum::<f32>()
-                / n_fit
+            seen.par_iter().map(|p| bvh.distance(*p)).sum::<f32>() / n_fit
         }
         None => {
-            fitted
-                .positions
-                .par_iter()
+            seen.par_iter()
                 .map(|p| {
                     let (j, _) = cloud.nearest(*p);
                     (*p - cloud.points[j]).dot(cloud.normals[j]).abs()
@@ -57,7 +73,6 @@ pub fn score(fitted: &TriMesh, cloud: &Cloud) -> FitScores {
                 / n_fit
         }
     };
-    let bvh = Bvh::new(fitted.clone());
     let points = Bvh::over_points(&fitted.positions);
     let s2f: Vec<f32> = cloud.points.par_iter().map(|p| bvh.distance(*p)).collect();
     let v2v_scan: f32 = cloud

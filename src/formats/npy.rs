@@ -172,6 +172,11 @@ pub enum Npy {
 
 /// Parses a `.npy` file.
 pub fn parse(bytes: &[u8]) -> Result<Npy, String> {
+    parse_typed(bytes).map(|(_, npy)| npy)
+}
+
+/// Parses a `.npy` file, with the element type it was stored as.
+pub fn parse_typed(bytes: &[u8]) -> Result<(Dtype, Npy), String> {
     let rest = bytes
         .strip_prefix(b"\x93NUMPY")
         .ok_or("not a .npy file (no \\x93NUMPY magic)")?;
@@ -200,9 +205,9 @@ pub fn parse(bytes: &[u8]) -> Result<Npy, String> {
     let shape =
         parse_shape(header_value(header, "shape").ok_or("the .npy header has no 'shape'")?)?;
     if dtype.kind == b'O' {
-        return Ok(Npy::Object(data.to_vec()));
+        return Ok((dtype, Npy::Object(data.to_vec())));
     }
-    array_from_raw(dtype, shape, fortran, data).map(Npy::Array)
+    array_from_raw(dtype, shape, fortran, data).map(|a| (dtype, Npy::Array(a)))
 }
 
 /// The text after `'key':` in a header dict.
