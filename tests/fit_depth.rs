@@ -123,7 +123,7 @@ fn a_left_hand_depth_image_is_fitted_as_a_left_hand() {
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let pose = phrit::pose_file::read(&dir.path().join("hand.pose.json")).unwrap();
-    assert_eq!(pose.hand, Hand::Left);
+    assert_eq!(pose.hand, Some(Hand::Left));
     let err = mean_error_mm(&pose.keypoints, &truth);
     assert!(err < 8.0, "left hand keypoints {err:.1} mm off");
 }
@@ -135,14 +135,12 @@ fn the_one_sided_fit_beats_the_two_sided_one_on_a_depth_image() {
     let depth = depth_image(&[&mesh], &camera());
     let cloud = depth_cloud(&depth, &camera(), None, "depth").unwrap();
     let fitter = Fitter::lbs(&common::template());
-    let mut quiet = |_: &phrit::fit::Progress| true;
-    let err = |viewpoint| {
+    let err = |viewpoint: Option<Vec3>| {
         let opts = FitOptions {
             iterations: 60,
-            viewpoint,
-            ..Default::default()
+            ..viewpoint.map_or_else(FitOptions::default, FitOptions::seen_from)
         };
-        let r = fitter.fit(&cloud, &opts, &mut quiet).unwrap();
+        let r = fitter.fit(&cloud, &opts, &mut |_| true).unwrap();
         mean_error_mm(&r.keypoints, &truth)
     };
     let (one, two) = (err(Some(Vec3::ZERO)), err(None));
@@ -174,10 +172,7 @@ fn a_held_out_scan_seen_by_a_depth_camera_is_fitted_within_the_targets() {
     let cloud = depth_cloud(&view.depth, &view.camera, None, &view.name).unwrap();
     let model = phrit::engine::LoadedModel::bundled().unwrap();
     let fitter = Fitter::phrit(&model, &t, 48).unwrap();
-    let opts = FitOptions {
-        viewpoint: Some(Vec3::ZERO),
-        ..Default::default()
-    };
+    let opts = FitOptions::seen_from(Vec3::ZERO);
     let r = fitter.fit(&cloud, &opts, &mut |_| true).unwrap();
     let engine = phrit::engine::Engine::new(
         model.weights.clone(),

@@ -249,17 +249,23 @@ pub fn run(cli: Cli) -> Result<()> {
             iterations,
             fit_resolution,
             resolution,
+            cloud,
+            trim,
+            figure,
             json,
-        } => super::fit::eval_fit(
-            &data,
-            model.as_deref(),
-            &split,
+        } => super::fit::eval_fit(super::fit::EvalFitArgs {
+            data: data.as_deref(),
+            model: model.as_deref(),
+            split: &split,
             max_scans,
             iterations,
             fit_resolution,
             resolution,
+            cloud: cloud.parse().map_err(anyhow::Error::msg)?,
+            trim,
+            figure: figure.as_deref(),
             json,
-        ),
+        }),
         Command::Presets => {
             for p in NamedPose::ALL {
                 println!("{}", p.name());

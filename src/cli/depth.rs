@@ -174,8 +174,7 @@ pub fn eval_fit_depth(a: EvalDepthArgs) -> Result<()> {
     )?;
     let opts = FitOptions {
         iterations: a.iterations,
-        viewpoint: Some(Vec3::ZERO),
-        ..Default::default()
+        ..FitOptions::seen_from(Vec3::ZERO)
     };
     let (mut rp, mut rl) = (DepthRow::default(), DepthRow::default());
     let mut per_view = Vec::new();

@@ -8,7 +8,9 @@ use glam::Vec3;
 use phrit::data::ScanSource;
 use phrit::engine::{Engine, LoadedModel};
 use phrit::export::{self, ExportMesh};
+use phrit::fit::harder::{Harder, degrade};
 use phrit::fit::{Cloud, FitOptions, FitResult, Fitter, Progress};
+use rand::SeedableRng;
 use phrit::geometry::TriMesh;
 use phrit::pose_file::{self, Units};
 use phrit::skeleton::{KeypointOrder, Skeleton};
@@ -147,8 +149,9 @@ pub(super) fn fit_cloud(a: &FitArgs, cloud: &Cloud, evidence: Evidence) -> Resul
         iterations: a.iterations,
         time_limit: Duration::from_secs_f32(a.time_limit),
         trim: a.trim,
-        viewpoint: evidence.viewpoint,
-        ..Default::default()
+        ..evidence
+            .viewpoint
+            .map_or_else(FitOptions::default, FitOptions::seen_from)
     };
     let bar = progress_bar(a.json);
     let result = fitter
@@ -329,21 +332,119 @@ fn keypoint_error_mm(a: &[Vec3; 21], b: &[Vec3; 21]) -> f32 {
     a.iter().zip(b).map(|(x, y)| x.distance(*y)).sum::<f32>() / 21.0 * 1e3
 }
 
+/// Settings of `phrit eval-fit`.
+pub struct EvalFitArgs<'a> {
+    /// The dataset folder (`None`: the default synthetic set, generated on the fly).
+    pub data: Option<&'a Path>,
+    /// The model folder.
+    pub model: Option<&'a Path>,
+    /// The split fitted.
+    pub split: &'a str,
+    /// At most this many scans.
+    pub max_scans: Option<usize>,
+    /// Gradient steps per fit.
+    pub iterations: usize,
+    /// Canonical-mesh resolution the fit deforms.
+    pub fit_resolution: usize,
+    /// Canonical-mesh resolution scored.
+    pub resolution: usize,
+    /// How each scan is made harder.
+    pub cloud: Harder,
+    /// The fit's trim fraction.
+    pub trim: f32,
+    /// Where to draw the first scan's cloud and fit.
+    pub figure: Option<&'a Path>,
+    /// Print JSON.
+    pub json: bool,
+}
+
+/// The cloud (dots coloured by depth, left) and the fitted mesh (right), seen from the same
+/// three-quarter camera, as PNG bytes.
+fn figure_png(cloud: &Cloud, fitted: &TriMesh) -> Result<Vec<u8>> {
+    use phrit::render::viewport::{Look, Shot, Surface, fit_camera, render_shot};
+    let (w, h) = (480u32, 400u32);
+    let (lo, hi) = fitted
+        .positions
+        .iter()
+        .chain(&cloud.points)
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(*p), hi.max(*p))
+        });
+    let mut camera = phrit::studio::camera::OrbitCamera::default();
+    camera.look_along(Vec3::new(0.4, 0.5, -1.0));
+    fit_camera(&mut camera, lo, hi, w as f32 / h as f32);
+    let shot = Shot {
+        camera,
+        width: w,
+        height: h,
+        grid: None,
+    };
+    let mut dots = render_shot(&[], &shot);
+    let size = glam::Vec2::new(w as f32, h as f32);
+    let eye = camera.eye();
+    let (near, far) = cloud.points.iter().fold((f32::INFINITY, 0.0f32), |(n, f), p| {
+        let d = p.distance(eye);
+        (n.min(d), f.max(d))
+    });
+    let step = (cloud.points.len() / 20_000).max(1);
+    let mut order: Vec<&Vec3> = cloud.points.iter().step_by(step).collect();
+    order.sort_by(|a, b| b.distance(eye).total_cmp(&a.distance(eye)));
+    for p in order {
+        if let Some(s) = camera.project(*p, size) {
+            let t = ((p.distance(eye) - near) / (far - near).max(1e-6)).clamp(0.0, 1.0);
+            let c = [(230.0 - 150.0 * t) as u8, (120.0 + 60.0 * t) as u8, (60.0 + 170.0 * t) as u8];
+            phrit::render::viewport::mark_points(&mut dots, &[s], c, 0);
+        }
+    }
+    let mesh = phrit::template::RenderMesh {
+        normals: fitted.vertex_normals(),
+        positions: fitted.positions.clone(),
+        uvs: Vec::new(),
+        triangles: fitted.triangles.clone(),
+    };
+    let hand = render_shot(
+        &[Surface {
+            mesh: &mesh,
+            look: Look::Shaded,
+        }],
+        &shot,
+    );
+    let both = phrit::render::grid(&[vec![dots, hand]]);
+    let mut bytes = Vec::new();
+    both.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
+    Ok(bytes)
+}
+
 /// `phrit eval-fit`: Table 3 analogue.
-#[allow(clippy::too_many_arguments)]
-pub fn eval_fit(
-    data: &Path,
-    model: Option<&Path>,
-    split: &str,
-    max_scans: Option<usize>,
-    iterations: usize,
-    fit_resolution: usize,
-    resolution: usize,
-    json: bool,
-) -> Result<()> {
+pub fn eval_fit(a: EvalFitArgs) -> Result<()> {
+    let EvalFitArgs {
+        data,
+        model,
+        split,
+        max_scans,
+        iterations,
+        fit_resolution,
+        resolution,
+        cloud: harder,
+        trim,
+        figure,
+        json,
+    } = a;
+    if !(0.0..0.9).contains(&trim) {
+        bail!("--trim must be in 0..0.9");
+    }
     let split: phrit::data::Split = split.parse().map_err(anyhow::Error::msg)?;
-    let ds = phrit::data::disk::DiskDataset::open(data)?;
     let t = Template::bundled()?;
+    let ds: Box<dyn ScanSource> = match data {
+        Some(d) => Box::new(phrit::data::disk::DiskDataset::open(d)?),
+        None => Box::new(phrit::data::synth::Synthesizer::new(
+            phrit::data::synth::SynthConfig::default(),
+            t.clone(),
+        )?),
+    };
     let model = LoadedModel::open(model_dir(model))?;
     let phrit_fitter = Fitter::phrit(&model, &t, fit_resolution)?;
     let lbs_fitter = Fitter::lbs(&t);
@@ -354,20 +455,26 @@ pub fn eval_fit(
     )?;
     let metas = ds.metas();
     let chosen = phrit::eval::held_out(metas, split, max_scans);
-    let opts = FitOptions {
-        iterations,
-        ..Default::default()
-    };
     let (mut rp, mut rl) = (FitRow::default(), FitRow::default());
     let mut per_scan = Vec::new();
     let bar = progress_bar(json);
     for (k, &i) in chosen.iter().enumerate() {
         let scan = ds.load(i)?;
-        let cloud = Cloud::from_points(
-            &scan.meta.id,
-            scan.points.clone(),
-            Some(scan.normals.clone()),
-        )?;
+        let surface = scan
+            .mesh
+            .clone()
+            .map(phrit::geometry::bvh::Bvh::new)
+            .with_context(|| format!("{}: no ground-truth mesh", scan.meta.id))?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + i as u64);
+        let hard = degrade(harder, &scan.points, &scan.normals, &surface, &mut rng);
+        let opts = FitOptions {
+            iterations,
+            trim,
+            ..hard
+                .viewpoint
+                .map_or_else(FitOptions::default, FitOptions::seen_from)
+        };
+        let cloud = Cloud::from_points(&scan.meta.id, hard.points, Some(hard.normals))?;
         let run = |fitter: &Fitter| -> Result<FitResult> {
             bar.println(format!("[{}/{}] {}", k + 1, chosen.len(), scan.meta.id));
             Ok(fitter.fit(&cloud, &opts, &mut report(&bar))?)
@@ -377,6 +484,11 @@ pub fn eval_fit(
         let gamma = p.gamma.clone().unwrap_or_default();
         let recon = engine.pose_mesh(&skel, &gamma)?;
         let sp = phrit::eval::score(&recon, &scan, 20_000)?;
+        if let (Some(path), 0) = (figure, k) {
+            let png = figure_png(&cloud, &recon)?;
+            export::write_atomic(path, &png)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
         let kp_p = keypoint_error_mm(&p.keypoints, &scan.keypoints);
         rp.add(&scan.meta.id, &sp, kp_p, p.seconds);
         let l = run(&lbs_fitter)?;
@@ -387,19 +499,21 @@ pub fn eval_fit(
         rl.add(&scan.meta.id, &sl, kp_l, l.seconds);
         per_scan.push(json!({
             "scan": scan.meta.id,
+            "points": cloud.points.len(),
             "phrit": {"v2s_fit_to_scan_mm": sp.v2s_recon_to_scan_mm, "v2s_scan_to_fit_mm": sp.v2s_scan_to_recon_mm, "keypoint_error_mm": kp_p, "initialisation": p.hypothesis},
             "lbs": {"v2s_fit_to_scan_mm": sl.v2s_recon_to_scan_mm, "v2s_scan_to_fit_mm": sl.v2s_scan_to_recon_mm, "keypoint_error_mm": kp_l, "initialisation": l.hypothesis},
         }));
     }
     bar.finish_and_clear();
     let (rp, rl) = (rp.mean(), rl.mean());
-    let report = json!({ "phrit": rp, "lbs": rl, "scans": per_scan, "iterations": iterations, "fit_resolution": fit_resolution, "resolution": resolution });
+    let report = json!({ "phrit": rp, "lbs": rl, "scans": per_scan, "iterations": iterations, "fit_resolution": fit_resolution, "resolution": resolution, "cloud": harder.name(), "trim": trim });
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
-            "{} scans, no keypoints given (orientation, scale and pose found from the cloud)",
-            rp.scans
+            "{} scans ({} clouds), no keypoints given (orientation, scale and pose found from the cloud)",
+            rp.scans,
+            harder.name()
         );
         println!(
             "  method  V2V f→s  V2S f→s  V2V s→f  V2S s→f  keypoints  worst (scan)        > 5 mm  seconds"

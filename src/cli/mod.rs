@@ -400,9 +400,10 @@ pub enum Command {
     },
     /// Fit PHRIT and the LBS template to held-out scans and score both (Table 3, docs/fitting.md).
     EvalFit {
-        /// Dataset folder (`phrit data synth`).
+        /// Dataset folder (`phrit data synth`); without it the default synthetic set's scans
+        /// are generated on the fly (the same scans `phrit data synth` writes by default).
         #[arg(long, value_name = "DIR")]
-        data: PathBuf,
+        data: Option<PathBuf>,
         /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
         #[arg(long, value_name = "MODEL_DIR")]
         model: Option<PathBuf>,
@@ -421,6 +422,16 @@ pub enum Command {
         /// Canonical-mesh resolution scored.
         #[arg(long, default_value_t = 128, value_name = "R")]
         resolution: usize,
+        /// Make each scan harder first: seen from one side only (a random camera 0.5 m away,
+        /// given to the fit), 10 % outliers added, or 10 holes cut.
+        #[arg(long, default_value = "full", value_parser = ["full", "partial", "outliers", "holes"])]
+        cloud: String,
+        /// Fraction of the worst-fitting scan points ignored at each step (as `phrit fit --trim`).
+        #[arg(long, default_value_t = phrit::fit::FitOptions::default().trim, value_name = "F")]
+        trim: f32,
+        /// Also draw the first scan's cloud and its PHRIT fit side by side into this PNG.
+        #[arg(long, value_name = "PNG")]
+        figure: Option<PathBuf>,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,

@@ -500,6 +500,20 @@ pub fn hand_points(
             .filter(|&i| hand_sized(&members[i]))
             .min_by(|&a, &b| median_z(&members[a]).total_cmp(&median_z(&members[b])))
     };
+    // Wrong units show first as a blob at an impossible distance.
+    let nearest_big = (0..sizes.len())
+        .filter(|&i| members[i].len() >= MIN_BLOB_PIXELS)
+        .min_by(|&a, &b| median_z(&members[a]).total_cmp(&median_z(&members[b])));
+    if let Some(i) = seed.or(nearest_big) {
+        let z = median_z(&members[i]);
+        if !(DEPTH_RANGE_M.0..=DEPTH_RANGE_M.1).contains(&z) {
+            return Err(DepthError::Units {
+                path: name.to_string(),
+                distance_m: z,
+                scale: depth.scale,
+            });
+        }
+    }
     let Some(seed) = seed.filter(|&i| members[i].len() >= MIN_BLOB_PIXELS / 4) else {
         let biggest = sizes.iter().copied().max().unwrap_or(0);
         return Err(no_hand(format!(
@@ -512,13 +526,6 @@ pub fn hand_points(
         )));
     };
     let z_seed = median_z(&members[seed]);
-    if !(DEPTH_RANGE_M.0..=DEPTH_RANGE_M.1).contains(&z_seed) {
-        return Err(DepthError::Units {
-            path: name.to_string(),
-            distance_m: z_seed,
-            scale: depth.scale,
-        });
-    }
     // The 3D crop: the readings near the hand's centre, the centre moved to their mean.
     let candidates: Vec<usize> = (0..depth.metres.len())
         .filter(|&k| depth.metres[k] > 0.0 && allowed(k))

@@ -40,8 +40,14 @@ impl Fitter {
             let (_, a_t, e_t) = cloud::principal_axes(&verts);
             let scale = (e_scan[0] / e_t[0].max(1e-6)).ln().clamp(-0.5, 0.5);
             let template_axes = Mat3::from_cols(a_t[0], a_t[1], a_t[2]);
-            for (s0, s1) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-                let (x, y) = (a_scan[0] * s0, a_scan[1] * s1);
+            // One side of a hand seen at a slant has its thickness, not its width, as the
+            // second axis: one-sided clouds also try the hand rolled a quarter turn.
+            let rolls: &[usize] = if viewpoint.is_some() { &[1, 2] } else { &[1] };
+            let choices = rolls.iter().flat_map(|&k| {
+                [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)].map(|(s0, s1)| (k, s0, s1))
+            });
+            for (k2, s0, s1) in choices {
+                let (x, y) = (a_scan[0] * s0, a_scan[k2] * s1);
                 let scan_axes = Mat3::from_cols(x, y, x.cross(y));
                 let r0 = scan_axes * template_axes.transpose();
                 let param = Parameterisation::new(&self.rest).with_base(r0);
@@ -83,7 +89,12 @@ impl Fitter {
                 for k in 0..3 {
                     qh[params::TRANSLATION + k] = shift[k];
                 }
-                out.push((format!("{}, axes {s0:+} {s1:+}", pose.name()), param, qh));
+                let roll = if k2 == 2 { ", rolled" } else { "" };
+                out.push((
+                    format!("{}, axes {s0:+} {s1:+}{roll}", pose.name()),
+                    param,
+                    qh,
+                ));
             }
         }
         out

@@ -21,6 +21,7 @@
 //! - `schedule`: a whole fit (hypotheses, pose phase, shape phase);
 //! - `score`: distances between a fitted mesh and its scan, and confidence warnings;
 //! - [`vjp`]: the posed surface's vector-Jacobian product with respect to keypoints and γ.
+//! - [`harder`]: partial, outlier and holed versions of a scan, for the robustness benchmark.
 //!
 //! From a photo instead of a scan (2D keypoints and a pinhole camera):
 //! - [`camera`]: the pinhole camera (OpenCV axes), its file and default, the projection;
@@ -39,6 +40,7 @@ pub mod depth;
 pub mod depth_eval;
 mod energy;
 mod fitter;
+pub mod harder;
 pub mod image;
 pub mod image_eval;
 mod init;

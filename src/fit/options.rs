@@ -75,6 +75,21 @@ pub struct FitOptions {
     pub viewpoint: Option<Vec3>,
 }
 
+impl FitOptions {
+    /// The settings for a cloud seen from `eye` only (a depth image, a partial scan): the
+    /// one-sided terms, and a runoff among the hypotheses, since one side of a flat hand fits
+    /// nearly as well turned end to end: every hypothesis gets 30 steps, the best 3 another 30.
+    pub fn seen_from(eye: Vec3) -> FitOptions {
+        FitOptions {
+            viewpoint: Some(eye),
+            hypothesis_iterations: 60,
+            hypothesis_probe: 30,
+            hypotheses_kept: 3,
+            ..FitOptions::default()
+        }
+    }
+}
+
 impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {
