@@ -1,4 +1,5 @@
-//! Scripted runs, for tests and batch use: the start-up fit (`--fit`), the window screenshot
+//! Scripted runs, for tests and batch use: the start-up fit (`--fit`, `--fit-photo`,
+//! `--fit-depth`), the window screenshot
 //! (`--screenshot`, `--exit-after-screenshot`) and the `PHRIT_STUDIO_PROBE` file that tells a
 //! test driving the mouse where the keypoint handles are. What the probe says is
 //! `Studio::probe_json` in [`super::inspect`]; this file only times and writes things.
@@ -9,6 +10,17 @@ use std::sync::mpsc;
 use eframe::egui;
 
 use crate::export;
+use crate::fit::inputs::{DepthFiles, PhotoFiles};
+
+/// A fit asked for on the command line.
+pub(super) enum PendingFit {
+    /// A scan (`--fit`).
+    Scan(PathBuf),
+    /// A photo's 2D keypoints (`--fit-photo`).
+    Photo(PhotoFiles),
+    /// A depth image (`--fit-depth`).
+    Depth(DepthFiles),
+}
 
 /// The scripted steps still to do, and the probe file.
 pub(super) struct Automation {
@@ -18,8 +30,8 @@ pub(super) struct Automation {
     exit_after_screenshot: bool,
     /// The screenshot being encoded and written, once requested.
     screenshot_rx: Option<mpsc::Receiver<Result<PathBuf, String>>>,
-    /// A scan to fit once the window is up.
-    pending_fit: Option<PathBuf>,
+    /// A fit to start once the window is up.
+    pending_fit: Option<PendingFit>,
     /// `PHRIT_STUDIO_PROBE`: where to write the keypoint handles' window positions (for tests
     /// that drive the mouse), and what was last written.
     probe: Option<(PathBuf, String)>,
@@ -30,7 +42,7 @@ impl Automation {
     pub(super) fn new(
         screenshot: Option<PathBuf>,
         exit_after_screenshot: bool,
-        fit: Option<PathBuf>,
+        fit: Option<PendingFit>,
     ) -> Self {
         Automation {
             screenshot,
@@ -42,8 +54,8 @@ impl Automation {
         }
     }
 
-    /// The scan to fit now: the `--fit` scan, on the second frame.
-    pub(super) fn take_pending_fit(&mut self, frame: u64) -> Option<PathBuf> {
+    /// The fit to start now: the command line's, on the second frame.
+    pub(super) fn take_pending_fit(&mut self, frame: u64) -> Option<PendingFit> {
         if frame == 2 {
             self.pending_fit.take()
         } else {

@@ -1,7 +1,8 @@
 //! The central panel, the viewport's frame: take the mouse ([`super::interact`]; a click on the
 //! other hand makes it the edited one), pose the meshes if the session changed, write the
 //! probe, upload a changed texture, build the frame's vertices ([`super::scene`]), render them
-//! ([`super::viewport`]), show the image, and paint the overlays on top ([`super::overlays`]).
+//! ([`super::viewport`]) over the photo view's picture ([`super::photo`]), show the image, and
+//! paint the overlays on top ([`super::overlays`]).
 
 use eframe::egui;
 
@@ -43,6 +44,8 @@ impl Studio {
             (rect.height() * ppp).round().max(1.0) as u32,
         ];
         self.refresh_heat();
+        let aspect = rect.width() / rect.height().max(1.0);
+        let backdrop = self.prepare_backdrop(aspect);
         let (vertices, triangles) = scene::scene_mesh(
             self.mesh.as_ref(),
             self.other_posed(),
@@ -53,7 +56,8 @@ impl Studio {
         let lines = scene::line_vertices(
             &meshes,
             self.session.camera.target,
-            self.grid,
+            // A floor under the hand would cross the photo.
+            self.grid && backdrop.is_none(),
             self.wireframe,
         );
         let cam = self.session.camera;
@@ -65,10 +69,11 @@ impl Studio {
                     vertices: &vertices,
                     triangles: &triangles,
                     lines: &lines,
-                    clip_from_world: cam.clip_from_world(rect.width() / rect.height().max(1.0)),
+                    clip_from_world: cam.clip_from_world(aspect),
                     eye: cam.eye(),
                     mode,
                     background: [0.035, 0.04, 0.05],
+                    backdrop,
                 },
             );
             if let Some(id) = v.texture_id {
@@ -79,7 +84,7 @@ impl Studio {
             .scan
             .as_ref()
             .filter(|_| self.show_scan)
-            .map(|(_, _, dots)| dots.as_slice());
+            .map(|s| s.dots.as_slice());
         overlays::paint(
             ui.painter(),
             rect,
@@ -88,5 +93,6 @@ impl Studio {
             &self.tool,
             scan,
         );
+        self.paint_photo_marks(ui.painter(), rect);
     }
 }

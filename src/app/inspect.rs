@@ -1,7 +1,8 @@
 //! Read-only views of the studio, for tests (egui_kittest reads them through
 //! `Harness::state`) and for the probe file of [`super::automation`]: the session, the mesh
-//! shown and a checksum of it, the status, the modes, the selection, where the handles and the
-//! viewport were drawn, and the viewport's last render.
+//! shown and a checksum of it, the status, the modes, the selection, whether a fit runs, the
+//! photo behind the viewport, where the handles and the viewport were drawn, and the
+//! viewport's last render.
 
 use eframe::egui;
 use egui::Pos2;
@@ -86,6 +87,16 @@ impl Studio {
                 })
                 .sum(),
         )
+    }
+
+    /// Whether a fit (to a scan, a depth image or a photo) is running.
+    pub fn fitting(&self) -> bool {
+        self.fit.is_some() || self.photo_fit.is_some()
+    }
+
+    /// The photo (or depth picture) behind the viewport, if any.
+    pub fn backdrop(&self) -> Option<&crate::studio::Backdrop> {
+        self.backdrop.as_ref()
     }
 
     /// The viewport's rectangle in window points, as last drawn.

@@ -1,8 +1,10 @@
-//! Long work off the UI thread: fitting the hand to a scan ([`FitJob`] runs it; this file starts
-//! it, applies its progress live, makes its result one undoable edit, and cancels it), and the
-//! per-vertex distance to the scan behind the error heat map.
+//! Long work off the UI thread: fitting the hand to a scan or to a depth image's points
+//! ([`FitJob`] runs it; this file starts it, applies its progress live, makes its result one
+//! undoable edit, and cancels it), and the per-vertex distance to the scan behind the error
+//! heat map. The photo fit is [`super::photo`].
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use eframe::egui;
 use glam::Vec3;
@@ -10,17 +12,43 @@ use glam::Vec3;
 use super::Studio;
 use crate::fit::{Cloud, FitOptions};
 use crate::studio::fitjob::{FitJob, FitMessage};
-use crate::studio::{Mode, RenderMode};
+use crate::studio::{Mode, RenderMode, Session};
+
+/// A scan (or a depth image's points) loaded for fitting.
+pub(super) struct LoadedScan {
+    /// The points.
+    pub(super) cloud: Arc<Cloud>,
+    /// The file they came from.
+    pub(super) path: PathBuf,
+    /// A subsample of the points, drawn as dots.
+    pub(super) dots: Vec<Vec3>,
+    /// Where the points were seen from when they show one side of the hand (a depth
+    /// camera's centre), for [`FitOptions::viewpoint`].
+    pub(super) viewpoint: Option<Vec3>,
+}
+
+impl LoadedScan {
+    /// `cloud` from `path`, with a subsample of about 4,000 dots.
+    pub(super) fn new(cloud: Cloud, path: &Path, viewpoint: Option<Vec3>) -> LoadedScan {
+        let step = (cloud.points.len() / 4000).max(1);
+        let dots: Vec<Vec3> = cloud.points.iter().step_by(step).copied().collect();
+        LoadedScan {
+            cloud: Arc::new(cloud),
+            path: path.to_path_buf(),
+            dots,
+            viewpoint,
+        }
+    }
+}
 
 impl Studio {
     /// Loads a scan (PLY/OBJ) and fits the hand to it in the background.
     pub(super) fn fit_to_scan(&mut self, path: &Path, ctx: &egui::Context) {
         match Cloud::load(path, 1.0) {
             Ok(cloud) => {
-                let step = (cloud.points.len() / 4000).max(1);
-                let dots: Vec<Vec3> = cloud.points.iter().step_by(step).copied().collect();
-                self.frame_points(&dots);
-                self.scan = Some((std::sync::Arc::new(cloud), path.to_path_buf(), dots));
+                let scan = LoadedScan::new(cloud, path, None);
+                self.frame_points(&scan.dots);
+                self.scan = Some(scan);
                 self.show_scan = true;
                 self.start_fit(ctx);
             }
@@ -31,7 +59,18 @@ impl Studio {
     /// Starts a fit of the current hand to the loaded scan, from the current pose when it
     /// already lies near the scan, else from scratch.
     pub(super) fn start_fit(&mut self, ctx: &egui::Context) {
-        let Some((cloud, path, _)) = &self.scan else {
+        self.start_fit_from(ctx, self.session.clone());
+    }
+
+    /// [`Self::start_fit`], with `before` the session that undo (and a cancel) return to.
+    pub(super) fn start_fit_from(&mut self, ctx: &egui::Context, before: Session) {
+        let Some(LoadedScan {
+            cloud,
+            path,
+            viewpoint,
+            ..
+        }) = &self.scan
+        else {
             return;
         };
         if let Some((job, _, _)) = &self.fit {
@@ -44,6 +83,7 @@ impl Studio {
         let opts = FitOptions {
             hand: self.session.hand,
             keypoints: near.then_some(self.session.keypoints),
+            viewpoint: *viewpoint,
             ..Default::default()
         };
         let model = match self.mode {
@@ -63,7 +103,7 @@ impl Studio {
             .file_name()
             .map(|n| n.to_string_lossy().to_string())
             .unwrap_or_default();
-        self.fit = Some((job, self.session.clone(), format!("fitting {name}…")));
+        self.fit = Some((job, before, format!("fitting {name}…")));
     }
 
     /// Forgets the scan (File › Close scan), leaving the error mode for the shaded one.
@@ -111,7 +151,12 @@ impl Studio {
                                 self.session.shape = vec![0.0; self.session.shape.len()];
                             }
                             self.history.record(before);
-                            self.render_mode = RenderMode::Error;
+                            // A depth image shows one side: the unseen back's distance to it
+                            // would read as error.
+                            let one_sided = self.scan.as_ref().is_some_and(|s| s.viewpoint.is_some());
+                            if !one_sided {
+                                self.render_mode = RenderMode::Error;
+                            }
                             self.show_scan = false;
                             self.set_status(
                                 format!(
@@ -140,11 +185,11 @@ impl Studio {
     pub(super) fn refresh_heat(&mut self) {
         if self.render_mode == RenderMode::Error
             && self.heat.is_none()
-            && let (Some((cloud, _, _)), Some(m)) = (&self.scan, &self.mesh)
+            && let (Some(scan), Some(m)) = (&self.scan, &self.mesh)
         {
             self.heat = Some(crate::studio::fitjob::distances_mm(
                 &m.mesh.positions,
-                cloud,
+                &scan.cloud,
             ));
         }
     }

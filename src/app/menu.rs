@@ -1,7 +1,8 @@
-//! The menu bar: File (poses, sequences, scans and fitting, export, animation, render,
-//! texture, quit), Edit (undo, redo, mirror; add, switch and remove hands) and View (framing,
-//! standard views, display toggles). Each item only asks for a file where needed and calls
-//! the studio's action; the actions live with their concern.
+//! The menu bar: File (poses, sequences, fitting to scans, photos and depth images, closing
+//! the photo, export, animation, render, texture, quit), Edit (undo, redo, mirror; add,
+//! switch and remove hands) and View (framing, the photo view, standard views, display
+//! toggles). Each item only asks for a file where needed and calls the studio's action; the
+//! actions live with their concern.
 
 use eframe::egui;
 
@@ -63,6 +64,13 @@ impl Studio {
                 if ui.button("Frame selected (Shift+F)").clicked() {
                     self.frame_selected();
                 }
+                let photo = self.backdrop.is_some();
+                if ui
+                    .add_enabled(photo, egui::Button::new("Photo view (P)"))
+                    .clicked()
+                {
+                    self.photo_view();
+                }
                 for (name, key) in [("palm", "1"), ("back", "2"), ("side", "3")] {
                     if ui.button(format!("{name} view ({key})")).clicked() {
                         self.standard_view(name);
@@ -115,6 +123,18 @@ impl Studio {
                 let ctx = ui.ctx().clone();
                 self.fit_to_scan(&p, &ctx);
             }
+        }
+        if ui.button("Fit to photo…").clicked() {
+            ui.close();
+            self.photo_window.open = true;
+        }
+        if ui.button("Fit to depth…").clicked() {
+            ui.close();
+            self.depth_window.open = true;
+        }
+        if self.backdrop.is_some() && ui.button("Close photo").clicked() {
+            ui.close();
+            self.close_photo();
         }
         if self.scan.is_some() {
             if ui.button("Fit again").clicked() {

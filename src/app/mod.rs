@@ -9,11 +9,14 @@
 
 // --- Panels and areas (one `ui` each)
 mod central;
+mod depth_window;
 mod export_panel;
 mod loss_window;
 mod menu;
 mod model_panel;
 mod overlays_panel;
+mod photo_panel;
+mod photo_window;
 mod pose_panel;
 mod render_panel;
 mod shape_panel;
@@ -36,6 +39,7 @@ mod framing;
 mod hands;
 mod inspect;
 mod jobs;
+mod photo;
 mod posing;
 mod shortcuts;
 mod startup;
@@ -47,18 +51,21 @@ pub use loss_window::parse_losses;
 use std::path::PathBuf;
 
 use eframe::egui;
-use glam::Vec3;
 
-use crate::fit::Cloud;
+use crate::fit::inputs::{DepthFiles, PhotoFiles};
 use crate::studio::fitjob::FitJob;
+use crate::studio::photojob::PhotoFitJob;
 use crate::studio::state::RecentFiles;
-use crate::studio::{History, Mode, PosedHand, Poser, RenderMode, Session, ShapeSpace};
+use crate::studio::{Backdrop, History, Mode, PosedHand, Poser, RenderMode, Session, ShapeSpace};
 use automation::Automation;
 use autosave::Autosaver;
+use depth_window::DepthWindow;
 use export_panel::ExportSettings;
 use interact::Tool;
+use jobs::LoadedScan;
 use loss_window::LossWindow;
 use overlays_panel::Overlays;
+use photo_window::PhotoWindow;
 use status_bar::FrameClock;
 use texture::Textures;
 use timeline_panel::Player;
@@ -87,6 +94,10 @@ pub struct StudioOptions {
     pub no_autosave: bool,
     /// A keypoint sequence to open as the clip on the timeline.
     pub sequence: Option<PathBuf>,
+    /// A photo to fit at start-up, as File › Fit to photo… does (the screenshot then waits).
+    pub fit_photo: Option<PhotoFiles>,
+    /// A depth image to fit at start-up, as File › Fit to depth… does.
+    pub fit_depth: Option<DepthFiles>,
 }
 
 /// Opens the studio window and runs until it is closed. Without a display (no X11 or Wayland
@@ -162,15 +173,25 @@ pub struct Studio {
     /// The timeline's playback and settings.
     player: Player,
 
-    // --- Fitting (see `jobs`)
-    /// The scan loaded for fitting, its file and a subsample of it drawn as dots.
-    scan: Option<(std::sync::Arc<Cloud>, PathBuf, Vec<Vec3>)>,
+    // --- Fitting (see `jobs` and `photo`)
+    /// The scan (or depth image's points) loaded for fitting.
+    scan: Option<LoadedScan>,
     /// Whether the scan's points are drawn.
     show_scan: bool,
     /// The fit in progress, the session before it (undo target) and its last progress line.
     fit: Option<(FitJob, Session, String)>,
     /// Per-vertex distance to the scan (mm) of the current mesh, for the heat map.
     heat: Option<Vec<f32>>,
+    /// The photo fit in progress.
+    photo_fit: Option<PhotoFitJob>,
+    /// The photo (or depth picture) behind the viewport in the photo view.
+    backdrop: Option<Backdrop>,
+    /// Whether the viewport has the backdrop's picture (uploaded once per picture).
+    backdrop_uploaded: bool,
+    /// The Fit to photo window.
+    photo_window: PhotoWindow,
+    /// The Fit to depth window.
+    depth_window: DepthWindow,
 
     // --- Around the UI
     /// The scripted steps (start-up fit, screenshot) and the probe file.
@@ -185,6 +206,7 @@ impl eframe::App for Studio {
         self.frames.tick();
         self.shortcuts(&ctx);
         self.poll_fit();
+        self.poll_photo_fit();
         self.play_timeline(&ctx);
         egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
@@ -198,6 +220,7 @@ impl eframe::App for Studio {
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.central(ui));
+        self.photo_windows(&ctx);
         self.key_edits();
         self.automate(&ctx);
         self.autosave.tick(
@@ -225,9 +248,11 @@ impl Studio {
         });
     }
 
-    /// The right panel: render settings, overlays, export, and the loss plot when shown.
+    /// The right panel: the photo (when one is loaded), render settings, overlays, export, and
+    /// the loss plot when shown.
     fn right_panel(&mut self, ui: &mut egui::Ui) {
         egui::ScrollArea::vertical().show(ui, |ui| {
+            self.photo_panel(ui);
             self.render_panel(ui);
             ui.separator();
             self.overlays.ui(ui);
@@ -261,16 +286,23 @@ impl Studio {
         }
     }
 
-    /// After the panels: the scripted steps (`--fit` on the second frame, `--screenshot` once
-    /// the hand is drawn and no fit runs).
+    /// After the panels: the scripted steps (`--fit`, `--fit-photo`, `--fit-depth` on the
+    /// second frame, `--screenshot` once the hand is drawn and no fit runs).
     fn automate(&mut self, ctx: &egui::Context) {
         if let Some(status) = self.automation.poll_screenshot(ctx) {
             self.status = Some(status);
         }
-        if let Some(p) = self.automation.take_pending_fit(self.frames.count) {
-            self.fit_to_scan(&p, ctx);
+        if let Some(fit) = self.automation.take_pending_fit(self.frames.count) {
+            match fit {
+                automation::PendingFit::Scan(p) => self.fit_to_scan(&p, ctx),
+                automation::PendingFit::Photo(f) => self.fit_to_photo(&f, ctx),
+                automation::PendingFit::Depth(f) => self.fit_to_depth(&f, ctx),
+            }
         }
-        let ready = self.frames.count >= 5 && self.fit.is_none() && !self.dirty;
+        let ready = self.frames.count >= 5
+            && self.fit.is_none()
+            && self.photo_fit.is_none()
+            && !self.dirty;
         self.automation.capture(ctx, ready);
     }
 }

@@ -1,7 +1,7 @@
 //! The keyboard: undo (Ctrl+Z) and redo (Ctrl+Shift+Z, Ctrl+Y) always; framing (F,
-//! Shift+F), the standard views (1, 2, 3), switching the edited hand (H), clearing the
-//! selection (Esc) and the free drag's axis lock (hold X, Y or Z) only while no text field
-//! has the keyboard.
+//! Shift+F), the photo view (P), the standard views (1, 2, 3), switching the edited hand (H),
+//! clearing the selection (Esc) and the free drag's axis lock (hold X, Y or Z) only while no
+//! text field has the keyboard.
 
 use eframe::egui;
 
@@ -34,6 +34,9 @@ impl Studio {
             } else {
                 self.frame_scene();
             }
+        }
+        if pressed(Key::P) {
+            self.photo_view();
         }
         if pressed(Key::Num1) {
             self.standard_view("palm");

@@ -2,7 +2,7 @@
 //! session (a pose file, a preset, or the autosaved session), the viewport's GPU resources and
 //! the start-up view. Every failure short of a missing template becomes a status message.
 
-use super::automation::Automation;
+use super::automation::{Automation, PendingFit};
 use super::autosave::{self, Autosave, Autosaver};
 use super::loss_window::{LossWindow, parse_losses};
 use super::viewport::Viewport;
@@ -128,7 +128,16 @@ impl Studio {
             show_scan: true,
             fit: None,
             heat: None,
-            automation: Automation::new(opts.screenshot, opts.exit_after_screenshot, opts.fit),
+            photo_fit: None,
+            backdrop: None,
+            backdrop_uploaded: true,
+            photo_window: Default::default(),
+            depth_window: Default::default(),
+            automation: Automation::new(
+                opts.screenshot,
+                opts.exit_after_screenshot,
+                pending_fit(opts.fit, opts.fit_photo, opts.fit_depth),
+            ),
             autosave: Autosaver::new(!opts.no_autosave),
         };
         if let Some(p) = &opts.sequence {
@@ -141,4 +150,15 @@ impl Studio {
         }
         Ok(s)
     }
+}
+
+/// The command line's start-up fit: a scan, else a photo, else a depth image.
+fn pending_fit(
+    scan: Option<std::path::PathBuf>,
+    photo: Option<crate::fit::inputs::PhotoFiles>,
+    depth: Option<crate::fit::inputs::DepthFiles>,
+) -> Option<PendingFit> {
+    scan.map(PendingFit::Scan)
+        .or(photo.map(PendingFit::Photo))
+        .or(depth.map(PendingFit::Depth))
 }

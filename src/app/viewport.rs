@@ -1,6 +1,8 @@
 //! The 3D viewport renderer, apart from the UI: GPU resources built once (pipelines, bind
 //! groups), an offscreen 4× MSAA colour + depth target resolved into a texture that egui shows
 //! as an image, and per-frame buffer uploads. The same target gives "save render as PNG".
+//! Behind the mesh it can draw the photo view's picture (`shaders/backdrop.wgsl`), uploaded
+//! once per picture.
 
 use std::sync::Arc;
 
@@ -36,6 +38,24 @@ struct Uniforms {
     mode: [u32; 4],
 }
 
+/// The backdrop shader's uniforms. Keep in sync with `shaders/backdrop.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct BackdropUniforms {
+    rect: [f32; 4],
+    background: [f32; 4],
+}
+
+/// Where and how to draw the uploaded picture behind the mesh this frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BackdropDraw {
+    /// Half extents of the picture's centred rectangle in normalised device coordinates
+    /// ([`crate::studio::camera::letterbox`]).
+    pub half: glam::Vec2,
+    /// Its opacity over the background (0..1).
+    pub opacity: f32,
+}
+
 /// What to draw this frame.
 pub struct Scene<'a> {
     /// Mesh vertices.
@@ -52,6 +72,8 @@ pub struct Scene<'a> {
     pub mode: u32,
     /// Background colour (linear RGB).
     pub background: [f64; 3],
+    /// The picture behind the mesh (the one last given to [`Viewport::set_backdrop`]), if any.
+    pub backdrop: Option<BackdropDraw>,
 }
 
 struct Target {
@@ -74,6 +96,11 @@ pub struct Viewport {
     sampler: wgpu::Sampler,
     bind_group: wgpu::BindGroup,
     target: Option<Target>,
+    backdrop_pipeline: wgpu::RenderPipeline,
+    backdrop_uniforms: wgpu::Buffer,
+    backdrop_sampler: wgpu::Sampler,
+    /// The uploaded picture's bind group (`None` until [`Viewport::set_backdrop`]).
+    backdrop: Option<wgpu::BindGroup>,
     /// The egui texture showing the resolved image.
     pub texture_id: Option<egui::TextureId>,
     texture_size: [u32; 2],
@@ -167,6 +194,59 @@ impl Viewport {
                 cache: None,
             })
         };
+        let backdrop_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("phrit backdrop.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/backdrop.wgsl").into()),
+        });
+        let backdrop_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("vs_backdrop"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &backdrop_shader,
+                entry_point: Some("vs_backdrop"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                cull_mode: None,
+                ..Default::default()
+            },
+            // Behind everything: no depth written, none tested.
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::Always),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState {
+                count: MSAA,
+                ..Default::default()
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &backdrop_shader,
+                entry_point: Some("fs_backdrop"),
+                compilation_options: Default::default(),
+                targets: &[Some(COLOR_FORMAT.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let backdrop_uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("phrit backdrop uniforms"),
+            size: std::mem::size_of::<BackdropUniforms>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let backdrop_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("phrit backdrop"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
         let mesh_pipeline = pipeline("vs_mesh", "fs_mesh", wgpu::PrimitiveTopology::TriangleList);
         let line_pipeline = pipeline("vs_line", "fs_line", wgpu::PrimitiveTopology::LineList);
         let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
@@ -197,6 +277,10 @@ impl Viewport {
             sampler,
             bind_group,
             target: None,
+            backdrop_pipeline,
+            backdrop_uniforms,
+            backdrop_sampler,
+            backdrop: None,
             texture_id: None,
             texture_size: [0, 0],
         }
@@ -260,6 +344,22 @@ impl Viewport {
             &self.sampler,
             image,
         );
+    }
+
+    /// Uploads the picture drawn behind the mesh when a frame's [`Scene::backdrop`] asks for
+    /// it (once per picture); `None` drops it.
+    pub fn set_backdrop(&mut self, image: Option<&image::RgbImage>) {
+        self.backdrop = image.map(|img| {
+            let rgba = image::DynamicImage::ImageRgb8(img.clone()).to_rgba8();
+            Self::make_bind_group(
+                &self.device,
+                &self.queue,
+                &self.layout,
+                &self.backdrop_uniforms,
+                &self.backdrop_sampler,
+                &rgba,
+            )
+        });
     }
 
     fn ensure_target(&mut self, size: [u32; 2]) {
@@ -330,6 +430,16 @@ impl Viewport {
         };
         self.queue
             .write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
+        let [r, g, b] = scene.background;
+        let backdrop = scene.backdrop.zip(self.backdrop.as_ref()).map(|(d, group)| {
+            let bu = BackdropUniforms {
+                rect: [-d.half.x, -d.half.y, d.half.x, d.half.y],
+                background: [r as f32, g as f32, b as f32, d.opacity.clamp(0.0, 1.0)],
+            };
+            self.queue
+                .write_buffer(&self.backdrop_uniforms, 0, bytemuck::bytes_of(&bu));
+            group
+        });
         let buffer = |data: &[u8], usage| {
             self.device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -362,7 +472,6 @@ impl Viewport {
                 label: Some("phrit viewport"),
             });
         {
-            let [r, g, b] = scene.background;
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("phrit viewport"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -386,6 +495,11 @@ impl Viewport {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
+            if let Some(group) = backdrop {
+                pass.set_pipeline(&self.backdrop_pipeline);
+                pass.set_bind_group(0, group, &[]);
+                pass.draw(0..6, 0..1);
+            }
             pass.set_bind_group(0, &self.bind_group, &[]);
             if let Some((vb, ib)) = &mesh {
                 pass.set_pipeline(&self.mesh_pipeline);

@@ -468,6 +468,23 @@ fn studio(a: StudioArgs) -> Result<()> {
         size: a.size,
         no_autosave: a.no_autosave,
         sequence: a.sequence,
+        fit_photo: match (a.fit_photo, a.keypoints2d) {
+            (Some(image), Some(keypoints)) => Some(phrit::fit::PhotoFiles {
+                keypoints,
+                camera: a.camera.clone(),
+                image: Some(image),
+                min_confidence: phrit::fit::inputs::DEFAULT_MIN_CONFIDENCE,
+                ..Default::default()
+            }),
+            _ => None,
+        },
+        fit_depth: a.fit_depth.zip(a.camera).map(|(depth, camera)| {
+            phrit::fit::DepthFiles {
+                depth,
+                camera,
+                ..Default::default()
+            }
+        }),
     })
     .map_err(anyhow::Error::msg)?;
     if let Some(p) = screenshot

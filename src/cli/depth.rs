@@ -12,7 +12,8 @@ use phrit::engine::{Engine, LoadedModel};
 use phrit::export;
 use phrit::fit::depth::{MM_SCALE, depth_cloud};
 use phrit::fit::depth_eval::{DepthScores, DepthView, depth_views, score_view};
-use phrit::fit::{Camera, DepthImage, FitOptions, Fitter, Mask};
+use phrit::fit::inputs::{DepthFiles, DepthInput, read_depth_input};
+use phrit::fit::{FitOptions, Fitter};
 use phrit::geometry::TriMesh;
 use phrit::pose_file::{self, Units};
 use phrit::skeleton::{KeypointOrder, Skeleton};
@@ -43,12 +44,16 @@ pub fn fit_depth(a: FitArgs) -> Result<()> {
         bail!("--units is for --points; give a depth image's units with --depth-scale");
     }
     // Everything is read and checked before anything is written.
-    let name = path.display().to_string();
-    let depth = DepthImage::load(&path, a.depth_scale)?;
-    let camera = Camera::load(camera_path)?;
-    depth.check_camera(&name, &camera, &camera_path.display().to_string())?;
-    let mask = a.mask.as_deref().map(Mask::load).transpose()?;
-    let cloud = depth_cloud(&depth, &camera, mask.as_ref(), &name)?;
+    let DepthInput {
+        depth,
+        camera,
+        cloud,
+    } = read_depth_input(&DepthFiles {
+        depth: path.clone(),
+        camera: camera_path.clone(),
+        mask: a.mask.clone(),
+        depth_scale: a.depth_scale,
+    })?;
     let evidence = Evidence {
         path,
         viewpoint: Some(Vec3::ZERO),

@@ -6,9 +6,10 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use image::RgbImage;
 use phrit::export::{self, ExportMesh};
-use phrit::fit::image::{ImageFitOptions, ImageObservation, ShapePrior, fit_image};
+use phrit::fit::image::{ImageFitOptions, ShapePrior, fit_image};
 use phrit::fit::image_eval::{EvalSummary, evaluate, synthetic_views};
-use phrit::fit::{Camera, Keypoints2d, Read2dOptions};
+use phrit::fit::Camera;
+use phrit::fit::inputs::{PRIOR_SAMPLES, PhotoFiles, read_photo_input};
 use phrit::pose_file::{self, Units};
 use phrit::render::viewport::{Look, Surface, mark_points, overlay, render_pinhole};
 use phrit::skeleton::{KeypointOrder, Skeleton};
@@ -20,21 +21,8 @@ use super::KeypointArgs;
 use super::common::{ShapeChoice, pose_with_model, read_skeleton};
 use super::fit::beside;
 
-/// Identities sampled for the shape prior (the synthetic identity distribution's statistics).
-const PRIOR_SAMPLES: usize = 4000;
-
 /// Opacity of the fitted hand over the photo.
 const OVERLAY_OPACITY: f32 = 0.65;
-
-/// The photo, decoded to RGB.
-fn read_image(path: &Path) -> Result<RgbImage> {
-    let img = image::ImageReader::open(path)
-        .and_then(|r| r.with_guessed_format())
-        .with_context(|| format!("{}: cannot open the image", path.display()))?
-        .decode()
-        .with_context(|| format!("{}: not a readable PNG or JPEG image", path.display()))?;
-    Ok(img.to_rgb8())
-}
 
 /// The fitted hand (camera coordinates) drawn over `picture` through `camera`, with the
 /// keypoints `used` (green) and the fitted ones (magenta), as PNG bytes.
@@ -86,39 +74,21 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
         bail!("--min-confidence must be in 0..1");
     }
     // Everything is read and checked before anything is written.
-    let photo = a.image.as_deref().map(read_image).transpose()?;
-    let photo_size = photo.as_ref().map(|p| p.dimensions());
-    let camera_file = match &a.camera {
-        Some(p) => Some(Camera::load(p)?),
-        None => None,
-    };
-    let size_hint = photo_size.or(camera_file.map(|c| (c.width, c.height)));
-    let kp_name = kp_path.display().to_string();
-    let keypoints = Keypoints2d::load(
-        &kp_path,
-        &Read2dOptions {
-            hand: a.hand,
-            image_size: size_hint,
-            mirrored_image: a.mirrored_image,
-            ..Default::default()
-        },
-    )?;
-    let (camera, camera_name) = match (camera_file, &a.camera) {
-        (Some(c), Some(p)) => (c, p.display().to_string()),
-        _ => {
-            let Some((w, h)) = photo_size.or(keypoints.image_size) else {
-                bail!(
-                    "{kp_name}: no camera: give --camera K.json, or --image (or \"image_size\" in the keypoint file) for the default camera"
-                );
-            };
-            let c = Camera::default_for(w, h).map_err(anyhow::Error::msg)?;
-            (c, format!("the default camera of a {w}×{h} image"))
-        }
-    };
-    if let (Some(size), Some(img)) = (photo_size, &a.image) {
-        camera.check_size(&camera_name, &img.display().to_string(), size)?;
-    }
-    keypoints.check(&kp_name, &camera, &camera_name, a.min_confidence)?;
+    let input = read_photo_input(&PhotoFiles {
+        keypoints: kp_path.clone(),
+        camera: a.camera.clone(),
+        image: a.image.clone(),
+        hand: a.hand,
+        mirrored_image: a.mirrored_image,
+        min_confidence: a.min_confidence,
+    })?;
+    let (photo, camera, camera_name, kp_name) = (
+        &input.photo,
+        input.camera,
+        &input.camera_name,
+        &input.keypoints_name,
+    );
+    let keypoints = &input.keypoints;
     let world = match &a.keypoints {
         Some(k) => {
             Some(*read_skeleton(k, Some(keypoints.hand), &KeypointArgs::default())?.keypoints())
@@ -127,12 +97,7 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
     };
     let t = Template::bundled()?;
     let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
-    let obs = ImageObservation {
-        hand: keypoints.hand,
-        points: keypoints.points,
-        weights: keypoints.weights(a.min_confidence),
-        world,
-    };
+    let obs = input.observation(world);
     let fit = fit_image(&t.rest, &camera, &obs, &prior, &ImageFitOptions::default())
         .with_context(|| kp_name.clone())?;
     let skel = Skeleton::new(fit.keypoints, fit.hand)?;
@@ -156,7 +121,7 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
             false,
         )?
     };
-    let overlay_png = match (&photo, &a.overlay) {
+    let overlay_png = match (photo, &a.overlay) {
         (Some(img), Some(_)) => {
             // The keypoints used (green) and where the fitted hand puts them (magenta).
             let used: Vec<glam::Vec2> = (0..21)

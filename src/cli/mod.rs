@@ -503,6 +503,20 @@ pub struct StudioArgs {
     /// timeline.
     #[arg(long, value_name = "SEQ")]
     pub sequence: Option<PathBuf>,
+    /// Fit the hand to this photo (PNG/JPEG) at start-up, as File › Fit to photo… does: its
+    /// 2D keypoints are --keypoints2d, its camera --camera (default: from the photo's size).
+    #[arg(long, value_name = "PHOTO", requires = "keypoints2d", conflicts_with_all = ["fit", "fit_depth"])]
+    pub fit_photo: Option<PathBuf>,
+    /// The 2D keypoint file of --fit-photo.
+    #[arg(long, value_name = "FILE", requires = "fit_photo")]
+    pub keypoints2d: Option<PathBuf>,
+    /// Fit the hand to this depth image (16-bit PNG or .npy) at start-up, as File › Fit to
+    /// depth… does, with its camera --camera.
+    #[arg(long, value_name = "DEPTH", requires = "camera", conflicts_with = "fit")]
+    pub fit_depth: Option<PathBuf>,
+    /// The camera file of --fit-photo or --fit-depth.
+    #[arg(long, value_name = "K.json")]
+    pub camera: Option<PathBuf>,
 }
 
 /// Parses `X,Y,Z` (three finite numbers) for a point.

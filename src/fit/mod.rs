@@ -26,7 +26,8 @@
 //! - [`camera`]: the pinhole camera (OpenCV axes), its file and default, the projection;
 //! - [`keypoints2d`]: 2D keypoint files (phrit's, OpenPose's, MediaPipe's) and their checks;
 //! - [`image`]: the 2D fit (reprojection, shape and pose priors, hypotheses, LM);
-//! - [`image_eval`]: its synthetic benchmark and measures (PA-MPJPE, depth error, …).
+//! - [`image_eval`]: its synthetic benchmark and measures (PA-MPJPE, depth error, …);
+//! - [`inputs`]: a photo fit's and a depth fit's files, read and checked (CLI and studio).
 //!
 //! From a depth image (one camera, one side of the hand):
 //! - [`depth`]: depth PNG/NPY files, masks, the crop to the hand and its back-projection;
@@ -42,6 +43,7 @@ mod fitter;
 pub mod image;
 pub mod image_eval;
 mod init;
+pub mod inputs;
 pub mod keypoints2d;
 mod optimise;
 mod options;
@@ -61,6 +63,7 @@ pub use fitter::{Fitter, coarse_resolution};
 pub use image::{
     ImageFit, ImageFitError, ImageFitOptions, ImageObservation, ShapePrior, fit_image,
 };
+pub use inputs::{DepthFiles, DepthInput, InputError, PhotoFiles, PhotoInput};
 pub use keypoints2d::{Keypoints2d, Keypoints2dError, Read2dOptions};
 pub use options::{FitError, FitOptions};
 pub use report::{FitResult, Progress, Terms};

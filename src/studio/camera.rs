@@ -1,8 +1,15 @@
 //! The viewport's orbit camera: yaw/pitch/distance about a target, perspective projection
 //! (wgpu depth 0..1), picking rays and screen projection. The view's up is world −y: the
 //! template's fingers point along −y, so the hand is shown fingers up, wrist down.
+//!
+//! The camera can also look through a photo's pinhole camera (its *lens*, the photo view of
+//! [`super::backdrop`]): world coordinates are then that camera's (OpenCV axes: x right, y
+//! down, z forward, metres), the photo letterboxed into the viewport. Orbiting, panning,
+//! zooming and framing leave the lens for the orbit view they stand for.
 
 use glam::{Mat4, Vec2, Vec3};
+
+use crate::fit::Camera;
 
 /// The viewer's up direction in world space (the wrist-to-fingers direction of the rest hand).
 pub const UP: Vec3 = Vec3::NEG_Y;
@@ -20,6 +27,10 @@ pub struct OrbitCamera {
     pub distance: f32,
     /// Vertical field of view (rad).
     pub fov_y: f32,
+    /// The photo view's pinhole camera, when looking through it (see [`OrbitCamera::through`]);
+    /// not saved: the photo is not part of the autosaved session.
+    #[serde(skip)]
+    pub lens: Option<Camera>,
 }
 
 impl Default for OrbitCamera {
@@ -30,11 +41,45 @@ impl Default for OrbitCamera {
             pitch: 0.3,
             distance: 0.45,
             fov_y: 35f32.to_radians(),
+            lens: None,
         }
     }
 }
 
+/// The half extents, in normalised device coordinates, of a `photo_aspect` (width / height)
+/// picture letterboxed into a viewport of `view_aspect`: as large as fits, centred, its own
+/// aspect kept (one of the two is 1).
+pub fn letterbox(photo_aspect: f32, view_aspect: f32) -> Vec2 {
+    let (p, v) = (photo_aspect.max(1e-6), view_aspect.max(1e-6));
+    if v > p {
+        Vec2::new(p / v, 1.0)
+    } else {
+        Vec2::new(1.0, v / p)
+    }
+}
+
 impl OrbitCamera {
+    /// The view through `lens` (world = its camera coordinates), as the orbit camera at its
+    /// centre looking along +z at a target `depth` metres away with its vertical field of view,
+    /// so that leaving the lens keeps almost the same view.
+    pub fn through(lens: Camera, depth: f32) -> OrbitCamera {
+        let depth = if depth.is_finite() {
+            depth.clamp(0.02, 10.0)
+        } else {
+            0.5
+        };
+        OrbitCamera {
+            target: Vec3::new(0.0, 0.0, depth),
+            // The eye is `target + distance · (sin yaw, 0, cos yaw)` at zero pitch: yaw = π
+            // puts it at the camera centre, looking along +z with up −y (OpenCV's axes).
+            yaw: std::f32::consts::PI,
+            pitch: 0.0,
+            distance: depth,
+            fov_y: 2.0 * (0.5 * lens.height as f32 / lens.fy).atan(),
+            lens: Some(lens),
+        }
+    }
+
     /// The eye position.
     pub fn eye(&self) -> Vec3 {
         let (sy, cy) = self.yaw.sin_cos();
@@ -46,27 +91,36 @@ impl OrbitCamera {
     pub fn clip_from_world(&self, aspect: f32) -> Mat4 {
         let near = (self.distance * 0.01).max(1e-4);
         let far = self.distance * 20.0 + 1.0;
+        if let Some(lens) = &self.lens {
+            // World = the lens camera's coordinates: its clip matrix, shrunk to the letterbox.
+            let half = letterbox(lens.width as f32 / lens.height as f32, aspect);
+            return Mat4::from_scale(half.extend(1.0)) * lens.clip_from_camera(near, far);
+        }
         perspective_rh(self.fov_y, aspect.max(1e-3), near, far)
             * look_at_rh(self.eye(), self.target, UP)
     }
 
-    /// Rotates by a mouse drag of `delta` pixels.
+    /// Rotates by a mouse drag of `delta` pixels (leaving the lens).
     pub fn orbit(&mut self, delta: Vec2) {
+        self.lens = None;
         // Yaw turns about world y, which points down the screen: a drag to the right turns the
         // hand's near side to the right.
         self.yaw += delta.x * 0.01;
         self.pitch = (self.pitch + delta.y * 0.01).clamp(-1.55, 1.55);
     }
 
-    /// Pans by a mouse drag of `delta` pixels in a viewport `height` pixels tall.
+    /// Pans by a mouse drag of `delta` pixels in a viewport `height` pixels tall (leaving the
+    /// lens).
     pub fn pan(&mut self, delta: Vec2, height: f32) {
+        self.lens = None;
         let (right, up) = self.basis();
         let s = 2.0 * self.distance * (self.fov_y * 0.5).tan() / height.max(1.0);
         self.target += (-right * delta.x + up * delta.y) * s;
     }
 
-    /// Zooms by `steps` (positive: closer).
+    /// Zooms by `steps` (positive: closer; leaving the lens).
     pub fn zoom(&mut self, steps: f32) {
+        self.lens = None;
         self.distance = (self.distance * (-steps * 0.1).exp()).clamp(0.01, 10.0);
     }
 
@@ -77,18 +131,20 @@ impl OrbitCamera {
         (right, right.cross(fwd))
     }
 
-    /// Frames a bounding box: targets its centre at a distance that fits it.
+    /// Frames a bounding box: targets its centre at a distance that fits it (leaving the lens).
     pub fn frame(&mut self, lo: Vec3, hi: Vec3) {
         if !(lo.is_finite() && hi.is_finite()) {
             return;
         }
+        self.lens = None;
         self.target = 0.5 * (lo + hi);
         let r = 0.5 * (hi - lo).length();
         self.distance = (r / (self.fov_y * 0.5).sin() * 1.1).clamp(0.02, 10.0);
     }
 
-    /// Looks along `dir` (towards the target), keeping target and distance.
+    /// Looks along `dir` (towards the target), keeping target and distance (leaving the lens).
     pub fn look_along(&mut self, dir: Vec3) {
+        self.lens = None;
         let d = -dir.normalize_or_zero();
         self.pitch = d.dot(UP).clamp(-1.0, 1.0).asin().clamp(-1.55, 1.55);
         self.yaw = d.x.atan2(d.z);
@@ -176,5 +232,38 @@ mod tests {
         let clip = cam.clip_from_world(size.x / size.y) * cam.target.extend(1.0);
         let z = clip.z / clip.w;
         assert!(z > 0.0 && z < 1.0, "depth {z}");
+    }
+
+    #[test]
+    fn the_lens_projects_as_its_camera_letterboxed_and_orbiting_leaves_it() {
+        let lens = Camera::new(300.0, 310.0, 150.0, 130.0, 320, 240).unwrap();
+        let cam = OrbitCamera::through(lens, 0.45);
+        assert!(cam.eye().length() < 1e-6, "the eye is the camera centre");
+        let p = Vec3::new(0.03, -0.02, 0.45);
+        let uv = lens.project(p).unwrap();
+        // A viewport wider than the photo: pillarboxed, the photo's height fills it.
+        let size = Vec2::new(800.0, 400.0);
+        let s = cam.project(p, size).unwrap();
+        let (w, h) = (400.0 * 320.0 / 240.0, 400.0);
+        let expected = Vec2::new((800.0 - w) / 2.0 + uv.x * w / 320.0, uv.y * h / 240.0);
+        assert!((s - expected).length() < 1e-2, "{s} vs {expected}");
+        // A tall viewport: letterboxed, the photo's width fills it.
+        let size = Vec2::new(400.0, 900.0);
+        let s = cam.project(p, size).unwrap();
+        let h = 400.0 * 240.0 / 320.0;
+        let expected = Vec2::new(uv.x * 400.0 / 320.0, (900.0 - h) / 2.0 + uv.y * h / 240.0);
+        assert!((s - expected).length() < 1e-2, "{s} vs {expected}");
+        // Rays go back through the same pixel.
+        let (o, d) = cam.ray(s, size);
+        assert!((o + d * (p - o).dot(d)).distance(p) < 1e-5);
+        // The orbit view it leaves for is nearly the same view (same eye, axis and height).
+        let mut orbited = cam;
+        orbited.orbit(Vec2::ZERO);
+        assert_eq!(orbited.lens, None);
+        let ahead = orbited.project(Vec3::new(0.0, 0.0, 1.0), size).unwrap();
+        assert!((ahead - size / 2.0).length() < 1e-2, "{ahead}");
+        let mut zoomed = cam;
+        zoomed.zoom(1.0);
+        assert_eq!(zoomed.lens, None);
     }
 }

@@ -162,7 +162,8 @@ impl Session {
     }
 
     /// Mirrors the scene across the world's x = 0 plane: every hand's keypoints and clip, each
-    /// hand's side, and the camera (so a right hand becomes a left one where it is seen).
+    /// hand's side, and the camera (so a right hand becomes a left one where it is seen; a
+    /// photo view's camera is left for the orbit view: the photo is not mirrored).
     pub fn mirror_scene(&mut self) {
         let flip = |k: [Vec3; NUM_KEYPOINTS]| mirror_across(&k, 0.0);
         let flip_clip = |t: &mut Option<Timeline>| {
@@ -180,6 +181,7 @@ impl Session {
         }
         self.camera.target.x = -self.camera.target.x;
         self.camera.yaw = -self.camera.yaw;
+        self.camera.lens = None;
     }
 
     /// Puts the other hand's clip on the edited clip's playhead and shows its pose there (a

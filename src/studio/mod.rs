@@ -1,15 +1,19 @@
 //! PHRIT Studio's core, without GUI dependencies: the orbit camera, the editable session (one
 //! or two hands) and its history, the shape space over the learned codes, textures, the
-//! keyframed clip (timeline), and the poser that turns the session into a mesh. The window
+//! keyframed clip (timeline), the photo view's picture (backdrop), the background fits (to a
+//! scan or depth image, to a photo), and the poser that turns the session into a mesh. The window
 //! itself is `crate::app` (feature `gui`).
 
+pub mod backdrop;
 pub mod camera;
 pub mod fitjob;
 pub mod hands;
+pub mod photojob;
 pub mod poser;
 pub mod state;
 pub mod timeline;
 
+pub use backdrop::{Backdrop, BackdropKind};
 pub use camera::OrbitCamera;
 pub use hands::SceneHand;
 pub use poser::{PosedHand, Poser};

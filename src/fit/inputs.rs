@@ -1,0 +1,214 @@
+//! Reading and checking the files of a fit to a photo (the picture, its 2D keypoints, its
+//! camera) and of a fit to a depth image (the depth, its camera, a mask), all before anything
+//! is fitted or written: the one place `phrit fit` and the studio's *Fit to photo…* and
+//! *Fit to depth…* take them from, so both refuse the same input with the same message.
+//! The fits themselves are [`super::image::fit_image`] and [`super::Fitter::fit`].
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use image::RgbImage;
+
+use super::camera::{Camera, CameraError};
+use super::cloud::Cloud;
+use super::depth::{DepthError, DepthImage, Mask, depth_cloud};
+use super::image::ImageObservation;
+use super::keypoints2d::{Keypoints2d, Keypoints2dError, Read2dOptions};
+use super::options::FitError;
+use crate::hand::Hand;
+use crate::skeleton::NUM_KEYPOINTS;
+
+/// Identities sampled for a photo fit's shape prior ([`super::image::ShapePrior::synthetic`]):
+/// the statistics have settled well before.
+pub const PRIOR_SAMPLES: usize = 4000;
+
+/// The confidence at or below which 2D keypoints are not used, by default (`phrit fit
+/// --min-confidence`).
+pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.3;
+
+/// Errors of reading a photo's or a depth image's files; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The photo cannot be opened.
+    #[error("{path}: cannot open the image: {source}")]
+    ImageOpen {
+        /// The photo.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The photo is not a PNG or JPEG that decodes.
+    #[error("{path}: not a readable PNG or JPEG image: {source}")]
+    ImageDecode {
+        /// The photo.
+        path: String,
+        /// The decoder's error.
+        source: image::ImageError,
+    },
+    /// There is no camera file and nothing gives the image size for the default camera.
+    #[error(
+        "{path}: no camera: give a camera file (K.json), or the photo (or \"image_size\" in the keypoint file) for the default camera"
+    )]
+    NoCamera {
+        /// The keypoint file.
+        path: String,
+    },
+    /// The camera file, or the camera against the photo or keypoints.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// The 2D keypoint file.
+    #[error(transparent)]
+    Keypoints(#[from] Keypoints2dError),
+    /// The depth image or its mask.
+    #[error(transparent)]
+    Depth(#[from] DepthError),
+    /// The depth image's hand as a cloud.
+    #[error(transparent)]
+    Cloud(#[from] FitError),
+}
+
+/// The files of a fit to a photo's 2D keypoints.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PhotoFiles {
+    /// The 2D keypoint file (phrit's, OpenPose's or MediaPipe's).
+    pub keypoints: PathBuf,
+    /// The camera file; `None` for the default camera of the image's size.
+    pub camera: Option<PathBuf>,
+    /// The photo (PNG or JPEG), when there is one.
+    pub image: Option<PathBuf>,
+    /// Which hand: picks one from a two-hand file or overrides its side (`None`: the file's).
+    pub hand: Option<Hand>,
+    /// MediaPipe: the image was mirrored (selfie view) before detection.
+    pub mirrored_image: bool,
+    /// Keypoints at or below this confidence are not used.
+    pub min_confidence: f32,
+}
+
+/// A photo fit's input, read and checked against each other.
+#[derive(Clone, Debug)]
+pub struct PhotoInput {
+    /// The photo, decoded to RGB (when one was given).
+    pub photo: Option<RgbImage>,
+    /// The camera: the file's, or the default one of the image's size.
+    pub camera: Camera,
+    /// The camera file's name, or "the default camera of a W×H image".
+    pub camera_name: String,
+    /// The 2D keypoints.
+    pub keypoints: Keypoints2d,
+    /// The keypoint file's name.
+    pub keypoints_name: String,
+    /// The confidence the keypoints were checked with.
+    pub min_confidence: f32,
+}
+
+impl PhotoInput {
+    /// What the 2D fit is given: the keypoints above the confidence threshold, and `world`,
+    /// 3D keypoints of the same hand in any frame when known.
+    pub fn observation(&self, world: Option<[Vec3; NUM_KEYPOINTS]>) -> ImageObservation {
+        ImageObservation {
+            hand: self.keypoints.hand,
+            points: self.keypoints.points,
+            weights: self.keypoints.weights(self.min_confidence),
+            world,
+        }
+    }
+}
+
+/// Decodes a PNG or JPEG photo to RGB.
+pub fn read_photo(path: &Path) -> Result<RgbImage, InputError> {
+    let name = path.display().to_string();
+    let img = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .map_err(|source| InputError::ImageOpen {
+            path: name.clone(),
+            source,
+        })?
+        .decode()
+        .map_err(|source| InputError::ImageDecode { path: name, source })?;
+    Ok(img.to_rgb8())
+}
+
+/// Reads a photo fit's files and checks them against each other: the camera's size against
+/// the photo's and the keypoint file's, at least [`super::keypoints2d::MIN_CONFIDENT`]
+/// confident keypoints, each inside the image.
+pub fn read_photo_input(files: &PhotoFiles) -> Result<PhotoInput, InputError> {
+    let photo = files.image.as_deref().map(read_photo).transpose()?;
+    let photo_size = photo.as_ref().map(|p| p.dimensions());
+    let camera_file = files.camera.as_deref().map(Camera::load).transpose()?;
+    let size_hint = photo_size.or(camera_file.map(|c| (c.width, c.height)));
+    let kp_name = files.keypoints.display().to_string();
+    let keypoints = Keypoints2d::load(
+        &files.keypoints,
+        &Read2dOptions {
+            hand: files.hand,
+            image_size: size_hint,
+            mirrored_image: files.mirrored_image,
+            ..Default::default()
+        },
+    )?;
+    let (camera, camera_name) = match (camera_file, &files.camera) {
+        (Some(c), Some(p)) => (c, p.display().to_string()),
+        _ => {
+            let Some((w, h)) = photo_size.or(keypoints.image_size) else {
+                return Err(InputError::NoCamera { path: kp_name });
+            };
+            let c = Camera::default_for(w, h).map_err(|problem| CameraError::Invalid {
+                path: kp_name.clone(),
+                problem,
+            })?;
+            (c, format!("the default camera of a {w}×{h} image"))
+        }
+    };
+    if let (Some(size), Some(img)) = (photo_size, &files.image) {
+        camera.check_size(&camera_name, &img.display().to_string(), size)?;
+    }
+    keypoints.check(&kp_name, &camera, &camera_name, files.min_confidence)?;
+    Ok(PhotoInput {
+        photo,
+        camera,
+        camera_name,
+        keypoints,
+        keypoints_name: kp_name,
+        min_confidence: files.min_confidence,
+    })
+}
+
+/// The files of a fit to a depth image.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DepthFiles {
+    /// The depth image (16-bit PNG or `.npy`).
+    pub depth: PathBuf,
+    /// The depth camera's file (required: a depth image has no default camera).
+    pub camera: PathBuf,
+    /// A mask of the hand's pixels, when known.
+    pub mask: Option<PathBuf>,
+    /// Metres per stored depth unit (`None`: the file's own or the format's default).
+    pub depth_scale: Option<f32>,
+}
+
+/// A depth fit's input, read and checked.
+#[derive(Debug)]
+pub struct DepthInput {
+    /// The depth image.
+    pub depth: DepthImage,
+    /// Its camera.
+    pub camera: Camera,
+    /// The hand's readings as a cloud in camera coordinates, normals towards the camera.
+    pub cloud: Cloud,
+}
+
+/// Reads a depth fit's files: the depth, the camera (of the depth's size), the mask, and the
+/// hand's readings as a cloud ([`depth_cloud`]).
+pub fn read_depth_input(files: &DepthFiles) -> Result<DepthInput, InputError> {
+    let name = files.depth.display().to_string();
+    let depth = DepthImage::load(&files.depth, files.depth_scale)?;
+    let camera = Camera::load(&files.camera)?;
+    depth.check_camera(&name, &camera, &files.camera.display().to_string())?;
+    let mask = files.mask.as_deref().map(Mask::load).transpose()?;
+    let cloud = depth_cloud(&depth, &camera, mask.as_ref(), &name)?;
+    Ok(DepthInput {
+        depth,
+        camera,
+        cloud,
+    })
+}
