@@ -106,7 +106,9 @@ fn photo_files(dir: &Path) -> PhotoFiles {
 /// Runs frames until no fit runs (at most a minute).
 fn wait_for_fit(h: &mut Harness<'static, Studio>) {
     for _ in 0..3000 {
-        h.run();
+        // While a fit runs the studio repaints continuously, so no `run` (which waits until
+        // it stops).
+        h.step();
         if !h.state().fitting() {
             break;
         }
@@ -330,11 +332,10 @@ fn bad_photo_files_show_the_error_and_keep_the_session() {
         let (text, error) = h.state().status().expect("a status");
         assert!(error, "{text}");
         assert!(text.contains(file) && text.contains(needle), "{text}");
-        // The window shows it too (and the status bar).
-        let shown = h
-            .query_all_by(|n| n.label().is_some_and(|l| l.contains(file) && l.contains(needle)))
-            .count();
-        assert!(shown >= 2, "the error is in the window and the status bar");
+        // The window shows it too, besides the status bar.
+        let message = text.trim_start_matches("fit to photo: ").to_string();
+        let shown = h.query_all_by_label_contains(&message).count();
+        assert_eq!(shown, 2, "in the window and the status bar: {message}");
         assert_eq!(h.state().session(), &before, "the session is unchanged");
         assert!(h.state().backdrop().is_none());
         assert_eq!(h.state().can_undo_redo(), (false, false));
@@ -383,7 +384,7 @@ fn a_depth_fit_runs_in_the_background_and_lands_on_the_truth() {
     };
     h.state_mut().fit_to_depth(&files, &ctx);
     assert!(h.state().fitting());
-    h.run();
+    h.step();
     assert!(h.state().in_photo_view(), "the depth picture is behind the fit");
     wait_for_fit(&mut h);
     let status = h.state().status().map(|(t, e)| (t.to_string(), e));
