@@ -146,7 +146,13 @@ fn a_photo_fit_poses_the_hand_in_the_photo_view_and_stays_editable() {
     h.run();
     h.get_by_label("Fit to photo…").click();
     h.run();
-    for label in ["Photo…", "2D keypoints…", "Camera…", "as in the file", "Fit"] {
+    for label in [
+        "Photo…",
+        "2D keypoints…",
+        "Camera…",
+        "as in the file",
+        "Fit",
+    ] {
         h.get_by_label(label);
     }
     // Fit (as the window's Fit does with the chosen files).
@@ -177,7 +183,10 @@ fn a_photo_fit_poses_the_hand_in_the_photo_view_and_stays_editable() {
         depth(&truth)
     );
     assert_eq!(h.state().session().hand, Hand::Right);
-    assert!(h.state().in_photo_view(), "the view looks through the photo");
+    assert!(
+        h.state().in_photo_view(),
+        "the view looks through the photo"
+    );
     let b = h.state().backdrop().expect("the photo is the backdrop");
     assert_eq!(b.kind, BackdropKind::Photo);
     assert_eq!(b.camera, camera());
@@ -245,7 +254,10 @@ fn a_photo_fit_poses_the_hand_in_the_photo_view_and_stays_editable() {
     let edited = keypoints(&h);
     assert!(edited[tip].distance(fitted[tip]) > 0.003, "the tip moved");
     assert!(edited[0].distance(fitted[0]) < 1e-6, "the wrist stayed");
-    assert!(h.state().in_photo_view(), "a gizmo drag keeps the photo view");
+    assert!(
+        h.state().in_photo_view(),
+        "a gizmo drag keeps the photo view"
+    );
     // Undo the drag, then the fit: the pose before it, exactly.
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.run();
@@ -385,7 +397,10 @@ fn a_depth_fit_runs_in_the_background_and_lands_on_the_truth() {
     h.state_mut().fit_to_depth(&files, &ctx);
     assert!(h.state().fitting());
     h.step();
-    assert!(h.state().in_photo_view(), "the depth picture is behind the fit");
+    assert!(
+        h.state().in_photo_view(),
+        "the depth picture is behind the fit"
+    );
     wait_for_fit(&mut h);
     let status = h.state().status().map(|(t, e)| (t.to_string(), e));
     assert_eq!(status.as_ref().map(|s| s.1), Some(false), "{status:?}");

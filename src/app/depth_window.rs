@@ -78,34 +78,36 @@ impl DepthWindow {
             scale,
             error,
         } = self;
-        egui::Grid::new("depth files").num_columns(2).show(ui, |ui| {
-            if ui.button("Depth image…").clicked()
-                && let Some(p) = pick("depth image", &["png", "npy"])
-            {
-                *depth = Some(p);
-            }
-            ui.label(file_label(depth.as_deref(), "(none)"));
-            ui.end_row();
-            if ui.button("Camera…").clicked()
-                && let Some(p) = pick("camera", &["json"])
-            {
-                *camera = Some(p);
-            }
-            ui.label(file_label(camera.as_deref(), "(none: needed)"));
-            ui.end_row();
-            if ui.button("Mask…").clicked()
-                && let Some(p) = pick("mask", &["png"])
-            {
-                *mask = Some(p);
-            }
-            ui.horizontal(|ui| {
-                ui.label(file_label(mask.as_deref(), "no mask (the nearest blob)"));
-                if mask.is_some() && ui.button("no mask").clicked() {
-                    *mask = None;
+        egui::Grid::new("depth files")
+            .num_columns(2)
+            .show(ui, |ui| {
+                if ui.button("Depth image…").clicked()
+                    && let Some(p) = pick("depth image", &["png", "npy"])
+                {
+                    *depth = Some(p);
                 }
+                ui.label(file_label(depth.as_deref(), "(none)"));
+                ui.end_row();
+                if ui.button("Camera…").clicked()
+                    && let Some(p) = pick("camera", &["json"])
+                {
+                    *camera = Some(p);
+                }
+                ui.label(file_label(camera.as_deref(), "(none: needed)"));
+                ui.end_row();
+                if ui.button("Mask…").clicked()
+                    && let Some(p) = pick("mask", &["png"])
+                {
+                    *mask = Some(p);
+                }
+                ui.horizontal(|ui| {
+                    ui.label(file_label(mask.as_deref(), "no mask (the nearest blob)"));
+                    if mask.is_some() && ui.button("no mask").clicked() {
+                        *mask = None;
+                    }
+                });
+                ui.end_row();
             });
-            ui.end_row();
-        });
         ui.horizontal(|ui| {
             ui.checkbox(set_scale, "depth scale");
             let l = ui.label("m per unit");

@@ -153,7 +153,8 @@ impl Studio {
                             self.history.record(before);
                             // A depth image shows one side: the unseen back's distance to it
                             // would read as error.
-                            let one_sided = self.scan.as_ref().is_some_and(|s| s.viewpoint.is_some());
+                            let one_sided =
+                                self.scan.as_ref().is_some_and(|s| s.viewpoint.is_some());
                             if !one_sided {
                                 self.render_mode = RenderMode::Error;
                             }

@@ -299,10 +299,8 @@ impl Studio {
                 automation::PendingFit::Depth(f) => self.fit_to_depth(&f, ctx),
             }
         }
-        let ready = self.frames.count >= 5
-            && self.fit.is_none()
-            && self.photo_fit.is_none()
-            && !self.dirty;
+        let ready =
+            self.frames.count >= 5 && self.fit.is_none() && self.photo_fit.is_none() && !self.dirty;
         self.automation.capture(ctx, ready);
     }
 }

@@ -97,37 +97,39 @@ impl PhotoWindow {
             mirrored,
             error,
         } = self;
-        egui::Grid::new("photo files").num_columns(2).show(ui, |ui| {
-            if ui.button("Photo…").clicked()
-                && let Some(p) = pick("photo", &["png", "jpg", "jpeg"])
-            {
-                *photo = Some(p);
-            }
-            ui.label(file_label(photo.as_deref(), "(none)"));
-            ui.end_row();
-            if ui.button("2D keypoints…").clicked()
-                && let Some(p) = pick("2D keypoints", &["json"])
-            {
-                *keypoints = Some(p);
-            }
-            ui.label(file_label(keypoints.as_deref(), "(none)"));
-            ui.end_row();
-            if ui.button("Camera…").clicked()
-                && let Some(p) = pick("camera", &["json"])
-            {
-                *camera = Some(p);
-            }
-            ui.horizontal(|ui| {
-                ui.label(file_label(
-                    camera.as_deref(),
-                    "default camera (f = the photo's longer side)",
-                ));
-                if camera.is_some() && ui.button("use the default camera").clicked() {
-                    *camera = None;
+        egui::Grid::new("photo files")
+            .num_columns(2)
+            .show(ui, |ui| {
+                if ui.button("Photo…").clicked()
+                    && let Some(p) = pick("photo", &["png", "jpg", "jpeg"])
+                {
+                    *photo = Some(p);
                 }
+                ui.label(file_label(photo.as_deref(), "(none)"));
+                ui.end_row();
+                if ui.button("2D keypoints…").clicked()
+                    && let Some(p) = pick("2D keypoints", &["json"])
+                {
+                    *keypoints = Some(p);
+                }
+                ui.label(file_label(keypoints.as_deref(), "(none)"));
+                ui.end_row();
+                if ui.button("Camera…").clicked()
+                    && let Some(p) = pick("camera", &["json"])
+                {
+                    *camera = Some(p);
+                }
+                ui.horizontal(|ui| {
+                    ui.label(file_label(
+                        camera.as_deref(),
+                        "default camera (f = the photo's longer side)",
+                    ));
+                    if camera.is_some() && ui.button("use the default camera").clicked() {
+                        *camera = None;
+                    }
+                });
+                ui.end_row();
             });
-            ui.end_row();
-        });
         ui.horizontal(|ui| {
             ui.label("Hand:");
             ui.radio_value(hand, HandChoice::FromFile, "as in the file");

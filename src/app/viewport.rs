@@ -431,15 +431,18 @@ impl Viewport {
         self.queue
             .write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
         let [r, g, b] = scene.background;
-        let backdrop = scene.backdrop.zip(self.backdrop.as_ref()).map(|(d, group)| {
-            let bu = BackdropUniforms {
-                rect: [-d.half.x, -d.half.y, d.half.x, d.half.y],
-                background: [r as f32, g as f32, b as f32, d.opacity.clamp(0.0, 1.0)],
-            };
-            self.queue
-                .write_buffer(&self.backdrop_uniforms, 0, bytemuck::bytes_of(&bu));
-            group
-        });
+        let backdrop = scene
+            .backdrop
+            .zip(self.backdrop.as_ref())
+            .map(|(d, group)| {
+                let bu = BackdropUniforms {
+                    rect: [-d.half.x, -d.half.y, d.half.x, d.half.y],
+                    background: [r as f32, g as f32, b as f32, d.opacity.clamp(0.0, 1.0)],
+                };
+                self.queue
+                    .write_buffer(&self.backdrop_uniforms, 0, bytemuck::bytes_of(&bu));
+                group
+            });
         let buffer = |data: &[u8], usage| {
             self.device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {

@@ -478,13 +478,14 @@ fn studio(a: StudioArgs) -> Result<()> {
             }),
             _ => None,
         },
-        fit_depth: a.fit_depth.zip(a.camera).map(|(depth, camera)| {
-            phrit::fit::DepthFiles {
+        fit_depth: a
+            .fit_depth
+            .zip(a.camera)
+            .map(|(depth, camera)| phrit::fit::DepthFiles {
                 depth,
                 camera,
                 ..Default::default()
-            }
-        }),
+            }),
     })
     .map_err(anyhow::Error::msg)?;
     if let Some(p) = screenshot

@@ -512,7 +512,12 @@ pub struct StudioArgs {
     pub keypoints2d: Option<PathBuf>,
     /// Fit the hand to this depth image (16-bit PNG or .npy) at start-up, as File › Fit to
     /// depth… does, with its camera --camera.
-    #[arg(long, value_name = "DEPTH", requires = "camera", conflicts_with = "fit")]
+    #[arg(
+        long,
+        value_name = "DEPTH",
+        requires = "camera",
+        conflicts_with = "fit"
+    )]
     pub fit_depth: Option<PathBuf>,
     /// The camera file of --fit-photo or --fit-depth.
     #[arg(long, value_name = "K.json")]
