@@ -21,7 +21,7 @@ impl Studio {
             .file_name()
             .map_or_else(|| b.name.clone(), |n| n.to_string_lossy().to_string());
         ui.label(format!(
-            "{kind} {file}, {}×{}",
+            "{file} ({kind}, {}×{})",
             b.camera.width, b.camera.height
         ));
         ui.add(egui::Slider::new(&mut b.opacity, 0.0..=1.0).text("photo opacity"));
