@@ -1,6 +1,6 @@
 // PHRIT Studio viewport: the photo view's picture behind the hand, one textured rectangle in
 // normalised device coordinates drawn first, without depth, faded towards the background by
-// its opacity. Keep in sync with `BackdropUniforms` in src/app/viewport.rs.
+// its opacity. Keep in sync with `BackdropUniforms` in src/app/backdrop_pass.rs.
 
 struct Backdrop {
     // The picture's rectangle in NDC: x0, y0 (bottom-left), x1, y1 (top-right).

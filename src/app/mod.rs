@@ -24,6 +24,7 @@ mod status_bar;
 mod timeline_panel;
 
 // --- The viewport: rendering, what it draws, and mouse input
+mod backdrop_pass;
 mod interact;
 mod overlays;
 mod scene;

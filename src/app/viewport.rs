@@ -1,8 +1,7 @@
 //! The 3D viewport renderer, apart from the UI: GPU resources built once (pipelines, bind
 //! groups), an offscreen 4× MSAA colour + depth target resolved into a texture that egui shows
 //! as an image, and per-frame buffer uploads. The same target gives "save render as PNG".
-//! Behind the mesh it can draw the photo view's picture (`shaders/backdrop.wgsl`), uploaded
-//! once per picture.
+//! Behind the mesh it draws the photo view's picture ([`super::backdrop_pass`]).
 
 use std::sync::Arc;
 
@@ -10,6 +9,9 @@ use bytemuck::{Pod, Zeroable};
 use eframe::egui_wgpu::{self, wgpu};
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
+
+pub use super::backdrop_pass::BackdropDraw;
+use super::backdrop_pass::BackdropPass;
 
 /// Samples per pixel of the offscreen target.
 const MSAA: u32 = 4;
@@ -36,24 +38,6 @@ struct Uniforms {
     clip_from_world: [[f32; 4]; 4],
     eye: [f32; 4],
     mode: [u32; 4],
-}
-
-/// The backdrop shader's uniforms. Keep in sync with `shaders/backdrop.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct BackdropUniforms {
-    rect: [f32; 4],
-    background: [f32; 4],
-}
-
-/// Where and how to draw the uploaded picture behind the mesh this frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BackdropDraw {
-    /// Half extents of the picture's centred rectangle in normalised device coordinates
-    /// ([`crate::studio::camera::letterbox`]).
-    pub half: glam::Vec2,
-    /// Its opacity over the background (0..1).
-    pub opacity: f32,
 }
 
 /// What to draw this frame.
@@ -96,11 +80,8 @@ pub struct Viewport {
     sampler: wgpu::Sampler,
     bind_group: wgpu::BindGroup,
     target: Option<Target>,
-    backdrop_pipeline: wgpu::RenderPipeline,
-    backdrop_uniforms: wgpu::Buffer,
-    backdrop_sampler: wgpu::Sampler,
-    /// The uploaded picture's bind group (`None` until [`Viewport::set_backdrop`]).
-    backdrop: Option<wgpu::BindGroup>,
+    /// The photo view's picture behind the mesh.
+    backdrop: BackdropPass,
     /// The egui texture showing the resolved image.
     pub texture_id: Option<egui::TextureId>,
     texture_size: [u32; 2],
@@ -194,59 +175,8 @@ impl Viewport {
                 cache: None,
             })
         };
-        let backdrop_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("phrit backdrop.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/backdrop.wgsl").into()),
-        });
-        let backdrop_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("vs_backdrop"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &backdrop_shader,
-                entry_point: Some("vs_backdrop"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                cull_mode: None,
-                ..Default::default()
-            },
-            // Behind everything: no depth written, none tested.
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(false),
-                depth_compare: Some(wgpu::CompareFunction::Always),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: wgpu::MultisampleState {
-                count: MSAA,
-                ..Default::default()
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &backdrop_shader,
-                entry_point: Some("fs_backdrop"),
-                compilation_options: Default::default(),
-                targets: &[Some(COLOR_FORMAT.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let backdrop_uniforms = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("phrit backdrop uniforms"),
-            size: std::mem::size_of::<BackdropUniforms>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let backdrop_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("phrit backdrop"),
-            address_mode_u: wgpu::AddressMode::ClampToEdge,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            ..Default::default()
-        });
+        let backdrop =
+            BackdropPass::new(&device, &pipeline_layout, DEPTH_FORMAT, COLOR_FORMAT, MSAA);
         let mesh_pipeline = pipeline("vs_mesh", "fs_mesh", wgpu::PrimitiveTopology::TriangleList);
         let line_pipeline = pipeline("vs_line", "fs_line", wgpu::PrimitiveTopology::LineList);
         let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
@@ -277,16 +207,14 @@ impl Viewport {
             sampler,
             bind_group,
             target: None,
-            backdrop_pipeline,
-            backdrop_uniforms,
-            backdrop_sampler,
-            backdrop: None,
+            backdrop,
             texture_id: None,
             texture_size: [0, 0],
         }
     }
 
-    fn make_bind_group(
+    /// A bind group of `layout`: `uniforms`, `image` as an sRGB texture, and `sampler`.
+    pub(super) fn make_bind_group(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         layout: &wgpu::BindGroupLayout,
@@ -349,17 +277,8 @@ impl Viewport {
     /// Uploads the picture drawn behind the mesh when a frame's [`Scene::backdrop`] asks for
     /// it (once per picture); `None` drops it.
     pub fn set_backdrop(&mut self, image: Option<&image::RgbImage>) {
-        self.backdrop = image.map(|img| {
-            let rgba = image::DynamicImage::ImageRgb8(img.clone()).to_rgba8();
-            Self::make_bind_group(
-                &self.device,
-                &self.queue,
-                &self.layout,
-                &self.backdrop_uniforms,
-                &self.backdrop_sampler,
-                &rgba,
-            )
-        });
+        self.backdrop
+            .set_image(&self.device, &self.queue, &self.layout, image);
     }
 
     fn ensure_target(&mut self, size: [u32; 2]) {
@@ -430,19 +349,9 @@ impl Viewport {
         };
         self.queue
             .write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
-        let [r, g, b] = scene.background;
         let backdrop = scene
             .backdrop
-            .zip(self.backdrop.as_ref())
-            .map(|(d, group)| {
-                let bu = BackdropUniforms {
-                    rect: [-d.half.x, -d.half.y, d.half.x, d.half.y],
-                    background: [r as f32, g as f32, b as f32, d.opacity.clamp(0.0, 1.0)],
-                };
-                self.queue
-                    .write_buffer(&self.backdrop_uniforms, 0, bytemuck::bytes_of(&bu));
-                group
-            });
+            .and_then(|d| self.backdrop.prepare(&self.queue, d, scene.background));
         let buffer = |data: &[u8], usage| {
             self.device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -475,6 +384,7 @@ impl Viewport {
                 label: Some("phrit viewport"),
             });
         {
+            let [r, g, b] = scene.background;
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("phrit viewport"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -499,9 +409,7 @@ impl Viewport {
                 multiview_mask: None,
             });
             if let Some(group) = backdrop {
-                pass.set_pipeline(&self.backdrop_pipeline);
-                pass.set_bind_group(0, group, &[]);
-                pass.draw(0..6, 0..1);
+                self.backdrop.draw(&mut pass, group);
             }
             pass.set_bind_group(0, &self.bind_group, &[]);
             if let Some((vb, ib)) = &mesh {
