@@ -30,20 +30,20 @@ pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.3;
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
     /// The photo cannot be opened.
-    #[error("{path}: cannot open the image: {source}")]
+    #[error("{path}: cannot open the image: {error}")]
     ImageOpen {
         /// The photo.
         path: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, not a separate cause, so it is said once).
+        error: std::io::Error,
     },
     /// The photo is not a PNG or JPEG that decodes.
-    #[error("{path}: not a readable PNG or JPEG image: {source}")]
+    #[error("{path}: not a readable PNG or JPEG image: {error}")]
     ImageDecode {
         /// The photo.
         path: String,
-        /// The decoder's error.
-        source: image::ImageError,
+        /// The decoder's error (in the message, as above).
+        error: image::ImageError,
     },
     /// There is no camera file and nothing gives the image size for the default camera.
     #[error(
@@ -119,12 +119,12 @@ pub fn read_photo(path: &Path) -> Result<RgbImage, InputError> {
     let name = path.display().to_string();
     let img = image::ImageReader::open(path)
         .and_then(|r| r.with_guessed_format())
-        .map_err(|source| InputError::ImageOpen {
+        .map_err(|error| InputError::ImageOpen {
             path: name.clone(),
-            source,
+            error,
         })?
         .decode()
-        .map_err(|source| InputError::ImageDecode { path: name, source })?;
+        .map_err(|error| InputError::ImageDecode { path: name, error })?;
     Ok(img.to_rgb8())
 }
 
