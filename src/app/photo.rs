@@ -30,7 +30,7 @@ impl Studio {
     }
 
     /// Fits the edited hand to a photo's 2D keypoints in the background (as File › Fit to
-    /// photo… does); [`Self::poll_photo_fit`] applies the result.
+    /// photo… does); the result is applied on a later frame, when the fit ends.
     pub fn fit_to_photo(&mut self, files: &PhotoFiles, ctx: &egui::Context) {
         if self.fit.is_some() || self.photo_fit.is_some() {
             return self.set_status("a fit is running: fit the photo when it ends", true);

@@ -1,7 +1,7 @@
 //! The 3D viewport renderer, apart from the UI: GPU resources built once (pipelines, bind
 //! groups), an offscreen 4× MSAA colour + depth target resolved into a texture that egui shows
 //! as an image, and per-frame buffer uploads. The same target gives "save render as PNG".
-//! Behind the mesh it draws the photo view's picture ([`super::backdrop_pass`]).
+//! Behind the mesh it draws the photo view's picture (`app::backdrop_pass`).
 
 use std::sync::Arc;
 
