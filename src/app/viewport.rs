@@ -1,6 +1,7 @@
 //! The 3D viewport renderer, apart from the UI: GPU resources built once (pipelines, bind
 //! groups), an offscreen 4× MSAA colour + depth target resolved into a texture that egui shows
 //! as an image, and per-frame buffer uploads. The same target gives "save render as PNG".
+//! Behind the mesh it draws the photo view's picture (`app::backdrop_pass`).
 
 use std::sync::Arc;
 
@@ -8,6 +9,9 @@ use bytemuck::{Pod, Zeroable};
 use eframe::egui_wgpu::{self, wgpu};
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
+
+pub use super::backdrop_pass::BackdropDraw;
+use super::backdrop_pass::BackdropPass;
 
 /// Samples per pixel of the offscreen target.
 const MSAA: u32 = 4;
@@ -52,6 +56,8 @@ pub struct Scene<'a> {
     pub mode: u32,
     /// Background colour (linear RGB).
     pub background: [f64; 3],
+    /// The picture behind the mesh (the one last given to [`Viewport::set_backdrop`]), if any.
+    pub backdrop: Option<BackdropDraw>,
 }
 
 struct Target {
@@ -74,6 +80,8 @@ pub struct Viewport {
     sampler: wgpu::Sampler,
     bind_group: wgpu::BindGroup,
     target: Option<Target>,
+    /// The photo view's picture behind the mesh.
+    backdrop: BackdropPass,
     /// The egui texture showing the resolved image.
     pub texture_id: Option<egui::TextureId>,
     texture_size: [u32; 2],
@@ -167,6 +175,8 @@ impl Viewport {
                 cache: None,
             })
         };
+        let backdrop =
+            BackdropPass::new(&device, &pipeline_layout, DEPTH_FORMAT, COLOR_FORMAT, MSAA);
         let mesh_pipeline = pipeline("vs_mesh", "fs_mesh", wgpu::PrimitiveTopology::TriangleList);
         let line_pipeline = pipeline("vs_line", "fs_line", wgpu::PrimitiveTopology::LineList);
         let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
@@ -197,12 +207,14 @@ impl Viewport {
             sampler,
             bind_group,
             target: None,
+            backdrop,
             texture_id: None,
             texture_size: [0, 0],
         }
     }
 
-    fn make_bind_group(
+    /// A bind group of `layout`: `uniforms`, `image` as an sRGB texture, and `sampler`.
+    pub(super) fn make_bind_group(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         layout: &wgpu::BindGroupLayout,
@@ -260,6 +272,13 @@ impl Viewport {
             &self.sampler,
             image,
         );
+    }
+
+    /// Uploads the picture drawn behind the mesh when a frame's [`Scene::backdrop`] asks for
+    /// it (once per picture); `None` drops it.
+    pub fn set_backdrop(&mut self, image: Option<&image::RgbImage>) {
+        self.backdrop
+            .set_image(&self.device, &self.queue, &self.layout, image);
     }
 
     fn ensure_target(&mut self, size: [u32; 2]) {
@@ -330,6 +349,9 @@ impl Viewport {
         };
         self.queue
             .write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
+        let backdrop = scene
+            .backdrop
+            .and_then(|d| self.backdrop.prepare(&self.queue, d, scene.background));
         let buffer = |data: &[u8], usage| {
             self.device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -386,6 +408,9 @@ impl Viewport {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
+            if let Some(group) = backdrop {
+                self.backdrop.draw(&mut pass, group);
+            }
             pass.set_bind_group(0, &self.bind_group, &[]);
             if let Some((vb, ib)) = &mesh {
                 pass.set_pipeline(&self.mesh_pipeline);
