@@ -10,7 +10,7 @@ use std::process::{Command, Output};
 use glam::{Quat, Vec3};
 use phrit::Hand;
 use phrit::fit::depth::{MM_SCALE, depth_cloud};
-use phrit::fit::depth_eval::{depth_view, score_view};
+use phrit::fit::depth_eval::{depth_view, score_view, view_seed};
 use phrit::fit::{Camera, FitOptions, Fitter};
 use phrit::geometry::TriMesh;
 use phrit::render::depth::depth_image;
@@ -98,7 +98,8 @@ fn the_cli_fits_a_depth_image_and_writes_mesh_pose_and_overlay() {
     let err = mean_error_mm(&pose.keypoints, &truth);
     assert!(err < 8.0, "camera-space keypoints {err:.1} mm off");
     let over = image::open(dir.path().join("over.png")).unwrap().to_rgb8();
-    assert_eq!(over.dimensions(), (320, 240));
+    // The depth picture, and the fitted hand over it.
+    assert_eq!(over.dimensions(), (640, 240));
 }
 
 #[test]
@@ -166,9 +167,11 @@ fn a_held_out_scan_seen_by_a_depth_camera_is_fitted_within_the_targets() {
         t.clone(),
     )
     .unwrap();
-    let held = phrit::eval::held_out(synth.metas(), phrit::data::Split::Test, Some(3));
-    let scan = synth.load(held[1]).unwrap();
-    let view = depth_view(&scan, 1.0, 3).unwrap();
+    // i31-p48 (a random pose), the third of `phrit eval-fit-depth`'s 24 views; the views it
+    // gets wrong are listed in docs/fitting.md.
+    let index = synth.find("i31-p48").unwrap();
+    let scan = synth.load(index).unwrap();
+    let view = depth_view(&scan, 1.0, view_seed(1, index)).unwrap();
     let cloud = depth_cloud(&view.depth, &view.camera, None, &view.name).unwrap();
     let model = phrit::engine::LoadedModel::bundled().unwrap();
     let fitter = Fitter::phrit(&model, &t, 48).unwrap();

@@ -83,8 +83,7 @@ impl Studio {
         let opts = FitOptions {
             hand: self.session.hand,
             keypoints: near.then_some(self.session.keypoints),
-            viewpoint: *viewpoint,
-            ..Default::default()
+            ..viewpoint.map_or_else(FitOptions::default, FitOptions::seen_from)
         };
         let model = match self.mode {
             Mode::Phrit => self.poser.model.clone(),

@@ -191,6 +191,7 @@ pub(super) fn fit_cloud(a: &FitArgs, cloud: &Cloud, evidence: Evidence) -> Resul
             &render,
             &[],
             &[],
+            true,
         )?),
         _ => None,
     };

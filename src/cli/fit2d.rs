@@ -25,13 +25,15 @@ use super::fit::beside;
 const OVERLAY_OPACITY: f32 = 0.65;
 
 /// The fitted hand (camera coordinates) drawn over `picture` through `camera`, with the
-/// keypoints `used` (green) and the fitted ones (magenta), as PNG bytes.
+/// keypoints `used` (green) and the fitted ones (magenta), as PNG bytes; `beside`: with the
+/// picture itself on its left (for a depth image, which the hand would hide).
 pub(super) fn overlay_png(
     picture: &RgbImage,
     camera: &Camera,
     mesh: &phrit::template::RenderMesh,
     used: &[glam::Vec2],
     fitted: &[glam::Vec2],
+    beside: bool,
 ) -> Result<Vec<u8>> {
     let layer = render_pinhole(
         &[Surface {
@@ -43,6 +45,9 @@ pub(super) fn overlay_png(
     let mut out = overlay(picture, &layer, OVERLAY_OPACITY);
     mark_points(&mut out, used, [40, 220, 60], 2);
     mark_points(&mut out, fitted, [230, 40, 200], 1);
+    if beside {
+        out = phrit::render::grid(&[vec![picture.clone(), out]]);
+    }
     let mut bytes = Vec::new();
     out.write_to(
         &mut std::io::Cursor::new(&mut bytes),
@@ -133,7 +138,7 @@ pub fn fit2d(a: FitArgs) -> Result<()> {
                 .iter()
                 .filter_map(|p| camera.project(*p))
                 .collect();
-            Some(overlay_png(img, &camera, &render, &used, &fitted)?)
+            Some(overlay_png(img, &camera, &render, &used, &fitted, false)?)
         }
         _ => None,
     };

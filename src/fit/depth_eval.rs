@@ -98,7 +98,12 @@ pub fn depth_view(scan: &Scan, noise_mm: f32, seed: u64) -> Option<DepthView> {
     })
 }
 
-/// Depth views of the scans `indices` of `source`, each placed from its own seed.
+/// The placement seed of scan `index`'s view in a benchmark run from `seed`.
+pub fn view_seed(seed: u64, index: usize) -> u64 {
+    seed.wrapping_mul(0x9e37_79b9).wrapping_add(index as u64)
+}
+
+/// Depth views of the scans `indices` of `source`, each placed from [`view_seed`].
 pub fn depth_views(
     source: &(dyn ScanSource + Sync),
     indices: &[usize],
@@ -109,8 +114,7 @@ pub fn depth_views(
         .par_iter()
         .map(|&i| {
             let scan = source.load(i)?;
-            let s = seed.wrapping_mul(0x9e37_79b9).wrapping_add(i as u64);
-            Ok(depth_view(&scan, noise_mm, s))
+            Ok(depth_view(&scan, noise_mm, view_seed(seed, i)))
         })
         .collect::<Result<Vec<_>, _>>()
         .map(|v| v.into_iter().flatten().collect())
