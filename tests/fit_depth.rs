@@ -262,3 +262,69 @@ fn bad_depth_input_is_an_error_naming_the_problem_and_leaves_nothing() {
         assert!(!d.join("hand.pose.json").exists(), "{args:?} left a pose");
     }
 }
+
+#[test]
+fn a_partial_scan_is_fitted_one_sided_with_seen_from() {
+    // The known hand's points a camera at (0.1, 0, 0) m sees (in centimetres, as --units cm
+    // reads them), fitted from the command line.
+    let dir = tempfile::tempdir().unwrap();
+    let (truth, mesh) = known_hand(Hand::Right);
+    let bvh = phrit::geometry::bvh::Bvh::new(mesh.clone());
+    let eye = Vec3::new(0.1, 0.0, 0.0);
+    let (points, normals, _) = phrit::data::synth::sample_surface(
+        &mesh,
+        &vec![0u8; mesh.positions.len()],
+        30_000,
+        &mut <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3),
+    );
+    let (seen, seen_normals) = phrit::fit::harder::seen_points(&points, &normals, &bvh, eye);
+    assert!(
+        seen.len() < points.len() * 3 / 4,
+        "{} of {}",
+        seen.len(),
+        points.len()
+    );
+    let cm: Vec<Vec3> = seen.iter().map(|p| *p * 100.0).collect();
+    let ply = phrit::data::ply::encode_points(&cm, &seen_normals, &vec![0; cm.len()]);
+    std::fs::write(dir.path().join("partial.ply"), ply).unwrap();
+    let o = phrit(
+        &[
+            "fit",
+            "--points",
+            "partial.ply",
+            "--units",
+            "cm",
+            "--seen-from",
+            "10,0,0",
+            "--lbs",
+            "--out",
+            "hand.obj",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let seen_from: Vec<f64> = serde_json::from_value(summary["seen_from"].clone()).unwrap();
+    assert!(
+        (seen_from[0] - 0.1).abs() < 1e-6 && seen_from[1] == 0.0,
+        "{seen_from:?}"
+    );
+    let pose = phrit::pose_file::read(&dir.path().join("hand.pose.json")).unwrap();
+    let err = mean_error_mm(&pose.keypoints, &truth);
+    assert!(err < 8.0, "partial scan keypoints {err:.1} mm off");
+    let bad = phrit(
+        &[
+            "fit",
+            "--points",
+            "partial.ply",
+            "--seen-from",
+            "1,2",
+            "--out",
+            "x.obj",
+        ],
+        dir.path(),
+    );
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("X,Y,Z"));
+}

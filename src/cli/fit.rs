@@ -10,11 +10,11 @@ use phrit::engine::{Engine, LoadedModel};
 use phrit::export::{self, ExportMesh};
 use phrit::fit::harder::{Harder, degrade};
 use phrit::fit::{Cloud, FitOptions, FitResult, Fitter, Progress};
-use rand::SeedableRng;
 use phrit::geometry::TriMesh;
 use phrit::pose_file::{self, Units};
 use phrit::skeleton::{KeypointOrder, Skeleton};
 use phrit::{Hand, Template, lbs, mesh};
+use rand::SeedableRng;
 use serde::Serialize;
 use serde_json::json;
 
@@ -383,17 +383,24 @@ fn figure_png(cloud: &Cloud, fitted: &TriMesh) -> Result<Vec<u8>> {
     let mut dots = render_shot(&[], &shot);
     let size = glam::Vec2::new(w as f32, h as f32);
     let eye = camera.eye();
-    let (near, far) = cloud.points.iter().fold((f32::INFINITY, 0.0f32), |(n, f), p| {
-        let d = p.distance(eye);
-        (n.min(d), f.max(d))
-    });
+    let (near, far) = cloud
+        .points
+        .iter()
+        .fold((f32::INFINITY, 0.0f32), |(n, f), p| {
+            let d = p.distance(eye);
+            (n.min(d), f.max(d))
+        });
     let step = (cloud.points.len() / 20_000).max(1);
     let mut order: Vec<&Vec3> = cloud.points.iter().step_by(step).collect();
     order.sort_by(|a, b| b.distance(eye).total_cmp(&a.distance(eye)));
     for p in order {
         if let Some(s) = camera.project(*p, size) {
             let t = ((p.distance(eye) - near) / (far - near).max(1e-6)).clamp(0.0, 1.0);
-            let c = [(230.0 - 150.0 * t) as u8, (120.0 + 60.0 * t) as u8, (60.0 + 170.0 * t) as u8];
+            let c = [
+                (230.0 - 150.0 * t) as u8,
+                (120.0 + 60.0 * t) as u8,
+                (60.0 + 170.0 * t) as u8,
+            ];
             phrit::render::viewport::mark_points(&mut dots, &[s], c, 0);
         }
     }

@@ -36,9 +36,7 @@ impl std::str::FromStr for Harder {
             "partial" => Ok(Harder::Partial),
             "outliers" => Ok(Harder::Outliers),
             "holes" => Ok(Harder::Holes),
-            _ => Err(format!(
-                "{s:?}: expected full, partial, outliers or holes"
-            )),
+            _ => Err(format!("{s:?}: expected full, partial, outliers or holes")),
         }
     }
 }

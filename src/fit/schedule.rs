@@ -89,7 +89,11 @@ impl Fitter {
                     match run(&param, q, 0, probe) {
                         Ok((q, _, terms, _, _)) => {
                             if std::env::var("PHRIT_DEBUG_HYP").is_ok() {
-                                eprintln!("DBG hyp {label} data {:.3} kp {:?}", terms.data(), param.keypoints(&q).map(|k| k[0]));
+                                eprintln!(
+                                    "DBG hyp {label} data {:.3} kp {:?}",
+                                    terms.data(),
+                                    param.keypoints(&q).map(|k| k[0])
+                                );
                             }
                             scored.push((terms.data(), label, param, q))
                         }
