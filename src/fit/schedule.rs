@@ -87,16 +87,7 @@ impl Fitter {
                 let mut scored: Vec<(f32, String, Parameterisation, Params)> = Vec::new();
                 for (label, param, q) in hyps {
                     match run(&param, q, 0, probe) {
-                        Ok((q, _, terms, _, _)) => {
-                            if std::env::var("PHRIT_DEBUG_HYP").is_ok() {
-                                eprintln!(
-                                    "DBG hyp {label} data {:.3} kp {:?}",
-                                    terms.data(),
-                                    param.keypoints(&q).map(|k| k[0])
-                                );
-                            }
-                            scored.push((terms.data(), label, param, q))
-                        }
+                        Ok((q, _, terms, _, _)) => scored.push((terms.data(), label, param, q)),
                         Err(FitError::Cancelled) => return Err(FitError::Cancelled),
                         Err(_) if Instant::now() > deadline => break,
                         Err(_) => continue,
