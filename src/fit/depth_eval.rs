@@ -8,7 +8,7 @@
 //! noise of σ = `noise_mm` at 0.5 m growing with the square of the depth added, and the result
 //! stored as whole millimetres, as a 16-bit depth PNG holds it.
 
-use glam::{Quat, Vec2, Vec3};
+use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
@@ -17,6 +17,7 @@ use serde::Serialize;
 use super::camera::Camera;
 use super::cloud::Cloud;
 use super::depth::{DepthImage, MM_SCALE};
+use super::image_eval::random_rotation;
 use super::visibility::visible_from;
 use crate::data::{Scan, ScanSource};
 use crate::geometry::TriMesh;
@@ -42,11 +43,6 @@ pub struct DepthView {
 pub fn benchmark_camera() -> Camera {
     Camera::new(600.0, 600.0, 320.0, 240.0, 640, 480)
         .unwrap_or_else(|_| unreachable!("the benchmark camera is valid"))
-}
-
-fn random_rotation(rng: &mut impl Rng) -> Quat {
-    let n = Normal::new(0.0f32, 1.0).unwrap_or_else(|_| unreachable!("σ = 1 is valid"));
-    Quat::from_xyzw(n.sample(rng), n.sample(rng), n.sample(rng), n.sample(rng)).normalize()
 }
 
 /// The depth view of `scan` (which must carry its mesh), placed from `seed`.

@@ -38,7 +38,8 @@ pub struct SyntheticView {
     pub world: [Vec3; NUM_KEYPOINTS],
 }
 
-fn random_rotation(rng: &mut impl Rng) -> Quat {
+/// A uniformly random rotation (a normalised 4D Gaussian).
+pub(super) fn random_rotation(rng: &mut impl Rng) -> Quat {
     let n = Normal::new(0.0f32, 1.0).unwrap_or_else(|_| unreachable!("σ = 1 is valid"));
     Quat::from_xyzw(n.sample(rng), n.sample(rng), n.sample(rng), n.sample(rng)).normalize()
 }
