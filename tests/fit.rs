@@ -368,10 +368,23 @@ fn a_non_hand_gets_a_low_confidence_warning_and_bounded_time() {
     let opts = FitOptions {
         iterations: 40,
         hypothesis_iterations: 10,
+        finger_iterations: 5,
         time_limit: std::time::Duration::from_secs(60),
         ..Default::default()
     };
     let r = Fitter::lbs(&t).fit(&cloud, &opts, &mut quiet()).unwrap();
+    // Where the time went: 12 hypotheses × 10 steps, the finger retries, the 40 steps.
+    let stages: Vec<(&str, usize)> = r.stages.iter().map(|s| (s.stage, s.steps)).collect();
+    assert_eq!(stages.len(), 3, "{stages:?}");
+    assert_eq!(stages[0], ("hypotheses", 120));
+    assert!(stages[1].0 == "fingers" && stages[1].1 <= 75, "{stages:?}");
+    assert_eq!(stages[2], ("fit", 40));
+    let timed: f32 = r.stages.iter().map(|s| s.seconds).sum();
+    assert!(
+        timed > 0.0 && timed <= r.seconds + 0.01,
+        "{timed} of {}",
+        r.seconds
+    );
     let skel = Skeleton::new(r.keypoints, Hand::Right).unwrap();
     let scores = phrit::fit::score(&lbs_scan(&t, &skel), &cloud);
     let warnings = phrit::fit::confidence_warnings(&scores, &r);

@@ -242,6 +242,7 @@ pub(super) fn fit_cloud(a: &FitArgs, cloud: &Cloud, evidence: Evidence) -> Resul
         "initialisation": result.hypothesis,
         "iterations": result.iterations,
         "seconds": result.seconds,
+        "stages": result.stages,
         "timed_out": result.timed_out,
         "energy": result.terms,
         "scores": scores,
@@ -265,6 +266,12 @@ pub(super) fn fit_cloud(a: &FitArgs, cloud: &Cloud, evidence: Evidence) -> Resul
             result.iterations,
             result.hypothesis
         );
+        let stages: Vec<String> = result
+            .stages
+            .iter()
+            .map(|s| format!("{} {:.2} s ({} steps)", s.stage, s.seconds, s.steps))
+            .collect();
+        println!("time: {}", stages.join(", "));
         println!(
             "V2V fit→scan {:.3} mm, V2S fit→scan {:.3} mm, V2V scan→fit {:.3} mm, V2S scan→fit {:.3} mm, inliers {:.1}%",
             scores.v2v_fit_to_scan_mm,

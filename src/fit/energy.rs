@@ -26,6 +26,34 @@ const W_SHAPE: f32 = 0.5;
 /// Model → scan pairs farther than this are ignored (mm).
 const MAX_PAIR_MM: f32 = 30.0;
 
+/// Steps a descent refits the model's tree before building it afresh.
+const REBUILD_EVERY: usize = 10;
+
+/// The fitted surface's BVH, kept across a descent's steps: built on the first step's mesh,
+/// refitted to the next [`REBUILD_EVERY`] − 1 steps' (exact, and cheaper than a new tree while
+/// the hand moves little), then built again.
+#[derive(Default)]
+pub(super) struct SurfaceTree {
+    bvh: Option<Bvh>,
+    age: usize,
+}
+
+impl SurfaceTree {
+    /// The tree over the mesh (`positions`, `triangles`), refitted or rebuilt.
+    fn update(&mut self, positions: &[Vec3], triangles: &[[u32; 3]]) -> &Bvh {
+        let fresh = self.age.is_multiple_of(REBUILD_EVERY);
+        self.age += 1;
+        let refitted = !fresh && self.bvh.as_mut().is_some_and(|b| b.refit(positions));
+        if !refitted {
+            self.bvh = Some(Bvh::new(TriMesh {
+                positions: positions.to_vec(),
+                triangles: triangles.to_vec(),
+            }));
+        }
+        self.bvh.as_ref().expect("the tree was just set")
+    }
+}
+
 /// One evaluated step: energy and gradients.
 pub(super) struct Evaluation {
     pub(super) terms: Terms,
@@ -150,7 +178,8 @@ impl Fitter {
         )
     }
 
-    /// Energy and gradient at (q, γ) against `cloud` using `samples` of its points.
+    /// Energy and gradient at (q, γ) against `cloud` using `samples` of its points; `tree` is
+    /// the descent's [`SurfaceTree`].
     #[allow(clippy::too_many_arguments)]
     pub(super) fn evaluate(
         &self,
@@ -161,6 +190,7 @@ impl Fitter {
         cloud: &Cloud,
         samples: &[usize],
         opts: &FitOptions,
+        tree: &mut SurfaceTree,
     ) -> Option<Evaluation> {
         let skel = param.skeleton(q).ok()?;
         let feats = Features::of(&self.rest, &skel);
@@ -175,14 +205,11 @@ impl Fitter {
         let mut terms = Terms::default();
 
         // Scan → model: closest surface points, trimmed, Huber.
-        let bvh = Bvh::new(TriMesh {
-            positions: pos.clone(),
-            triangles: tris.clone(),
-        });
+        let bvh = tree.update(&pos, tris);
         // One-sided evidence: only the surface its camera sees is asked to lie on it.
         let seen = opts
             .viewpoint
-            .map(|eye| visible_from(&pos, &normals, &bvh, eye));
+            .map(|eye| visible_from(&pos, &normals, bvh, eye));
         let hits: Vec<Option<(u32, Vec3, Vec3)>> = samples
             .par_iter()
             .map(|&i| {

@@ -68,7 +68,7 @@ pub use image::{
 pub use inputs::{DepthFiles, DepthInput, InputError, PhotoFiles, PhotoInput};
 pub use keypoints2d::{Keypoints2d, Keypoints2dError, Read2dOptions};
 pub use options::{FitError, FitOptions};
-pub use report::{FitResult, Progress, Terms};
+pub use report::{FitResult, Progress, StageTime, Terms};
 pub use score::{FitScores, confidence_warnings, score, score_from};
 pub use surface::DiffSurface;
 pub use vjp::{PoseGradient, PoseVjp};

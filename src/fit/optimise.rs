@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use glam::Vec3;
 use rand::SeedableRng;
-use rand::seq::SliceRandom;
 
 use super::cloud::Cloud;
+use super::energy::SurfaceTree;
 use super::fitter::Fitter;
 use super::options::{FitError, FitOptions};
 use super::params::{self, DIM, Parameterisation, Params};
@@ -106,7 +106,7 @@ impl Fitter {
     ) -> Result<(Params, Vec<f32>, Terms, usize, bool), FitError> {
         let lr = learning_rates();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
-        let mut all: Vec<usize> = (0..cloud.points.len()).collect();
+        let mut tree = SurfaceTree::default();
         let (mut q, mut gamma) = (q0, gamma0);
         let mut adam_q = Adam::new(DIM);
         let mut adam_g = Adam::new(gamma.len());
@@ -123,9 +123,11 @@ impl Fitter {
                 timed_out = true;
                 break;
             }
-            all.shuffle(&mut rng);
-            let samples = &all[..opts.samples.min(all.len())];
-            let Some(ev) = self.evaluate(surface, param, &q, &gamma, cloud, samples, opts) else {
+            let n = cloud.points.len();
+            let samples = rand::seq::index::sample(&mut rng, n, opts.samples.min(n)).into_vec();
+            let Some(ev) =
+                self.evaluate(surface, param, &q, &gamma, cloud, &samples, opts, &mut tree)
+            else {
                 // Left the valid region: go back to the best state with smaller steps.
                 if let Some((_, bq, bg, _)) = &best {
                     q = *bq;

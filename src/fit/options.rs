@@ -49,12 +49,14 @@ pub struct FitOptions {
     /// Gradient steps per orientation/pose hypothesis (without keypoints).
     pub hypothesis_iterations: usize,
     /// Steps every hypothesis gets before all but the best [`Self::hypotheses_kept`] are
-    /// dropped (successive halving). The default, all of [`Self::hypothesis_iterations`],
-    /// keeps every hypothesis to the end: halving after 10 or 20 steps was as accurate on the
-    /// 24 held-out scans but lost a test scan whose right start only wins late.
+    /// dropped (successive halving). The default, 15 of 45, has the best 4 of 12 run three
+    /// times as long: all 12 for 30 steps lost a test scan whose right start only wins late,
+    /// and 20 of 60 was less accurate on the 24 held-out scans (docs/fitting.md).
     pub hypothesis_probe: usize,
     /// Hypotheses that get all [`Self::hypothesis_iterations`] steps.
     pub hypotheses_kept: usize,
+    /// Gradient steps of each alternative finger pose tried after the hypotheses.
+    pub finger_iterations: usize,
     /// Wall-clock bound of the whole fit.
     pub time_limit: Duration,
     /// Scan points sampled per step for the scan → model term.
@@ -96,9 +98,10 @@ impl Default for FitOptions {
             hand: Hand::Right,
             keypoints: None,
             iterations: 150,
-            hypothesis_iterations: 30,
-            hypothesis_probe: 30,
+            hypothesis_iterations: 45,
+            hypothesis_probe: 15,
             hypotheses_kept: 4,
+            finger_iterations: 15,
             time_limit: Duration::from_secs(300),
             samples: 2000,
             trim: 0.0,

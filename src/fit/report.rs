@@ -75,4 +75,57 @@ pub struct FitResult {
     pub hypothesis: String,
     /// Whether the time limit cut the fit short.
     pub timed_out: bool,
+    /// Where the time went: each stage's steps and seconds, in order.
+    pub stages: Vec<StageTime>,
+}
+
+/// One stage of a fit (`hypotheses`, `fingers`, `fit, coarse`, `fit`): its steps and
+/// wall-clock seconds.
+#[derive(Clone, Debug, Serialize)]
+pub struct StageTime {
+    /// The stage, as [`Progress::stage`] names it.
+    pub stage: &'static str,
+    /// Steps taken in it.
+    pub steps: usize,
+    /// Seconds spent in it.
+    pub seconds: f32,
+}
+
+/// Counts a fit's steps and times per stage from its progress reports.
+pub(super) struct StageClock {
+    stages: Vec<StageTime>,
+    since: std::time::Instant,
+}
+
+impl StageClock {
+    /// A clock started now.
+    pub(super) fn start() -> StageClock {
+        StageClock {
+            stages: Vec::new(),
+            since: std::time::Instant::now(),
+        }
+    }
+    /// Notes one step of `stage`.
+    pub(super) fn tick(&mut self, stage: &'static str) {
+        let now = std::time::Instant::now();
+        if let Some(last) = self.stages.last_mut() {
+            last.seconds += (now - self.since).as_secs_f32();
+        }
+        self.since = now;
+        match self.stages.last_mut() {
+            Some(last) if last.stage == stage => last.steps += 1,
+            _ => self.stages.push(StageTime {
+                stage,
+                steps: 1,
+                seconds: 0.0,
+            }),
+        }
+    }
+    /// The stages, the last one closed now.
+    pub(super) fn finish(mut self) -> Vec<StageTime> {
+        if let Some(last) = self.stages.last_mut() {
+            last.seconds += self.since.elapsed().as_secs_f32();
+        }
+        self.stages
+    }
 }

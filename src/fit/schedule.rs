@@ -1,16 +1,99 @@
 //! A whole fit: the hypotheses (or the given keypoints), the pose phase, then the full fit
 //! with the shape code, under the time limit.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::time::Instant;
+
+use rayon::prelude::*;
 
 use super::cloud::Cloud;
 use super::fitter::Fitter;
 use super::optimise::Steps;
 use super::options::{FitError, FitOptions};
 use super::params::{self, Parameterisation, Params};
-use super::report::{FitResult, Progress};
+use super::report::{FitResult, Progress, StageClock};
 use crate::hand::Hand;
 use crate::skeleton::kinematics::{Articulation, NamedPose};
+
+/// A starting point: its label, its parameterisation and parameters.
+type Hypothesis = (String, Parameterisation, Params);
+
+/// Runs `work` on each of `jobs` side by side on the thread pool, passing their progress on to
+/// `progress` from this thread as steps `done + 1, done + 2, …` of a `stage` of `total`; a
+/// `false` from `progress` cancels them all. The results come in the jobs' order.
+fn in_parallel<J: Send, T: Send>(
+    jobs: Vec<J>,
+    stage: &'static str,
+    done: usize,
+    total: usize,
+    progress: &mut dyn FnMut(&Progress) -> bool,
+    work: impl Fn(J, &mut dyn FnMut(&Progress) -> bool) -> T + Sync,
+) -> Result<Vec<T>, FitError> {
+    if rayon::current_thread_index().is_some() {
+        // Already on the pool (a caller fitting several clouds at once): waiting here for
+        // the pool could leave no thread to run the jobs, so they run one after another.
+        let (mut k, mut stopped) = (0, false);
+        let mut out = Vec::with_capacity(jobs.len());
+        for job in jobs {
+            let mut report = |p: &Progress| {
+                let step = (done + k).min(total.saturating_sub(1));
+                k += 1;
+                stopped = stopped
+                    || !progress(&Progress {
+                        stage,
+                        step,
+                        steps: total,
+                        ..p.clone()
+                    });
+                !stopped
+            };
+            out.push(work(job, &mut report));
+            if stopped {
+                return Err(FitError::Cancelled);
+            }
+        }
+        return Ok(out);
+    }
+    let cancelled = AtomicBool::new(false);
+    let (tx, rx) = mpsc::channel::<Progress>();
+    std::thread::scope(|scope| {
+        let workers = scope.spawn(|| {
+            jobs.into_par_iter()
+                .map_with(tx, |tx, job| {
+                    let mut report = |p: &Progress| {
+                        if cancelled.load(Ordering::Relaxed) {
+                            return false;
+                        }
+                        let _ = tx.send(p.clone());
+                        true
+                    };
+                    work(job, &mut report)
+                })
+                .collect::<Vec<T>>()
+        });
+        // The channel closes when the last job is done.
+        for (k, p) in rx.iter().enumerate() {
+            let step = (done + k).min(total.saturating_sub(1));
+            if !progress(&Progress {
+                stage,
+                step,
+                steps: total,
+                ..p
+            }) {
+                cancelled.store(true, Ordering::Relaxed);
+            }
+        }
+        let out = workers
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        if cancelled.load(Ordering::Relaxed) {
+            Err(FitError::Cancelled)
+        } else {
+            Ok(out)
+        }
+    })
+}
 
 impl Fitter {
     /// Fits the model to `cloud`. `progress` is called once per step; returning `false`
@@ -22,6 +105,12 @@ impl Fitter {
         progress: &mut dyn FnMut(&Progress) -> bool,
     ) -> Result<FitResult, FitError> {
         let start = Instant::now();
+        let mut clock = StageClock::start();
+        let mut tracked = |p: &Progress| {
+            clock.tick(p.stage);
+            progress(p)
+        };
+        let progress: &mut dyn FnMut(&Progress) -> bool = &mut tracked;
         let deadline = start + opts.time_limit;
         let (mirrored, mirrored_opts);
         let (cloud, opts) = if opts.hand == Hand::Left {
@@ -47,76 +136,69 @@ impl Fitter {
             }
             None => {
                 // Successive halving: every hypothesis a few steps, then only the most
-                // promising ones the rest of the way.
+                // promising ones the rest of the way, each stage's descents side by side.
                 let hyps = self.hypotheses(cloud, opts.viewpoint);
                 let n = opts.hypothesis_iterations;
                 let probe = opts.hypothesis_probe.clamp(1, n.max(1));
-                let total = hyps.len() * probe + opts.hypotheses_kept * (n - probe);
-                let mut done = 0;
-                // Each hypothesis follows one 30-step schedule (the cosine decay continues
+                let kept = opts.hypotheses_kept.max(1);
+                let total = hyps.len() * probe + kept.min(hyps.len()) * (n - probe);
+                // Each hypothesis follows one schedule of n steps (the cosine decay continues
                 // where the probe stopped).
-                let mut run = |param: &Parameterisation, q: Params, from: usize, to: usize| {
-                    let start = done;
-                    let mut inner = |p: &Progress| {
-                        progress(&Progress {
-                            stage: "hypotheses",
-                            step: start + p.step - from,
-                            steps: total,
-                            ..p.clone()
-                        })
+                let run = |(label, param, q): Hypothesis,
+                           from: usize,
+                           to: usize,
+                           report: &mut dyn FnMut(&Progress) -> bool| {
+                    let steps = Steps {
+                        from,
+                        to,
+                        total: n,
+                        pose_phase: n,
                     };
-                    done += to - from;
-                    self.descend(
+                    let r = self.descend(
                         &self.lbs,
-                        param,
+                        &param,
                         q,
                         Vec::new(),
                         cloud,
                         opts,
-                        Steps {
-                            from,
-                            to,
-                            total: n,
-                            pose_phase: n,
-                        },
+                        steps,
                         deadline,
                         "hypotheses",
-                        &mut inner,
-                    )
+                        report,
+                    );
+                    r.map(|(q, _, terms, _, _)| (terms.data(), (label, param, q)))
                 };
-                let mut scored: Vec<(f32, String, Parameterisation, Params)> = Vec::new();
-                for (label, param, q) in hyps {
-                    match run(&param, q, 0, probe) {
-                        Ok((q, _, terms, _, _)) => scored.push((terms.data(), label, param, q)),
-                        Err(FitError::Cancelled) => return Err(FitError::Cancelled),
-                        Err(_) if Instant::now() > deadline => break,
-                        Err(_) => continue,
-                    }
-                }
-                scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-                scored.truncate(opts.hypotheses_kept.max(1));
-                let mut best: Option<(f32, String, Parameterisation, Params)> = None;
-                for (e0, label, param, q) in scored {
-                    let (e, q) = if n > probe {
-                        match run(&param, q, probe, n) {
-                            Ok((q, _, terms, _, _)) => (terms.data(), q),
-                            Err(FitError::Cancelled) => return Err(FitError::Cancelled),
-                            Err(_) => (e0, q),
-                        }
-                    } else {
-                        (e0, q)
-                    };
-                    if best.as_ref().is_none_or(|b| e < b.0) {
-                        best = Some((e, label, param, q));
-                    }
-                }
-                let (mut e_best, label, param, mut q) = best.ok_or_else(|| FitError::Input {
-                    name: "fit".into(),
-                    problem: "no initial hypothesis could be evaluated".into(),
+                let probed = in_parallel(hyps, "hypotheses", 0, total, progress, |h, report| {
+                    run(h, 0, probe, report)
                 })?;
+                let mut scored: Vec<(f32, Hypothesis)> =
+                    probed.into_iter().filter_map(Result::ok).collect();
+                scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+                scored.truncate(kept);
+                let done = total - scored.len() * (n - probe);
+                let finished = if n > probe {
+                    in_parallel(
+                        scored,
+                        "hypotheses",
+                        done,
+                        total,
+                        progress,
+                        |(e0, h), report| run(h.clone(), probe, n, report).unwrap_or((e0, h)),
+                    )?
+                } else {
+                    scored
+                };
+                let (mut e_best, (label, param, mut q)) = finished
+                    .into_iter()
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .ok_or_else(|| FitError::Input {
+                        name: "fit".into(),
+                        problem: "no initial hypothesis could be evaluated".into(),
+                    })?;
                 // Per finger, try the other pose families' angles (a curled finger read as a
-                // straight one is a local minimum the descent cannot leave).
-                let n = opts.hypothesis_iterations / 2;
+                // straight one is a local minimum the descent cannot leave), the three side
+                // by side; the best one that lowers the energy is kept.
+                let n = opts.finger_iterations;
                 let families = [NamedPose::Flat, NamedPose::Relaxed, NamedPose::Fist].map(|pose| {
                     let mut qa = q;
                     param.set_articulation(
@@ -126,39 +208,36 @@ impl Fitter {
                     qa
                 });
                 for f in 0..5 {
-                    for (k, alt) in families.iter().enumerate() {
-                        let mut qf = q;
-                        let a = params::angle_index(f, 0);
-                        qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
-                        if qf == q {
-                            continue;
-                        }
-                        let mut inner = |p: &Progress| {
-                            progress(&Progress {
-                                stage: "fingers",
-                                step: (f * 3 + k) * n + p.step,
-                                steps: 15 * n,
-                                ..p.clone()
-                            })
-                        };
-                        match self.descend(
-                            &self.lbs,
-                            &param,
-                            qf,
-                            Vec::new(),
-                            cloud,
-                            opts,
-                            Steps::all(n, n),
-                            deadline,
-                            "fingers",
-                            &mut inner,
-                        ) {
-                            Ok((qn, _, terms, _, _)) if terms.data() < e_best => {
-                                e_best = terms.data();
-                                q = qn;
-                            }
-                            Err(FitError::Cancelled) => return Err(FitError::Cancelled),
-                            _ => {}
+                    let a = params::angle_index(f, 0);
+                    let tries: Vec<Params> = families
+                        .iter()
+                        .map(|alt| {
+                            let mut qf = q;
+                            qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
+                            qf
+                        })
+                        .filter(|qf| *qf != q)
+                        .collect();
+                    let done = f * 3 * n;
+                    let results =
+                        in_parallel(tries, "fingers", done, 15 * n, progress, |qf, report| {
+                            self.descend(
+                                &self.lbs,
+                                &param,
+                                qf,
+                                Vec::new(),
+                                cloud,
+                                opts,
+                                Steps::all(n, n),
+                                deadline,
+                                "fingers",
+                                report,
+                            )
+                            .map(|(qn, _, terms, _, _)| (terms.data(), qn))
+                        })?;
+                    for (e, qn) in results.into_iter().filter_map(Result::ok) {
+                        if e < e_best {
+                            (e_best, q) = (e, qn);
                         }
                     }
                 }
@@ -188,7 +267,7 @@ impl Fitter {
                     pose_phase,
                 },
                 deadline,
-                "fit",
+                "fit, coarse",
                 progress,
             )?;
             (q, gamma, fit_iterations) = (qc, gc, n);
@@ -224,6 +303,78 @@ impl Fitter {
             seconds: start.elapsed().as_secs_f32(),
             hypothesis: label,
             timed_out,
+            stages: clock.finish(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::*;
+    use crate::fit::report::Terms;
+    use crate::skeleton::NUM_KEYPOINTS;
+
+    /// A job of three steps that returns ten times its number (or `None` once cancelled).
+    fn job(k: usize, report: &mut dyn FnMut(&Progress) -> bool) -> Option<usize> {
+        for step in 0..3 {
+            let p = Progress {
+                stage: "job",
+                step,
+                steps: 3,
+                terms: Terms::default(),
+                keypoints: [Vec3::ZERO; NUM_KEYPOINTS],
+                gamma: Vec::new(),
+            };
+            if !report(&p) {
+                return None;
+            }
+        }
+        Some(k * 10)
+    }
+
+    #[test]
+    fn jobs_side_by_side_keep_their_order_report_every_step_and_cancel() {
+        let run = || {
+            let mut seen = Vec::new();
+            let out = in_parallel(
+                (0..4).collect(),
+                "stage",
+                5,
+                17,
+                &mut |p| {
+                    seen.push((p.stage, p.step, p.steps));
+                    true
+                },
+                job,
+            );
+            (out.ok(), seen)
+        };
+        let (out, seen) = run();
+        assert_eq!(out, Some(vec![Some(0), Some(10), Some(20), Some(30)]));
+        let steps: Vec<usize> = seen.iter().map(|s| s.1).collect();
+        assert_eq!(steps, (5..17).collect::<Vec<_>>());
+        assert!(seen.iter().all(|s| s.0 == "stage" && s.2 == 17));
+        // On a pool already busy with this caller, the jobs run in turn instead of waiting.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        assert_eq!(pool.install(run), (out, seen));
+        // A `false` from the progress callback cancels them all.
+        let mut calls = 0;
+        let cancelled = in_parallel(
+            (0..4).collect(),
+            "stage",
+            0,
+            12,
+            &mut |_| {
+                calls += 1;
+                calls < 2
+            },
+            job,
+        );
+        assert!(matches!(cancelled, Err(FitError::Cancelled)));
     }
 }

@@ -120,6 +120,34 @@ impl Bvh {
         self.build(left + 1, mid, end, centroids);
     }
 
+    /// Moves the mesh's vertices to `positions` (the same triangles) and refits every box
+    /// bottom-up, keeping the tree's structure: queries stay exact, only slower the further
+    /// the mesh has moved from the shape the tree was built on. Returns `false`, changing
+    /// nothing, when `positions` has another length.
+    pub fn refit(&mut self, positions: &[Vec3]) -> bool {
+        if positions.len() != self.mesh.positions.len() {
+            return false;
+        }
+        self.mesh.positions.copy_from_slice(positions);
+        // Children come after their parent, so a reverse sweep sees them first.
+        for i in (0..self.nodes.len()).rev() {
+            let node = self.nodes[i];
+            let (min, max) = if node.count > 0 {
+                let first = node.first as usize;
+                self.bounds(first, first + node.count as usize)
+            } else {
+                let (l, r) = (
+                    self.nodes[node.first as usize],
+                    self.nodes[node.first as usize + 1],
+                );
+                (l.min.min(r.min), l.max.max(r.max))
+            };
+            self.nodes[i].min = min;
+            self.nodes[i].max = max;
+        }
+        true
+    }
+
     /// A tree over bare points (each a degenerate triangle): closest-point queries then find
     /// the nearest point, whose index is the hit's triangle.
     pub fn over_points(points: &[Vec3]) -> Bvh {
@@ -324,6 +352,25 @@ mod tests {
             if let (Some(a), Some(b)) = (hit_b, hit_f) {
                 assert!((a - b).abs() < 1e-6);
             }
+        }
+        // Refitted to a moved, stretched mesh, the tree answers as one built on it.
+        let moved: Vec<Vec3> = mesh
+            .positions
+            .iter()
+            .map(|p| Vec3::new(p.x * 1.7, p.y * 0.6 + 0.3 * p.x, p.z) + Vec3::X)
+            .collect();
+        let mut refitted = bvh.clone();
+        assert!(refitted.refit(&moved));
+        assert!(!refitted.clone().refit(&moved[1..]));
+        let rebuilt = Bvh::new(TriMesh {
+            positions: moved,
+            triangles: mesh.triangles.clone(),
+        });
+        for k in 0..200 {
+            let f = k as f32;
+            let p = Vec3::new((f * 0.29).cos() * 2.5, (f * 0.53).sin(), (f * 0.17).cos());
+            let (a, b) = (refitted.distance(p), rebuilt.distance(p));
+            assert!((a - b).abs() < 1e-6, "{p}: {a} vs {b}");
         }
         assert!(
             Bvh::new(TriMesh::default())
