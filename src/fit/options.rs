@@ -80,13 +80,15 @@ pub struct FitOptions {
 impl FitOptions {
     /// The settings for a cloud seen from `eye` only (a depth image, a partial scan): the
     /// one-sided terms, and a runoff among the hypotheses, since one side of a flat hand fits
-    /// nearly as well turned end to end: every hypothesis gets 30 steps, the best 5 another 60.
+    /// nearly as well turned end to end: every hypothesis gets 30 steps, the best 5 another 60,
+    /// and each finger alternative 45.
     pub fn seen_from(eye: Vec3) -> FitOptions {
         FitOptions {
             viewpoint: Some(eye),
             hypothesis_iterations: 90,
             hypothesis_probe: 30,
             hypotheses_kept: 5,
+            finger_iterations: 45,
             ..FitOptions::default()
         }
     }
