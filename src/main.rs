@@ -21,8 +21,30 @@ fn quiet_vulkan_without_a_session() {
     }
 }
 
+/// Output piped into a reader that stops early (`phrit formats | head -1`) ends phrit quietly,
+/// as other command-line tools end: `println!` panics once stdout's pipe is closed (Rust
+/// ignores SIGPIPE), so that one panic exits with the shell's broken-pipe status (141) instead
+/// of a backtrace. Every other panic is reported as before. (SIGPIPE itself stays ignored, so
+/// a broken pipe to a child process, such as ffmpeg's, is still an error phrit reports.)
+fn quiet_on_closed_stdout() {
+    let report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let message = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if message.starts_with("failed printing to stdout") {
+            std::process::exit(141);
+        }
+        report(info);
+    }));
+}
+
 fn main() -> ExitCode {
     quiet_vulkan_without_a_session();
+    quiet_on_closed_stdout();
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_max_level(tracing::Level::WARN)

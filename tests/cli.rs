@@ -883,3 +883,27 @@ fn keypoints_in_other_formats() {
         "--frame 3",
     );
 }
+
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    // The reader goes away before phrit prints (as `phrit formats | head -0` would).
+    let dir = tempfile::tempdir().unwrap();
+    for args in [&["formats"][..], &["presets"], &["--help"]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_phrit"))
+            .args(args)
+            .current_dir(dir.path())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("run phrit");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(
+            out.status.success() || out.status.code() == Some(141),
+            "{args:?}: {:?} {err}",
+            out.status
+        );
+    }
+}
