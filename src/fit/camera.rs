@@ -236,6 +236,14 @@ impl Camera {
             .then(|| Vec2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy))
     }
 
+    /// Whether the camera-space point `p` is in front of the camera and projects inside the
+    /// image (edges included).
+    pub fn sees(&self, p: Vec3) -> bool {
+        self.project(p).is_some_and(|q| {
+            q.x >= 0.0 && q.y >= 0.0 && q.x <= self.width as f32 && q.y <= self.height as f32
+        })
+    }
+
     /// The camera-space point at depth `z` that projects to pixel `uv`.
     pub fn unproject(&self, uv: Vec2, z: f32) -> Vec3 {
         Vec3::new(
@@ -275,6 +283,25 @@ mod tests {
             fov.to_degrees()
         );
         assert_eq!((c.cx, c.cy), (320.0, 240.0));
+    }
+
+    #[test]
+    fn a_camera_sees_what_projects_into_its_image() {
+        let c = Camera::new(500.0, 520.0, 300.0, 200.0, 640, 480).unwrap();
+        assert!(c.sees(Vec3::new(0.0, 0.0, 0.5)));
+        assert!(
+            c.sees(c.unproject(Vec2::new(640.0, 480.0), 0.7)),
+            "edges are inside"
+        );
+        assert!(!c.sees(Vec3::new(0.0, 0.0, -0.5)), "behind");
+        assert!(
+            !c.sees(c.unproject(Vec2::new(641.0, 100.0), 0.7)),
+            "right of the image"
+        );
+        assert!(
+            !c.sees(c.unproject(Vec2::new(100.0, -1.0), 0.7)),
+            "above the image"
+        );
     }
 
     #[test]

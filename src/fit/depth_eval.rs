@@ -51,11 +51,6 @@ pub fn depth_view(scan: &Scan, noise_mm: f32, seed: u64) -> Option<DepthView> {
     let camera = benchmark_camera();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let centre = scan.keypoints.iter().copied().sum::<Vec3>() / NUM_KEYPOINTS as f32;
-    let inside = |p: &Vec3| {
-        camera.project(*p).is_some_and(|q| {
-            q.x >= 0.0 && q.y >= 0.0 && q.x <= camera.width as f32 && q.y <= camera.height as f32
-        })
-    };
     let mut placed = None;
     for _ in 0..100 {
         let rot = random_rotation(&mut rng);
@@ -67,7 +62,7 @@ pub fn depth_view(scan: &Scan, noise_mm: f32, seed: u64) -> Option<DepthView> {
         let t = camera.unproject(uv, z);
         let place = move |p: Vec3| rot * (p - centre) + t;
         let kp = scan.keypoints.map(place);
-        if kp.iter().all(inside) {
+        if kp.iter().all(|&p| camera.sees(p)) {
             placed = Some((kp, place));
             break;
         }

@@ -89,15 +89,7 @@ pub fn synthetic_views(
             );
             let t = camera.unproject(uv, z);
             let kp = local.map(|p| rot * (p - centre) + t);
-            let inside = kp.iter().all(|&p| {
-                camera.project(p).is_some_and(|q| {
-                    q.x >= 0.0
-                        && q.y >= 0.0
-                        && q.x <= camera.width as f32
-                        && q.y <= camera.height as f32
-                })
-            });
-            if inside {
+            if kp.iter().all(|&p| camera.sees(p)) {
                 placed = Some(kp);
                 break;
             }
