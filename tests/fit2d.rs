@@ -3,9 +3,9 @@
 //! registration, and bad input.
 
 mod common;
+use common::{phrit, phrit_json};
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use glam::{Quat, Vec2, Vec3};
 use image::{Rgb, RgbImage};
@@ -144,14 +144,6 @@ fn the_pinhole_render_lands_on_the_projected_keypoints() {
     assert!((shi - hi).abs().max_element() <= 1.0, "{shi} vs {hi}");
 }
 
-fn phrit(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_phrit"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
-
 /// A synthetic photo of the known hand (rendered through its camera on a grey background),
 /// its keypoints file, camera file and 3D keypoints (in another frame) in `dir`.
 fn photo_files(dir: &Path) -> [Vec3; 21] {
@@ -202,7 +194,7 @@ fn photo_files(dir: &Path) -> [Vec3; 21] {
 fn the_cli_writes_the_mesh_the_camera_space_pose_and_the_overlay() {
     let dir = tempfile::tempdir().unwrap();
     let truth = photo_files(dir.path());
-    let o = phrit(
+    let summary = phrit_json(
         &[
             "fit",
             "--keypoints2d",
@@ -222,8 +214,6 @@ fn the_cli_writes_the_mesh_the_camera_space_pose_and_the_overlay() {
         ],
         dir.path(),
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(
         summary["mean_reprojection_px"].as_f64().unwrap() < 2.0,
         "{summary}"
@@ -419,7 +409,7 @@ fn mediapipe_results_of_a_mirrored_image_fit_the_other_hand() {
         ),
     )
     .unwrap();
-    let o = phrit(
+    let summary = phrit_json(
         &[
             "fit",
             "--keypoints2d",
@@ -436,14 +426,12 @@ fn mediapipe_results_of_a_mirrored_image_fit_the_other_hand() {
         ],
         dir.path(),
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let pose = phrit::pose_file::read(&dir.path().join("mp.pose.json")).unwrap();
     assert_eq!(
         pose.hand,
         Some(Hand::Right),
         "the label of a mirrored view is swapped"
     );
-    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(
         summary["mean_reprojection_px"].as_f64().unwrap() < 3.0,
         "{summary}"

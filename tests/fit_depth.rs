@@ -3,9 +3,9 @@
 //! visible surface and the keypoints, the CLI's outputs, and bad input.
 
 mod common;
+use common::{phrit, phrit_json};
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use glam::{Quat, Vec3};
 use phrit::Hand;
@@ -16,14 +16,6 @@ use phrit::geometry::TriMesh;
 use phrit::render::depth::depth_image;
 use phrit::skeleton::Skeleton;
 use phrit::skeleton::kinematics::NamedPose;
-
-fn phrit(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_phrit"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
 
 fn camera() -> Camera {
     Camera::new(300.0, 300.0, 160.0, 120.0, 320, 240).unwrap()
@@ -67,7 +59,7 @@ fn depth_files(dir: &Path, hand: Hand) -> [Vec3; 21] {
 fn the_cli_fits_a_depth_image_and_writes_mesh_pose_and_overlay() {
     let dir = tempfile::tempdir().unwrap();
     let truth = depth_files(dir.path(), Hand::Right);
-    let o = phrit(
+    let summary = phrit_json(
         &[
             "fit",
             "--depth",
@@ -83,8 +75,6 @@ fn the_cli_fits_a_depth_image_and_writes_mesh_pose_and_overlay() {
         ],
         dir.path(),
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let scores = &summary["scores"];
     // Both ways on the visible side: the depth → fit, and the seen fitted vertices → depth.
     for k in ["v2s_scan_to_fit_mm", "v2s_fit_to_scan_mm"] {
@@ -287,7 +277,7 @@ fn a_partial_scan_is_fitted_one_sided_with_seen_from() {
     let cm: Vec<Vec3> = seen.iter().map(|p| *p * 100.0).collect();
     let ply = phrit::data::ply::encode_points(&cm, &seen_normals, &vec![0; cm.len()]);
     std::fs::write(dir.path().join("partial.ply"), ply).unwrap();
-    let o = phrit(
+    let summary = phrit_json(
         &[
             "fit",
             "--points",
@@ -303,8 +293,6 @@ fn a_partial_scan_is_fitted_one_sided_with_seen_from() {
         ],
         dir.path(),
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let seen_from: Vec<f64> = serde_json::from_value(summary["seen_from"].clone()).unwrap();
     assert!(
         (seen_from[0] - 0.1).abs() < 1e-6 && seen_from[1] == 0.0,

@@ -1,4 +1,5 @@
-//! Shared helpers for the integration tests: random plausible hands and rigid motions.
+//! Shared helpers for the integration tests: running the `phrit` binary, random plausible
+//! hands and rigid motions.
 #![allow(dead_code)]
 
 use glam::{Quat, Vec3};
@@ -6,6 +7,23 @@ use phrit::skeleton::kinematics::{Articulation, forward};
 use phrit::skeleton::{Finger, NUM_BONES, NUM_KEYPOINTS, Skeleton};
 use phrit::{Hand, Template};
 use proptest::prelude::*;
+
+/// Runs the `phrit` binary with `args` in `dir`.
+pub fn phrit(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_phrit"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run phrit")
+}
+
+/// Runs the `phrit` binary with `args` (a `--json` command) in `dir`, asserts that it
+/// succeeded, and returns the JSON it printed.
+pub fn phrit_json(args: &[&str], dir: &std::path::Path) -> serde_json::Value {
+    let o = phrit(args, dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("phrit printed JSON")
+}
 
 /// The bundled template (loaded once per call; it takes about a millisecond).
 pub fn template() -> Template {
