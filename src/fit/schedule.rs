@@ -30,6 +30,13 @@ fn in_parallel<J: Send, T: Send>(
     progress: &mut dyn FnMut(&Progress) -> bool,
     work: impl Fn(J, &mut dyn FnMut(&Progress) -> bool) -> T + Sync,
 ) -> Result<Vec<T>, FitError> {
+    // A job's k-th reported step (counted over all the jobs) as a step of the stage.
+    let renumber = |k: usize, p: Progress| Progress {
+        stage,
+        step: (done + k).min(total.saturating_sub(1)),
+        steps: total,
+        ..p
+    };
     if rayon::current_thread_index().is_some() {
         // Already on the pool (a caller fitting several clouds at once): waiting here for
         // the pool could leave no thread to run the jobs, so they run one after another.
@@ -37,15 +44,8 @@ fn in_parallel<J: Send, T: Send>(
         let mut out = Vec::with_capacity(jobs.len());
         for job in jobs {
             let mut report = |p: &Progress| {
-                let step = (done + k).min(total.saturating_sub(1));
+                stopped = stopped || !progress(&renumber(k, p.clone()));
                 k += 1;
-                stopped = stopped
-                    || !progress(&Progress {
-                        stage,
-                        step,
-                        steps: total,
-                        ..p.clone()
-                    });
                 !stopped
             };
             out.push(work(job, &mut report));
@@ -74,13 +74,7 @@ fn in_parallel<J: Send, T: Send>(
         });
         // The channel closes when the last job is done.
         for (k, p) in rx.iter().enumerate() {
-            let step = (done + k).min(total.saturating_sub(1));
-            if !progress(&Progress {
-                stage,
-                step,
-                steps: total,
-                ..p
-            }) {
+            if !progress(&renumber(k, p)) {
                 cancelled.store(true, Ordering::Relaxed);
             }
         }
