@@ -1,6 +1,6 @@
 //! The point cloud a fit targets: loading PLY/OBJ scans (points or meshes), validation (empty,
 //! non-finite, degenerate, absurd size), normals (from the file, the mesh, or estimated from
-//! neighbours), and a k-d tree for nearest-point queries.
+//! neighbours), and a k-d tree and a grid for nearest-point queries.
 
 use std::num::NonZero;
 use std::path::Path;
@@ -13,6 +13,7 @@ use super::options::FitError;
 use crate::data::disk::read_obj;
 use crate::data::ply;
 use crate::geometry::TriMesh;
+use crate::geometry::grid::PointGrid;
 
 /// Fewest points a fit accepts.
 pub const MIN_POINTS: usize = 200;
@@ -20,6 +21,8 @@ pub const MIN_POINTS: usize = 200;
 pub const MESH_SAMPLES: usize = 50_000;
 /// Most points kept from a point cloud (the rest are subsampled away, evenly).
 pub const MAX_POINTS: usize = 200_000;
+/// Hints farther than this many grid cells from their query go to the k-d tree instead.
+const HINT_CELLS: f32 = 4.0;
 /// Neighbours used to estimate a normal.
 const NORMAL_NEIGHBOURS: usize = 12;
 
@@ -35,6 +38,7 @@ pub struct Cloud {
     /// The scan's surface, when it was given as a mesh.
     pub mesh: Option<TriMesh>,
     tree: ImmutableKdTree<f32, 3>,
+    grid: PointGrid,
 }
 
 impl std::fmt::Debug for Cloud {
@@ -160,7 +164,9 @@ impl Cloud {
         let flat: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
         let tree = ImmutableKdTree::new_from_slice(&flat)
             .map_err(|e| err(name, format!("cannot index the points: {e:?}")))?;
+        let grid = PointGrid::new(&points).ok_or_else(|| err(name, "the cloud has no points"))?;
         let mut cloud = Cloud {
+            grid,
             oriented: normals.is_some(),
             normals: normals.unwrap_or_default(),
             points,
@@ -180,7 +186,10 @@ impl Cloud {
         let flat: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
         let tree = ImmutableKdTree::new_from_slice(&flat)
             .map_err(|e| err("mirrored scan", format!("cannot index the points: {e:?}")))?;
+        let grid = PointGrid::new(&points)
+            .ok_or_else(|| err("mirrored scan", "the cloud has no points"))?;
         Ok(Cloud {
+            grid,
             points,
             normals: self.normals.iter().map(m).collect(),
             oriented: self.oriented,
@@ -211,6 +220,22 @@ impl Cloud {
             .nearest_one::<SquaredEuclidean<f32>>()
             .execute();
         (r.item as usize, r.distance)
+    }
+
+    /// [`Self::nearest`] starting from a guess: `hint`, a point near `p` (last step's
+    /// nearest, say), bounds the search to the grid cells within its distance, which is
+    /// several times cheaper when it is close. The same answer as [`Self::nearest`] but for
+    /// ties.
+    pub fn nearest_from(&self, p: Vec3, hint: Option<usize>) -> (usize, f32) {
+        if let Some(h) = hint.filter(|&h| h < self.points.len()) {
+            let bound = self.points[h].distance(p) * (1.0 + 1e-5) + 1e-9;
+            if bound <= HINT_CELLS * self.grid.cell_size()
+                && let Some(hit) = self.grid.nearest_within(p, bound)
+            {
+                return hit;
+            }
+        }
+        self.nearest(p)
     }
 
     /// Indices of the `k` cloud points nearest to `p`.

@@ -29,16 +29,18 @@ const MAX_PAIR_MM: f32 = 30.0;
 /// Steps a descent refits the model's tree before building it afresh.
 const REBUILD_EVERY: usize = 10;
 
-/// The fitted surface's BVH, kept across a descent's steps: built on the first step's mesh,
-/// refitted to the next [`REBUILD_EVERY`] − 1 steps' (exact, and cheaper than a new tree while
-/// the hand moves little), then built again.
+/// What a descent carries from step to step to make the next one's distance queries cheaper
+/// (both exact): the fitted surface's BVH, built on the first step's mesh, refitted to the
+/// next [`REBUILD_EVERY`] − 1 steps' (cheaper than a new tree while the hand moves little),
+/// then built again; and each vertex's nearest scan point, the next step's search hint.
 #[derive(Default)]
-pub(super) struct SurfaceTree {
+pub(super) struct DescentCache {
     bvh: Option<Bvh>,
     age: usize,
+    nearest: Vec<u32>,
 }
 
-impl SurfaceTree {
+impl DescentCache {
     /// The tree over the mesh (`positions`, `triangles`), refitted or rebuilt.
     fn update(&mut self, positions: &[Vec3], triangles: &[[u32; 3]]) -> &Bvh {
         let fresh = self.age.is_multiple_of(REBUILD_EVERY);
@@ -53,6 +55,9 @@ impl SurfaceTree {
         self.bvh.as_ref().expect("the tree was just set")
     }
 }
+
+/// A model vertex's scan partner: its index, the distance (mm) and the normals' dot product.
+type Pair = (usize, f32, f32);
 
 /// One evaluated step: energy and gradients.
 pub(super) struct Evaluation {
@@ -179,7 +184,7 @@ impl Fitter {
     }
 
     /// Energy and gradient at (q, γ) against `cloud` using `samples` of its points; `tree` is
-    /// the descent's [`SurfaceTree`].
+    /// the descent's [`DescentCache`].
     #[allow(clippy::too_many_arguments)]
     pub(super) fn evaluate(
         &self,
@@ -190,7 +195,7 @@ impl Fitter {
         cloud: &Cloud,
         samples: &[usize],
         opts: &FitOptions,
-        tree: &mut SurfaceTree,
+        cache: &mut DescentCache,
     ) -> Option<Evaluation> {
         let skel = param.skeleton(q).ok()?;
         let feats = Features::of(&self.rest, &skel);
@@ -205,7 +210,11 @@ impl Fitter {
         let mut terms = Terms::default();
 
         // Scan → model: closest surface points, trimmed, Huber.
-        let bvh = tree.update(&pos, tris);
+        if cache.nearest.len() != pos.len() {
+            cache.nearest = vec![u32::MAX; pos.len()];
+        }
+        let hints = std::mem::take(&mut cache.nearest);
+        let bvh = cache.update(&pos, tris);
         // One-sided evidence: only the surface its camera sees is asked to lie on it.
         let seen = opts
             .viewpoint
@@ -247,21 +256,24 @@ impl Fitter {
         }
 
         // Model → scan: nearest scan points, normal-gated, trimmed, Huber; normal agreement.
-        let pairs: Vec<Option<(usize, f32, f32)>> = pos
+        let (nearest, pairs): (Vec<u32>, Vec<Option<Pair>>) = pos
             .par_iter()
             .zip(&normals)
+            .zip(&hints)
             .enumerate()
-            .map(|(v, (p, nv))| {
+            .map(|(v, ((p, nv), &hint))| {
                 if *nv == Vec3::ZERO || seen.as_ref().is_some_and(|s| !s[v]) {
-                    return None;
+                    return (hint, None);
                 }
-                let (j, d2) = cloud.nearest(*p);
+                let (j, d2) = cloud.nearest_from(*p, (hint != u32::MAX).then_some(hint as usize));
                 let dot = nv.dot(cloud.normals[j]);
                 let agree = if cloud.oriented { dot } else { dot.abs() };
                 let dist = d2.sqrt() * 1e3;
-                (agree > 0.0 && dist < MAX_PAIR_MM).then_some((j, dist, dot))
+                let pair = (agree > 0.0 && dist < MAX_PAIR_MM).then_some((j, dist, dot));
+                (j as u32, pair)
             })
-            .collect();
+            .unzip();
+        cache.nearest = nearest;
         let dists: Vec<f32> = pairs.iter().flatten().map(|p| p.1).collect();
         let cut = quantile(&dists, 1.0 - opts.trim_model);
         let count = dists.iter().filter(|&&d| d <= cut).count().max(1) as f32;

@@ -7,7 +7,7 @@ use glam::Vec3;
 use rand::SeedableRng;
 
 use super::cloud::Cloud;
-use super::energy::SurfaceTree;
+use super::energy::DescentCache;
 use super::fitter::Fitter;
 use super::options::{FitError, FitOptions};
 use super::params::{self, DIM, Parameterisation, Params};
@@ -106,7 +106,7 @@ impl Fitter {
     ) -> Result<(Params, Vec<f32>, Terms, usize, bool), FitError> {
         let lr = learning_rates();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
-        let mut tree = SurfaceTree::default();
+        let mut cache = DescentCache::default();
         let (mut q, mut gamma) = (q0, gamma0);
         let mut adam_q = Adam::new(DIM);
         let mut adam_g = Adam::new(gamma.len());
@@ -125,9 +125,9 @@ impl Fitter {
             }
             let n = cloud.points.len();
             let samples = rand::seq::index::sample(&mut rng, n, opts.samples.min(n)).into_vec();
-            let Some(ev) =
-                self.evaluate(surface, param, &q, &gamma, cloud, &samples, opts, &mut tree)
-            else {
+            let Some(ev) = self.evaluate(
+                surface, param, &q, &gamma, cloud, &samples, opts, &mut cache,
+            ) else {
                 // Left the valid region: go back to the best state with smaller steps.
                 if let Some((_, bq, bg, _)) = &best {
                     q = *bq;

@@ -4,17 +4,21 @@
 //! Written here rather than taken from parry3d: it is short, works on our `glam` types
 //! directly, and avoids a second linear-algebra stack.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
-use super::{TriMesh, closest_point_on_triangle, ray_triangle};
+use super::{TriMesh, closest_point_on_triangle_a, ray_triangle};
 
 /// Largest number of triangles in a leaf.
-const LEAF_SIZE: usize = 4;
+const LEAF_SIZE: usize = 2;
+/// Bins per axis of the surface-area split.
+const BINS: usize = 12;
+/// Depth below which nodes split at the median instead (bounding the tree's depth).
+const SAH_DEPTH: usize = 24;
 
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    min: Vec3,
-    max: Vec3,
+    min: Vec3A,
+    max: Vec3A,
     /// For a leaf, the first index into `order`; otherwise the left child, whose sibling is
     /// `first + 1`.
     first: u32,
@@ -39,12 +43,18 @@ pub struct Bvh {
     mesh: TriMesh,
     nodes: Vec<Node>,
     order: Vec<u32>,
+    /// The corners of triangle `order[k]` at `k`: leaves read their triangles contiguously.
+    corners: Vec<[Vec3A; 3]>,
 }
 
-fn distance_sq_to_box(p: Vec3, min: Vec3, max: Vec3) -> f32 {
-    let d = (min - p).max(Vec3::ZERO).max(p - max);
+fn distance_sq_to_box(p: Vec3A, min: Vec3A, max: Vec3A) -> f32 {
+    let d = (min - p).max(Vec3A::ZERO).max(p - max);
     d.length_squared()
 }
+
+/// Deepest stack a closest-point search needs: a median-split tree over `u32` triangles is at
+/// most 32 levels deep, and each level leaves one sibling on the stack.
+const STACK: usize = 64;
 
 impl Bvh {
     /// Builds the tree (median split on the longest axis of the centroids).
@@ -59,33 +69,50 @@ impl Bvh {
         let mut bvh = Bvh {
             nodes: Vec::with_capacity(2 * n / LEAF_SIZE + 1),
             order: (0..n as u32).collect(),
+            corners: Vec::new(),
             mesh,
         };
         if n > 0 {
             bvh.nodes.push(Node {
-                min: Vec3::ZERO,
-                max: Vec3::ZERO,
+                min: Vec3A::ZERO,
+                max: Vec3A::ZERO,
                 first: 0,
                 count: 0,
             });
-            bvh.build(0, 0, n, &centroids);
+            bvh.build(0, 0, n, 0, &centroids);
         }
+        bvh.gather_corners();
         bvh
     }
 
-    fn bounds(&self, start: usize, end: usize) -> (Vec3, Vec3) {
-        let mut lo = Vec3::INFINITY;
-        let mut hi = Vec3::NEG_INFINITY;
+    /// Copies the mesh's triangle corners into leaf order.
+    fn gather_corners(&mut self) {
+        let mesh = &self.mesh;
+        self.corners.clear();
+        self.corners.extend(
+            self.order
+                .iter()
+                .map(|&t| mesh.corners(t as usize).map(Vec3A::from)),
+        );
+    }
+
+    fn bounds(&self, start: usize, end: usize) -> (Vec3A, Vec3A) {
+        let mut lo = Vec3A::INFINITY;
+        let mut hi = Vec3A::NEG_INFINITY;
         for &t in &self.order[start..end] {
             for p in self.mesh.corners(t as usize) {
-                lo = lo.min(p);
-                hi = hi.max(p);
+                lo = lo.min(p.into());
+                hi = hi.max(p.into());
             }
         }
         (lo, hi)
     }
 
-    fn build(&mut self, node: usize, start: usize, end: usize, centroids: &[Vec3]) {
+    /// Builds `node` over `order[start..end]` at `depth`: a binned surface-area split
+    /// ([`BINS`] bins on each axis), or the median on the longest axis when the centroids
+    /// coincide, no split beats a leaf's worth of tests, or the tree is already
+    /// [`SAH_DEPTH`] deep (the median halves, so the depth stays within [`STACK`]).
+    fn build(&mut self, node: usize, start: usize, end: usize, depth: usize, centroids: &[Vec3]) {
         let (min, max) = self.bounds(start, end);
         self.nodes[node].min = min;
         self.nodes[node].max = max;
@@ -94,30 +121,105 @@ impl Bvh {
             self.nodes[node].count = (end - start) as u32;
             return;
         }
-        let extent = max - min;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z {
-            0
-        } else if extent.y >= extent.z {
-            1
+        let split = if depth < SAH_DEPTH {
+            self.sah_split(start, end, centroids)
         } else {
-            2
+            None
         };
-        let mid = (start + end) / 2;
-        self.order[start..end].select_nth_unstable_by(mid - start, |&a, &b| {
-            centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+        let mid = split.unwrap_or_else(|| {
+            let extent = max - min;
+            let axis = if extent.x >= extent.y && extent.x >= extent.z {
+                0
+            } else if extent.y >= extent.z {
+                1
+            } else {
+                2
+            };
+            let mid = (start + end) / 2;
+            self.order[start..end].select_nth_unstable_by(mid - start, |&a, &b| {
+                centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+            });
+            mid
         });
         let left = self.nodes.len();
         for _ in 0..2 {
             self.nodes.push(Node {
-                min: Vec3::ZERO,
-                max: Vec3::ZERO,
+                min: Vec3A::ZERO,
+                max: Vec3A::ZERO,
                 first: 0,
                 count: 0,
             });
         }
         self.nodes[node].first = left as u32;
-        self.build(left, start, mid, centroids);
-        self.build(left + 1, mid, end, centroids);
+        self.build(left, start, mid, depth + 1, centroids);
+        self.build(left + 1, mid, end, depth + 1, centroids);
+    }
+
+    /// Partitions `order[start..end]` at the binned split of least surface-area cost and
+    /// returns where the right part starts, or `None` when no split has both parts non-empty.
+    fn sah_split(&mut self, start: usize, end: usize, centroids: &[Vec3]) -> Option<usize> {
+        let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        for &t in &self.order[start..end] {
+            let c = Vec3A::from(centroids[t as usize]);
+            (lo, hi) = (lo.min(c), hi.max(c));
+        }
+        let area = |min: Vec3A, max: Vec3A| {
+            let e = (max - min).max(Vec3A::ZERO);
+            e.x * e.y + e.y * e.z + e.z * e.x
+        };
+        // (cost, axis, first bin of the right part)
+        let mut best: Option<(f32, usize, usize)> = None;
+        for axis in 0..3 {
+            let width = hi[axis] - lo[axis];
+            // Also skips a NaN width.
+            if width.is_nan() || width <= 0.0 {
+                continue;
+            }
+            let bin_of = |t: u32| {
+                let f = (centroids[t as usize][axis] - lo[axis]) / width * BINS as f32;
+                (f as usize).min(BINS - 1)
+            };
+            let mut bins = [(Vec3A::INFINITY, Vec3A::NEG_INFINITY, 0usize); BINS];
+            for &t in &self.order[start..end] {
+                let b = &mut bins[bin_of(t)];
+                for p in self.mesh.corners(t as usize) {
+                    (b.0, b.1) = (b.0.min(p.into()), b.1.max(p.into()));
+                }
+                b.2 += 1;
+            }
+            // Cost of splitting after bin k: the right parts' areas and counts from the end.
+            let mut right = [(0.0f32, 0usize); BINS];
+            let (mut rmin, mut rmax, mut rn) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY, 0);
+            for k in (1..BINS).rev() {
+                (rmin, rmax, rn) = (rmin.min(bins[k].0), rmax.max(bins[k].1), rn + bins[k].2);
+                right[k] = (area(rmin, rmax), rn);
+            }
+            let (mut lmin, mut lmax, mut ln) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY, 0);
+            for k in 0..BINS - 1 {
+                (lmin, lmax, ln) = (lmin.min(bins[k].0), lmax.max(bins[k].1), ln + bins[k].2);
+                let (ra, rn) = right[k + 1];
+                if ln == 0 || rn == 0 {
+                    continue;
+                }
+                let cost = area(lmin, lmax) * ln as f32 + ra * rn as f32;
+                if best.is_none_or(|b| cost < b.0) {
+                    best = Some((cost, axis, k + 1));
+                }
+            }
+        }
+        let (_, axis, k_cut) = best?;
+        // The same bin arithmetic as above decides each side, so the counts match.
+        let width = hi[axis] - lo[axis];
+        let slice = &mut self.order[start..end];
+        let mut mid = 0;
+        for i in 0..slice.len() {
+            let f = (centroids[slice[i] as usize][axis] - lo[axis]) / width * BINS as f32;
+            if (f as usize).min(BINS - 1) < k_cut {
+                slice.swap(i, mid);
+                mid += 1;
+            }
+        }
+        (mid > 0 && mid < slice.len()).then_some(start + mid)
     }
 
     /// Moves the mesh's vertices to `positions` (the same triangles) and refits every box
@@ -129,12 +231,18 @@ impl Bvh {
             return false;
         }
         self.mesh.positions.copy_from_slice(positions);
+        self.gather_corners();
         // Children come after their parent, so a reverse sweep sees them first.
         for i in (0..self.nodes.len()).rev() {
             let node = self.nodes[i];
             let (min, max) = if node.count > 0 {
                 let first = node.first as usize;
-                self.bounds(first, first + node.count as usize)
+                self.corners[first..first + node.count as usize]
+                    .iter()
+                    .flatten()
+                    .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), &p| {
+                        (lo.min(p), hi.max(p))
+                    })
             } else {
                 let (l, r) = (
                     self.nodes[node.first as usize],
@@ -168,32 +276,28 @@ impl Bvh {
         if self.nodes.is_empty() || !p.is_finite() {
             return None;
         }
-        let mut best = ClosestPoint {
-            point: Vec3::ZERO,
-            triangle: 0,
-            distance: f32::INFINITY,
-        };
+        let q = Vec3A::from(p);
+        let (mut best_point, mut best_k) = (Vec3A::ZERO, usize::MAX);
         let mut best_sq = f32::INFINITY;
-        let mut stack: Vec<u32> = Vec::with_capacity(64);
-        stack.push(0);
-        while let Some(i) = stack.pop() {
-            let node = self.nodes[i as usize];
-            if distance_sq_to_box(p, node.min, node.max) >= best_sq {
+        // Nodes still to visit, each with its box's squared distance (checked again on the
+        // way out, since the best distance may have shrunk meanwhile).
+        let mut stack = [(0u32, 0.0f32); STACK];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let (i, box_sq) = stack[top];
+            if box_sq >= best_sq {
                 continue;
             }
+            let node = self.nodes[i as usize];
             if node.count > 0 {
                 let first = node.first as usize;
-                for &t in &self.order[first..first + node.count as usize] {
-                    let [a, b, c] = self.mesh.corners(t as usize);
-                    let q = closest_point_on_triangle(p, a, b, c);
-                    let d = q.distance_squared(p);
+                for k in first..first + node.count as usize {
+                    let [a, b, c] = self.corners[k];
+                    let on = closest_point_on_triangle_a(q, a, b, c);
+                    let d = on.distance_squared(q);
                     if d < best_sq {
-                        best_sq = d;
-                        best = ClosestPoint {
-                            point: q,
-                            triangle: t,
-                            distance: 0.0,
-                        };
+                        (best_sq, best_point, best_k) = (d, on, k);
                     }
                 }
             } else {
@@ -201,23 +305,33 @@ impl Bvh {
                 let (l, r) = (node.first, node.first + 1);
                 let dl = {
                     let n = self.nodes[l as usize];
-                    distance_sq_to_box(p, n.min, n.max)
+                    distance_sq_to_box(q, n.min, n.max)
                 };
                 let dr = {
                     let n = self.nodes[r as usize];
-                    distance_sq_to_box(p, n.min, n.max)
+                    distance_sq_to_box(q, n.min, n.max)
                 };
-                if dl < dr {
-                    stack.push(r);
-                    stack.push(l);
+                let (near, far) = if dl < dr {
+                    ((l, dl), (r, dr))
                 } else {
-                    stack.push(l);
-                    stack.push(r);
+                    ((r, dr), (l, dl))
+                };
+                if far.1 < best_sq {
+                    stack[top] = far;
+                    top += 1;
+                }
+                if near.1 < best_sq {
+                    stack[top] = near;
+                    top += 1;
                 }
             }
         }
-        best.distance = best_sq.sqrt();
-        best.distance.is_finite().then_some(best)
+        let distance = best_sq.sqrt();
+        (best_k != usize::MAX && distance.is_finite()).then(|| ClosestPoint {
+            point: best_point.into(),
+            triangle: self.order[best_k],
+            distance,
+        })
     }
 
     /// Distance from `p` to the surface (infinity for an empty mesh).
@@ -232,14 +346,15 @@ impl Bvh {
         if self.nodes.is_empty() {
             return;
         }
-        let inv = dir.recip();
+        let inv = Vec3A::from(dir.recip());
+        let o = Vec3A::from(origin);
         let mut limit = f32::INFINITY;
         let mut stack = vec![0u32];
         while let Some(i) = stack.pop() {
             let node = self.nodes[i as usize];
             // Slab test; NaNs from 0 * inf compare false and keep the node (conservative).
-            let t0 = (node.min - origin) * inv;
-            let t1 = (node.max - origin) * inv;
+            let t0 = (node.min - o) * inv;
+            let t1 = (node.max - o) * inv;
             let tmin = t0.min(t1).max_element().max(0.0);
             let tmax = t0.max(t1).min_element();
             if tmin > tmax || tmin > limit {

@@ -4,16 +4,22 @@
 //! `(b - a) × (c - a)` point outwards.
 
 pub mod bvh;
+pub mod grid;
 pub mod marching_cubes;
 pub mod subdivide;
 
 use std::collections::HashMap;
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 /// Closest point to `p` on triangle `abc` (Ericson, *Real-Time Collision Detection* §5.1.5).
 /// Degenerate triangles are handled: the regions collapse onto edges and vertices.
 pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
+    closest_point_on_triangle_a(p.into(), a.into(), b.into(), c.into()).into()
+}
+
+/// [`closest_point_on_triangle`] on SIMD-aligned vectors (the BVH's inner loop).
+pub(crate) fn closest_point_on_triangle_a(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> Vec3A {
     let ab = b - a;
     let ac = c - a;
     let ap = p - a;
