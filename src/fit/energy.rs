@@ -262,7 +262,10 @@ impl Fitter {
             .zip(&hints)
             .enumerate()
             .map(|(v, ((p, nv), &hint))| {
-                if *nv == Vec3::ZERO || seen.as_ref().is_some_and(|s| !s[v]) {
+                if *nv == Vec3::ZERO
+                    || !v.is_multiple_of(opts.model_stride.max(1))
+                    || seen.as_ref().is_some_and(|s| !s[v])
+                {
                     return (hint, None);
                 }
                 let (j, d2) = cloud.nearest_from(*p, (hint != u32::MAX).then_some(hint as usize));

@@ -61,6 +61,12 @@ pub struct FitOptions {
     pub time_limit: Duration,
     /// Scan points sampled per step for the scan → model term.
     pub samples: usize,
+    /// Scan points sampled per step while the start is chosen (hypotheses and finger
+    /// alternatives), which needs less precision than the fit itself.
+    pub hypothesis_samples: usize,
+    /// Every how many model vertices one is paired with the scan (model → scan term): 1 in
+    /// the fit; the start's choice uses every other one.
+    pub model_stride: usize,
     /// Fraction of the worst scan → model residuals dropped (outliers).
     pub trim: f32,
     /// Fraction of the worst model → scan residuals dropped (holes).
@@ -106,6 +112,8 @@ impl Default for FitOptions {
             finger_iterations: 15,
             time_limit: Duration::from_secs(300),
             samples: 2000,
+            hypothesis_samples: 1000,
+            model_stride: 1,
             trim: 0.0,
             trim_model: 0.2,
             huber_mm: 2.0,

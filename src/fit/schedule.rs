@@ -129,6 +129,12 @@ impl Fitter {
                 ("keypoints".to_string(), param, q)
             }
             None => {
+                let choosing = FitOptions {
+                    samples: opts.hypothesis_samples,
+                    model_stride: 2,
+                    ..opts.clone()
+                };
+                let opts = &choosing;
                 // Successive halving: every hypothesis a few steps, then only the most
                 // promising ones the rest of the way, each stage's descents side by side.
                 let hyps = self.hypotheses(cloud, opts.viewpoint);

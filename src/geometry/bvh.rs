@@ -57,12 +57,18 @@ fn distance_sq_to_box(p: Vec3A, min: Vec3A, max: Vec3A) -> f32 {
 const STACK: usize = 64;
 
 impl Bvh {
-    /// Builds the tree (median split on the longest axis of the centroids).
+    /// Builds the tree (binned surface-area splits, [`Bvh::build`]).
     pub fn new(mesh: TriMesh) -> Bvh {
         let n = mesh.triangles.len();
-        let centroids: Vec<Vec3> = (0..n)
+        let boxes: Vec<(Vec3A, Vec3A)> = (0..n)
             .map(|t| {
-                let [a, b, c] = mesh.corners(t);
+                let [a, b, c] = mesh.corners(t).map(Vec3A::from);
+                (a.min(b).min(c), a.max(b).max(c))
+            })
+            .collect();
+        let centroids: Vec<Vec3A> = (0..n)
+            .map(|t| {
+                let [a, b, c] = mesh.corners(t).map(Vec3A::from);
                 (a + b + c) / 3.0
             })
             .collect();
@@ -79,9 +85,10 @@ impl Bvh {
                 first: 0,
                 count: 0,
             });
-            bvh.build(0, 0, n, 0, &centroids);
+            bvh.build(0, 0, n, 0, &centroids, &boxes);
         }
         bvh.gather_corners();
+        bvh.fit_boxes();
         bvh
     }
 
@@ -96,38 +103,62 @@ impl Bvh {
         );
     }
 
-    fn bounds(&self, start: usize, end: usize) -> (Vec3A, Vec3A) {
-        let mut lo = Vec3A::INFINITY;
-        let mut hi = Vec3A::NEG_INFINITY;
-        for &t in &self.order[start..end] {
-            for p in self.mesh.corners(t as usize) {
-                lo = lo.min(p.into());
-                hi = hi.max(p.into());
-            }
+    /// Sets every node's box from the corners, bottom-up.
+    fn fit_boxes(&mut self) {
+        // Children come after their parent, so a reverse sweep sees them first.
+        for i in (0..self.nodes.len()).rev() {
+            let node = self.nodes[i];
+            let (min, max) = if node.count > 0 {
+                let first = node.first as usize;
+                self.corners[first..first + node.count as usize]
+                    .iter()
+                    .flatten()
+                    .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), &p| {
+                        (lo.min(p), hi.max(p))
+                    })
+            } else {
+                let (l, r) = (
+                    self.nodes[node.first as usize],
+                    self.nodes[node.first as usize + 1],
+                );
+                (l.min.min(r.min), l.max.max(r.max))
+            };
+            self.nodes[i].min = min;
+            self.nodes[i].max = max;
         }
-        (lo, hi)
     }
 
-    /// Builds `node` over `order[start..end]` at `depth`: a binned surface-area split
-    /// ([`BINS`] bins on each axis), or the median on the longest axis when the centroids
-    /// coincide, no split beats a leaf's worth of tests, or the tree is already
-    /// [`SAH_DEPTH`] deep (the median halves, so the depth stays within [`STACK`]).
-    fn build(&mut self, node: usize, start: usize, end: usize, depth: usize, centroids: &[Vec3]) {
-        let (min, max) = self.bounds(start, end);
-        self.nodes[node].min = min;
-        self.nodes[node].max = max;
+    /// Builds the subtree `node` over `order[start..end]` at `depth` (its boxes are set
+    /// afterwards, [`Bvh::fit_boxes`]): a binned surface-area split ([`BINS`] bins on each
+    /// axis), or the median of the centroids on their longest axis when they coincide, or
+    /// once the tree is [`SAH_DEPTH`] deep (the median halves, so the depth stays within
+    /// [`STACK`]).
+    fn build(
+        &mut self,
+        node: usize,
+        start: usize,
+        end: usize,
+        depth: usize,
+        centroids: &[Vec3A],
+        boxes: &[(Vec3A, Vec3A)],
+    ) {
         if end - start <= LEAF_SIZE {
             self.nodes[node].first = start as u32;
             self.nodes[node].count = (end - start) as u32;
             return;
         }
+        let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        for &t in &self.order[start..end] {
+            let c = centroids[t as usize];
+            (lo, hi) = (lo.min(c), hi.max(c));
+        }
         let split = if depth < SAH_DEPTH {
-            self.sah_split(start, end, centroids)
+            self.sah_split(start, end, (lo, hi), centroids, boxes)
         } else {
             None
         };
         let mid = split.unwrap_or_else(|| {
-            let extent = max - min;
+            let extent = hi - lo;
             let axis = if extent.x >= extent.y && extent.x >= extent.z {
                 0
             } else if extent.y >= extent.z {
@@ -151,21 +182,28 @@ impl Bvh {
             });
         }
         self.nodes[node].first = left as u32;
-        self.build(left, start, mid, depth + 1, centroids);
-        self.build(left + 1, mid, end, depth + 1, centroids);
+        self.build(left, start, mid, depth + 1, centroids, boxes);
+        self.build(left + 1, mid, end, depth + 1, centroids, boxes);
     }
 
-    /// Partitions `order[start..end]` at the binned split of least surface-area cost and
-    /// returns where the right part starts, or `None` when no split has both parts non-empty.
-    fn sah_split(&mut self, start: usize, end: usize, centroids: &[Vec3]) -> Option<usize> {
-        let (mut lo, mut hi) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
-        for &t in &self.order[start..end] {
-            let c = Vec3A::from(centroids[t as usize]);
-            (lo, hi) = (lo.min(c), hi.max(c));
-        }
+    /// Partitions `order[start..end]` (whose centroids span `lo..hi`) at the binned split of
+    /// least surface-area cost and returns where the right part starts, or `None` when no
+    /// split has both parts non-empty.
+    fn sah_split(
+        &mut self,
+        start: usize,
+        end: usize,
+        (lo, hi): (Vec3A, Vec3A),
+        centroids: &[Vec3A],
+        boxes: &[(Vec3A, Vec3A)],
+    ) -> Option<usize> {
         let area = |min: Vec3A, max: Vec3A| {
             let e = (max - min).max(Vec3A::ZERO);
             e.x * e.y + e.y * e.z + e.z * e.x
+        };
+        let bin = |t: u32, axis: usize, width: f32| {
+            let f = (centroids[t as usize][axis] - lo[axis]) / width * BINS as f32;
+            (f as usize).min(BINS - 1)
         };
         // (cost, axis, first bin of the right part)
         let mut best: Option<(f32, usize, usize)> = None;
@@ -175,17 +213,11 @@ impl Bvh {
             if width.is_nan() || width <= 0.0 {
                 continue;
             }
-            let bin_of = |t: u32| {
-                let f = (centroids[t as usize][axis] - lo[axis]) / width * BINS as f32;
-                (f as usize).min(BINS - 1)
-            };
             let mut bins = [(Vec3A::INFINITY, Vec3A::NEG_INFINITY, 0usize); BINS];
             for &t in &self.order[start..end] {
-                let b = &mut bins[bin_of(t)];
-                for p in self.mesh.corners(t as usize) {
-                    (b.0, b.1) = (b.0.min(p.into()), b.1.max(p.into()));
-                }
-                b.2 += 1;
+                let b = &mut bins[bin(t, axis, width)];
+                let (min, max) = boxes[t as usize];
+                (b.0, b.1, b.2) = (b.0.min(min), b.1.max(max), b.2 + 1);
             }
             // Cost of splitting after bin k: the right parts' areas and counts from the end.
             let mut right = [(0.0f32, 0usize); BINS];
@@ -213,8 +245,7 @@ impl Bvh {
         let slice = &mut self.order[start..end];
         let mut mid = 0;
         for i in 0..slice.len() {
-            let f = (centroids[slice[i] as usize][axis] - lo[axis]) / width * BINS as f32;
-            if (f as usize).min(BINS - 1) < k_cut {
+            if bin(slice[i], axis, width) < k_cut {
                 slice.swap(i, mid);
                 mid += 1;
             }
@@ -232,27 +263,7 @@ impl Bvh {
         }
         self.mesh.positions.copy_from_slice(positions);
         self.gather_corners();
-        // Children come after their parent, so a reverse sweep sees them first.
-        for i in (0..self.nodes.len()).rev() {
-            let node = self.nodes[i];
-            let (min, max) = if node.count > 0 {
-                let first = node.first as usize;
-                self.corners[first..first + node.count as usize]
-                    .iter()
-                    .flatten()
-                    .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), &p| {
-                        (lo.min(p), hi.max(p))
-                    })
-            } else {
-                let (l, r) = (
-                    self.nodes[node.first as usize],
-                    self.nodes[node.first as usize + 1],
-                );
-                (l.min.min(r.min), l.max.max(r.max))
-            };
-            self.nodes[i].min = min;
-            self.nodes[i].max = max;
-        }
+        self.fit_boxes();
         true
     }
 
