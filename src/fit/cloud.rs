@@ -331,3 +331,40 @@ pub fn principal_axes(points: &[Vec3]) -> (Vec3, [Vec3; 3], [f32; 3]) {
     });
     (c, axes, extents)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A hinted search gives the k-d tree's answer whether the hint is close, far, or absent.
+    #[test]
+    fn hinted_nearest_matches_the_tree() {
+        // A 12 cm × 8 cm wavy sheet with some thickness, 6,000 points.
+        let points: Vec<Vec3> = (0..6000)
+            .map(|i| {
+                let (u, v) = ((i % 100) as f32 * 0.0012, (i / 100) as f32 * 0.0013);
+                Vec3::new(u, v, 0.004 * (u * 60.0).sin() + 0.002 * (i % 3) as f32)
+            })
+            .collect();
+        let cloud = Cloud::from_points("sheet", points.clone(), None).expect("a valid cloud");
+        for k in 0..400 {
+            let f = k as f32;
+            let p = Vec3::new(
+                0.06 + 0.07 * (f * 0.37).sin(),
+                0.04 + 0.05 * (f * 0.71).cos(),
+                0.02 * (f * 0.13).sin(),
+            );
+            let (j, d) = cloud.nearest(p);
+            for hint in [Some(j), Some((j + 7) % points.len()), Some(k * 13), None] {
+                let (jh, dh) = cloud.nearest_from(p, hint);
+                assert!((dh - d).abs() <= 1e-9, "{p} from {hint:?}: {dh} vs {d}");
+                assert!((points[jh].distance_squared(p) - d).abs() <= 1e-9);
+            }
+        }
+        // An out-of-range hint is ignored.
+        assert_eq!(
+            cloud.nearest_from(Vec3::ZERO, Some(usize::MAX)).1,
+            cloud.nearest(Vec3::ZERO).1
+        );
+    }
+}

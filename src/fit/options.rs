@@ -62,11 +62,15 @@ pub struct FitOptions {
     /// Scan points sampled per step for the scan → model term.
     pub samples: usize,
     /// Scan points sampled per step while the start is chosen (hypotheses and finger
-    /// alternatives), which needs less precision than the fit itself.
+    /// alternatives), which needs less precision than the fit itself: 1,000 with every other
+    /// model vertex ([`Self::hypothesis_model_stride`]) cut the LBS fit's time by a third,
+    /// and the 24-scan table's keypoints came out 4.16 mm mean (4.56 before, a draw within
+    /// its spread).
     pub hypothesis_samples: usize,
-    /// Every how many model vertices one is paired with the scan (model → scan term): 1 in
-    /// the fit; the start's choice uses every other one.
+    /// Every how many model vertices one is paired with the scan (model → scan term).
     pub model_stride: usize,
+    /// [`Self::model_stride`] while the start is chosen.
+    pub hypothesis_model_stride: usize,
     /// Fraction of the worst scan → model residuals dropped (outliers).
     pub trim: f32,
     /// Fraction of the worst model → scan residuals dropped (holes).
@@ -87,7 +91,9 @@ impl FitOptions {
     /// The settings for a cloud seen from `eye` only (a depth image, a partial scan): the
     /// one-sided terms, and a runoff among the hypotheses, since one side of a flat hand fits
     /// nearly as well turned end to end: every hypothesis gets 30 steps, the best 5 another 60,
-    /// and each finger alternative 45.
+    /// and each finger alternative 45, all on as many samples and vertices as the fit (the
+    /// lighter choice of a two-sided fit gave 11.9 mm mean keypoints on the 24 depth views of
+    /// `phrit eval-fit-depth`, against 10.7 mm).
     pub fn seen_from(eye: Vec3) -> FitOptions {
         FitOptions {
             viewpoint: Some(eye),
@@ -95,6 +101,8 @@ impl FitOptions {
             hypothesis_probe: 30,
             hypotheses_kept: 5,
             finger_iterations: 45,
+            hypothesis_samples: 2000,
+            hypothesis_model_stride: 1,
             ..FitOptions::default()
         }
     }
@@ -114,6 +122,7 @@ impl Default for FitOptions {
             samples: 2000,
             hypothesis_samples: 1000,
             model_stride: 1,
+            hypothesis_model_stride: 2,
             trim: 0.0,
             trim_model: 0.2,
             huber_mm: 2.0,

@@ -131,7 +131,7 @@ impl Fitter {
             None => {
                 let choosing = FitOptions {
                     samples: opts.hypothesis_samples,
-                    model_stride: 2,
+                    model_stride: opts.hypothesis_model_stride,
                     ..opts.clone()
                 };
                 let opts = &choosing;
