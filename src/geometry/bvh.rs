@@ -57,7 +57,7 @@ fn distance_sq_to_box(p: Vec3A, min: Vec3A, max: Vec3A) -> f32 {
 const STACK: usize = 64;
 
 impl Bvh {
-    /// Builds the tree (binned surface-area splits, [`Bvh::build`]).
+    /// Builds the tree (binned surface-area splits; the median where they cannot split).
     pub fn new(mesh: TriMesh) -> Bvh {
         let n = mesh.triangles.len();
         let boxes: Vec<(Vec3A, Vec3A)> = (0..n)
