@@ -57,6 +57,10 @@ pub struct FitOptions {
     pub hypotheses_kept: usize,
     /// Gradient steps of each alternative finger pose tried after the hypotheses.
     pub finger_iterations: usize,
+    /// How many of the best starts (after the hypotheses) get the finger search and the whole
+    /// fit, the lowest final energy kept: 1, or 2 for one-sided clouds, whose starts are
+    /// ranked on the LBS template and the best there can be the hand turned round.
+    pub final_starts: usize,
     /// Wall-clock bound of the whole fit.
     pub time_limit: Duration,
     /// Scan points sampled per step for the scan → model term.
@@ -103,6 +107,7 @@ impl FitOptions {
             finger_iterations: 45,
             hypothesis_samples: 2000,
             hypothesis_model_stride: 1,
+            final_starts: 2,
             ..FitOptions::default()
         }
     }
@@ -118,6 +123,7 @@ impl Default for FitOptions {
             hypothesis_probe: 15,
             hypotheses_kept: 4,
             finger_iterations: 15,
+            final_starts: 1,
             time_limit: Duration::from_secs(300),
             samples: 2000,
             hypothesis_samples: 1000,

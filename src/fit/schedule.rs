@@ -89,6 +89,31 @@ fn in_parallel<J: Send, T: Send>(
     })
 }
 
+/// The first `n` of `ranked` (best first) whose hands point in different directions (wrist
+/// to middle knuckle more than 60° apart): a second start the same way round as the first
+/// would end in the same place.
+fn distinct_starts(ranked: Vec<(f32, Hypothesis)>, n: usize) -> Vec<(f32, Hypothesis)> {
+    let direction = |(_, param, q): &Hypothesis| {
+        param
+            .keypoints(q)
+            .ok()
+            .map(|kp| (kp[9] - kp[0]).normalize_or_zero())
+    };
+    let mut out: Vec<(f32, Hypothesis)> = Vec::with_capacity(n);
+    let mut taken: Vec<glam::Vec3> = Vec::new();
+    for (e, h) in ranked {
+        if out.len() == n {
+            break;
+        }
+        let d = direction(&h).unwrap_or(glam::Vec3::ZERO);
+        if out.is_empty() || taken.iter().all(|t| t.dot(d) < 0.5) {
+            taken.push(d);
+            out.push((e, h));
+        }
+    }
+    out
+}
+
 impl Fitter {
     /// Fits the model to `cloud`. `progress` is called once per step; returning `false`
     /// cancels.
@@ -122,11 +147,11 @@ impl Fitter {
         } else {
             Vec::new()
         };
-        let (label, param, q) = match &opts.keypoints {
+        let starts: Vec<Hypothesis> = match &opts.keypoints {
             Some(kp) => {
                 let kp = kp.map(|p| opts.hand.mirror_point(p));
                 let (param, q, _) = Parameterisation::from_keypoints(&self.rest, &kp)?;
-                ("keypoints".to_string(), param, q)
+                vec![("keypoints".to_string(), param, q)]
             }
             None => {
                 let choosing = FitOptions {
@@ -188,63 +213,120 @@ impl Fitter {
                 } else {
                     scored
                 };
-                let (mut e_best, (label, param, mut q)) = finished
-                    .into_iter()
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-                    .ok_or_else(|| FitError::Input {
+                let mut finished = finished;
+                finished.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let finished = distinct_starts(finished, opts.final_starts.max(1));
+                if finished.is_empty() {
+                    return Err(FitError::Input {
                         name: "fit".into(),
                         problem: "no initial hypothesis could be evaluated".into(),
-                    })?;
-                // Per finger, try the other pose families' angles (a curled finger read as a
-                // straight one is a local minimum the descent cannot leave), the three side
-                // by side; the best one that lowers the energy is kept.
-                let n = opts.finger_iterations;
-                let families = [NamedPose::Flat, NamedPose::Relaxed, NamedPose::Fist].map(|pose| {
-                    let mut qa = q;
-                    param.set_articulation(
-                        &mut qa,
-                        &pose.articulation(&Articulation::of(&self.rest)),
-                    );
-                    qa
-                });
-                for f in 0..5 {
-                    let a = params::angle_index(f, 0);
-                    let tries: Vec<Params> = families
-                        .iter()
-                        .map(|alt| {
-                            let mut qf = q;
-                            qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
-                            qf
-                        })
-                        .filter(|qf| *qf != q)
-                        .collect();
-                    let done = f * 3 * n;
-                    let results =
-                        in_parallel(tries, "fingers", done, 15 * n, progress, |qf, report| {
-                            self.descend(
-                                &self.lbs,
-                                &param,
-                                qf,
-                                Vec::new(),
-                                cloud,
-                                opts,
-                                Steps::all(n, n),
-                                deadline,
-                                "fingers",
-                                report,
-                            )
-                            .map(|(qn, _, terms, _, _)| (terms.data(), qn))
-                        })?;
-                    for (e, qn) in results.into_iter().filter_map(Result::ok) {
-                        if e < e_best {
-                            (e_best, q) = (e, qn);
-                        }
-                    }
+                    });
                 }
-                (label, param, q)
+                let mut starts = Vec::with_capacity(finished.len());
+                for (e, (label, param, q)) in finished {
+                    let q = self.refine_fingers(cloud, opts, &param, q, e, deadline, progress)?;
+                    starts.push((label, param, q));
+                }
+                starts
             }
         };
-        // Coarse to fine: most steps on the coarse canonical mesh, the last ones on the fine.
+        // Each start is fitted in full and the lowest energy kept.
+        let mut best: Option<FitResult> = None;
+        for (label, param, q) in starts {
+            let r = self.fit_from(
+                cloud,
+                opts,
+                label,
+                &param,
+                q,
+                gamma0.clone(),
+                deadline,
+                progress,
+            )?;
+            if best
+                .as_ref()
+                .is_none_or(|b| r.terms.data() < b.terms.data())
+            {
+                best = Some(r);
+            }
+        }
+        let mut result = best.expect("at least one start was fitted");
+        result.seconds = start.elapsed().as_secs_f32();
+        result.stages = clock.finish();
+        Ok(result)
+    }
+
+    /// Per finger, tries the other pose families' angles from `q` (energy `e_best`): a curled
+    /// finger read as a straight one is a local minimum the descent cannot leave. The three
+    /// run side by side; the best one that lowers the energy is kept.
+    #[allow(clippy::too_many_arguments)]
+    fn refine_fingers(
+        &self,
+        cloud: &Cloud,
+        opts: &FitOptions,
+        param: &Parameterisation,
+        mut q: Params,
+        mut e_best: f32,
+        deadline: Instant,
+        progress: &mut dyn FnMut(&Progress) -> bool,
+    ) -> Result<Params, FitError> {
+        let n = opts.finger_iterations;
+        let families = [NamedPose::Flat, NamedPose::Relaxed, NamedPose::Fist].map(|pose| {
+            let mut qa = q;
+            param.set_articulation(&mut qa, &pose.articulation(&Articulation::of(&self.rest)));
+            qa
+        });
+        for f in 0..5 {
+            let a = params::angle_index(f, 0);
+            let tries: Vec<Params> = families
+                .iter()
+                .map(|alt| {
+                    let mut qf = q;
+                    qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
+                    qf
+                })
+                .filter(|qf| *qf != q)
+                .collect();
+            let done = f * 3 * n;
+            let results = in_parallel(tries, "fingers", done, 15 * n, progress, |qf, report| {
+                self.descend(
+                    &self.lbs,
+                    param,
+                    qf,
+                    Vec::new(),
+                    cloud,
+                    opts,
+                    Steps::all(n, n),
+                    deadline,
+                    "fingers",
+                    report,
+                )
+                .map(|(qn, _, terms, _, _)| (terms.data(), qn))
+            })?;
+            for (e, qn) in results.into_iter().filter_map(Result::ok) {
+                if e < e_best {
+                    (e_best, q) = (e, qn);
+                }
+            }
+        }
+        Ok(q)
+    }
+
+    /// The fit itself from a start (`label`, `param`, `q`, γ): coarse to fine, most steps on
+    /// the coarse canonical mesh, the last ones on the fine.
+    #[allow(clippy::too_many_arguments)]
+    fn fit_from(
+        &self,
+        cloud: &Cloud,
+        opts: &FitOptions,
+        label: String,
+        param: &Parameterisation,
+        q: Params,
+        gamma0: Vec<f32>,
+        deadline: Instant,
+        progress: &mut dyn FnMut(&Progress) -> bool,
+    ) -> Result<FitResult, FitError> {
+        let start = Instant::now();
         let steps = opts.iterations;
         let pose_phase = steps * 3 / 10;
         let mut q = q;
@@ -255,7 +337,7 @@ impl Fitter {
             first = steps * 6 / 10;
             let (qc, gc, _, n, timed_out) = self.descend(
                 coarse,
-                &param,
+                param,
                 q,
                 gamma,
                 cloud,
@@ -277,7 +359,7 @@ impl Fitter {
         }
         let (q, gamma, terms, iterations, timed_out) = self.descend(
             &self.surface,
-            &param,
+            param,
             q,
             gamma,
             cloud,
@@ -303,7 +385,7 @@ impl Fitter {
             seconds: start.elapsed().as_secs_f32(),
             hypothesis: label,
             timed_out,
-            stages: clock.finish(),
+            stages: Vec::new(),
         })
     }
 }
@@ -376,5 +458,30 @@ mod tests {
             job,
         );
         assert!(matches!(cancelled, Err(FitError::Cancelled)));
+    }
+
+    /// A second start is only taken when it points another way than the first.
+    #[test]
+    fn distinct_starts_skip_a_start_the_same_way_round() {
+        let rest = crate::Template::bundled().expect("template").rest;
+        let start = |turn: f32, label: &str| -> (f32, Hypothesis) {
+            let param = Parameterisation::new(&rest).with_base(glam::Mat3::from_rotation_z(turn));
+            let q = param.rest_params();
+            (0.0, (label.to_string(), param, q))
+        };
+        let ranked = vec![
+            start(0.0, "best"),
+            start(0.2, "the same way, turned 11°"),
+            start(std::f32::consts::PI, "turned round"),
+        ];
+        let labels = |v: Vec<(f32, Hypothesis)>| -> Vec<String> {
+            v.into_iter().map(|(_, h)| h.0).collect()
+        };
+        assert_eq!(
+            labels(distinct_starts(ranked.clone(), 2)),
+            ["best", "turned round"]
+        );
+        assert_eq!(labels(distinct_starts(ranked, 1)), ["best"]);
+        assert!(distinct_starts(Vec::new(), 2).is_empty());
     }
 }
