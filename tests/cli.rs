@@ -1,15 +1,11 @@
 //! The `phrit` binary: commands, outputs, exit codes and one-line errors with no files left.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn phrit(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_phrit"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run phrit")
-}
+use common::phrit;
 
 fn assert_fails(out: &Output, needle: &str) {
     assert!(!out.status.success(), "expected failure");
