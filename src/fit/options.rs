@@ -55,7 +55,9 @@ pub struct FitOptions {
     pub hypothesis_probe: usize,
     /// Hypotheses that get all [`Self::hypothesis_iterations`] steps.
     pub hypotheses_kept: usize,
-    /// Gradient steps of each alternative finger pose tried after the hypotheses.
+    /// Gradient steps of each alternative finger pose tried after the hypotheses: 30 (15
+    /// left two pose-13 scans of the 24-scan table in a wrong configuration, 4.16 against
+    /// 3.35 mm mean keypoints).
     pub finger_iterations: usize,
     /// How many of the best starts (after the hypotheses) get the finger search and the whole
     /// fit, the lowest final energy kept: 1, or 2 for one-sided clouds, whose starts are
@@ -122,7 +124,7 @@ impl Default for FitOptions {
             hypothesis_iterations: 45,
             hypothesis_probe: 15,
             hypotheses_kept: 4,
-            finger_iterations: 15,
+            finger_iterations: 30,
             final_starts: 1,
             time_limit: Duration::from_secs(300),
             samples: 2000,
