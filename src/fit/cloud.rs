@@ -58,6 +58,15 @@ fn err(name: &str, problem: impl Into<String>) -> FitError {
     }
 }
 
+/// The k-d tree and the grid over the cloud `name`'s points.
+fn index(name: &str, points: &[Vec3]) -> Result<(ImmutableKdTree<f32, 3>, PointGrid), FitError> {
+    let flat: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
+    let tree = ImmutableKdTree::new_from_slice(&flat)
+        .map_err(|e| err(name, format!("cannot index the points: {e:?}")))?;
+    let grid = PointGrid::new(points).ok_or_else(|| err(name, "the cloud has no points"))?;
+    Ok((tree, grid))
+}
+
 impl Cloud {
     /// Reads a scan: a PLY point cloud (normals optional) or a PLY/OBJ mesh, whose surface is
     /// sampled. Coordinates are multiplied by `to_metres`.
@@ -161,10 +170,7 @@ impl Cloud {
         if extents[1] < 0.05 * extents[0] {
             return Err(err(name, "the points lie along a line: not a hand surface"));
         }
-        let flat: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
-        let tree = ImmutableKdTree::new_from_slice(&flat)
-            .map_err(|e| err(name, format!("cannot index the points: {e:?}")))?;
-        let grid = PointGrid::new(&points).ok_or_else(|| err(name, "the cloud has no points"))?;
+        let (tree, grid) = index(name, &points)?;
         let mut cloud = Cloud {
             grid,
             oriented: normals.is_some(),
@@ -183,11 +189,7 @@ impl Cloud {
     pub fn mirrored(&self) -> Result<Cloud, FitError> {
         let m = |v: &Vec3| Vec3::new(-v.x, v.y, v.z);
         let points: Vec<Vec3> = self.points.iter().map(m).collect();
-        let flat: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
-        let tree = ImmutableKdTree::new_from_slice(&flat)
-            .map_err(|e| err("mirrored scan", format!("cannot index the points: {e:?}")))?;
-        let grid = PointGrid::new(&points)
-            .ok_or_else(|| err("mirrored scan", "the cloud has no points"))?;
+        let (tree, grid) = index("mirrored scan", &points)?;
         Ok(Cloud {
             grid,
             points,

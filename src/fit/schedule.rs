@@ -313,7 +313,8 @@ impl Fitter {
     }
 
     /// The fit itself from a start (`label`, `param`, `q`, γ): coarse to fine, most steps on
-    /// the coarse canonical mesh, the last ones on the fine.
+    /// the coarse canonical mesh, the last ones on the fine. The result's `seconds` and
+    /// `stages` are left for [`Fitter::fit`], which times the whole fit.
     #[allow(clippy::too_many_arguments)]
     fn fit_from(
         &self,
@@ -326,7 +327,6 @@ impl Fitter {
         deadline: Instant,
         progress: &mut dyn FnMut(&Progress) -> bool,
     ) -> Result<FitResult, FitError> {
-        let start = Instant::now();
         let steps = opts.iterations;
         let pose_phase = steps * 3 / 10;
         let mut q = q;
@@ -382,7 +382,7 @@ impl Fitter {
             gamma: self.surface.has_shape_code().then_some(gamma),
             terms,
             iterations,
-            seconds: start.elapsed().as_secs_f32(),
+            seconds: 0.0,
             hypothesis: label,
             timed_out,
             stages: Vec::new(),

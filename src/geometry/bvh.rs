@@ -52,8 +52,9 @@ fn distance_sq_to_box(p: Vec3A, min: Vec3A, max: Vec3A) -> f32 {
     d.length_squared()
 }
 
-/// Deepest stack a closest-point search needs: a median-split tree over `u32` triangles is at
-/// most 32 levels deep, and each level leaves one sibling on the stack.
+/// Deepest stack a closest-point search needs: surface-area splits stop at [`SAH_DEPTH`] and
+/// median splits below it add at most 32 levels over `u32` triangles (56 in all), and each
+/// level leaves one sibling on the stack.
 const STACK: usize = 64;
 
 impl Bvh {
