@@ -29,18 +29,68 @@ const MAX_PAIR_MM: f32 = 30.0;
 /// Steps a descent refits the model's tree before building it afresh.
 const REBUILD_EVERY: usize = 10;
 
+/// A model vertex's last nearest-scan-point search: the point found, and where the vertex was
+/// then and how far from the scan (m). The nearest distance moves no faster than the vertex
+/// (it is 1-Lipschitz), so `distance − |p − from|` bounds it from below at the vertex's
+/// new place `p`: a vertex that cannot have come within [`MAX_PAIR_MM`] is not searched.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Partner {
+    index: u32,
+    from: Vec3,
+    distance: f32,
+}
+
+impl Partner {
+    /// No search yet.
+    const NONE: Partner = Partner {
+        index: u32::MAX,
+        from: Vec3::ZERO,
+        distance: 0.0,
+    };
+
+    /// The found point's index, if any.
+    fn hint(&self) -> Option<usize> {
+        (self.index != u32::MAX).then_some(self.index as usize)
+    }
+
+    /// Whether the scan is certainly farther than [`MAX_PAIR_MM`] from `p` (with 0.01 mm to
+    /// spare against rounding), so that no search can give a pair.
+    fn out_of_reach(&self, p: Vec3) -> bool {
+        self.index != u32::MAX
+            && (self.distance - p.distance(self.from)) * 1e3 >= MAX_PAIR_MM + 0.01
+    }
+}
+
+/// Per model vertex, its last [`Partner`]: what one descent hands the next on the same surface
+/// and cloud to start its searches from.
+pub(super) type Hints = Vec<Partner>;
+
 /// What a descent carries from step to step to make the next one's distance queries cheaper
-/// (both exact): the fitted surface's BVH, built on the first step's mesh, refitted to the
+/// (all exact): the fitted surface's BVH, built on the first step's mesh, refitted to the
 /// next [`REBUILD_EVERY`] − 1 steps' (cheaper than a new tree while the hand moves little),
-/// then built again; and each vertex's nearest scan point, the next step's search hint.
+/// then built again; and each vertex's [`Partner`], the next step's search hint and bound.
 #[derive(Default)]
 pub(super) struct DescentCache {
     bvh: Option<Bvh>,
     age: usize,
-    nearest: Vec<u32>,
+    partners: Hints,
 }
 
 impl DescentCache {
+    /// A cache whose first nearest-point searches start from `hints` (see
+    /// [`super::optimise::Descent::hints`]; ignored unless there is one per vertex).
+    pub(super) fn with_hints(hints: Hints) -> DescentCache {
+        DescentCache {
+            partners: hints,
+            ..DescentCache::default()
+        }
+    }
+
+    /// The last step's partner per vertex.
+    pub(super) fn into_hints(self) -> Hints {
+        self.partners
+    }
+
     /// The tree over the mesh (`positions`, `triangles`), refitted or rebuilt.
     fn update(&mut self, positions: &[Vec3], triangles: &[[u32; 3]]) -> &Bvh {
         let fresh = self.age.is_multiple_of(REBUILD_EVERY);
@@ -210,10 +260,10 @@ impl Fitter {
         let mut terms = Terms::default();
 
         // Scan → model: closest surface points, trimmed, Huber.
-        if cache.nearest.len() != pos.len() {
-            cache.nearest = vec![u32::MAX; pos.len()];
+        if cache.partners.len() != pos.len() {
+            cache.partners = vec![Partner::NONE; pos.len()];
         }
-        let hints = std::mem::take(&mut cache.nearest);
+        let hints = std::mem::take(&mut cache.partners);
         let bvh = cache.update(&pos, tris);
         // One-sided evidence: only the surface its camera sees is asked to lie on it.
         let seen = opts
@@ -256,7 +306,7 @@ impl Fitter {
         }
 
         // Model → scan: nearest scan points, normal-gated, trimmed, Huber; normal agreement.
-        let (nearest, pairs): (Vec<u32>, Vec<Option<Pair>>) = pos
+        let (partners, pairs): (Hints, Vec<Option<Pair>>) = pos
             .par_iter()
             .zip(&normals)
             .zip(&hints)
@@ -265,18 +315,24 @@ impl Fitter {
                 if *nv == Vec3::ZERO
                     || !v.is_multiple_of(opts.model_stride.max(1))
                     || seen.as_ref().is_some_and(|s| !s[v])
+                    || hint.out_of_reach(*p)
                 {
                     return (hint, None);
                 }
-                let (j, d2) = cloud.nearest_from(*p, (hint != u32::MAX).then_some(hint as usize));
+                let (j, d2) = cloud.nearest_from(*p, hint.hint());
                 let dot = nv.dot(cloud.normals[j]);
                 let agree = if cloud.oriented { dot } else { dot.abs() };
                 let dist = d2.sqrt() * 1e3;
                 let pair = (agree > 0.0 && dist < MAX_PAIR_MM).then_some((j, dist, dot));
-                (j as u32, pair)
+                let found = Partner {
+                    index: j as u32,
+                    from: *p,
+                    distance: d2.sqrt(),
+                };
+                (found, pair)
             })
             .unzip();
-        cache.nearest = nearest;
+        cache.partners = partners;
         let dists: Vec<f32> = pairs.iter().flatten().map(|p| p.1).collect();
         let cut = quantile(&dists, 1.0 - opts.trim_model);
         let count = dists.iter().filter(|&&d| d <= cut).count().max(1) as f32;

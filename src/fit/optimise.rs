@@ -7,7 +7,7 @@ use glam::Vec3;
 use rand::SeedableRng;
 
 use super::cloud::Cloud;
-use super::energy::DescentCache;
+use super::energy::{DescentCache, Hints};
 use super::fitter::Fitter;
 use super::options::{FitError, FitOptions};
 use super::params::{self, DIM, Parameterisation, Params};
@@ -88,8 +88,27 @@ impl Steps {
     }
 }
 
+/// Where a descent ended: the best state seen, and what the next descent can start from.
+pub(super) struct Descent {
+    /// The best parameters seen.
+    pub(super) q: Params,
+    /// Their shape code.
+    pub(super) gamma: Vec<f32>,
+    /// Their energy terms.
+    pub(super) terms: Terms,
+    /// Steps run.
+    pub(super) steps: usize,
+    /// Whether the deadline cut the descent short.
+    pub(super) timed_out: bool,
+    /// Each model vertex's last nearest-point search: hints for a next descent on the same
+    /// surface and cloud.
+    pub(super) hints: Hints,
+}
+
 impl Fitter {
-    /// Gradient descent from (param, q, γ) over `steps`; returns the best state seen.
+    /// Gradient descent from (param, q, γ) over `steps`, its nearest-point searches started
+    /// from `hints` (a previous [`Descent`]'s on the same surface, or empty); returns the best
+    /// state seen.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn descend(
         &self,
@@ -97,16 +116,17 @@ impl Fitter {
         param: &Parameterisation,
         q0: Params,
         gamma0: Vec<f32>,
+        hints: Hints,
         cloud: &Cloud,
         opts: &FitOptions,
         steps: Steps,
         deadline: Instant,
         stage: &'static str,
         progress: &mut dyn FnMut(&Progress) -> bool,
-    ) -> Result<(Params, Vec<f32>, Terms, usize, bool), FitError> {
+    ) -> Result<Descent, FitError> {
         let lr = learning_rates();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
-        let mut cache = DescentCache::default();
+        let mut cache = DescentCache::with_hints(hints);
         let (mut q, mut gamma) = (q0, gamma0);
         let mut adam_q = Adam::new(DIM);
         let mut adam_g = Adam::new(gamma.len());
@@ -175,6 +195,13 @@ impl Fitter {
             name: "fit".into(),
             problem: "no fitting step could be evaluated".into(),
         })?;
-        Ok((q, gamma, terms, done, timed_out))
+        Ok(Descent {
+            q,
+            gamma,
+            terms,
+            steps: done,
+            timed_out,
+            hints: cache.into_hints(),
+        })
     }
 }

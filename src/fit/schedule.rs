@@ -8,8 +8,9 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::cloud::Cloud;
+use super::energy::Hints;
 use super::fitter::Fitter;
-use super::optimise::Steps;
+use super::optimise::{Descent, Steps};
 use super::options::{FitError, FitOptions};
 use super::params::{self, Parameterisation, Params};
 use super::report::{FitResult, Progress, StageClock};
@@ -18,6 +19,10 @@ use crate::skeleton::kinematics::{Articulation, NamedPose};
 
 /// A starting point: its label, its parameterisation and parameters.
 type Hypothesis = (String, Parameterisation, Params);
+
+/// A hypothesis after its descent: its data energy, where it ended, and the descent's
+/// nearest-point hints ([`super::optimise::Descent::hints`]).
+type Scored = (f32, Hypothesis, Hints);
 
 /// Runs `work` on each of `jobs` side by side on the thread pool, passing their progress on to
 /// `progress` from this thread as steps `done + 1, done + 2, …` of a `stage` of `total`; a
@@ -92,23 +97,23 @@ fn in_parallel<J: Send, T: Send>(
 /// The first `n` of `ranked` (best first) whose hands point in different directions (wrist
 /// to middle knuckle more than 60° apart): a second start the same way round as the first
 /// would end in the same place.
-fn distinct_starts(ranked: Vec<(f32, Hypothesis)>, n: usize) -> Vec<(f32, Hypothesis)> {
+fn distinct_starts(ranked: Vec<Scored>, n: usize) -> Vec<Scored> {
     let direction = |(_, param, q): &Hypothesis| {
         param
             .keypoints(q)
             .ok()
             .map(|kp| (kp[9] - kp[0]).normalize_or_zero())
     };
-    let mut out: Vec<(f32, Hypothesis)> = Vec::with_capacity(n);
+    let mut out: Vec<Scored> = Vec::with_capacity(n);
     let mut taken: Vec<glam::Vec3> = Vec::new();
-    for (e, h) in ranked {
+    for (e, h, hints) in ranked {
         if out.len() == n {
             break;
         }
         let d = direction(&h).unwrap_or(glam::Vec3::ZERO);
         if out.is_empty() || taken.iter().all(|t| t.dot(d) < 0.5) {
             taken.push(d);
-            out.push((e, h));
+            out.push((e, h, hints));
         }
     }
     out
@@ -147,11 +152,11 @@ impl Fitter {
         } else {
             Vec::new()
         };
-        let starts: Vec<Hypothesis> = match &opts.keypoints {
+        let starts: Vec<(Hypothesis, Hints)> = match &opts.keypoints {
             Some(kp) => {
                 let kp = kp.map(|p| opts.hand.mirror_point(p));
                 let (param, q, _) = Parameterisation::from_keypoints(&self.rest, &kp)?;
-                vec![("keypoints".to_string(), param, q)]
+                vec![(("keypoints".to_string(), param, q), Vec::new())]
             }
             None => {
                 let choosing = FitOptions {
@@ -170,6 +175,7 @@ impl Fitter {
                 // Each hypothesis follows one schedule of n steps (the cosine decay continues
                 // where the probe stopped).
                 let run = |(label, param, q): Hypothesis,
+                           hints: Hints,
                            from: usize,
                            to: usize,
                            report: &mut dyn FnMut(&Progress) -> bool| {
@@ -184,6 +190,7 @@ impl Fitter {
                         &param,
                         q,
                         Vec::new(),
+                        hints,
                         cloud,
                         opts,
                         steps,
@@ -191,13 +198,12 @@ impl Fitter {
                         "hypotheses",
                         report,
                     );
-                    r.map(|(q, _, terms, _, _)| (terms.data(), (label, param, q)))
+                    r.map(|d| (d.terms.data(), (label, param, d.q), d.hints))
                 };
                 let probed = in_parallel(hyps, "hypotheses", 0, total, progress, |h, report| {
-                    run(h, 0, probe, report)
+                    run(h, Vec::new(), 0, probe, report)
                 })?;
-                let mut scored: Vec<(f32, Hypothesis)> =
-                    probed.into_iter().filter_map(Result::ok).collect();
+                let mut scored: Vec<Scored> = probed.into_iter().filter_map(Result::ok).collect();
                 scored.sort_by(|a, b| a.0.total_cmp(&b.0));
                 scored.truncate(kept);
                 let done = total - scored.len() * (n - probe);
@@ -208,7 +214,9 @@ impl Fitter {
                         done,
                         total,
                         progress,
-                        |(e0, h), report| run(h.clone(), probe, n, report).unwrap_or((e0, h)),
+                        |(e0, h, hints), report| {
+                            run(h.clone(), hints, probe, n, report).unwrap_or((e0, h, Vec::new()))
+                        },
                     )?
                 } else {
                     scored
@@ -223,16 +231,17 @@ impl Fitter {
                     });
                 }
                 let mut starts = Vec::with_capacity(finished.len());
-                for (e, (label, param, q)) in finished {
-                    let q = self.refine_fingers(cloud, opts, &param, q, e, deadline, progress)?;
-                    starts.push((label, param, q));
+                for (e, (label, param, q), hints) in finished {
+                    let (q, hints) =
+                        self.refine_fingers(cloud, opts, &param, q, e, hints, deadline, progress)?;
+                    starts.push(((label, param, q), hints));
                 }
                 starts
             }
         };
         // Each start is fitted in full and the lowest energy kept.
         let mut best: Option<FitResult> = None;
-        for (label, param, q) in starts {
+        for ((label, param, q), hints) in starts {
             let r = self.fit_from(
                 cloud,
                 opts,
@@ -240,6 +249,7 @@ impl Fitter {
                 &param,
                 q,
                 gamma0.clone(),
+                hints,
                 deadline,
                 progress,
             )?;
@@ -258,7 +268,8 @@ impl Fitter {
 
     /// Per finger, tries the other pose families' angles from `q` (energy `e_best`): a curled
     /// finger read as a straight one is a local minimum the descent cannot leave. The three
-    /// run side by side; the best one that lowers the energy is kept.
+    /// run side by side; the best one that lowers the energy is kept. `hints` (the start's
+    /// nearest-point hints) start every alternative's searches; the kept state's come back.
     #[allow(clippy::too_many_arguments)]
     fn refine_fingers(
         &self,
@@ -267,9 +278,10 @@ impl Fitter {
         param: &Parameterisation,
         mut q: Params,
         mut e_best: f32,
+        mut hints: Hints,
         deadline: Instant,
         progress: &mut dyn FnMut(&Progress) -> bool,
-    ) -> Result<Params, FitError> {
+    ) -> Result<(Params, Hints), FitError> {
         let n = opts.finger_iterations;
         let families = [NamedPose::Flat, NamedPose::Relaxed, NamedPose::Fist].map(|pose| {
             let mut qa = q;
@@ -294,6 +306,7 @@ impl Fitter {
                     param,
                     qf,
                     Vec::new(),
+                    hints.clone(),
                     cloud,
                     opts,
                     Steps::all(n, n),
@@ -301,20 +314,20 @@ impl Fitter {
                     "fingers",
                     report,
                 )
-                .map(|(qn, _, terms, _, _)| (terms.data(), qn))
             })?;
-            for (e, qn) in results.into_iter().filter_map(Result::ok) {
-                if e < e_best {
-                    (e_best, q) = (e, qn);
+            for d in results.into_iter().filter_map(Result::ok) {
+                if d.terms.data() < e_best {
+                    (e_best, q, hints) = (d.terms.data(), d.q, d.hints);
                 }
             }
         }
-        Ok(q)
+        Ok((q, hints))
     }
 
-    /// The fit itself from a start (`label`, `param`, `q`, γ): coarse to fine, most steps on
-    /// the coarse canonical mesh, the last ones on the fine. The result's `seconds` and
-    /// `stages` are left for [`Fitter::fit`], which times the whole fit.
+    /// The fit itself from a start (`label`, `param`, `q`, γ, and the nearest-point `hints` of
+    /// the descent that found it): coarse to fine, most steps on the coarse canonical mesh, the
+    /// last ones on the fine. The result's `seconds` and `stages` are left for
+    /// [`Fitter::fit`], which times the whole fit.
     #[allow(clippy::too_many_arguments)]
     fn fit_from(
         &self,
@@ -324,10 +337,12 @@ impl Fitter {
         param: &Parameterisation,
         q: Params,
         gamma0: Vec<f32>,
+        hints: Hints,
         deadline: Instant,
         progress: &mut dyn FnMut(&Progress) -> bool,
     ) -> Result<FitResult, FitError> {
         let steps = opts.iterations;
+        let mut hints = hints;
         let pose_phase = steps * 3 / 10;
         let mut q = q;
         let mut gamma = gamma0;
@@ -335,11 +350,12 @@ impl Fitter {
         let mut fit_iterations = 0;
         if let Some(coarse) = &self.coarse {
             first = steps * 6 / 10;
-            let (qc, gc, _, n, timed_out) = self.descend(
+            let d = self.descend(
                 coarse,
                 param,
                 q,
                 gamma,
+                hints,
                 cloud,
                 opts,
                 Steps {
@@ -352,16 +368,24 @@ impl Fitter {
                 "fit, coarse",
                 progress,
             )?;
-            (q, gamma, fit_iterations) = (qc, gc, n);
-            if timed_out {
+            (q, gamma, fit_iterations, hints) = (d.q, d.gamma, d.steps, d.hints);
+            if d.timed_out {
                 first = steps;
             }
         }
-        let (q, gamma, terms, iterations, timed_out) = self.descend(
+        let Descent {
+            q,
+            gamma,
+            terms,
+            steps: iterations,
+            timed_out,
+            ..
+        } = self.descend(
             &self.surface,
             param,
             q,
             gamma,
+            hints,
             cloud,
             opts,
             Steps {
@@ -464,19 +488,18 @@ mod tests {
     #[test]
     fn distinct_starts_skip_a_start_the_same_way_round() {
         let rest = crate::Template::bundled().expect("template").rest;
-        let start = |turn: f32, label: &str| -> (f32, Hypothesis) {
+        let start = |turn: f32, label: &str| -> Scored {
             let param = Parameterisation::new(&rest).with_base(glam::Mat3::from_rotation_z(turn));
             let q = param.rest_params();
-            (0.0, (label.to_string(), param, q))
+            (0.0, (label.to_string(), param, q), Vec::new())
         };
         let ranked = vec![
             start(0.0, "best"),
             start(0.2, "the same way, turned 11°"),
             start(std::f32::consts::PI, "turned round"),
         ];
-        let labels = |v: Vec<(f32, Hypothesis)>| -> Vec<String> {
-            v.into_iter().map(|(_, h)| h.0).collect()
-        };
+        let labels =
+            |v: Vec<Scored>| -> Vec<String> { v.into_iter().map(|(_, h, _)| h.0).collect() };
         assert_eq!(
             labels(distinct_starts(ranked.clone(), 2)),
             ["best", "turned round"]
