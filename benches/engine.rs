@@ -1,6 +1,7 @@
 //! Criterion benchmarks of the per-frame path on the bundled model: the fast engine at the drag
 //! level of detail and at the default resolution, LBS on the same mesh, RefNet extraction at
-//! 128³, and the engine's GEMM kernel. `phrit bench` reports the README's table (with the
+//! 128³, the engine's GEMM kernel, and one fitting step's pass through PHRIT and back (the
+//! hand-written reverse pass on the fit's 64³ mesh). `phrit bench` reports the README's table (with the
 //! training framework's forward pass beside it); this is the statistically careful view.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -41,5 +42,23 @@ fn engine(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, engine);
+fn fit_step(c: &mut Criterion) {
+    use phrit::fit::surface::{DiffSurface, Features};
+    let t = Template::bundled().unwrap();
+    let model = LoadedModel::bundled().unwrap();
+    let gamma = model.weights.mean_code();
+    let s = Skeleton::new(NamedPose::Relaxed.keypoints(&t.rest), phrit::Hand::Right).unwrap();
+    let canonical = model.canonical(&t, 64).unwrap();
+    let surface = DiffSurface::phrit_fast(&model.weights, &canonical, &t.rest);
+    let feats = Features::of(&t.rest, &s);
+    let dv = vec![glam::Vec3::new(0.3, -0.2, 0.1); surface.vertices()];
+    c.bench_function("fit step: phrit forward + reverse (64³)", |b| {
+        b.iter(|| {
+            let f = surface.forward(&feats, &gamma);
+            surface.backward(&feats, f, &dv)
+        })
+    });
+}
+
+criterion_group!(benches, engine, fit_step);
 criterion_main!(benches);

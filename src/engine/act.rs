@@ -260,11 +260,53 @@ dispatched! {
         let inv_beta = 1.0 / beta;
         for (zr, sr) in z.chunks_exact_mut(width).zip(slope.chunks_exact_mut(width)) {
             for ((v, s), b) in zr.iter_mut().zip(sr.iter_mut()).zip(bias) {
-                let x = *v + b;
-                let e = exp_nonpositive(-beta * x.abs());
-                *v = x.max(0.0) + ln_1p_unit(e) * inv_beta;
-                let inv = 1.0 / (1.0 + e);
-                *s = if x >= 0.0 { inv } else { e * inv };
+                (*v, *s) = softplus_slope(*v + b, beta, inv_beta);
+            }
+        }
+    }
+}
+
+/// Softplus of `x` (β, `1/β`) and its slope `σ(βx)`, as [`bias_softplus_slope_rows`] has them.
+#[inline(always)]
+fn softplus_slope(x: f32, beta: f32, inv_beta: f32) -> (f32, f32) {
+    let e = exp_nonpositive(-beta * x.abs());
+    let inv = 1.0 / (1.0 + e);
+    (
+        x.max(0.0) + ln_1p_unit(e) * inv_beta,
+        if x >= 0.0 { inv } else { e * inv },
+    )
+}
+
+dispatched! {
+    /// A first layer on 3D points with the softplus and its slope, fused:
+    /// `h[r][o] = softplus(p_r · (rows[0][o], rows[1][o], rows[2][o]) + bias[o])` and
+    /// `slope[r][o] = σ(β(…))` (`points`: `[n × 3]`, `rows`: `[3 × w]`, the layer's weight rows
+    /// for the point's coordinates, `h` and `slope`: `[n × w]`).
+    pub fn points_softplus_slope_rows(
+        points: &[f32],
+        rows: &[f32],
+        bias: &[f32],
+        beta: f32,
+        h: &mut [f32],
+        slope: &mut [f32],
+    ) {
+        let width = bias.len();
+        if width == 0 || rows.len() < 3 * width {
+            return;
+        }
+        let inv_beta = 1.0 / beta;
+        let (w0, w1, w2) = (&rows[..width], &rows[width..2 * width], &rows[2 * width..3 * width]);
+        for ((p, hr), sr) in points
+            .chunks_exact(3)
+            .zip(h.chunks_exact_mut(width))
+            .zip(slope.chunks_exact_mut(width))
+        {
+            let (a, b, c) = (p[0], p[1], p[2]);
+            for (((((v, s), x0), x1), x2), bo) in
+                hr.iter_mut().zip(sr.iter_mut()).zip(w0).zip(w1).zip(w2).zip(bias)
+            {
+                let x = c.mul_add(*x2, b.mul_add(*x1, a.mul_add(*x0, *bo)));
+                (*v, *s) = softplus_slope(x, beta, inv_beta);
             }
         }
     }
@@ -281,6 +323,83 @@ dispatched! {
         for (c, row) in values.iter().zip(rows.chunks_exact(width)) {
             for (o, w) in bias.iter_mut().zip(row) {
                 *o = c.mul_add(*w, *o);
+            }
+        }
+    }
+}
+
+dispatched! {
+    /// The reverse of [`fold_rows`]: `values_grad[c] += Σ_o rows[c][o] · bias_grad[o]`
+    /// (`rows`: `[values_grad.len() × bias_grad.len()]`).
+    pub fn unfold_rows(values_grad: &mut [f32], rows: &[f32], bias_grad: &[f32]) {
+        let width = bias_grad.len();
+        if width == 0 {
+            return;
+        }
+        for (g, row) in values_grad.iter_mut().zip(rows.chunks_exact(width)) {
+            *g += lane_dot(row, bias_grad);
+        }
+    }
+}
+
+/// Lanes of the row-wise dot products below.
+const LANES: usize = 16;
+
+/// `Σ_i a[i]·b[i]` over [`LANES`] running sums (so it vectorises), added at the end.
+#[inline(always)]
+fn lane_dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; LANES];
+    let (ac, bc) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f32 = ac
+        .remainder()
+        .iter()
+        .zip(bc.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ac.zip(bc) {
+        for ((s, x), y) in acc.iter_mut().zip(x).zip(y) {
+            *s = x.mul_add(*y, *s);
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+dispatched! {
+    /// Row-major rows times three columns: `out[r][j] = bias[j] + Σ_i rows[r][i] · columns[j][i]`
+    /// (`rows`: `[n × w]`, `columns`: `[3 × w]`, a layer's three-wide weights read as their
+    /// transpose, `out`: `[n × 3]`). A GEMM this thin spends its time packing.
+    pub fn rows_dot_columns3(rows: &[f32], columns: &[f32], bias: &[f32; 3], out: &mut [f32]) {
+        let w = columns.len() / 3;
+        if w == 0 {
+            return;
+        }
+        let (c0, c1, c2) = (&columns[..w], &columns[w..2 * w], &columns[2 * w..3 * w]);
+        for (row, o) in rows.chunks_exact(w).zip(out.chunks_exact_mut(3)) {
+            o[0] = bias[0] + lane_dot(row, c0);
+            o[1] = bias[1] + lane_dot(row, c1);
+            o[2] = bias[2] + lane_dot(row, c2);
+        }
+    }
+}
+
+dispatched! {
+    /// The reverse of [`rows_dot_columns3`] through a softplus:
+    /// `out[r][i] = slope[r][i] · Σ_j g[r][j] · columns[j][i]` (`g`: `[n × 3]`, `columns`:
+    /// `[3 × w]`, `slope` and `out`: `[n × w]`).
+    pub fn columns3_into_rows(g: &[f32], columns: &[f32], slope: &[f32], out: &mut [f32]) {
+        let w = columns.len() / 3;
+        if w == 0 {
+            return;
+        }
+        let (c0, c1, c2) = (&columns[..w], &columns[w..2 * w], &columns[2 * w..3 * w]);
+        for ((gr, sr), or) in g
+            .chunks_exact(3)
+            .zip(slope.chunks_exact(w))
+            .zip(out.chunks_exact_mut(w))
+        {
+            let (g0, g1, g2) = (gr[0], gr[1], gr[2]);
+            for ((((o, s), a), b), c) in or.iter_mut().zip(sr).zip(c0).zip(c1).zip(c2) {
+                *o = g2.mul_add(*c, g1.mul_add(*b, g0 * a)) * s;
             }
         }
     }
@@ -391,6 +510,84 @@ mod tests {
             let z = -(i as f32) * 0.003;
             let (a, b) = (exp_nonpositive(z), z.exp());
             assert!((a - b).abs() <= 3e-7 * b + 1e-38, "z={z}: {a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn the_fused_first_layer_matches_the_layer_then_the_softplus() {
+        let (n, width) = (6usize, LANES + 3);
+        let points: Vec<f32> = (0..n * 3).map(|i| (i as f32 * 0.41).sin() * 0.5).collect();
+        let rows: Vec<f32> = (0..3 * width).map(|i| (i as f32 * 0.17).cos()).collect();
+        let bias: Vec<f32> = (0..width).map(|o| o as f32 * 0.05 - 0.4).collect();
+        let (mut h, mut slope) = (vec![0.0; n * width], vec![0.0; n * width]);
+        points_softplus_slope_rows(&points, &rows, &bias, 100.0, &mut h, &mut slope);
+        let mut z: Vec<f32> = (0..n * width)
+            .map(|k| {
+                let (r, o) = (k / width, k % width);
+                (0..3)
+                    .map(|c| points[r * 3 + c] * rows[c * width + o])
+                    .sum()
+            })
+            .collect();
+        let mut s = vec![0.0; n * width];
+        bias_softplus_slope_rows(&mut z, &mut s, &bias, 100.0);
+        for k in 0..n * width {
+            assert!(
+                (h[k] - z[k]).abs() <= 1e-5 && (slope[k] - s[k]).abs() <= 1e-4,
+                "{k}"
+            );
+        }
+    }
+
+    #[test]
+    fn unfold_rows_is_the_transpose_of_fold_rows() {
+        // ⟨fold(v), g⟩ = ⟨v, unfold(g)⟩ for a linear fold from zero.
+        let (n, width) = (9usize, LANES + 5);
+        let rows: Vec<f32> = (0..n * width).map(|i| (i as f32 * 0.23).sin()).collect();
+        let v: Vec<f32> = (0..n).map(|c| c as f32 * 0.3 - 1.0).collect();
+        let g: Vec<f32> = (0..width).map(|o| (o as f32 * 0.7).cos()).collect();
+        let mut folded = vec![0.0; width];
+        fold_rows(&mut folded, &rows, &v);
+        let mut unfolded = vec![1.0; n];
+        unfold_rows(&mut unfolded, &rows, &g);
+        let lhs: f32 = folded.iter().zip(&g).map(|(a, b)| a * b).sum();
+        let rhs: f32 = v.iter().zip(&unfolded).map(|(a, b)| a * (b - 1.0)).sum();
+        assert!(
+            (lhs - rhs).abs() <= 1e-4 * lhs.abs().max(1.0),
+            "{lhs} vs {rhs}"
+        );
+    }
+
+    #[test]
+    fn three_column_products_match_plain_loops() {
+        // A width with a remainder past the lanes, and rows of varied sign.
+        let (n, w) = (5usize, 2 * LANES + 7);
+        let rows: Vec<f32> = (0..n * w).map(|i| (i as f32 * 0.37).sin()).collect();
+        let columns: Vec<f32> = (0..3 * w).map(|i| (i as f32 * 0.11).cos()).collect();
+        let bias = [0.5, -0.25, 2.0];
+        let mut out = vec![0.0; n * 3];
+        rows_dot_columns3(&rows, &columns, &bias, &mut out);
+        for r in 0..n {
+            for j in 0..3 {
+                let e = bias[j]
+                    + (0..w)
+                        .map(|i| rows[r * w + i] * columns[j * w + i])
+                        .sum::<f32>();
+                assert!((out[r * 3 + j] - e).abs() <= 1e-5, "row {r}, column {j}");
+            }
+        }
+        let g: Vec<f32> = (0..n * 3).map(|i| i as f32 * 0.3 - 2.0).collect();
+        let slope: Vec<f32> = (0..n * w).map(|i| (i % 5) as f32 * 0.2).collect();
+        let mut back = vec![0.0; n * w];
+        columns3_into_rows(&g, &columns, &slope, &mut back);
+        for r in 0..n {
+            for i in 0..w {
+                let e = slope[r * w + i]
+                    * (0..3)
+                        .map(|j| g[r * 3 + j] * columns[j * w + i])
+                        .sum::<f32>();
+                assert!((back[r * w + i] - e).abs() <= 1e-5, "row {r}, input {i}");
+            }
         }
     }
 

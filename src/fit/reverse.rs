@@ -14,7 +14,10 @@ use gemm::{Parallelism, gemm};
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::engine::act::{bias_softplus_slope_rows, softplus_and_slope};
+use crate::engine::act::{
+    bias_softplus_slope_rows, columns3_into_rows, fold_rows, points_softplus_slope_rows,
+    rows_dot_columns3, softplus_and_slope, unfold_rows,
+};
 use crate::engine::{Mlp, Weights};
 use crate::model::phrit::LENGTH_UNIT_M;
 use crate::skeleton::topology::{part_bone, theta_dim};
@@ -177,6 +180,7 @@ impl DeformReverse {
         let fg = w.bones.forward(&units);
         // Per part and stage, the first layer's bias with the condition folded in.
         let biases: Vec<Vec<Vec<f32>>> = (0..NUM_PARTS)
+            .into_par_iter()
             .map(|p| {
                 let c = Self::condition(p, &theta[p], gamma, &fg, &units);
                 w.deform[p]
@@ -184,12 +188,7 @@ impl DeformReverse {
                     .map(|m| {
                         let l = &m.layers[0];
                         let mut b = l.bias.clone();
-                        for (ci, row) in c.iter().zip(l.weight[3 * l.d_out..].chunks_exact(l.d_out))
-                        {
-                            for (o, wv) in b.iter_mut().zip(row) {
-                                *o += ci * wv;
-                            }
-                        }
+                        fold_rows(&mut b, &l.weight[3 * l.d_out..], &c);
                         b
                     })
                     .collect()
@@ -206,12 +205,12 @@ impl DeformReverse {
         let scale = w.deform_scale;
         let results: Vec<(Vec<Vec3>, BlockTape)> = blocks
             .par_iter()
-            .map(|&(p, start, end)| {
+            .map_init(Scratch::default, |buf, &(p, start, end)| {
                 let rows = end - start;
                 let mut y: Vec<Vec3> = x[p][start..end].to_vec();
                 let mut slopes = Vec::with_capacity(w.deform[p].len());
                 for (m, bias) in w.deform[p].iter().zip(&biases[p]) {
-                    let (h, s) = stage_forward(m, bias, scale, &y, rows);
+                    let (h, s) = stage_forward(m, bias, scale, &y, rows, buf);
                     for (yk, d) in y.iter_mut().zip(h.chunks_exact(3)) {
                         *yk += Vec3::from_slice(d) * scale;
                     }
@@ -250,7 +249,7 @@ impl DeformReverse {
         let results: Vec<(Vec<Vec3>, Vec<Vec<f32>>)> = tape
             .blocks
             .par_iter()
-            .map(|b| {
+            .map_init(Scratch::default, |buf, b| {
                 let rows = b
                     .slopes
                     .first()
@@ -258,7 +257,7 @@ impl DeformReverse {
                 let mut g: Vec<Vec3> = dy[b.part][b.start..b.start + rows].to_vec();
                 let mut dbias = vec![Vec::new(); b.slopes.len()];
                 for (k, (m, slopes)) in w.deform[b.part].iter().zip(&b.slopes).enumerate().rev() {
-                    let (dx, db) = stage_backward(m, slopes, scale, &g, rows);
+                    let (dx, db) = stage_backward(m, slopes, scale, &g, rows, buf);
                     for (gk, d) in g.iter_mut().zip(dx) {
                         *gk += d;
                     }
@@ -269,24 +268,31 @@ impl DeformReverse {
             .collect();
         let latent = self.latent();
         let mut points: Vec<Vec<Vec3>> = dy.iter().map(|d| vec![Vec3::ZERO; d.len()]).collect();
-        let mut dcond: Vec<Vec<f32>> = (0..NUM_PARTS)
-            .map(|p| {
-                vec![0.0; theta_dim(p) + latent + w.bones.output.d_out + if p == 0 { 5 } else { 1 }]
-            })
+        // Per part and stage, the bias gradient summed over the part's blocks.
+        let mut dbias: Vec<Vec<Vec<f32>>> = (0..NUM_PARTS)
+            .map(|p| w.deform[p].iter().map(|m| vec![0.0; m.width()]).collect())
             .collect();
-        for (b, (g, dbias)) in tape.blocks.iter().zip(results) {
+        for (b, (g, db)) in tape.blocks.iter().zip(results) {
             points[b.part][b.start..b.start + g.len()].copy_from_slice(&g);
-            // The condition's rows of each stage's first layer times its bias gradient.
-            for (m, db) in w.deform[b.part].iter().zip(&dbias) {
-                let l = &m.layers[0];
-                for (dc, row) in dcond[b.part]
-                    .iter_mut()
-                    .zip(l.weight[3 * l.d_out..].chunks_exact(l.d_out))
-                {
-                    *dc += row.iter().zip(db).map(|(a, b)| a * b).sum::<f32>();
+            for (sum, db) in dbias[b.part].iter_mut().zip(&db) {
+                for (s, v) in sum.iter_mut().zip(db) {
+                    *s += v;
                 }
             }
         }
+        // The condition's rows of each stage's first layer times its bias gradient.
+        let dcond: Vec<Vec<f32>> = (0..NUM_PARTS)
+            .into_par_iter()
+            .map(|p| {
+                let n = theta_dim(p) + latent + w.bones.output.d_out + if p == 0 { 5 } else { 1 };
+                let mut dc = vec![0.0f32; n];
+                for (m, db) in w.deform[p].iter().zip(&dbias[p]) {
+                    let l = &m.layers[0];
+                    unfold_rows(&mut dc, &l.weight[3 * l.d_out..], db);
+                }
+                dc
+            })
+            .collect();
         let mut grads = Gradients {
             theta: Vec::with_capacity(NUM_PARTS),
             gamma: vec![0.0; latent],
@@ -327,6 +333,21 @@ impl DeformReverse {
     }
 }
 
+/// Two reusable `[rows × w]` buffers of a block's passes (a layer's input and output).
+#[derive(Default)]
+struct Scratch {
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
+/// The first `n` values of `buf`, grown (never shrunk) to hold them: what a pass overwrites.
+fn scratch(buf: &mut Vec<f32>, n: usize) -> &mut [f32] {
+    if buf.len() < n {
+        buf.resize(n, 0.0);
+    }
+    &mut buf[..n]
+}
+
 /// One stage's MLP on a block of points `y` (m): returns its output `[rows × 3]` (to be
 /// scaled by `scale` and added) and each hidden layer's softplus slopes `[rows × w]`.
 fn stage_forward(
@@ -335,53 +356,48 @@ fn stage_forward(
     scale: f32,
     y: &[Vec3],
     rows: usize,
+    buf: &mut Scratch,
 ) -> (Vec<f32>, Vec<Vec<f32>>) {
     let first = &m.layers[0];
     let width = first.d_out;
-    let mut h = vec![0.0f32; rows * width];
-    let (w0, w1, w2) = (
-        &first.weight[..width],
-        &first.weight[width..2 * width],
-        &first.weight[2 * width..3 * width],
-    );
     let inv = 1.0 / scale;
+    let points: Vec<f32> = y.iter().flat_map(|p| (*p * inv).to_array()).collect();
     let mut slopes = Vec::with_capacity(m.layers.len());
-    // The point's part of the first layer; the bias (with the condition) goes in below.
-    for (hr, p) in h.chunks_exact_mut(width).zip(y) {
-        let (a, b, c) = (p.x * inv, p.y * inv, p.z * inv);
-        for (o, v) in hr.iter_mut().enumerate() {
-            *v = a * w0[o] + b * w1[o] + c * w2[o];
-        }
-    }
+    // The first layer on the point, with the bias (holding the condition).
     let mut s = vec![0.0f32; rows * width];
-    bias_softplus_slope_rows(&mut h, &mut s, bias, m.beta);
+    points_softplus_slope_rows(
+        &points,
+        &first.weight[..3 * width],
+        bias,
+        m.beta,
+        scratch(&mut buf.a, rows * width),
+        &mut s,
+    );
     slopes.push(s);
+    let mut d_in = width;
     for layer in &m.layers[1..] {
         let d = layer.d_out;
-        let mut z = vec![0.0f32; rows * d];
-        matmul(rows, layer.d_in, d, &h, &layer.weight, false, &mut z, false);
+        let z = scratch(&mut buf.b, rows * d);
+        matmul(
+            rows,
+            layer.d_in,
+            d,
+            &buf.a[..rows * d_in],
+            &layer.weight,
+            false,
+            z,
+            false,
+        );
         let mut s = vec![0.0f32; rows * d];
-        bias_softplus_slope_rows(&mut z, &mut s, &layer.bias, m.beta);
+        bias_softplus_slope_rows(z, &mut s, &layer.bias, m.beta);
         slopes.push(s);
-        h = z;
+        std::mem::swap(&mut buf.a, &mut buf.b);
+        d_in = d;
     }
     let out = &m.output;
-    let mut o = vec![0.0f32; rows * out.d_out];
-    matmul(
-        rows,
-        out.d_in,
-        out.d_out,
-        &h,
-        &out.weight,
-        false,
-        &mut o,
-        false,
-    );
-    for orow in o.chunks_exact_mut(out.d_out) {
-        for (v, b) in orow.iter_mut().zip(&out.bias) {
-            *v += b;
-        }
-    }
+    let mut o = vec![0.0f32; rows * 3];
+    let bias = [out.bias[0], out.bias[1], out.bias[2]];
+    rows_dot_columns3(&buf.a[..rows * d_in], &m.output_t, &bias, &mut o);
     (o, slopes)
 }
 
@@ -394,40 +410,46 @@ fn stage_backward(
     scale: f32,
     g: &[Vec3],
     rows: usize,
+    buf: &mut Scratch,
 ) -> (Vec<Vec3>, Vec<f32>) {
     let out = &m.output;
-    // ∂E/∂ the MLP's output: the stage adds it times `scale`.
+    // ∂E/∂ the MLP's output: the stage adds it times `scale`; through the output layer and
+    // the last hidden layer's softplus.
     let dout: Vec<f32> = g.iter().flat_map(|v| (*v * scale).to_array()).collect();
-    let mut d = vec![0.0f32; rows * out.d_in];
-    matmul(
-        rows,
-        out.d_out,
-        out.d_in,
+    let last = m.layers.len() - 1;
+    let mut n = out.d_in;
+    columns3_into_rows(
         &dout,
-        &out.weight,
-        true,
-        &mut d,
-        false,
+        &m.output_t,
+        &slopes[last],
+        scratch(&mut buf.a, rows * n),
     );
     for (k, layer) in m.layers.iter().enumerate().skip(1).rev() {
-        for (dv, s) in d.iter_mut().zip(&slopes[k]) {
-            *dv *= s;
+        let d = &mut buf.a[..rows * n];
+        if k < last {
+            for (dv, s) in d.iter_mut().zip(&slopes[k]) {
+                *dv *= s;
+            }
         }
-        let mut prev = vec![0.0f32; rows * layer.d_in];
+        let prev = scratch(&mut buf.b, rows * layer.d_in);
         matmul(
             rows,
             layer.d_out,
             layer.d_in,
-            &d,
+            &buf.a[..rows * n],
             &layer.weight,
             true,
-            &mut prev,
+            prev,
             false,
         );
-        d = prev;
+        std::mem::swap(&mut buf.a, &mut buf.b);
+        n = layer.d_in;
     }
-    for (dv, s) in d.iter_mut().zip(&slopes[0]) {
-        *dv *= s;
+    let d = &mut buf.a[..rows * n];
+    if last > 0 {
+        for (dv, s) in d.iter_mut().zip(&slopes[0]) {
+            *dv *= s;
+        }
     }
     let first = &m.layers[0];
     let width = first.d_out;
@@ -439,16 +461,7 @@ fn stage_backward(
         }
     }
     let mut dp = vec![0.0f32; rows * 3];
-    matmul(
-        rows,
-        width,
-        3,
-        &d,
-        &first.weight[..3 * width],
-        true,
-        &mut dp,
-        false,
-    );
+    rows_dot_columns3(d, &first.weight[..3 * width], &[0.0; 3], &mut dp);
     let inv = 1.0 / scale;
     let dx = dp
         .chunks_exact(3)
