@@ -200,8 +200,9 @@ fn limit_prior(q: &Params, grad: &mut Params) -> f32 {
 }
 
 impl Fitter {
-    /// ∂features/∂q by central differences (the skeleton maths is cheap; the network is not,
-    /// and goes through autodiff instead).
+    /// ∂features/∂q by forward differences (the skeleton maths is cheap, the network is not;
+    /// one evaluation per parameter, half what central differences cost, with errors far
+    /// below a step's sampling noise), backward where the step forward leaves the valid region.
     pub(super) fn feature_jacobian(
         &self,
         param: &Parameterisation,
@@ -217,16 +218,15 @@ impl Fitter {
             (0..DIM)
                 .into_par_iter()
                 .map(|j| {
-                    let (mut qp, mut qm) = (*q, *q);
+                    let mut qp = *q;
                     qp[j] += h;
-                    qm[j] -= h;
-                    match (feats(&qp), feats(&qm)) {
-                        (Some(a), Some(b)) => {
-                            a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
-                        }
-                        (Some(a), None) => a.iter().zip(&base).map(|(x, y)| (x - y) / h).collect(),
-                        (None, Some(b)) => base.iter().zip(&b).map(|(x, y)| (x - y) / h).collect(),
-                        (None, None) => vec![0.0; base.len()],
+                    if let Some(a) = feats(&qp) {
+                        return a.iter().zip(&base).map(|(x, y)| (x - y) / h).collect();
+                    }
+                    qp[j] = q[j] - h;
+                    match feats(&qp) {
+                        Some(b) => base.iter().zip(&b).map(|(x, y)| (x - y) / h).collect(),
+                        None => vec![0.0; base.len()],
                     }
                 })
                 .collect(),
