@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use super::cloud::Cloud;
 use super::fitter::Fitter;
+use super::optimise::shape_parameter;
 use super::options::FitOptions;
 use super::params::{self, DIM, Parameterisation, Params};
 use super::report::Terms;
@@ -203,10 +204,13 @@ impl Fitter {
     /// ∂features/∂q by forward differences (the skeleton maths is cheap, the network is not;
     /// one evaluation per parameter, half what central differences cost, with errors far
     /// below a step's sampling noise), backward where the step forward leaves the valid region.
+    /// With `shape_held`, the shape parameters' columns ([`shape_parameter`]) are left zero:
+    /// a descent that never moves them has no use for them.
     pub(super) fn feature_jacobian(
         &self,
         param: &Parameterisation,
         q: &Params,
+        shape_held: bool,
     ) -> Option<Vec<Vec<f32>>> {
         let feats = |q: &Params| -> Option<Vec<f32>> {
             let s = param.skeleton(q).ok()?;
@@ -218,6 +222,9 @@ impl Fitter {
             (0..DIM)
                 .into_par_iter()
                 .map(|j| {
+                    if shape_held && shape_parameter(j) {
+                        return vec![0.0; base.len()];
+                    }
                     let mut qp = *q;
                     qp[j] += h;
                     if let Some(a) = feats(&qp) {
@@ -233,8 +240,9 @@ impl Fitter {
         )
     }
 
-    /// Energy and gradient at (q, γ) against `cloud` using `samples` of its points; `tree` is
-    /// the descent's [`DescentCache`].
+    /// Energy and gradient at (q, γ) against `cloud` using `samples` of its points; `cache` is
+    /// the descent's [`DescentCache`]. With `shape_held` (a descent that never moves the shape
+    /// parameters) their gradient is not computed.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn evaluate(
         &self,
@@ -246,6 +254,7 @@ impl Fitter {
         samples: &[usize],
         opts: &FitOptions,
         cache: &mut DescentCache,
+        shape_held: bool,
     ) -> Option<Evaluation> {
         let skel = param.skeleton(q).ok()?;
         let feats = Features::of(&self.rest, &skel);
@@ -358,7 +367,7 @@ impl Fitter {
 
         // Back through the surface, then the skeleton.
         let back = surface.backward(&feats, fwd, &dv);
-        let jac = self.feature_jacobian(param, q)?;
+        let jac = self.feature_jacobian(param, q, shape_held)?;
         let gflat = back.features.flatten();
         let mut dq = [0.0f32; DIM];
         for (o, col) in dq.iter_mut().zip(&jac) {

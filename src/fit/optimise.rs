@@ -138,6 +138,8 @@ impl Fitter {
                 / self.mean_gamma.len().max(1) as f32)
                 .sqrt()
                 .max(0.05);
+        // A descent posing throughout never moves the shape parameters.
+        let shape_held = steps.pose_phase >= steps.to;
         for step in steps.from..steps.to {
             if Instant::now() > deadline {
                 timed_out = true;
@@ -146,7 +148,7 @@ impl Fitter {
             let n = cloud.points.len();
             let samples = rand::seq::index::sample(&mut rng, n, opts.samples.min(n)).into_vec();
             let Some(ev) = self.evaluate(
-                surface, param, &q, &gamma, cloud, &samples, opts, &mut cache,
+                surface, param, &q, &gamma, cloud, &samples, opts, &mut cache, shape_held,
             ) else {
                 // Left the valid region: go back to the best state with smaller steps.
                 if let Some((_, bq, bg, _)) = &best {
