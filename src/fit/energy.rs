@@ -27,6 +27,10 @@ const W_SHAPE: f32 = 0.5;
 /// Model → scan pairs farther than this are ignored (mm).
 const MAX_PAIR_MM: f32 = 30.0;
 
+/// Distance queries per parallel task at least (each takes about a microsecond; smaller
+/// tasks spend their time being handed out).
+const QUERIES_PER_TASK: usize = 64;
+
 /// Steps a descent refits the model's tree before building it afresh.
 const REBUILD_EVERY: usize = 10;
 
@@ -280,6 +284,7 @@ impl Fitter {
             .map(|eye| visible_from(&pos, &normals, bvh, eye));
         let hits: Vec<Option<(u32, Vec3, Vec3)>> = samples
             .par_iter()
+            .with_min_len(QUERIES_PER_TASK)
             .map(|&i| {
                 let s = cloud.points[i];
                 let c = bvh.closest_point(s)?;
@@ -320,6 +325,7 @@ impl Fitter {
             .zip(&normals)
             .zip(&hints)
             .enumerate()
+            .with_min_len(QUERIES_PER_TASK)
             .map(|(v, ((p, nv), &hint))| {
                 if *nv == Vec3::ZERO
                     || !v.is_multiple_of(opts.model_stride.max(1))

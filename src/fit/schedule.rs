@@ -17,6 +17,11 @@ use super::report::{FitResult, Progress, StageClock};
 use crate::hand::Hand;
 use crate::skeleton::kinematics::{Articulation, NamedPose};
 
+/// A finger alternative whose six angles all lie within this of the finger's (rad, about
+/// 11°) is not tried: it would descend into the same configuration. On the bench scan it
+/// spares 2 of the 15 alternatives.
+const SAME_FINGER_RAD: f32 = 0.2;
+
 /// A starting point: its label, its parameterisation and parameters.
 type Hypothesis = (String, Parameterisation, Params);
 
@@ -268,7 +273,8 @@ impl Fitter {
 
     /// Per finger, tries the other pose families' angles from `q` (energy `e_best`): a curled
     /// finger read as a straight one is a local minimum the descent cannot leave. The three
-    /// run side by side; the best one that lowers the energy is kept. `hints` (the start's
+    /// run side by side (but for any within [`SAME_FINGER_RAD`] of the finger's angles); the
+    /// best one that lowers the energy is kept. `hints` (the start's
     /// nearest-point hints) start every alternative's searches; the kept state's come back.
     #[allow(clippy::too_many_arguments)]
     fn refine_fingers(
@@ -297,7 +303,8 @@ impl Fitter {
                     qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
                     qf
                 })
-                .filter(|qf| *qf != q)
+                // An alternative this close to the finger as it is starts in the same basin.
+                .filter(|qf| (a..a + 6).any(|i| (qf[i] - q[i]).abs() > SAME_FINGER_RAD))
                 .collect();
             let done = f * 3 * n;
             let results = in_parallel(tries, "fingers", done, 15 * n, progress, |qf, report| {
