@@ -340,6 +340,18 @@ fn keypoint_error_mm(a: &[Vec3; 21], b: &[Vec3; 21]) -> f32 {
     a.iter().zip(b).map(|(x, y)| x.distance(*y)).sum::<f32>() / 21.0 * 1e3
 }
 
+/// Per finger (thumb to pinky), the mean error of its four keypoints (mm): which finger a
+/// wrong fit got wrong.
+fn finger_errors_mm(a: &[Vec3; 21], b: &[Vec3; 21]) -> [f32; 5] {
+    phrit::skeleton::Finger::ALL.map(|f| {
+        (0..4)
+            .map(|j| a[f.keypoint(j)].distance(b[f.keypoint(j)]))
+            .sum::<f32>()
+            / 4.0
+            * 1e3
+    })
+}
+
 /// Settings of `phrit eval-fit`.
 pub struct EvalFitArgs<'a> {
     /// The dataset folder (`None`: the default synthetic set, generated on the fly).
@@ -350,6 +362,8 @@ pub struct EvalFitArgs<'a> {
     pub split: &'a str,
     /// At most this many scans.
     pub max_scans: Option<usize>,
+    /// Only these scans (ids), in this order, when not empty.
+    pub scans: &'a [String],
     /// Gradient steps per fit.
     pub iterations: usize,
     /// Canonical-mesh resolution the fit deforms.
@@ -362,6 +376,8 @@ pub struct EvalFitArgs<'a> {
     pub trim: f32,
     /// Where to draw the first scan's cloud and fit.
     pub figure: Option<&'a Path>,
+    /// Whether each fit starts from the scan's true keypoints.
+    pub given_keypoints: bool,
     /// Print JSON.
     pub json: bool,
 }
@@ -440,12 +456,14 @@ pub fn eval_fit(a: EvalFitArgs) -> Result<()> {
         model,
         split,
         max_scans,
+        scans,
         iterations,
         fit_resolution,
         resolution,
         cloud: harder,
         trim,
         figure,
+        given_keypoints,
         json,
     } = a;
     if !(0.0..0.9).contains(&trim) {
@@ -469,7 +487,18 @@ pub fn eval_fit(a: EvalFitArgs) -> Result<()> {
         model.canonical(&t, resolution)?,
     )?;
     let metas = ds.metas();
-    let chosen = phrit::eval::held_out(metas, split, max_scans);
+    let chosen = if scans.is_empty() {
+        phrit::eval::held_out(metas, split, max_scans)
+    } else {
+        scans
+            .iter()
+            .map(|id| {
+                metas.iter().position(|m| m.id == *id).with_context(|| {
+                    format!("--scan {id}: no such scan in the dataset (ids look like i36-p41)")
+                })
+            })
+            .collect::<Result<Vec<_>>>()?
+    };
     let (mut rp, mut rl) = (FitRow::default(), FitRow::default());
     let mut per_scan = Vec::new();
     let bar = progress_bar(json);
@@ -485,6 +514,7 @@ pub fn eval_fit(a: EvalFitArgs) -> Result<()> {
         let opts = FitOptions {
             iterations,
             trim,
+            keypoints: given_keypoints.then_some(scan.keypoints),
             ..hard
                 .viewpoint
                 .map_or_else(FitOptions::default, FitOptions::seen_from)
@@ -515,20 +545,25 @@ pub fn eval_fit(a: EvalFitArgs) -> Result<()> {
         per_scan.push(json!({
             "scan": scan.meta.id,
             "points": cloud.points.len(),
-            "phrit": {"v2s_fit_to_scan_mm": sp.v2s_recon_to_scan_mm, "v2s_scan_to_fit_mm": sp.v2s_scan_to_recon_mm, "keypoint_error_mm": kp_p, "initialisation": p.hypothesis},
-            "lbs": {"v2s_fit_to_scan_mm": sl.v2s_recon_to_scan_mm, "v2s_scan_to_fit_mm": sl.v2s_scan_to_recon_mm, "keypoint_error_mm": kp_l, "initialisation": l.hypothesis},
+            "phrit": {"v2s_fit_to_scan_mm": sp.v2s_recon_to_scan_mm, "v2s_scan_to_fit_mm": sp.v2s_scan_to_recon_mm, "keypoint_error_mm": kp_p, "finger_error_mm": finger_errors_mm(&p.keypoints, &scan.keypoints), "data_energy": p.terms.data(), "initialisation": p.hypothesis},
+            "lbs": {"v2s_fit_to_scan_mm": sl.v2s_recon_to_scan_mm, "v2s_scan_to_fit_mm": sl.v2s_scan_to_recon_mm, "keypoint_error_mm": kp_l, "finger_error_mm": finger_errors_mm(&l.keypoints, &scan.keypoints), "data_energy": l.terms.data(), "initialisation": l.hypothesis},
         }));
     }
     bar.finish_and_clear();
     let (rp, rl) = (rp.mean(), rl.mean());
-    let report = json!({ "phrit": rp, "lbs": rl, "scans": per_scan, "iterations": iterations, "fit_resolution": fit_resolution, "resolution": resolution, "cloud": harder.name(), "trim": trim });
+    let report = json!({ "phrit": rp, "lbs": rl, "scans": per_scan, "iterations": iterations, "fit_resolution": fit_resolution, "resolution": resolution, "cloud": harder.name(), "trim": trim, "given_keypoints": given_keypoints });
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
-            "{} scans ({} clouds), no keypoints given (orientation, scale and pose found from the cloud)",
+            "{} scans ({} clouds), {}",
             rp.scans,
-            harder.name()
+            harder.name(),
+            if given_keypoints {
+                "each fit started from the scan's true keypoints"
+            } else {
+                "no keypoints given (orientation, scale and pose found from the cloud)"
+            }
         );
         println!(
             "  method  V2V f→s  V2S f→s  V2V s→f  V2S s→f  keypoints  worst (scan)        > 5 mm  seconds"

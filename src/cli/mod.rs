@@ -413,6 +413,10 @@ pub enum Command {
         /// At most this many scans (evenly spread).
         #[arg(long, value_name = "N")]
         max_scans: Option<usize>,
+        /// Only this scan (an id such as i36-p41, of any split; repeat for more, fitted in
+        /// the order given): to look again at the worst scans of a run.
+        #[arg(long = "scan", value_name = "ID", conflicts_with = "max_scans")]
+        scans: Vec<String>,
         /// Gradient steps per fit.
         #[arg(long, default_value_t = 150, value_name = "N")]
         iterations: usize,
@@ -432,6 +436,10 @@ pub enum Command {
         /// Also draw the first scan's cloud and its PHRIT fit side by side into this PNG.
         #[arg(long, value_name = "PNG")]
         figure: Option<PathBuf>,
+        /// Start every fit from the scan's true keypoints (as `phrit fit --keypoints` from a
+        /// perfect detector) instead of finding the hand's orientation, scale and pose.
+        #[arg(long)]
+        given_keypoints: bool,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,

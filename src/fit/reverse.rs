@@ -1,11 +1,13 @@
 //! The DeformNets' forward pass with a hand-written reverse pass, for fitting: the same
 //! networks as the training framework's (PHRIT §3.1.2: per part, stages `y ← y + s·g(y/s, c)`
 //! of softplus MLPs on the point and the part's condition `c = θ_p ⊕ γ ⊕ F_g ⊕ L_p`), run
-//! on the fast engine's plain weights with `gemm`, in parallel blocks of rows.
+//! on the fast engine's plain weights in parallel blocks of rows: `gemm` for the square hidden
+//! layers, row-wise kernels (`engine::act`) for the three-wide point input and output, where a
+//! GEMM would spend its time packing.
 //!
 //! The condition is the same for every row of a part, so it enters each stage's first layer as
-//! a bias, and its gradient is that layer's weight rows times the sum over rows of the first
-//! pre-activation's gradient: one small product per part and stage
+//! a bias, and its gradient is that layer's weight rows times the sum over the part's rows of
+//! the first pre-activation's gradient: one small product per part and stage
 //! ([`DeformReverse::backward`]). Only input gradients are needed (the weights are frozen), so
 //! the tape holds each layer's softplus slope and nothing else. The bone encoder `F_g` is
 //! differentiated by [`mlp_vjp`].

@@ -22,6 +22,13 @@ use crate::skeleton::kinematics::{Articulation, NamedPose};
 /// spares 2 of the 15 alternatives.
 const SAME_FINGER_RAD: f32 = 0.2;
 
+/// Neighbouring fingers (index 1 to pinky 4) whose angles the finger search also tries
+/// swapped: two curled neighbours can end on each other's surface, a configuration neither
+/// can leave alone (on the 24-scan table, i36-p41's middle and ring fingers and i33-p20's
+/// index and middle: data energy 0.59 and 0.60, against 0.29 and 0.27 fitted from their true
+/// keypoints; swapped, they come right).
+const SWAPPED_PAIRS: [(usize, usize); 3] = [(1, 2), (2, 3), (3, 4)];
+
 /// A starting point: its label, its parameterisation and parameters.
 type Hypothesis = (String, Parameterisation, Params);
 
@@ -274,7 +281,8 @@ impl Fitter {
     /// Per finger, tries the other pose families' angles from `q` (energy `e_best`): a curled
     /// finger read as a straight one is a local minimum the descent cannot leave. The three
     /// run side by side (but for any within [`SAME_FINGER_RAD`] of the finger's angles); the
-    /// best one that lowers the energy is kept. `hints` (the start's
+    /// best one that lowers the energy is kept. Then the same for neighbouring fingers'
+    /// angles swapped ([`SWAPPED_PAIRS`]). `hints` (the start's
     /// nearest-point hints) start every alternative's searches; the kept state's come back.
     #[allow(clippy::too_many_arguments)]
     fn refine_fingers(
@@ -294,20 +302,37 @@ impl Fitter {
             param.set_articulation(&mut qa, &pose.articulation(&Articulation::of(&self.rest)));
             qa
         });
-        for f in 0..5 {
-            let a = params::angle_index(f, 0);
-            let tries: Vec<Params> = families
-                .iter()
-                .map(|alt| {
-                    let mut qf = q;
-                    qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
-                    qf
-                })
-                // An alternative this close to the finger as it is starts in the same basin.
-                .filter(|qf| (a..a + 6).any(|i| (qf[i] - q[i]).abs() > SAME_FINGER_RAD))
-                .collect();
+        // Each finger alone against the three families, then each neighbour pair swapped.
+        let total = (5 * 3 + SWAPPED_PAIRS.len()) * n;
+        for f in 0..=5 {
+            let tries: Vec<Params> = if f < 5 {
+                let a = params::angle_index(f, 0);
+                families
+                    .iter()
+                    .map(|alt| {
+                        let mut qf = q;
+                        qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
+                        qf
+                    })
+                    // An alternative this close to the finger as it is starts in the same basin.
+                    .filter(|qf| (a..a + 6).any(|i| (qf[i] - q[i]).abs() > SAME_FINGER_RAD))
+                    .collect()
+            } else {
+                SWAPPED_PAIRS
+                    .iter()
+                    .map(|&(f0, f1)| (params::angle_index(f0, 0), params::angle_index(f1, 0)))
+                    .filter(|&(a, b)| (0..6).any(|k| (q[a + k] - q[b + k]).abs() > SAME_FINGER_RAD))
+                    .map(|(a, b)| {
+                        let mut qs = q;
+                        for k in 0..6 {
+                            (qs[a + k], qs[b + k]) = (q[b + k], q[a + k]);
+                        }
+                        qs
+                    })
+                    .collect()
+            };
             let done = f * 3 * n;
-            let results = in_parallel(tries, "fingers", done, 15 * n, progress, |qf, report| {
+            let results = in_parallel(tries, "fingers", done, total, progress, |qf, report| {
                 self.descend(
                     &self.lbs,
                     param,
