@@ -131,6 +131,39 @@ fn distinct_starts(ranked: Vec<Scored>, n: usize) -> Vec<Scored> {
     out
 }
 
+/// Finger `f`'s alternatives from `q`: its six angles set to each of `families`' (parameters
+/// of the flat, relaxed and fist poses), but for any within [`SAME_FINGER_RAD`] of them on
+/// every angle, which would start in the same basin.
+fn finger_tries(q: &Params, families: &[Params; 3], f: usize) -> Vec<Params> {
+    let a = params::angle_index(f, 0);
+    families
+        .iter()
+        .map(|alt| {
+            let mut qf = *q;
+            qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
+            qf
+        })
+        .filter(|qf| (a..a + 6).any(|i| (qf[i] - q[i]).abs() > SAME_FINGER_RAD))
+        .collect()
+}
+
+/// `q` with each pair of [`SWAPPED_PAIRS`] exchanging its six angles, but for pairs already
+/// within [`SAME_FINGER_RAD`] of each other on every angle.
+fn swap_tries(q: &Params) -> Vec<Params> {
+    SWAPPED_PAIRS
+        .iter()
+        .map(|&(f0, f1)| (params::angle_index(f0, 0), params::angle_index(f1, 0)))
+        .filter(|&(a, b)| (0..6).any(|k| (q[a + k] - q[b + k]).abs() > SAME_FINGER_RAD))
+        .map(|(a, b)| {
+            let mut qs = *q;
+            for k in 0..6 {
+                (qs[a + k], qs[b + k]) = (q[b + k], q[a + k]);
+            }
+            qs
+        })
+        .collect()
+}
+
 impl Fitter {
     /// Fits the model to `cloud`. `progress` is called once per step; returning `false`
     /// cancels.
@@ -305,31 +338,10 @@ impl Fitter {
         // Each finger alone against the three families, then each neighbour pair swapped.
         let total = (5 * 3 + SWAPPED_PAIRS.len()) * n;
         for f in 0..=5 {
-            let tries: Vec<Params> = if f < 5 {
-                let a = params::angle_index(f, 0);
-                families
-                    .iter()
-                    .map(|alt| {
-                        let mut qf = q;
-                        qf[a..a + 6].copy_from_slice(&alt[a..a + 6]);
-                        qf
-                    })
-                    // An alternative this close to the finger as it is starts in the same basin.
-                    .filter(|qf| (a..a + 6).any(|i| (qf[i] - q[i]).abs() > SAME_FINGER_RAD))
-                    .collect()
+            let tries = if f < 5 {
+                finger_tries(&q, &families, f)
             } else {
-                SWAPPED_PAIRS
-                    .iter()
-                    .map(|&(f0, f1)| (params::angle_index(f0, 0), params::angle_index(f1, 0)))
-                    .filter(|&(a, b)| (0..6).any(|k| (q[a + k] - q[b + k]).abs() > SAME_FINGER_RAD))
-                    .map(|(a, b)| {
-                        let mut qs = q;
-                        for k in 0..6 {
-                            (qs[a + k], qs[b + k]) = (q[b + k], q[a + k]);
-                        }
-                        qs
-                    })
-                    .collect()
+                swap_tries(&q)
             };
             let done = f * 3 * n;
             let results = in_parallel(tries, "fingers", done, total, progress, |qf, report| {
@@ -514,6 +526,48 @@ mod tests {
             job,
         );
         assert!(matches!(cancelled, Err(FitError::Cancelled)));
+    }
+
+    /// Neighbouring fingers' angles are exchanged whole, the rest left alone, and a pair
+    /// already alike is not tried; a finger's alternatives skip a family it is close to.
+    #[test]
+    fn finger_and_swap_tries_change_only_their_fingers() {
+        let mut q = [0.0f32; params::DIM];
+        for f in 0..5 {
+            let a = params::angle_index(f, 0);
+            for k in 0..6 {
+                q[a + k] = 0.1 * f as f32 + 0.01 * k as f32;
+            }
+        }
+        // Index and middle alike (0.1 apart), middle-ring and ring-pinky not.
+        let (m, r) = (params::angle_index(2, 0), params::angle_index(3, 0));
+        for k in 0..6 {
+            q[r + k] += 0.5;
+        }
+        let tries = swap_tries(&q);
+        assert_eq!(tries.len(), 2, "index-middle are alike");
+        let swapped = &tries[0];
+        for i in 0..params::DIM {
+            let expect = if (m..m + 6).contains(&i) {
+                q[i - m + r]
+            } else if (r..r + 6).contains(&i) {
+                q[i - r + m]
+            } else {
+                q[i]
+            };
+            assert_eq!(swapped[i], expect, "parameter {i}");
+        }
+        // A family equal to the finger is skipped; the others change that finger only.
+        let mut far = q;
+        far[m..m + 6].fill(1.5);
+        let tries = finger_tries(&q, &[q, far, far], 2);
+        assert_eq!(tries.len(), 2);
+        for t in &tries {
+            for i in 0..params::DIM {
+                let inside = (m..m + 6).contains(&i);
+                assert_eq!(t[i], if inside { 1.5 } else { q[i] }, "parameter {i}");
+            }
+        }
     }
 
     /// A second start is only taken when it points another way than the first.
