@@ -208,40 +208,39 @@ impl Fitter {
     /// ∂features/∂q by forward differences (the skeleton maths is cheap, the network is not;
     /// one evaluation per parameter, half what central differences cost, with errors far
     /// below a step's sampling noise), backward where the step forward leaves the valid region.
-    /// With `shape_held`, the shape parameters' columns ([`shape_parameter`]) are left zero:
-    /// a descent that never moves them has no use for them.
+    /// `base` is the features at `q`, flattened, as the caller already has them. With
+    /// `shape_held`, the shape parameters' columns ([`shape_parameter`]) are left zero: a
+    /// descent that never moves them has no use for them.
     pub(super) fn feature_jacobian(
         &self,
         param: &Parameterisation,
         q: &Params,
+        base: &[f32],
         shape_held: bool,
-    ) -> Option<Vec<Vec<f32>>> {
+    ) -> Vec<Vec<f32>> {
         let feats = |q: &Params| -> Option<Vec<f32>> {
             let s = param.skeleton(q).ok()?;
             Some(Features::of(&self.rest, &s).flatten())
         };
-        let base = feats(q)?;
         let h = 1e-3f32;
-        Some(
-            (0..DIM)
-                .into_par_iter()
-                .map(|j| {
-                    if shape_held && shape_parameter(j) {
-                        return vec![0.0; base.len()];
-                    }
-                    let mut qp = *q;
-                    qp[j] += h;
-                    if let Some(a) = feats(&qp) {
-                        return a.iter().zip(&base).map(|(x, y)| (x - y) / h).collect();
-                    }
-                    qp[j] = q[j] - h;
-                    match feats(&qp) {
-                        Some(b) => base.iter().zip(&b).map(|(x, y)| (x - y) / h).collect(),
-                        None => vec![0.0; base.len()],
-                    }
-                })
-                .collect(),
-        )
+        (0..DIM)
+            .into_par_iter()
+            .map(|j| {
+                if shape_held && shape_parameter(j) {
+                    return vec![0.0; base.len()];
+                }
+                let mut qp = *q;
+                qp[j] += h;
+                if let Some(a) = feats(&qp) {
+                    return a.iter().zip(base).map(|(x, y)| (x - y) / h).collect();
+                }
+                qp[j] = q[j] - h;
+                match feats(&qp) {
+                    Some(b) => base.iter().zip(&b).map(|(x, y)| (x - y) / h).collect(),
+                    None => vec![0.0; base.len()],
+                }
+            })
+            .collect()
     }
 
     /// Energy and gradient at (q, γ) against `cloud` using `samples` of its points; `cache` is
@@ -337,12 +336,13 @@ impl Fitter {
                 let (j, d2) = cloud.nearest_from(*p, hint.hint());
                 let dot = nv.dot(cloud.normals[j]);
                 let agree = if cloud.oriented { dot } else { dot.abs() };
-                let dist = d2.sqrt() * 1e3;
+                let distance = d2.sqrt();
+                let dist = distance * 1e3;
                 let pair = (agree > 0.0 && dist < MAX_PAIR_MM).then_some((j, dist, dot));
                 let found = Partner {
                     index: j as u32,
                     from: *p,
-                    distance: d2.sqrt(),
+                    distance,
                 };
                 (found, pair)
             })
@@ -373,7 +373,7 @@ impl Fitter {
 
         // Back through the surface, then the skeleton.
         let back = surface.backward(&feats, fwd, &dv);
-        let jac = self.feature_jacobian(param, q, shape_held)?;
+        let jac = self.feature_jacobian(param, q, &feats.flatten(), shape_held);
         let gflat = back.features.flatten();
         let mut dq = [0.0f32; DIM];
         for (o, col) in dq.iter_mut().zip(&jac) {
