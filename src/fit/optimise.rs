@@ -67,13 +67,16 @@ impl Adam {
 }
 
 /// Which steps of a schedule one descent runs: `from..to` of `total` (the learning rates'
-/// cosine decay runs over all `total`), the shape held still for the first `pose_phase`.
+/// cosine decay runs over all `total`), the shape held still for the first `pose_phase`, and
+/// optionally `give_up = (k, e)`: stop after `k` steps if no step's data energy was below `e`
+/// (a try that cannot win).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Steps {
     pub(super) from: usize,
     pub(super) to: usize,
     pub(super) total: usize,
     pub(super) pose_phase: usize,
+    pub(super) give_up: Option<(usize, f32)>,
 }
 
 impl Steps {
@@ -84,7 +87,15 @@ impl Steps {
             to: n,
             total: n,
             pose_phase,
+            give_up: None,
         }
+    }
+
+    /// Whether the descent stops before `step`, its data energy so far never below
+    /// `best_data` (see `give_up`).
+    fn gives_up(&self, step: usize, best_data: f32) -> bool {
+        self.give_up
+            .is_some_and(|(k, e)| step == self.from + k && best_data >= e)
     }
 }
 
@@ -140,9 +151,13 @@ impl Fitter {
                 .max(0.05);
         // A descent posing throughout never moves the shape parameters.
         let shape_held = steps.pose_phase >= steps.to;
+        let mut best_data = f32::INFINITY;
         for step in steps.from..steps.to {
             if Instant::now() > deadline {
                 timed_out = true;
+                break;
+            }
+            if steps.gives_up(step, best_data) {
                 break;
             }
             let n = cloud.points.len();
@@ -162,6 +177,7 @@ impl Fitter {
                     problem: "the initial hand is not valid".into(),
                 });
             };
+            best_data = best_data.min(ev.terms.data());
             let e = ev.terms.total();
             if best.as_ref().is_none_or(|b| e < b.0) {
                 best = Some((e, q, gamma.clone(), ev.terms));
@@ -205,5 +221,25 @@ impl Fitter {
             timed_out,
             hints: cache.into_hints(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A try gives up at its checkpoint only, and only when it never came below the bar.
+    #[test]
+    fn a_try_gives_up_at_its_checkpoint_when_still_above_the_bar() {
+        let steps = Steps {
+            from: 5,
+            give_up: Some((10, 2.0)),
+            ..Steps::all(30, 30)
+        };
+        assert!(steps.gives_up(15, 2.0));
+        assert!(steps.gives_up(15, f32::INFINITY));
+        assert!(!steps.gives_up(15, 1.99));
+        assert!(!steps.gives_up(14, 3.0) && !steps.gives_up(16, 3.0));
+        assert!(!Steps::all(30, 30).gives_up(10, 3.0));
     }
 }

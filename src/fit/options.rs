@@ -49,16 +49,24 @@ pub struct FitOptions {
     /// Gradient steps per orientation/pose hypothesis (without keypoints).
     pub hypothesis_iterations: usize,
     /// Steps every hypothesis gets before all but the best [`Self::hypotheses_kept`] are
-    /// dropped (successive halving). The default, 15 of 45, has the best 4 of 12 run three
+    /// dropped (successive halving). The default, 15 of 45, has the best 2 of 12 run three
     /// times as long: all 12 for 30 steps lost a test scan whose right start only wins late,
     /// and 20 of 60 was less accurate on the 24 held-out scans (docs/fitting.md).
     pub hypothesis_probe: usize,
-    /// Hypotheses that get all [`Self::hypothesis_iterations`] steps.
+    /// Hypotheses that get all [`Self::hypothesis_iterations`] steps: 2 (on the 24-scan table
+    /// the start chosen was first after the probe on 23 scans and second on one; the third
+    /// and fourth, which 4 kept too, ended 2.1 to 31 times higher in energy).
     pub hypotheses_kept: usize,
     /// Gradient steps of each alternative finger pose tried after the hypotheses: 30 (15
     /// left two pose-13 scans of the 24-scan table in a wrong configuration, 4.16 against
     /// 3.35 mm mean keypoints).
     pub finger_iterations: usize,
+    /// A finger alternative whose data energy has stayed above this multiple of the best
+    /// state's for a third of its steps is dropped (`None`: every alternative runs all its
+    /// steps). 2.5: on the 24-scan table every alternative that went on to be kept had come
+    /// within 2.03× of it by then, and 2.5 saves 14 % of the finger search's steps.
+    /// One-sided clouds run every alternative.
+    pub finger_give_up: Option<f32>,
     /// How many of the best starts (after the hypotheses) get the finger search and the whole
     /// fit, the lowest final energy kept: 1, or 2 for one-sided clouds, whose starts are
     /// ranked on the LBS template and the best there can be the hand turned round.
@@ -107,6 +115,7 @@ impl FitOptions {
             hypothesis_probe: 30,
             hypotheses_kept: 5,
             finger_iterations: 45,
+            finger_give_up: None,
             hypothesis_samples: 2000,
             hypothesis_model_stride: 1,
             final_starts: 2,
@@ -123,8 +132,9 @@ impl Default for FitOptions {
             iterations: 150,
             hypothesis_iterations: 45,
             hypothesis_probe: 15,
-            hypotheses_kept: 4,
+            hypotheses_kept: 2,
             finger_iterations: 30,
+            finger_give_up: Some(2.5),
             final_starts: 1,
             time_limit: Duration::from_secs(300),
             samples: 2000,

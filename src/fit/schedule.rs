@@ -164,6 +164,22 @@ fn swap_tries(q: &Params) -> Vec<Params> {
         .collect()
 }
 
+/// `progress` as seen by the `k`-th of `n` starts fitted one after another: each stage's steps
+/// counted over all `n`, so that a progress bar runs on instead of starting again.
+fn of_start<'a>(
+    k: usize,
+    n: usize,
+    progress: &'a mut dyn FnMut(&Progress) -> bool,
+) -> impl FnMut(&Progress) -> bool + 'a {
+    move |p| {
+        progress(&Progress {
+            step: k * p.steps + p.step,
+            steps: n * p.steps,
+            ..p.clone()
+        })
+    }
+}
+
 impl Fitter {
     /// Fits the model to `cloud`. `progress` is called once per step; returning `false`
     /// cancels.
@@ -229,6 +245,7 @@ impl Fitter {
                         to,
                         total: n,
                         pose_phase: n,
+                        give_up: None,
                     };
                     let r = self.descend(
                         &self.lbs,
@@ -275,8 +292,10 @@ impl Fitter {
                         problem: "no initial hypothesis could be evaluated".into(),
                     });
                 }
-                let mut starts = Vec::with_capacity(finished.len());
-                for (e, (label, param, q), hints) in finished {
+                let count = finished.len();
+                let mut starts = Vec::with_capacity(count);
+                for (k, (e, (label, param, q), hints)) in finished.into_iter().enumerate() {
+                    let progress = &mut of_start(k, count, progress);
                     let (q, hints) =
                         self.refine_fingers(cloud, opts, &param, q, e, hints, deadline, progress)?;
                     starts.push(((label, param, q), hints));
@@ -286,7 +305,9 @@ impl Fitter {
         };
         // Each start is fitted in full and the lowest energy kept.
         let mut best: Option<FitResult> = None;
-        for ((label, param, q), hints) in starts {
+        let count = starts.len();
+        for (k, ((label, param, q), hints)) in starts.into_iter().enumerate() {
+            let progress = &mut of_start(k, count, progress);
             let r = self.fit_from(
                 cloud,
                 opts,
@@ -353,7 +374,10 @@ impl Fitter {
                     hints.clone(),
                     cloud,
                     opts,
-                    Steps::all(n, n),
+                    Steps {
+                        give_up: opts.finger_give_up.map(|r| (n / 3, r * e_best)),
+                        ..Steps::all(n, n)
+                    },
                     deadline,
                     "fingers",
                     report,
@@ -407,6 +431,7 @@ impl Fitter {
                     to: first,
                     total: steps,
                     pose_phase,
+                    give_up: None,
                 },
                 deadline,
                 "fit, coarse",
@@ -437,6 +462,7 @@ impl Fitter {
                 to: steps,
                 total: steps,
                 pose_phase,
+                give_up: None,
             },
             deadline,
             "fit",
@@ -526,6 +552,20 @@ mod tests {
             job,
         );
         assert!(matches!(cancelled, Err(FitError::Cancelled)));
+    }
+
+    /// The second of two starts counts its steps on from the first's.
+    #[test]
+    fn a_second_start_continues_the_count() {
+        let mut seen = Vec::new();
+        let mut record = |p: &Progress| {
+            seen.push((p.step, p.steps));
+            true
+        };
+        for k in 0..2 {
+            job(k, &mut of_start(k, 2, &mut record));
+        }
+        assert_eq!(seen, (0..6).map(|s| (s, 6)).collect::<Vec<_>>());
     }
 
     /// Neighbouring fingers' angles are exchanged whole, the rest left alone, and a pair
