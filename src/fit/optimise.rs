@@ -92,10 +92,10 @@ impl Steps {
     }
 
     /// Whether the descent stops before `step`, its data energy so far never below
-    /// `best_data` (see `give_up`).
+    /// `best_data` (see `give_up`); never before its first step, which has no energy yet.
     fn gives_up(&self, step: usize, best_data: f32) -> bool {
         self.give_up
-            .is_some_and(|(k, e)| step == self.from + k && best_data >= e)
+            .is_some_and(|(k, e)| step > self.from && step == self.from + k && best_data >= e)
     }
 }
 
@@ -241,5 +241,11 @@ mod tests {
         assert!(!steps.gives_up(15, 1.99));
         assert!(!steps.gives_up(14, 3.0) && !steps.gives_up(16, 3.0));
         assert!(!Steps::all(30, 30).gives_up(10, 3.0));
+        // A checkpoint at 0 (fewer than 3 finger steps) cannot stop a try before it starts.
+        let at_once = Steps {
+            give_up: Some((0, 2.0)),
+            ..steps
+        };
+        assert!(!at_once.gives_up(5, f32::INFINITY));
     }
 }

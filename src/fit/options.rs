@@ -61,8 +61,8 @@ pub struct FitOptions {
     /// left two pose-13 scans of the 24-scan table in a wrong configuration, 4.16 against
     /// 3.35 mm mean keypoints).
     pub finger_iterations: usize,
-    /// A finger alternative whose data energy has stayed above this multiple of the best
-    /// state's for a third of its steps is dropped (`None`: every alternative runs all its
+    /// A finger alternative whose data energy has stayed at or above this multiple of the
+    /// best state's for a third of its steps is dropped (`None`: every alternative runs all its
     /// steps). 2.5: on the 24-scan table every alternative that went on to be kept had come
     /// within 2.03× of it by then, and 2.5 saves 14 % of the finger search's steps.
     /// One-sided clouds run every alternative.
