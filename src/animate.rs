@@ -12,15 +12,15 @@ use glam::Vec3;
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::engine::{Engine, EngineError, LoadedModel};
+use crate::engine::EngineError;
 use crate::export::{self, ExportError, ExportMesh, JointAnimation};
 use crate::hand::Hand;
-use crate::model::uv::{UvView, transfer_uvs};
 use crate::motion::Frame;
 use crate::motion::clip::clip_bone_lengths;
 use crate::motion::pose::{compose, decompose};
+use crate::posing::{Posing, PosingError};
 use crate::skeleton::{NUM_BONES, Skeleton, SkeletonError};
-use crate::template::{PartWeights, RenderMesh, Template};
+use crate::template::RenderMesh;
 
 /// Why an animated export failed. Nothing is left at the destination when it does.
 #[derive(Debug, Error)]
@@ -44,11 +44,11 @@ pub enum AnimateError {
     },
     /// The model could not pose a frame.
     #[error("frame {frame}: {source}")]
-    Engine {
+    Posing {
         /// The frame (from 0).
         frame: usize,
         /// The engine's error.
-        source: EngineError,
+        source: PosingError,
     },
     /// The model could not be prepared.
     #[error(transparent)]
@@ -124,85 +124,16 @@ impl Clip {
     }
 }
 
-/// The surface that moves: the PHRIT model with one shape code, or the LBS baseline.
-pub enum Surface {
-    /// The PHRIT model through the fast engine.
-    Phrit {
-        /// The engine on its canonical mesh.
-        engine: Box<Engine>,
-        /// The canonical mesh's render view (UVs through the dense correspondence).
-        view: UvView,
-        /// The shape code γ, the same for every frame.
-        gamma: Vec<f32>,
-    },
-    /// The template deformed by linear blend skinning.
-    Lbs,
-}
-
-impl Surface {
-    /// The PHRIT model on the canonical mesh extracted at `resolution` (`None`: the template
-    /// mesh itself), with shape code `gamma`.
-    pub fn phrit(
-        model: &LoadedModel,
-        template: &Template,
-        resolution: Option<usize>,
-        gamma: Vec<f32>,
-    ) -> Result<Surface, AnimateError> {
-        let canonical = match resolution {
-            Some(r) => model.canonical(template, r)?,
-            None => crate::model::infer::Canonical::template(template),
-        };
-        let engine = Engine::new(model.weights.clone(), &template.rest, canonical)?;
-        let view = transfer_uvs(template, &engine.canonical().mesh);
-        Ok(Surface::Phrit {
-            engine: Box::new(engine),
-            view,
-            gamma,
-        })
-    }
-
-    /// The world-space render mesh of `skel`.
-    pub fn mesh(
-        &self,
-        template: &Template,
-        skel: &Skeleton,
-        frame: usize,
-    ) -> Result<RenderMesh, AnimateError> {
-        match self {
-            Surface::Phrit {
-                engine,
-                view,
-                gamma,
-            } => {
-                let posed = engine
-                    .pose(skel, gamma)
-                    .map_err(|source| AnimateError::Engine { frame, source })?;
-                Ok(crate::studio::poser::render_view(
-                    view,
-                    &posed.positions,
-                    &posed.normals,
-                    skel.hand(),
-                ))
-            }
-            Surface::Lbs => Ok(crate::lbs::pose(template, skel)),
-        }
-    }
-
-    /// Per render vertex, its part weights (for the skin).
-    pub fn weights(&self, template: &Template) -> Vec<PartWeights> {
-        match self {
-            Surface::Phrit { engine, view, .. } => view
-                .source
-                .iter()
-                .map(|&g| engine.canonical().weights[g as usize])
-                .collect(),
-            Surface::Lbs => template
-                .render_to_geometry
-                .iter()
-                .map(|&g| template.weights[g as usize])
-                .collect(),
-        }
-    }
+/// `posing`'s world-space render mesh of `skel` with shape code `gamma`, as frame `frame`.
+fn frame_mesh(
+    posing: &Posing,
+    gamma: &[f32],
+    skel: &Skeleton,
+    frame: usize,
+) -> Result<RenderMesh, AnimateError> {
+    posing
+        .pose(skel, gamma)
+        .map_err(|source| AnimateError::Posing { frame, source })
 }
 
 /// What an animated export writes.
@@ -261,21 +192,21 @@ fn batch_size() -> usize {
     2 * rayon::current_num_threads().max(1)
 }
 
-/// Writes `clip` to `path` as `target`, posing `surface` on `template`. `progress` is called
+/// Writes `clip` to `path` as `target`, posed by `posing` with shape code `gamma`. `progress` is called
 /// with the number of frames done so far.
 pub fn export(
     path: &Path,
     target: Target,
     clip: &Clip,
-    surface: &Surface,
-    template: &Template,
+    posing: &Posing,
+    gamma: &[f32],
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Summary, AnimateError> {
     let frames = clip.frames.len();
     let mut vertices = 0;
     let files = match target {
         Target::Skin { .. } => {
-            let (mesh, skin, animation) = skinned(clip, surface, template)?;
+            let (mesh, skin, animation) = skinned(clip, posing, gamma)?;
             vertices = mesh.positions.len();
             let files = export::export_animated(
                 path,
@@ -290,30 +221,28 @@ pub fn export(
             files
         }
         Target::Bvh => {
-            let bind = clip.bind(&template.rest)?;
+            let bind = clip.bind(&posing.template().rest)?;
             export::bvh::write(path, &bind, &clip.frames, 1.0 / clip.fps())?;
             progress(frames);
             vec![path.to_path_buf()]
         }
         Target::Morph { .. } => {
-            let first = surface.mesh(template, &clip.frames[0], 0)?;
+            let first = frame_mesh(posing, gamma, &clip.frames[0], 0)?;
             vertices = first.positions.len();
             let mut writer = export::morph::MorphWriter::create(path, &first, &clip.times)?;
             progress(1);
-            stream(clip, surface, template, 1, progress, |mesh| {
-                writer.push(mesh)
-            })?;
+            stream(clip, posing, gamma, 1, progress, |mesh| writer.push(mesh))?;
             writer.finish()?;
             vec![path.to_path_buf()]
         }
         Target::Pc2 => {
-            let first = surface.mesh(template, &clip.frames[0], 0)?;
+            let first = frame_mesh(posing, gamma, &clip.frames[0], 0)?;
             vertices = first.positions.len();
             let obj = path.with_extension("obj");
             let mut writer = export::pc2::Pc2Writer::create(path, vertices, frames, 0.0)?;
             writer.push(&first.positions)?;
             progress(1);
-            stream(clip, surface, template, 1, progress, |mesh| {
+            stream(clip, posing, gamma, 1, progress, |mesh| {
                 writer.push(&mesh.positions)
             })?;
             let mut files = vec![path.to_path_buf()];
@@ -350,12 +279,12 @@ fn total_bytes(files: &[PathBuf]) -> u64 {
 /// A clip's skinned hand: the mesh in the bind pose, its skin, and the joints' animation.
 fn skinned(
     clip: &Clip,
-    surface: &Surface,
-    template: &Template,
+    posing: &Posing,
+    gamma: &[f32],
 ) -> Result<(RenderMesh, export::ExportSkin, JointAnimation), AnimateError> {
-    let bind = clip.bind(&template.rest)?;
-    let mesh = surface.mesh(template, &bind, 0)?;
-    let skin = export::skin_from_weights(&surface.weights(template), &bind);
+    let bind = clip.bind(&posing.template().rest)?;
+    let mesh = frame_mesh(posing, gamma, &bind, 0)?;
+    let skin = posing.skin(&bind);
     let animation = JointAnimation {
         times: clip.times.clone(),
         world_from_joint: clip.frames.iter().map(export::joint_transforms).collect(),
@@ -384,13 +313,13 @@ pub fn export_hands(
     path: &Path,
     target: Target,
     clips: &[Clip],
-    surface: &Surface,
-    template: &Template,
+    posing: &Posing,
+    gamma: &[f32],
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Summary, AnimateError> {
     match clips {
         [] => return Err(AnimateError::Clip("no hands to animate".into())),
-        [one] => return export(path, target, one, surface, template, progress),
+        [one] => return export(path, target, one, posing, gamma, progress),
         _ => {}
     }
     let (first, rest) = clips.split_first().expect("two or more");
@@ -404,7 +333,7 @@ pub fn export_hands(
     if let Target::Skin { .. } = target {
         let parts = clips
             .iter()
-            .map(|c| Ok((c.hand, skinned(c, surface, template)?)))
+            .map(|c| Ok((c.hand, skinned(c, posing, gamma)?)))
             .collect::<Result<Vec<_>, AnimateError>>()?;
         let items: Vec<(ExportMesh, &JointAnimation, Hand)> = parts
             .iter()
@@ -435,14 +364,7 @@ pub fn export_hands(
         bytes: 0,
     };
     for c in clips {
-        match export(
-            &hand_path(path, c.hand),
-            target,
-            c,
-            surface,
-            template,
-            progress,
-        ) {
+        match export(&hand_path(path, c.hand), target, c, posing, gamma, progress) {
             Ok(s) => {
                 total.vertices += s.vertices;
                 total.files.extend(s.files);
@@ -463,8 +385,8 @@ pub fn export_hands(
 /// Poses frames `start..` in parallel batches and hands each mesh, in order, to `sink`.
 fn stream(
     clip: &Clip,
-    surface: &Surface,
-    template: &Template,
+    posing: &Posing,
+    gamma: &[f32],
     start: usize,
     progress: &(dyn Fn(usize) + Sync),
     mut sink: impl FnMut(&RenderMesh) -> Result<(), ExportError>,
@@ -475,7 +397,7 @@ fn stream(
         let end = (at + batch_size()).min(frames);
         let meshes: Vec<RenderMesh> = (at..end)
             .into_par_iter()
-            .map(|f| surface.mesh(template, &clip.frames[f], f))
+            .map(|f| frame_mesh(posing, gamma, &clip.frames[f], f))
             .collect::<Result<_, _>>()?;
         for (mesh, f) in meshes.iter().zip(at..end) {
             if let Some(v) = mesh.positions.iter().position(|p: &Vec3| !p.is_finite()) {
@@ -495,6 +417,7 @@ fn stream(
 mod tests {
     use super::*;
     use crate::motion::synthetic::synthetic_frames;
+    use crate::template::Template;
     use glam::{Affine3A, Quat};
 
     fn clip(hand: Hand, frames: usize) -> (Template, Clip) {
@@ -608,7 +531,7 @@ mod tests {
             let (t, c) = clip(hand, 9);
             let path = dir.path().join(format!("{hand}.glb"));
             let target = Target::from_path(&path, false).expect("glb");
-            let s = export(&path, target, &c, &Surface::Lbs, &t, &nothing).expect("export");
+            let s = export(&path, target, &c, &Posing::lbs(&t), &[], &nothing).expect("export");
             assert_eq!((s.frames, s.files.len()), (9, 1));
             let (doc, buffers, _) = gltf::import(&path).expect("readable glTF");
             let anim = doc.animations().next().expect("animation");
@@ -632,7 +555,8 @@ mod tests {
         let clips = [right, left];
         let path = dir.path().join("both.glb");
         let target = Target::from_path(&path, false).expect("glb");
-        let s = export_hands(&path, target, &clips, &Surface::Lbs, &t, &nothing).expect("export");
+        let s =
+            export_hands(&path, target, &clips, &Posing::lbs(&t), &[], &nothing).expect("export");
         assert_eq!((s.frames, s.files.len()), (7, 1));
         let (doc, buffers, _) = gltf::import(&path).expect("readable glTF");
         let names: Vec<_> = doc.meshes().filter_map(|m| m.name()).collect();
@@ -660,7 +584,8 @@ mod tests {
         }
         // One hand per file in the other formats.
         let bvh = dir.path().join("both.bvh");
-        let s = export_hands(&bvh, Target::Bvh, &clips, &Surface::Lbs, &t, &nothing).expect("bvh");
+        let s =
+            export_hands(&bvh, Target::Bvh, &clips, &Posing::lbs(&t), &[], &nothing).expect("bvh");
         assert_eq!(
             s.files,
             [
@@ -676,8 +601,8 @@ mod tests {
             &dir.path().join("x.glb"),
             target,
             &clips,
-            &Surface::Lbs,
-            &t,
+            &Posing::lbs(&t),
+            &[],
             &nothing,
         )
         .expect_err("different times");
@@ -692,13 +617,13 @@ mod tests {
         let want: Vec<RenderMesh> = c
             .frames
             .iter()
-            .map(|s| Surface::Lbs.mesh(&t, s, 0).expect("mesh"))
+            .map(|s| frame_mesh(&Posing::lbs(&t), &[], s, 0).expect("mesh"))
             .collect();
         for name in ["m.glb", "m.gltf"] {
             let path = dir.path().join(name);
             let done = std::sync::Mutex::new(Vec::new());
             let target = Target::from_path(&path, true).expect("morph");
-            export(&path, target, &c, &Surface::Lbs, &t, &|n| {
+            export(&path, target, &c, &Posing::lbs(&t), &[], &|n| {
                 done.lock().expect("lock").push(n)
             })
             .expect("export");
@@ -734,7 +659,7 @@ mod tests {
             }
         }
         let path = dir.path().join("c.pc2");
-        let s = export(&path, Target::Pc2, &c, &Surface::Lbs, &t, &nothing).expect("export");
+        let s = export(&path, Target::Pc2, &c, &Posing::lbs(&t), &[], &nothing).expect("export");
         assert!(
             s.files
                 .iter()
@@ -751,9 +676,8 @@ mod tests {
     fn a_failed_export_leaves_no_file() {
         let dir = tempfile::tempdir().expect("tempdir");
         let (_, c) = clip(Hand::Right, 3);
-        let first = Surface::Lbs
-            .mesh(&Template::bundled().expect("template"), &c.frames[0], 0)
-            .expect("mesh");
+        let lbs = Posing::lbs(&Template::bundled().expect("template"));
+        let first = frame_mesh(&lbs, &[], &c.frames[0], 0).expect("mesh");
         let path = dir.path().join("x.glb");
         let mut w = export::morph::MorphWriter::create(&path, &first, &c.times).expect("writer");
         let mut short = first.clone();

@@ -1,7 +1,8 @@
 //! `phrit bench`: per-frame timings of the fast engine against the training framework's own
 //! forward pass and plain LBS on the same canonical meshes, the GEMM rate the machine reaches
-//! between those frames, and canonical-mesh extraction time. Every ratio in docs/performance.md's
-//! table comes from one run of this.
+//! between those frames, and canonical-mesh extraction time, with the machine they ran on (the
+//! CPU model and the SIMD level the kernels picked: the ratios depend on both). Every ratio in
+//! docs/performance.md's table comes from one run of this.
 
 use std::time::Instant;
 
@@ -31,6 +32,79 @@ pub struct BenchOptions {
     /// Frames of the `phrit animate` measurement (a morph-target GLB of a synthetic clip at
     /// the default resolution); 0 skips it.
     pub animate_frames: usize,
+    /// Print [`machine_line`] (the CPU and the kernels' SIMD levels) to stderr first, so that
+    /// both the table and `--json` runs show it (the rows carry it too).
+    pub print_machine: bool,
+}
+
+/// The CPU's model name: `/proc/cpuinfo`'s "model name" on Linux, `sysctl
+/// machdep.cpu.brand_string` on macOS, `PROCESSOR_IDENTIFIER` on Windows; else the
+/// architecture ("unknown x86_64 CPU").
+pub fn cpu_model() -> String {
+    let named = if cfg!(target_os = "linux") {
+        std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| {
+            s.lines().find_map(|l| {
+                let (key, value) = l.split_once(':')?;
+                (key.trim() == "model name").then(|| value.trim().to_string())
+            })
+        })
+    } else if cfg!(target_os = "macos") {
+        std::process::Command::new("sysctl")
+            .args(["-n", "machdep.cpu.brand_string"])
+            .output()
+            .ok()
+            .and_then(|o| String::from_utf8(o.stdout).ok())
+            .map(|s| s.trim().to_string())
+    } else {
+        std::env::var("PROCESSOR_IDENTIFIER").ok()
+    };
+    named
+        .filter(|n| !n.is_empty())
+        .unwrap_or_else(|| format!("unknown {} CPU", std::env::consts::ARCH))
+}
+
+/// The SIMD level the `gemm` crate's f32 kernels use on this CPU, as its dispatch
+/// (`gemm_common::gemm::init_gemm_fn`, gemm 0.19) picks it: AVX-512F when the crate is built
+/// with `x86-v4` (this crate enables it) and the CPU has `avx512f`, else its 256-bit FMA
+/// kernels when the CPU has `fma`, else scalar code.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+pub fn gemm_simd() -> &'static str {
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        "avx512f (AVX-512, 512-bit)"
+    } else if std::arch::is_x86_feature_detected!("fma") {
+        "fma (AVX2-class, 256-bit)"
+    } else {
+        "scalar"
+    }
+}
+
+/// The SIMD level the `gemm` crate's f32 kernels use on this CPU: NEON when it has it.
+#[cfg(target_arch = "aarch64")]
+pub fn gemm_simd() -> &'static str {
+    if std::arch::is_aarch64_feature_detected!("neon") {
+        "neon (128-bit)"
+    } else {
+        "scalar"
+    }
+}
+
+/// The SIMD level the `gemm` crate's f32 kernels use on this CPU: scalar code on this
+/// architecture.
+#[cfg(not(any(target_arch = "x86", target_arch = "x86_64", target_arch = "aarch64")))]
+pub fn gemm_simd() -> &'static str {
+    "scalar"
+}
+
+/// One line naming the machine: the CPU, the threads, and the SIMD levels of the GEMM and
+/// activation kernels.
+pub fn machine_line() -> String {
+    format!(
+        "CPU {}, {} threads; GEMM kernels {}; activation kernels {:?}",
+        cpu_model(),
+        rayon::current_num_threads(),
+        gemm_simd(),
+        crate::engine::act::isa()
+    )
 }
 
 /// The fitting measurement's inputs ([`fit`]).
@@ -54,6 +128,7 @@ impl Default for BenchOptions {
             frames: 20,
             framework_frames: 3,
             animate_frames: 1000,
+            print_machine: true,
         }
     }
 }
@@ -69,18 +144,27 @@ pub struct BenchRow {
     pub vertices: usize,
     /// (vertex, part) pairs evaluated per frame.
     pub pairs: usize,
+    /// The CPU the row was measured on ([`cpu_model`]).
+    pub cpu: String,
+    /// The SIMD level of the `gemm` crate's f32 kernels on this CPU, which run the
+    /// DeformNets' hidden layers ([`gemm_simd`]).
+    pub gemm_simd: String,
+    /// The instruction set the engine's own activation and output kernels picked
+    /// (`engine::act::isa`).
+    pub activation_simd: String,
     /// Fast engine, CPU: ms per frame (DeformNets, transform, blend, normals).
     pub phrit_ms: f64,
     /// Fast engine on the GPU (wgpu compute), when an adapter is present (ms, with readback).
     pub gpu_ms: Option<f64>,
     /// The wgpu adapter `gpu_ms` ran on.
     pub gpu_adapter: Option<String>,
-    /// The training framework's (burn, flex backend) forward pass of the same model, ms.
+    /// The training framework's (burn, flex backend) forward pass of the same model, ms,
+    /// its frames interleaved with the engine's.
     pub framework_ms: f64,
     /// LBS only (plus normals) on the same mesh, ms.
     pub lbs_ms: f64,
     /// GEMM rate this machine reached in this run (GFLOP/s, all cores), probed between this
-    /// row's engine frames.
+    /// row's engine and framework frames.
     pub gflops_machine: f64,
     /// FLOPs the DeformNets need per frame (GFLOP).
     pub gflops_needed: f64,
@@ -265,12 +349,7 @@ fn playback_ms(engine: &Engine, template: &Template, gamma: &[f32], n: usize) ->
             return;
         };
         if let Ok(p) = engine.pose(&s, gamma) {
-            std::hint::black_box(crate::studio::poser::render_view(
-                &view,
-                &p.positions,
-                &p.normals,
-                hand,
-            ));
+            std::hint::black_box(view.render(&p.positions, &p.normals, hand));
         }
     })
 }
@@ -278,13 +357,10 @@ fn playback_ms(engine: &Engine, template: &Template, gamma: &[f32], n: usize) ->
 /// Times `phrit animate`'s morph export of a synthetic clip of `frames` frames on `engine`
 /// (into a temporary folder, removed after): `(ms, bytes)`.
 fn animate_ms(engine: Engine, template: &Template, gamma: &[f32], frames: usize) -> (f64, u64) {
-    use crate::animate::{Clip, Surface, Target};
+    use crate::animate::{Clip, Target};
     let view = crate::model::uv::transfer_uvs(template, &engine.canonical().mesh);
-    let surface = Surface::Phrit {
-        engine: Box::new(engine),
-        view,
-        gamma: gamma.to_vec(),
-    };
+    let posing =
+        crate::posing::Posing::with_engine(crate::engine::RenderEngine { engine, view }, template);
     let keypoints = crate::motion::synthetic::synthetic_frames(&template.rest, 1, frames);
     let times: Vec<f32> = (0..frames).map(|f| f as f32 / 30.0).collect();
     let clip = Clip::new(template.rest.hand(), &keypoints, &times).expect("the synthetic clip");
@@ -295,8 +371,8 @@ fn animate_ms(engine: Engine, template: &Template, gamma: &[f32], frames: usize)
         &path,
         Target::Morph { binary: true },
         &clip,
-        &surface,
-        template,
+        &posing,
+        gamma,
         &|_| {},
     )
     .expect("the morph export");
@@ -361,25 +437,67 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Engine frames interleaved with GEMM probes, so that the two rates whose ratio is reported
-/// see the same machine (it is shared: its speed drifts by tens of percent within minutes).
-/// Rounds of one probe and `ROUND` frames run until there are at least `frames` frames and
-/// half a second has passed. Returns the median ms per frame and the median probe GFLOP/s.
-fn frames_and_gemm(probe: &GemmProbe, frames: usize, mut frame: impl FnMut()) -> (f64, f64) {
+/// Engine frames interleaved with GEMM probes and the framework's frames, so that the rates
+/// whose ratios are reported see the same machine (it is shared: its speed drifts by tens of
+/// percent within minutes). Rounds of one probe and `ROUND` engine frames run until there are
+/// at least `frames` engine frames and the rounds have taken half a second; one framework
+/// frame follows every few rounds, spread evenly over the rounds the warm-up's timings
+/// predict (more rounds run until all `framework_frames` have). Returns the median ms per
+/// engine frame, the median probe GFLOP/s and the median ms per framework frame (NaN when
+/// `framework_frames` is 0).
+fn interleaved(
+    probe: &GemmProbe,
+    (frames, framework_frames): (usize, usize),
+    mut engine: impl FnMut(),
+    mut framework: impl FnMut(),
+) -> (f64, f64, f64) {
     const ROUND: usize = 4;
-    frame();
+    const SECONDS: f64 = 0.5;
+    let ms = |s: Instant| s.elapsed().as_secs_f64() * 1e3;
+    // Warm-up, then one engine frame and one probe timed to predict the rounds.
+    engine();
     probe.sample();
-    let start = Instant::now();
-    let (mut times, mut rates) = (Vec::new(), Vec::new());
-    while times.len() < frames.max(1) || start.elapsed().as_secs_f64() < 0.5 {
+    if framework_frames > 0 {
+        framework();
+    }
+    let s = Instant::now();
+    engine();
+    let engine_ms = ms(s);
+    let s = Instant::now();
+    probe.sample();
+    let round_ms = ROUND as f64 * engine_ms + ms(s);
+    let rounds = frames
+        .max(1)
+        .div_ceil(ROUND)
+        .max((SECONDS * 1e3 / round_ms.max(1e-3)).ceil() as usize);
+    let every = (rounds / framework_frames.max(1)).max(1);
+    let (mut times, mut rates, mut slow) = (Vec::new(), Vec::new(), Vec::new());
+    let mut fast_seconds = 0.0;
+    let mut round = 0;
+    while times.len() < frames.max(1) || fast_seconds < SECONDS || slow.len() < framework_frames {
+        let start = Instant::now();
         rates.push(probe.sample());
         for _ in 0..ROUND {
             let s = Instant::now();
-            frame();
-            times.push(s.elapsed().as_secs_f64() * 1e3);
+            engine();
+            times.push(ms(s));
         }
+        fast_seconds += start.elapsed().as_secs_f64();
+        if round % every == every / 2 && slow.len() < framework_frames {
+            let s = Instant::now();
+            framework();
+            slow.push(ms(s));
+        }
+        round += 1;
     }
-    (median(times), median(rates))
+    (median(times), median(rates), median(slow))
+}
+
+/// [`interleaved`] without framework frames: the median ms per engine frame and the median
+/// probe GFLOP/s.
+fn frames_and_gemm(probe: &GemmProbe, frames: usize, frame: impl FnMut()) -> (f64, f64) {
+    let (ms, gflops, _) = interleaved(probe, (frames, 0), frame, || {});
+    (ms, gflops)
 }
 
 /// Two skeletons the frames alternate between.
@@ -398,6 +516,10 @@ pub fn run(
     opts: &BenchOptions,
     fitting: Option<FitInputs>,
 ) -> Vec<BenchRow> {
+    let cpu = cpu_model();
+    if opts.print_machine {
+        eprintln!("bench machine: {}", machine_line());
+    }
     let fit_bench = fitting.and_then(|f| {
         fit(f.model, (f.framework, f.device), template, f.runs)
             .map_err(|e| tracing::warn!("fit bench: {e}"))
@@ -424,15 +546,12 @@ pub fn run(
         };
         Engine::new(weights.clone(), &template.rest, c).expect("a consistent model")
     };
-    let frame_ms = |e: &Engine, n: usize| {
-        let mut k = 0;
-        frames_and_gemm(&probe, n, || {
-            k += 1;
-            std::hint::black_box(e.pose(&poses[k % 2], &gamma).ok());
-        })
-    };
     let drag = engine_for(opts.drag_resolution);
-    let (drag_lod_ms, _) = frame_ms(&drag, opts.frames);
+    let mut k = 0;
+    let (drag_lod_ms, _) = frames_and_gemm(&probe, opts.frames, || {
+        k += 1;
+        std::hint::black_box(drag.pose(&poses[k % 2], &gamma).ok());
+    });
     let mut resolutions = opts.resolutions.clone();
     if !resolutions.contains(&opts.default_resolution) {
         resolutions.push(opts.default_resolution);
@@ -443,21 +562,28 @@ pub fn run(
         .map(|r| {
             let e = engine_for(r);
             let c = e.canonical();
-            let (phrit_ms, gflops_machine) = frame_ms(&e, opts.frames);
+            let (mut k, mut j) = (0, 0);
+            let (phrit_ms, gflops_machine, framework_ms) = interleaved(
+                &probe,
+                (opts.frames, opts.framework_frames.max(1)),
+                || {
+                    k += 1;
+                    std::hint::black_box(e.pose(&poses[k % 2], &gamma).ok());
+                },
+                || {
+                    j += 1;
+                    let p = crate::model::infer::pose(
+                        framework,
+                        template,
+                        c,
+                        &poses[j % 2],
+                        &gamma,
+                        &device,
+                    );
+                    std::hint::black_box(crate::geometry::vertex_normals(&p, &c.mesh.triangles));
+                },
+            );
             let (gpu_ms, gpu_adapter) = gpu_frame_ms(&e, &poses, &gamma, opts.frames);
-            let mut k = 0;
-            let framework_ms = median_ms(opts.framework_frames, || {
-                k += 1;
-                let p = crate::model::infer::pose(
-                    framework,
-                    template,
-                    c,
-                    &poses[k % 2],
-                    &gamma,
-                    &device,
-                );
-                std::hint::black_box(crate::geometry::vertex_normals(&p, &c.mesh.triangles));
-            });
             let lbs_ms = median_ms(opts.frames, || {
                 k += 1;
                 let tr = crate::lbs::part_transforms(&template.rest, &poses[k % 2]);
@@ -483,6 +609,9 @@ pub fn run(
                 default: r == opts.default_resolution,
                 vertices: c.mesh.positions.len(),
                 pairs: e.pairs(),
+                cpu: cpu.clone(),
+                gemm_simd: gemm_simd().to_string(),
+                activation_simd: format!("{:?}", crate::engine::act::isa()),
                 phrit_ms,
                 gpu_ms,
                 gpu_adapter,
@@ -511,7 +640,7 @@ pub fn run(
 }
 
 /// Median ms per frame of the wgpu compute path (with readback), and its adapter.
-#[cfg(feature = "gui")]
+#[cfg(feature = "gpu")]
 fn gpu_frame_ms(
     e: &Engine,
     poses: &[Skeleton; 2],
@@ -529,7 +658,7 @@ fn gpu_frame_ms(
     (Some(ms), Some(g.adapter.clone()))
 }
 
-#[cfg(not(feature = "gui"))]
+#[cfg(not(feature = "gpu"))]
 fn gpu_frame_ms(
     _: &Engine,
     _: &[Skeleton; 2],

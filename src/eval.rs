@@ -167,19 +167,34 @@ pub struct Methods {
     pub lbs: Scores,
 }
 
-/// Evaluates `model` (on an autodiff device, for fitting γ) on the `split` scans of `source`
-/// other than the neutral ones (at most `max_scans`, evenly spread).
-#[allow(clippy::too_many_arguments)]
+/// Which scans an evaluation scores, and how.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EvalConfig {
+    /// The split whose scans are scored (the neutral poses left out).
+    pub split: Split,
+    /// Marching-cubes resolution of the canonical mesh.
+    pub resolution: usize,
+    /// Gradient steps of the fitted-shape setting's γ fit.
+    pub fit_steps: usize,
+    /// At most this many scans, evenly spread (`None`: all).
+    pub max_scans: Option<usize>,
+}
+
+/// Evaluates `model` (on an autodiff device, for fitting γ) on the scans of `source` that
+/// `config` picks.
 pub fn evaluate(
     model: &Phrit,
     template: &Template,
     source: &dyn ScanSource,
-    split: Split,
-    resolution: usize,
-    fit_steps: usize,
-    max_scans: Option<usize>,
+    config: &EvalConfig,
     device: &Device,
 ) -> Result<Report, DataError> {
+    let EvalConfig {
+        split,
+        resolution,
+        fit_steps,
+        max_scans,
+    } = *config;
     let canonical = Canonical::extract(model, template, resolution, device);
     let metas = source.metas();
     let chosen = held_out(metas, split, max_scans);

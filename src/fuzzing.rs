@@ -1,5 +1,5 @@
 //! Entry points shared by the `cargo fuzz` targets (`fuzz/`) and the regression replay of the
-//! normal test suite (`tests/fuzz_regressions.rs`): each feeds arbitrary bytes to one of the
+//! normal test suite (`tests/it/fuzz_regressions.rs`): each feeds arbitrary bytes to one of the
 //! loaders. Every input must end in `Ok` or a typed error; a panic, a hang or a runaway
 //! allocation is a bug.
 

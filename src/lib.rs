@@ -3,33 +3,40 @@
 //! Data flows one way: keypoints → [`skeleton`] (frames, θ, bone features) → deformation
 //! ([`model`], [`engine`]; [`lbs`] for the baseline) → [`mesh`] → [`export`].
 //!
-//! Modules:
-//! - [`hand`]: left/right and the mirror between them.
-//! - [`skeleton`]: the 21-keypoint skeleton, bone frames, part LCS, θ and bone features.
-//! - [`pose_file`]: keypoint (pose) JSON files.
-//! - [`formats`]: keypoint files of detectors and datasets (and phrit sequences), read into one
-//!   recording type; detection, joint orders, units, gap filling and writers.
-//! - [`template`]: the bundled WebXR hand and the generic skinned-glTF importer.
-//! - [`geometry`]: triangle-mesh primitives (closest points, rays, normals, BVH, marching cubes).
-//! - [`linalg`]: small dense solves for the IK drag and fitting.
-//! - [`lbs`]: the rigid-part linear-blend-skinning baseline.
-//! - [`model`]: the PHRIT networks, losses and reference inference (burn).
-//! - [`engine`]: the fast per-frame inference engine (gemm + rayon; wgpu compute).
-//! - [`mesh`]: posed render meshes.
-//! - [`export`]: glTF/GLB and OBJ writers (static, skinned, animated), BVH and PC2, with
-//!   atomic writes.
-//! - [`data`]: scans, the synthetic scan generator and datasets on disk.
-//! - [`train`]: the trainer (§3.2), resumable.
-//! - [`eval`]: held-out reconstruction scores (§4, Table 2).
-//! - [`metrics`]: surface distances, IoU, Chamfer and normal consistency.
-//! - [`motion`]: clip clean-up of keypoint sequences (one skeleton per clip, outliers,
-//!   One-Euro and offline smoothing) and its metrics.
-//! - [`animate`]: animated export of a clip (skinned or morph glTF, BVH, PC2 point cache).
-//! - [`fit`]: fitting the model to a point cloud or scan (Table 3).
-//! - [`render`]: a software rasteriser for previews and figures.
-//! - [`bench`](mod@bench): `phrit bench`'s timings.
-//! - [`fuzzing`]: the loaders' entry points shared by the fuzz targets.
-//! - [`studio`]: the studio's GUI-free core; `app` (feature `gui`): its window.
+//! The modules stand in floors, lowest first; a module imports only modules on the floors
+//! below its own (no import runs up, and none across a floor), and the files of one module
+//! import each other without circles:
+//!
+//! 1. [`hand`]: left/right and the mirror between them; [`linalg`]: small dense solves for
+//!    the IK drag and fitting; [`files`]: atomic writes and the loaders' shared file error.
+//! 2. [`geometry`]: triangle-mesh primitives (closest points, rays, normals, BVH, marching
+//!    cubes).
+//! 3. [`skeleton`]: the 21-keypoint skeleton, bone frames, part LCS, θ and bone features.
+//! 4. [`pose_file`]: keypoint (pose) JSON files.
+//! 5. [`formats`]: keypoint files of detectors and datasets (and phrit sequences), read into
+//!    one recording type; detection, joint orders, units, gap filling and writers.
+//! 6. [`template`]: the bundled WebXR hand and the generic skinned-glTF importer.
+//! 7. [`mesh`]: posed render meshes and the part colours; [`export`]: glTF/GLB and OBJ
+//!    writers (static, skinned, animated), BVH and PC2.
+//! 8. [`lbs`]: the rigid-part linear-blend-skinning baseline; [`metrics`]: surface
+//!    distances, IoU, Chamfer and normal consistency; [`camera`]: the pinhole camera, depth
+//!    images and masks, the viewer's orbit camera.
+//! 9. [`model`]: the PHRIT networks, losses and reference inference (burn).
+//! 10. [`data`]: scans, the synthetic scan generator and datasets on disk; [`engine`]: the
+//!     fast per-frame inference engine (gemm + rayon; wgpu compute with feature `gpu`);
+//!     [`render`]: a software rasteriser for previews, figures and depth images;
+//!     [`motion`]: clip clean-up of keypoint sequences (one skeleton per clip, outliers,
+//!     One-Euro and offline smoothing) and its metrics.
+//! 11. [`posing`]: the one way to pose a hand (PHRIT or LBS) into render meshes and skins.
+//! 12. [`animate`]: animated export of a clip (skinned or morph glTF, BVH, PC2 point cache);
+//!     [`train`]: the trainer (§3.2), resumable.
+//! 13. [`eval`]: held-out reconstruction scores (§4, Table 2); [`fit`]: fitting the model to
+//!     a point cloud or scan (Table 3), a photo's 2D keypoints or a depth image.
+//! 14. [`studio`]: the studio's GUI-free core.
+//! 15. [`bench`](mod@bench): `phrit bench`'s timings; [`fuzzing`]: the loaders' entry points
+//!     shared by the fuzz targets.
+//! 16. `app` (feature `gui`): the studio's window. Above it all, the `phrit` binary's `cli`
+//!     (feature `cli`).
 
 #![warn(missing_docs)]
 #![deny(rustdoc::broken_intra_doc_links)]
@@ -38,10 +45,12 @@ pub mod animate;
 #[cfg(feature = "gui")]
 pub mod app;
 pub mod bench;
+pub mod camera;
 pub mod data;
 pub mod engine;
 pub mod eval;
 pub mod export;
+pub mod files;
 pub mod fit;
 pub mod formats;
 pub mod fuzzing;
@@ -54,6 +63,7 @@ pub mod metrics;
 pub mod model;
 pub mod motion;
 pub mod pose_file;
+pub mod posing;
 pub mod render;
 pub mod skeleton;
 pub mod studio;

@@ -41,3 +41,26 @@ pub fn render_view(template: &Template, hand_positions: &[Vec3], hand: Hand) -> 
         triangles: world_triangles(&template.render.triangles, hand),
     }
 }
+
+/// The 16 part colours (linear RGB).
+pub fn part_palette() -> [[f32; 3]; 16] {
+    std::array::from_fn(|p| {
+        let h = p as f32 / 16.0 * 6.0;
+        let (i, f) = (h.floor() as i32, h.fract());
+        let (a, b) = (0.25, 0.9);
+        let (up, down) = (a + (b - a) * f, b - (b - a) * f);
+        let rgb = match i % 6 {
+            0 => [b, up, a],
+            1 => [down, b, a],
+            2 => [a, b, up],
+            3 => [a, down, b],
+            4 => [up, a, b],
+            _ => [b, a, down],
+        };
+        if p % 2 == 1 {
+            rgb.map(|c| c * 0.7)
+        } else {
+            rgb
+        }
+    })
+}

@@ -212,5 +212,5 @@ pub fn write(
 ) -> std::io::Result<()> {
     let mut text = to_json(keypoints, hand, order, units);
     text.push('\n');
-    crate::export::write_atomic(path, text.as_bytes())
+    crate::files::write_atomic(path, text.as_bytes())
 }

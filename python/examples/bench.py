@@ -51,6 +51,9 @@ def main():
         "resolution": a.resolution,
         "vertices": row["vertices"],
         "threads": phrit.threads(),
+        "cpu": row.get("cpu"),
+        "gemm_simd": row.get("gemm_simd"),
+        "activation_simd": row.get("activation_simd"),
         "rust_engine_fps": rust_fps,
         "python_b1_fps": 1.0 / s1,
         "python_b64_fps": 64.0 / s64,
@@ -61,6 +64,7 @@ def main():
         print(json.dumps(out, indent=2))
     else:
         print(f"resolution {a.resolution} ({row['vertices']} vertices), {out['threads']} threads")
+        print(f"  CPU {out['cpu']}; GEMM kernels {out['gemm_simd']}; activation kernels {out['activation_simd']}")
         print(f"  Rust engine (phrit bench): {rust_fps:8.1f} frames/s")
         print(f"  Python, B = 1:             {out['python_b1_fps']:8.1f} frames/s ({out['b1_vs_rust']:.2f}x)")
         print(f"  Python, B = 64:            {out['python_b64_fps']:8.1f} frames/s ({out['b64_vs_rust']:.2f}x)")

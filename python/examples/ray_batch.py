@@ -15,6 +15,8 @@ Every batch is written as `DIR/shard-<first frame>.npz` (atomically) holding `in
 --fit also `gamma` and the scores). `DIR/mesh.npz` holds the shared `faces_right`,
 `faces_left` and `uv`. A rerun skips every frame already in a shard (resumable).
 
+Needs Ray Data: `pip install './python[ray]'` (or `pip install 'ray[data]'`).
+
 Without --address it starts a local Ray runtime with --num-cpus CPUs; with it, it joins that
 cluster (`ray://HEAD:10001` or `auto`; every node needs phrit installed and the input and
 output folders on a shared filesystem).
@@ -28,6 +30,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+try:  # Ray Data needs more than `pip install ray` brings (pandas, pyarrow, ...).
+    import ray
+    import ray.data
+except ImportError as e:
+    sys.exit(f"ray_batch.py needs Ray Data ({e}): pip install './python[ray]' (or pip install 'ray[data]')")
 
 
 def frame_table(inp, fit):
@@ -152,7 +160,6 @@ def main(argv=None):
         ap.error("--workers and --batch must be at least 1")
 
     import phrit
-    import ray
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -11,7 +11,7 @@ import pytest
 
 import phrit
 
-ray = pytest.importorskip("ray.data", reason="the Ray example needs ray[data] (pip install 'ray[data]')")
+ray = pytest.importorskip("ray.data", reason="the Ray example needs Ray Data (pip install './python[ray]')")
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "ray_batch.py"
 RES = 48

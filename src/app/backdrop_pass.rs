@@ -5,8 +5,7 @@
 
 use bytemuck::{Pod, Zeroable};
 use eframe::egui_wgpu::wgpu;
-
-use super::viewport::Viewport;
+use wgpu::util::DeviceExt;
 
 /// The backdrop shader's uniforms. Keep in sync with `shaders/backdrop.wgsl`.
 #[repr(C)]
@@ -22,7 +21,7 @@ struct BackdropUniforms {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BackdropDraw {
     /// Half extents of the picture's centred rectangle in normalised device coordinates
-    /// ([`crate::studio::camera::letterbox`]).
+    /// ([`crate::camera::orbit::letterbox`]).
     pub half: glam::Vec2,
     /// Its opacity over the background (0..1).
     pub opacity: f32,
@@ -118,7 +117,7 @@ impl BackdropPass {
     ) {
         self.bind_group = image.map(|img| {
             let rgba = image::DynamicImage::ImageRgb8(img.clone()).to_rgba8();
-            Viewport::make_bind_group(device, queue, layout, &self.uniforms, &self.sampler, &rgba)
+            texture_bind_group(device, queue, layout, &self.uniforms, &self.sampler, &rgba)
         });
     }
 
@@ -146,4 +145,53 @@ impl BackdropPass {
         pass.set_bind_group(0, group, &[]);
         pass.draw(0..6, 0..1);
     }
+}
+
+/// A bind group of `layout`: `uniforms`, `image` as an sRGB texture, and `sampler`.
+pub(super) fn texture_bind_group(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    layout: &wgpu::BindGroupLayout,
+    uniforms: &wgpu::Buffer,
+    sampler: &wgpu::Sampler,
+    image: &image::RgbaImage,
+) -> wgpu::BindGroup {
+    let texture = device.create_texture_with_data(
+        queue,
+        &wgpu::TextureDescriptor {
+            label: Some("phrit albedo"),
+            size: wgpu::Extent3d {
+                width: image.width().max(1),
+                height: image.height().max(1),
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        image.as_raw(),
+    );
+    let view = texture.create_view(&Default::default());
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("phrit viewport"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniforms.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::Sampler(sampler),
+            },
+        ],
+    })
 }

@@ -13,7 +13,7 @@ use crate::export::{self, ExportMesh, ExportSkin, Texture};
 use crate::formats::{self, Format, Recording, Track};
 use crate::hand::Hand;
 use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
-use crate::studio::{Mode, RenderMode};
+use crate::studio::RenderMode;
 use crate::template::RenderMesh;
 
 impl Studio {
@@ -81,23 +81,18 @@ impl Studio {
         &self,
         keypoints: &[Vec3; NUM_KEYPOINTS],
         hand: Hand,
-        gamma: Option<&[f32]>,
+        gamma: &[f32],
     ) -> Result<(RenderMesh, Option<ExportSkin>), String> {
         let skel = Skeleton::new(*keypoints, hand)
             .map_err(|e| format!("the {hand} hand's pose is not a valid hand: {e}"))?;
-        let (mesh, weights) = match gamma {
-            Some(g) => self
-                .poser
-                .pose_at(keypoints, hand, g, self.export.resolution)?,
-            None => {
-                let m = self.poser.pose(keypoints, hand, None, false)?;
-                (m.mesh, m.weights)
-            }
-        };
-        let skin = self.export.skinned.then(|| match self.mode {
-            Mode::Lbs => export::skin_for(&self.poser.template, &skel),
-            Mode::Phrit => export::skin_from_weights(&weights, &skel),
-        });
+        let (mesh, weights) = self
+            .poser
+            .pose_at(keypoints, hand, self.mode, gamma, self.export.resolution)
+            .map_err(|e| e.to_string())?;
+        let skin = self
+            .export
+            .skinned
+            .then(|| export::skin_from_weights(&weights, &skel));
         Ok((mesh, skin))
     }
 
@@ -106,15 +101,10 @@ impl Studio {
     pub fn export_mesh(&mut self, path: &Path) {
         let result = (|| -> Result<Vec<PathBuf>, String> {
             let s = &self.session;
-            let mut hands =
-                vec![self.export_hand(&s.keypoints, s.hand, self.gamma().as_deref())?];
+            let mut hands = vec![self.export_hand(&s.keypoints, s.hand, &self.gamma())?];
             let mut sides = vec![s.hand];
             if let Some(o) = &s.other {
-                hands.push(self.export_hand(
-                    &o.keypoints,
-                    o.hand,
-                    self.other_gamma().as_deref(),
-                )?);
+                hands.push(self.export_hand(&o.keypoints, o.hand, &self.other_gamma())?);
                 sides.push(o.hand);
             }
             let texture = if self.export.texture {
@@ -126,7 +116,7 @@ impl Studio {
                         image::ImageFormat::Png,
                     )
                     .map_err(|e| e.to_string())?;
-                Some(Texture::from_bytes(bytes)?)
+                Some(Texture::from_bytes(bytes).map_err(|e| e.to_string())?)
             } else {
                 None
             };

@@ -5,16 +5,20 @@
 use glam::Vec3;
 
 use super::Studio;
-use crate::hand::Hand;
+use crate::camera::view::{StandardView, palm_axes};
 use crate::skeleton::ik;
 
 impl Studio {
-    /// Frames the box around `pts`, with 1 cm to spare.
+    /// Frames the box around `pts`, with 1 cm to spare, in the viewport as last drawn (a
+    /// square one before the first frame).
     pub(super) fn frame_points(&mut self, pts: &[Vec3]) {
         let lo = pts.iter().fold(Vec3::INFINITY, |a, &p| a.min(p));
         let hi = pts.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p));
         let pad = Vec3::splat(0.01);
-        self.session.camera.frame(lo - pad, hi + pad);
+        let aspect = self
+            .view_rect
+            .map_or(1.0, |r| r.width() / r.height().max(1.0));
+        self.session.camera.fit(lo - pad, hi + pad, aspect);
     }
 
     /// Frames every hand of the scene: the meshes shown, or the keypoints of a hand not yet
@@ -53,26 +57,13 @@ impl Studio {
 
     /// The start-up view: the back of the hand from a little above and the thumb side.
     pub(super) fn home_view(&mut self) {
-        self.standard_view("back");
-        let cam = &mut self.session.camera;
-        cam.yaw += if self.session.hand == Hand::Left {
-            -0.5
-        } else {
-            0.5
-        };
-        cam.pitch = (cam.pitch + 0.35).clamp(-1.55, 1.55);
+        self.standard_view(StandardView::ThreeQuarter);
     }
 
-    /// Standard views: the palm, the back of the hand, or the thumb side.
-    pub(super) fn standard_view(&mut self, which: &str) {
+    /// Turns the camera to one of the standard views of the edited hand.
+    pub(super) fn standard_view(&mut self, view: StandardView) {
         let Some(s) = self.skeleton() else { return };
-        let m = s.hand().mirror();
-        let r = s.palm_rotation();
-        let (dorsal, lateral) = (m * r.y_axis, m * r.x_axis);
-        match which {
-            "palm" => self.session.camera.look_along(dorsal),
-            "back" => self.session.camera.look_along(-dorsal),
-            _ => self.session.camera.look_along(-lateral),
-        }
+        let (dorsal, lateral) = palm_axes(&s);
+        view.apply(&mut self.session.camera, dorsal, lateral, s.hand());
     }
 }

@@ -7,6 +7,7 @@
 use eframe::egui;
 
 use super::Studio;
+use crate::camera::view::StandardView;
 
 impl Studio {
     /// The menu bar.
@@ -71,9 +72,13 @@ impl Studio {
                 {
                     self.photo_view();
                 }
-                for (name, key) in [("palm", "1"), ("back", "2"), ("side", "3")] {
-                    if ui.button(format!("{name} view ({key})")).clicked() {
-                        self.standard_view(name);
+                for (view, key) in [
+                    (StandardView::Palm, "1"),
+                    (StandardView::Back, "2"),
+                    (StandardView::Side, "3"),
+                ] {
+                    if ui.button(format!("{} view ({key})", view.name())).clicked() {
+                        self.standard_view(view);
                     }
                 }
                 ui.checkbox(&mut self.wireframe, "Wireframe");

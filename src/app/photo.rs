@@ -11,9 +11,9 @@ use glam::Vec3;
 use super::Studio;
 use super::jobs::LoadedScan;
 use super::viewport::BackdropDraw;
+use crate::camera::orbit::letterbox;
 use crate::fit::inputs::{DepthFiles, PhotoFiles, read_depth_input};
 use crate::skeleton::NUM_KEYPOINTS;
-use crate::studio::camera::letterbox;
 use crate::studio::photojob::PhotoFitJob;
 use crate::studio::{Backdrop, BackdropKind};
 

@@ -1,5 +1,5 @@
 //! From the session to the meshes shown: the edited hand's skeleton, a hand's shape code γ
-//! (`None` in LBS mode), and re-posing the meshes once a frame when the session changed (at
+//! (empty without a model; the mode says whether it is used), and re-posing the meshes once a frame when the session changed (at
 //! the coarse level of detail while a drag, a fit or playback runs, refined when it ends): the
 //! edited hand's when it is marked dirty, the other hand's when its pose, shape or the model
 //! changed since it was posed.
@@ -16,7 +16,7 @@ use crate::studio::{Mode, PosedHand};
 pub(super) struct PosedFrom {
     keypoints: [Vec3; NUM_KEYPOINTS],
     hand: Hand,
-    gamma: Option<Vec<f32>>,
+    gamma: Vec<f32>,
     mode: Mode,
 }
 
@@ -29,15 +29,17 @@ impl Studio {
         Skeleton::new(self.session.keypoints, self.session.hand).ok()
     }
 
-    /// The edited hand's shape code (`None` in LBS mode).
-    pub(super) fn gamma(&self) -> Option<Vec<f32>> {
+    /// The edited hand's shape code (empty without a model).
+    pub(super) fn gamma(&self) -> Vec<f32> {
         let s = &self.session;
         self.gamma_of(&s.shape, s.identity, s.code.as_deref())
     }
 
-    /// The other hand's shape code (`None` in LBS mode or without another hand).
-    pub(super) fn other_gamma(&self) -> Option<Vec<f32>> {
-        let o = self.session.other.as_ref()?;
+    /// The other hand's shape code (empty without a model or without another hand).
+    pub(super) fn other_gamma(&self) -> Vec<f32> {
+        let Some(o) = self.session.other.as_ref() else {
+            return Vec::new();
+        };
         self.gamma_of(&o.shape, o.identity, o.code.as_deref())
     }
 
@@ -47,23 +49,17 @@ impl Studio {
     }
 
     /// The shape code for slider values `shape` on the base `code`, else training identity
-    /// `identity`, else the mean (`None` in LBS mode).
-    fn gamma_of(
-        &self,
-        shape: &[f32],
-        identity: Option<usize>,
-        code: Option<&[f32]>,
-    ) -> Option<Vec<f32>> {
-        if self.mode == Mode::Lbs {
-            return None;
-        }
-        let model = self.poser.model.as_ref()?;
+    /// `identity`, else the mean (empty without a model).
+    fn gamma_of(&self, shape: &[f32], identity: Option<usize>, code: Option<&[f32]>) -> Vec<f32> {
+        let Some(model) = self.poser.model.as_ref() else {
+            return Vec::new();
+        };
         let base = code.or_else(|| {
             identity
                 .and_then(|i| model.weights.codes.get(i))
                 .map(Vec::as_slice)
         });
-        Some(self.shape_space.code(shape, base))
+        self.shape_space.code(shape, base)
     }
 
     /// Re-poses the meshes if the session changed (coarse while dragging).
@@ -79,7 +75,8 @@ impl Studio {
         match self.poser.pose(
             &self.session.keypoints,
             self.session.hand,
-            gamma.as_deref(),
+            self.mode,
+            &gamma,
             coarse,
         ) {
             Ok(m) => {
@@ -119,7 +116,7 @@ impl Studio {
         }
         match self
             .poser
-            .pose(&from.keypoints, from.hand, from.gamma.as_deref(), coarse)
+            .pose(&from.keypoints, from.hand, from.mode, &from.gamma, coarse)
         {
             Ok(m) => self.other_mesh = Some((from, Some(m))),
             Err(e) => {

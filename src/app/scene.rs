@@ -7,7 +7,8 @@
 use glam::Vec3;
 
 use super::viewport::Vertex;
-use crate::studio::state::part_palette;
+use crate::camera::view::Grid;
+use crate::mesh::part_palette;
 use crate::studio::{PosedHand, RenderMode};
 
 /// The skin colour of the shaded and textured modes (and where a heat value is missing).
@@ -97,23 +98,9 @@ pub(super) fn line_vertices(
             .iter()
             .flat_map(|m| m.mesh.positions.iter().map(|p| p.y))
             .fold(f32::NEG_INFINITY, f32::max);
-        let y = if lowest.is_finite() { lowest } else { 0.0 } + 0.005;
-        let c = target;
-        let (n, step) = (20, 0.02);
-        for i in -n..=n {
-            let t = i as f32 * step;
-            let col = if i == 0 { [0.45; 3] } else { [0.28; 3] };
-            let half = n as f32 * step;
-            line(
-                Vec3::new(c.x + t, y, c.z - half),
-                Vec3::new(c.x + t, y, c.z + half),
-                col,
-            );
-            line(
-                Vec3::new(c.x - half, y, c.z + t),
-                Vec3::new(c.x + half, y, c.z + t),
-                col,
-            );
+        let lowest = if lowest.is_finite() { lowest } else { 0.0 };
+        for (a, b, colour) in Grid::under(target, lowest).lines() {
+            line(a, b, colour);
         }
     }
     for m in meshes.iter().filter(|_| wireframe) {

@@ -39,13 +39,13 @@ impl Studio {
             self.photo_view();
         }
         if pressed(Key::Num1) {
-            self.standard_view("palm");
+            self.standard_view(crate::camera::view::StandardView::Palm);
         }
         if pressed(Key::Num2) {
-            self.standard_view("back");
+            self.standard_view(crate::camera::view::StandardView::Back);
         }
         if pressed(Key::Num3) {
-            self.standard_view("side");
+            self.standard_view(crate::camera::view::StandardView::Side);
         }
         if pressed(Key::H) {
             self.switch_hand();

@@ -11,10 +11,11 @@ use std::sync::mpsc::{Receiver, channel};
 use eframe::egui;
 
 use super::Studio;
-use crate::animate::{Clip, Summary, Surface, Target};
+use crate::animate::{Clip, Summary, Target};
 use crate::formats::{self, Format, Recording, Track};
 use crate::hand::Hand;
 use crate::motion::{self, CleanOptions, Frame, OfflineOptions, OneEuroOptions, Smoothing};
+use crate::posing::Posing;
 use crate::studio::timeline::DEFAULT_FPS;
 use crate::studio::{Mode, Timeline};
 
@@ -365,17 +366,18 @@ impl Studio {
     /// per frame, as one edit. Every hand of the file gets its clip (the session's hand stays
     /// edited when the file has it); the scene's other hands are replaced.
     pub(super) fn open_sequence(&mut self, path: &Path) {
-        let (rec, tracks) = match super::hands::read_hands(path) {
-            Ok(r) => r,
-            Err(e) => return self.set_status(e, true),
+        // Read as every command reads a clip: the right hand first, and a file without
+        // timing at 30 fps (said in the status line).
+        let clip = match motion::read_clip(path, &motion::ClipOptions::default()) {
+            Ok(c) => c,
+            Err(e) => return self.set_status(e.to_string(), true),
         };
-        let fps = rec.fps.unwrap_or_else(|| {
-            motion::clean::frame_times(&rec)
-                .filter(|t| t.len() > 1 && t[t.len() - 1] > t[0])
-                .map_or(DEFAULT_FPS, |t| {
-                    (t.len() - 1) as f32 / (t[t.len() - 1] - t[0])
-                })
-        });
+        let fps = clip.fps();
+        let assumed = match clip.timing {
+            motion::Timing::Assumed => ", assumed: the file gives no timing",
+            _ => "",
+        };
+        let (rec, tracks) = (&clip.recording, &clip.recording.hands);
         let poses: Vec<(Hand, Frame)> = tracks.iter().map(|t| (t.hand, t.frames[0])).collect();
         self.player = Player {
             sources: tracks.iter().map(|t| (t.hand, t.frames.clone())).collect(),
@@ -383,7 +385,7 @@ impl Studio {
         };
         self.edit(|s| {
             s.set_poses(&poses);
-            for t in &tracks {
+            for t in tracks {
                 let clip = Some(Timeline::from_frames(&t.frames, fps));
                 match &mut s.other {
                     Some(o) if o.hand == t.hand => o.timeline = clip,
@@ -395,7 +397,7 @@ impl Studio {
         self.recent.add(path.to_path_buf());
         let sides: Vec<&str> = tracks.iter().map(|t| t.hand.name()).collect();
         let status = format!(
-            "opened clip {}: {} frames at {fps:.3} fps ({} hand)",
+            "opened clip {}: {} frames at {fps:.3} fps{assumed} ({} hand)",
             path.display(),
             rec.frame_count(),
             sides.join(" and ")
@@ -545,7 +547,7 @@ impl Studio {
         if self.player.export.is_some() {
             return self.set_status("an animation export is already running", true);
         }
-        let result = (|| -> Result<(Clip, Surface, Target), String> {
+        let result = (|| -> Result<(Clip, Posing, Target), String> {
             let t = self
                 .session
                 .timeline
@@ -560,24 +562,24 @@ impl Studio {
             let frames = t.sample();
             let times: Vec<f32> = (0..frames.len()).map(|f| f as f32 / t.fps).collect();
             let clip = Clip::new(self.session.hand, &frames, &times).map_err(|e| e.to_string())?;
-            let surface = match (self.mode, self.poser.model.as_ref(), self.gamma()) {
-                (Mode::Phrit, Some(model), Some(gamma)) => {
-                    Surface::phrit(model, &self.poser.template, self.export.resolution, gamma)
+            let posing = match (self.mode, self.poser.model.as_ref()) {
+                (Mode::Phrit, Some(model)) => {
+                    Posing::phrit(model, &self.poser.template, self.export.resolution)
                         .map_err(|e| e.to_string())?
                 }
-                _ => Surface::Lbs,
+                _ => Posing::lbs(&self.poser.template),
             };
-            Ok((clip, surface, target))
+            Ok((clip, posing, target))
         })();
-        let (clip, surface, target) = match result {
+        let (clip, posing, target) = match result {
             Ok(r) => r,
             Err(e) => return self.set_status(e, true),
         };
-        let template = self.poser.template.clone();
+        let gamma = self.gamma();
         let dest = path.to_path_buf();
         let (tx, rx) = channel();
         std::thread::spawn(move || {
-            let r = crate::animate::export(&dest, target, &clip, &surface, &template, &|_| {})
+            let r = crate::animate::export(&dest, target, &clip, &posing, &gamma, &|_| {})
                 .map_err(|e| format!("{}: {e}", dest.display()));
             let _ = tx.send(r);
         });

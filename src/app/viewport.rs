@@ -11,7 +11,7 @@ use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
 pub use super::backdrop_pass::BackdropDraw;
-use super::backdrop_pass::BackdropPass;
+use super::backdrop_pass::{BackdropPass, texture_bind_group};
 
 /// Samples per pixel of the offscreen target.
 const MSAA: u32 = 4;
@@ -195,7 +195,7 @@ impl Viewport {
         });
         let white = image::RgbaImage::from_pixel(2, 2, image::Rgba([255, 255, 255, 255]));
         let bind_group =
-            Self::make_bind_group(&device, &rs.queue, &layout, &uniforms, &sampler, &white);
+            texture_bind_group(&device, &rs.queue, &layout, &uniforms, &sampler, &white);
         Viewport {
             device,
             queue: rs.queue.clone(),
@@ -213,58 +213,9 @@ impl Viewport {
         }
     }
 
-    /// A bind group of `layout`: `uniforms`, `image` as an sRGB texture, and `sampler`.
-    pub(super) fn make_bind_group(
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        layout: &wgpu::BindGroupLayout,
-        uniforms: &wgpu::Buffer,
-        sampler: &wgpu::Sampler,
-        image: &image::RgbaImage,
-    ) -> wgpu::BindGroup {
-        let texture = device.create_texture_with_data(
-            queue,
-            &wgpu::TextureDescriptor {
-                label: Some("phrit albedo"),
-                size: wgpu::Extent3d {
-                    width: image.width().max(1),
-                    height: image.height().max(1),
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Rgba8UnormSrgb,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            },
-            wgpu::util::TextureDataOrder::LayerMajor,
-            image.as_raw(),
-        );
-        let view = texture.create_view(&Default::default());
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("phrit viewport"),
-            layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniforms.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::Sampler(sampler),
-                },
-            ],
-        })
-    }
-
     /// Replaces the albedo texture used by the textured render mode.
     pub fn set_texture(&mut self, image: &image::RgbaImage) {
-        self.bind_group = Self::make_bind_group(
+        self.bind_group = texture_bind_group(
             &self.device,
             &self.queue,
             &self.layout,

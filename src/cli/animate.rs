@@ -1,18 +1,54 @@
-//! `phrit animate`: a keypoint clip, cleaned up, out as a skinned or morph-target glTF, BVH,
-//! or a PC2 point cache (see docs/motion.md).
+//! `phrit animate`: a keypoint clip, read and cleaned up ([`phrit::motion::read_clip`]), out
+//! as a skinned or morph-target glTF, BVH, or a PC2 point cache (see docs/motion.md).
 
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use phrit::animate::{self, Clip, Surface, Target};
-use phrit::engine::LoadedModel;
-use phrit::{Hand, Template};
+use clap::Args;
+use phrit::Template;
+use phrit::animate::{self, Clip, Target};
+use phrit::posing::Posing;
 use serde_json::json;
 
-use super::AnimateArgs;
-use super::common::{
-    ShapeChoice, load_template, model_dir, pick_track, read_recording, shape_code,
-};
+use super::args::{ModelArgs, ReadArgs, SmoothArgs, TemplateArgs};
+use super::common::{load_template, read_clip};
+
+/// Options of `phrit animate`.
+#[derive(Debug, Args)]
+pub struct AnimateArgs {
+    /// The clip: a keypoint sequence in any format `phrit formats` lists.
+    #[arg(long, value_name = "SEQ")]
+    pub sequence: PathBuf,
+    /// Output: .glb or .gltf (skinned, or morph targets with --mode morph), .bvh, or .pc2
+    /// (with an .obj of the first frame beside it). Both hands of a two-hand file (without
+    /// --hand) go into one skinned glTF, or for morph, BVH and PC2 into one file per hand,
+    /// `NAME-right.EXT` and `NAME-left.EXT`.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// glTF only: `skin` animates the 16-part skeleton (small, editable); `morph` stores
+    /// PHRIT's exact surface of every frame as morph targets.
+    #[arg(long, default_value = "skin", value_parser = ["skin", "morph"])]
+    pub mode: String,
+    /// Frame rate (default: the file's, else 30); replaces the file's timestamps.
+    #[arg(long, value_name = "N")]
+    pub fps: Option<f32>,
+    /// The model and its shape code.
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Print a JSON summary (frames, fps, files, bytes, seconds).
+    #[arg(long)]
+    pub json: bool,
+    /// How the clip is cleaned up.
+    #[command(flatten)]
+    pub smooth: SmoothArgs,
+    /// The template.
+    #[command(flatten)]
+    pub template: TemplateArgs,
+    /// How the keypoint file is read.
+    #[command(flatten)]
+    pub read: ReadArgs,
+}
 
 /// Runs `phrit animate`.
 pub(super) fn run(a: &AnimateArgs) -> Result<()> {
@@ -37,7 +73,7 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
     }
     let clips = read_clips(a)?;
     let t = load_template(&a.template)?;
-    let surface = surface(a, &t)?;
+    let (posing, gamma) = posing(a, &t)?;
 
     let frames = clips[0].frames.len();
     let bar = indicatif::ProgressBar::new((frames * clips.len()) as u64);
@@ -50,7 +86,7 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
     // Two hands in separate files report each file's frames in turn.
     let done_before = std::sync::atomic::AtomicUsize::new(0);
     let last = std::sync::atomic::AtomicUsize::new(0);
-    let summary = animate::export_hands(&a.out, target, &clips, &surface, &t, &|done| {
+    let summary = animate::export_hands(&a.out, target, &clips, &posing, &gamma, &|done| {
         use std::sync::atomic::Ordering::Relaxed;
         if done < last.swap(done, Relaxed) {
             done_before.fetch_add(frames, Relaxed);
@@ -107,61 +143,34 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
     Ok(())
 }
 
-/// The clips: every hand of the sequence (a two-hand file without `--hand`: both), timed
-/// (`--fps`, the file's timing, else 30 fps) and cleaned up (`--smooth` and friends).
+/// The clips: every hand of the sequence (a two-hand file without `--hand`: both, the right
+/// hand first), timed (`--fps`, the file's timing, else 30 fps) and cleaned up (`--smooth`
+/// and friends).
 fn read_clips(a: &AnimateArgs) -> Result<Vec<Clip>> {
     let path = &a.sequence;
     let name = path.display();
-    let mut rec = read_recording(path, &a.read.options(a.hand))?;
-    let mut sides = Vec::new();
-    if rec.hands.len() > 1 && a.hand.is_none() {
-        rec.hands.sort_by_key(|t| t.hand != Hand::Right);
-        sides.extend(rec.hands.iter().map(|t| t.hand));
-    } else {
-        let (track, side) = pick_track(&rec, a.hand, path)?;
-        let track = track.clone();
-        rec.hands = vec![track];
-        sides.push(side);
-    }
-    match a.fps {
-        Some(fps) => {
-            rec.fps = Some(fps);
-            rec.times = None;
-        }
-        None if rec.fps.is_none() && rec.times.is_none() => {
-            eprintln!("note: {name}: no frame rate in the file; using 30 fps (--fps N sets one)");
-            rec.fps = Some(30.0);
-        }
-        None => {}
-    }
-    let (cleaned, _) =
-        phrit::motion::clean(&rec, &a.smooth.options()).with_context(|| format!("{name}"))?;
-    let times = phrit::motion::clean::frame_times(&cleaned)
-        .with_context(|| format!("{name}: the frames have no times"))?;
-    cleaned
+    let mut opts = a.read.clip_options(
+        "--frame picks one frame of a file; animate uses every frame of --sequence",
+    )?;
+    opts.fps = a.fps;
+    opts.clean = Some(a.smooth.options());
+    let clip = read_clip(path, &opts, true)?;
+    let times = clip.times();
+    clip.recording
         .hands
         .iter()
-        .zip(sides)
-        .map(|(t, side)| {
-            Clip::new(side, &t.frames, &times).with_context(|| format!("{name}: the {side} hand"))
+        .map(|t| {
+            Clip::new(t.hand, &t.frames, &times)
+                .with_context(|| format!("{name}: the {} hand", t.hand))
         })
         .collect()
 }
 
-/// The surface `--lbs`, `--model`, `--identity`/`--shape-code` and the resolution flags name.
-fn surface(a: &AnimateArgs, t: &Template) -> Result<Surface> {
-    if a.lbs {
-        return Ok(Surface::Lbs);
-    }
-    let model = LoadedModel::open(model_dir(a.model.as_deref()))?;
-    let gamma = shape_code(
-        &model,
-        ShapeChoice {
-            identity: a.identity,
-            file: a.shape_code.clone(),
-            code: None,
-        },
-    )?;
-    let resolution = (!a.template_resolution).then_some(a.resolution);
-    Ok(Surface::phrit(&model, t, resolution, gamma)?)
+/// The posing the model flags name, with its shape code: LBS, or PHRIT at its resolution.
+fn posing(a: &AnimateArgs, t: &Template) -> Result<(Posing, Vec<f32>)> {
+    let Some(shaped) = a.model.load()? else {
+        return Ok((Posing::lbs(t), Vec::new()));
+    };
+    let resolution = a.model.canonical_resolution();
+    Ok((Posing::phrit(&shaped.model, t, resolution)?, shaped.gamma))
 }

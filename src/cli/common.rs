@@ -1,22 +1,22 @@
-//! Helpers the commands share: templates, skeletons from pose files and presets, the model
-//! named by `--model`, and posing with it.
+//! Helpers the commands share: templates and presets, skeletons and clips from keypoint files
+//! (with the notes and warnings the user sees), and posing with a PHRIT model and its shape
+//! code.
 
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use phrit::export;
+use phrit::engine::{LoadedModel, RenderEngine};
+use phrit::export::ExportSkin;
 use phrit::formats::{self, ReadOptions, Recording, Track};
+use phrit::motion::{ClipOptions, DEFAULT_FPS, ReadClip, Timing};
 use phrit::skeleton::Skeleton;
 use phrit::skeleton::kinematics::NamedPose;
 use phrit::skeleton::topology::{BONES, KEYPOINT_NAMES, NUM_BONES, bone_name};
-use phrit::template::{ImportOptions, import_gltf};
+use phrit::template::{ImportOptions, RenderMesh, import_gltf};
 use phrit::{Hand, Template};
 use serde_json::json;
 
-use phrit::motion::outliers::OutlierOptions;
-use phrit::motion::{CleanOptions, OfflineOptions, OneEuroOptions, Smoothing};
-
-use super::{KeypointArgs, ReadArgs, SmoothArgs, TemplateArgs};
+use super::args::{ReadArgs, TemplateArgs};
 
 /// The model folder `--model` names: `None` (the bundled model) when the flag is left out or
 /// says `bundled`.
@@ -49,58 +49,30 @@ pub(super) fn preset_skeleton(t: &Template, name: &str) -> Result<Skeleton> {
     Ok(preset.skeleton(&t.rest)?)
 }
 
-impl KeypointArgs {
-    /// The reader's options, with `hand` as the side for files that do not say.
-    pub(super) fn options(&self, hand: Option<Hand>) -> ReadOptions {
-        self.read.options(hand)
-    }
-}
-
-impl ReadArgs {
-    /// The reader's options, with `hand` as the side for files that do not say.
-    pub(super) fn options(&self, hand: Option<Hand>) -> ReadOptions {
-        ReadOptions {
-            format: self.format,
-            units: self.units,
-            hand,
-            mirrored_image: self.mirrored_image,
-            min_confidence: self.min_confidence,
-            select: self.select.clone(),
-            ..ReadOptions::default()
-        }
-    }
-}
-
-impl SmoothArgs {
-    /// The clean-up these flags ask for.
-    pub(super) fn options(&self) -> CleanOptions {
-        let smoothing = match self.smooth.as_str() {
-            "none" => Smoothing::None,
-            "one-euro" => Smoothing::OneEuro(OneEuroOptions {
-                min_cutoff_hz: self.min_cutoff,
-                beta: self.beta,
-                ..OneEuroOptions::default()
-            }),
-            _ => Smoothing::Offline(OfflineOptions {
-                sigma_s: self.sigma,
-                ..OfflineOptions::default()
-            }),
-        };
-        CleanOptions {
-            outliers: (!self.keep_outliers).then(OutlierOptions::default),
-            smoothing,
-        }
-    }
+/// The named preset as a hand of side `hand` (default right; a left hand is the mirror
+/// image).
+pub(super) fn preset_hand(t: &Template, name: &str, hand: Option<Hand>) -> Result<Skeleton> {
+    let s = preset_skeleton(t, name)?;
+    let hand = hand.unwrap_or(Hand::Right);
+    Ok(Skeleton::new(
+        s.keypoints().map(|p| hand.mirror_point(p)),
+        hand,
+    )?)
 }
 
 /// Reads a keypoint file in any format, printing what the reader assumed (units guessed,
 /// labels swapped, gaps filled) as notes on stderr.
 pub(super) fn read_recording(path: &Path, opts: &ReadOptions) -> Result<Recording> {
     let rec = formats::read(path, opts)?;
-    for note in &rec.notes {
+    print_notes(path, &rec.notes);
+    Ok(rec)
+}
+
+/// Prints the reader's notes about `path` on stderr.
+fn print_notes(path: &Path, notes: &[String]) {
+    for note in notes {
         eprintln!("note: {}: {note}", path.display());
     }
-    Ok(rec)
 }
 
 /// The hand of `rec` that `hand` picks (the only one, or the named one of two) and the side
@@ -121,10 +93,7 @@ pub(super) fn pick_track<'a>(
     };
     let side = match hand {
         Some(h) if h != track.hand => {
-            tracing::warn!(
-                "{name}: the file says {} hand; using --hand {h}",
-                track.hand
-            );
+            warn_relabelled(path, track.hand, h);
             h
         }
         _ => track.hand,
@@ -132,27 +101,27 @@ pub(super) fn pick_track<'a>(
     Ok((track, side))
 }
 
-/// The skeleton of one frame of a keypoint file (any format); `hand` picks the hand of a
+/// The warning when `--hand` overrides the side a file declares.
+fn warn_relabelled(path: &Path, declared: Hand, used: Hand) {
+    tracing::warn!(
+        "{}: the file says {declared} hand; using --hand {used}",
+        path.display()
+    );
+}
+
+/// The skeleton of one frame of a keypoint file (any format); `--hand` picks the hand of a
 /// two-hand file, and overrides the side a one-hand file declares.
-pub(super) fn read_skeleton(
-    path: &Path,
-    hand: Option<Hand>,
-    args: &KeypointArgs,
-) -> Result<Skeleton> {
-    let mut s = read_skeletons(path, hand, args, false)?;
+pub(super) fn read_skeleton(path: &Path, args: &ReadArgs) -> Result<Skeleton> {
+    let mut s = read_skeletons(path, args, false)?;
     Ok(s.remove(0))
 }
 
-/// The skeletons of one frame of a keypoint file: of both hands of a two-hand file when
-/// `both` and `hand` is `None` (the right hand first), else of the
+/// The skeletons of one frame (`--frame`, default the first) of a keypoint file: of both
+/// hands of a two-hand file when `both` and no `--hand` (the right hand first), else of the
 /// one hand [`pick_track`] picks.
-pub(super) fn read_skeletons(
-    path: &Path,
-    hand: Option<Hand>,
-    args: &KeypointArgs,
-    both: bool,
-) -> Result<Vec<Skeleton>> {
-    let rec = read_recording(path, &args.options(hand))?;
+pub(super) fn read_skeletons(path: &Path, args: &ReadArgs, both: bool) -> Result<Vec<Skeleton>> {
+    let hand = args.hand;
+    let rec = read_recording(path, &args.options())?;
     let name = path.display();
     let tracks: Vec<(&Track, Hand)> = if both && hand.is_none() && rec.hands.len() > 1 {
         let mut t: Vec<(&Track, Hand)> = rec.hands.iter().map(|t| (t, t.hand)).collect();
@@ -184,68 +153,94 @@ pub(super) fn read_skeletons(
     Ok(out)
 }
 
-/// Which shape code `phrit pose --model` uses.
-pub(super) struct ShapeChoice {
-    pub(super) identity: Option<usize>,
-    pub(super) file: Option<std::path::PathBuf>,
-    pub(super) code: Option<Vec<f32>>,
+/// Reads a clip with [`phrit::motion::read_clip`] and tells the user what was assumed: the
+/// reader's notes, a warning where `--hand` relabels the file's hand, and, for a clip of
+/// several frames whose file gives no timing, that it runs at 30 fps (`fps_flag`: the command
+/// takes `--fps N` to say otherwise).
+pub(super) fn read_clip(path: &Path, opts: &ClipOptions, fps_flag: bool) -> Result<ReadClip> {
+    let clip = phrit::motion::read_clip(path, opts)?;
+    print_notes(path, &clip.notes);
+    if let Some((declared, used)) = clip.relabelled {
+        warn_relabelled(path, declared, used);
+    }
+    if clip.timing == Timing::Assumed && clip.recording.frame_count() > 1 {
+        eprintln!(
+            "note: {}: no frame rate in the file; using {DEFAULT_FPS} fps{}",
+            path.display(),
+            if fps_flag { " (--fps N sets one)" } else { "" }
+        );
+    }
+    Ok(clip)
 }
 
-/// The shape code `choice` names for `model`: given, from a JSON file, a training identity's,
-/// or the mean.
-pub(super) fn shape_code(
-    model: &phrit::engine::LoadedModel,
-    choice: ShapeChoice,
-) -> Result<Vec<f32>> {
-    let latent = model.weights.latent();
-    Ok(match (choice.code, choice.file) {
-        (Some(c), _) => c,
-        (None, Some(f)) => {
-            let text = std::fs::read_to_string(&f)
-                .with_context(|| format!("{}: cannot read", f.display()))?;
-            let v: Vec<f32> = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a JSON array of numbers", f.display()))?;
-            if v.len() != latent || v.iter().any(|x| !x.is_finite()) {
-                bail!(
-                    "{}: expected {latent} finite numbers, found {}",
-                    f.display(),
-                    v.len()
-                );
-            }
-            v
-        }
-        (None, None) => model.gamma(choice.identity)?,
-    })
+/// A PHRIT model with the shape code it poses with.
+pub(super) struct Shaped {
+    /// The model.
+    pub(super) model: LoadedModel,
+    /// The shape code γ.
+    pub(super) gamma: Vec<f32>,
 }
 
-/// Poses with a PHRIT model (the bundled one, or a folder) through the fast engine.
-/// `resolution: None` deforms the template mesh itself.
-pub(super) fn pose_with_model(
-    dir: Option<&Path>,
+/// How [`Shaped::pose`] makes its meshes.
+pub(super) struct PoseSettings {
+    /// The canonical mesh's resolution; `None` deforms the template mesh itself.
+    pub(super) resolution: Option<usize>,
+    /// Also make the skin of a skinned glTF.
+    pub(super) skinned: bool,
+    /// Run the DeformNets on the GPU (falling back to the CPU, with a warning).
+    pub(super) gpu: bool,
+}
+
+/// A posed hand as it is exported: its render mesh and, when asked, its skin.
+pub(super) type PosedMesh = (RenderMesh, Option<ExportSkin>);
+
+impl Shaped {
+    /// The model in folder `dir` (`None` or `bundled`: the bundled one) with its mean shape
+    /// code.
+    pub(super) fn mean(dir: Option<&Path>) -> Result<Shaped> {
+        let model = LoadedModel::open(model_dir(dir))?;
+        let gamma = model.gamma(None)?;
+        Ok(Shaped { model, gamma })
+    }
+
+    /// Poses each of `skels` through the fast engine (the canonical mesh extracted once).
+    pub(super) fn pose(
+        &self,
+        t: &Template,
+        skels: &[Skeleton],
+        how: &PoseSettings,
+    ) -> Result<Vec<PosedMesh>> {
+        pose_phrit(&self.model, &self.gamma, t, skels, how)
+    }
+}
+
+/// Poses each of `skels` with `model` and shape code `gamma` through the fast engine (the
+/// canonical mesh extracted once).
+pub(super) fn pose_phrit(
+    model: &LoadedModel,
+    gamma: &[f32],
     t: &Template,
-    skel: &Skeleton,
-    choice: ShapeChoice,
-    resolution: Option<usize>,
-    skinned: bool,
-    gpu: bool,
-) -> Result<(phrit::template::RenderMesh, Option<export::ExportSkin>)> {
-    use phrit::engine::{LoadedModel, RenderEngine};
-    let model = LoadedModel::open(model_dir(dir))?;
-    let gamma = shape_code(&model, choice)?;
-    let render = RenderEngine::new(&model, t, resolution)?;
-    let posed = if gpu {
-        pose_on_gpu(&render.engine, skel, &gamma)?
-    } else {
-        render.engine.pose(skel, &gamma)?
-    };
-    let mesh = render.render(&posed, skel.hand());
-    let skin = skinned.then(|| render.skin(skel));
-    Ok((mesh, skin))
+    skels: &[Skeleton],
+    how: &PoseSettings,
+) -> Result<Vec<PosedMesh>> {
+    let render = RenderEngine::new(model, t, how.resolution)?;
+    skels
+        .iter()
+        .map(|skel| {
+            let posed = if how.gpu {
+                pose_on_gpu(&render.engine, skel, gamma)?
+            } else {
+                render.engine.pose(skel, gamma)?
+            };
+            let mesh = render.render(&posed, skel.hand());
+            Ok((mesh, how.skinned.then(|| render.skin(skel))))
+        })
+        .collect()
 }
 
 /// The engine's frame on the GPU, or on the CPU with a warning when there is no adapter.
-#[cfg(feature = "gui")]
-pub(super) fn pose_on_gpu(
+#[cfg(feature = "gpu")]
+fn pose_on_gpu(
     engine: &phrit::engine::Engine,
     skel: &Skeleton,
     gamma: &[f32],
@@ -267,14 +262,15 @@ pub(super) fn pose_on_gpu(
     }
 }
 
-#[cfg(not(feature = "gui"))]
-pub(super) fn pose_on_gpu(
+/// The engine's frame on the CPU, with a warning: this build has no GPU engine.
+#[cfg(not(feature = "gpu"))]
+fn pose_on_gpu(
     engine: &phrit::engine::Engine,
     skel: &Skeleton,
     gamma: &[f32],
 ) -> Result<phrit::engine::Posed> {
     tracing::warn!(
-        "this phrit was built without the GPU engine (cargo feature \"gui\"); using the CPU engine"
+        "this phrit was built without the GPU engine (cargo feature \"gpu\"); using the CPU engine"
     );
     Ok(engine.pose(skel, gamma)?)
 }

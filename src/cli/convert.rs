@@ -1,84 +1,74 @@
-//! `phrit formats` (what can be read) and `phrit convert` (read anything, write phrit's own or
-//! another tool's layout, to see exactly what was read).
+//! `phrit convert`: read a keypoint file in any format, write phrit's own or another tool's
+//! layout (or joint angles as CSV), to see exactly what was read.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use clap::Args;
+use phrit::Skeleton;
 use phrit::formats::{self, Format, Recording};
 use phrit::skeleton::topology::{BONES, KEYPOINT_NAMES, NUM_BONES, bone_name};
-use phrit::{Hand, Skeleton};
-use serde_json::json;
 
+use super::args::ReadArgs;
 use super::common::{JOINT_CONVENTION, read_recording};
-use super::{ConvertTo, KeypointArgs};
 
-/// `phrit formats`: every format with its layout, joint order, units, axes and handedness.
-pub fn list_formats(json: bool) -> Result<()> {
-    if json {
-        let list: Vec<_> = Format::ALL
-            .iter()
-            .map(|f| {
-                let i = f.info();
-                json!({
-                    "name": i.name,
-                    "title": i.title,
-                    "layout": i.layout,
-                    "order": i.order,
-                    "units": i.units,
-                    "axes": i.axes,
-                    "handedness": i.handedness,
-                    "variants": i.variants,
-                    "writable": i.writable,
-                })
-            })
-            .collect();
-        println!("{}", serde_json::to_string_pretty(&list)?);
-        return Ok(());
-    }
-    for f in Format::ALL {
-        let i = f.info();
-        println!(
-            "{:<10} {}{}",
-            i.name,
-            i.title,
-            if i.writable { " (read and write)" } else { "" }
-        );
-        for (key, value) in [
-            ("layout", i.layout),
-            ("order", i.order),
-            ("units", i.units),
-            ("axes", i.axes),
-            ("hands", i.handedness),
-            ("variants", i.variants),
-        ] {
-            println!("  {key:<9} {value}");
-        }
-    }
-    println!("\n`--format NAME` forces one; otherwise the format is detected from the content.");
-    Ok(())
+/// Options of `phrit convert`.
+#[derive(Debug, Args)]
+pub struct ConvertArgs {
+    /// Input keypoints (a file, or a folder of per-frame files).
+    #[arg(value_name = "IN")]
+    pub input: PathBuf,
+    /// Output file (.json; .npy/.npz for phrit arrays; an OpenPose sequence is a folder).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Output: keypoints in a format, or `angles-csv` (joint angles per frame).
+    #[arg(
+        long,
+        default_value = "phrit",
+        value_name = "phrit|mediapipe|openpose|interhand|angles-csv"
+    )]
+    pub to: ConvertTo,
+    /// How the keypoint file is read.
+    #[command(flatten)]
+    pub read: ReadArgs,
 }
 
-/// `phrit convert`: one frame (`--frame`) or the whole clip, one hand (`--hand`) or all.
-pub fn convert(
-    input: &Path,
-    out: &Path,
-    to: ConvertTo,
-    hand: Option<Hand>,
-    args: &KeypointArgs,
-) -> Result<()> {
+/// What `phrit convert --to` writes: keypoints in a format, or joint angles as CSV.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConvertTo {
+    /// Keypoints, in one of the writable formats.
+    Keypoints(Format),
+    /// Per frame, hand and joint: flexion, abduction and the quaternion (`phrit skeleton
+    /// --angles`'s convention), one row each.
+    AnglesCsv,
+}
+
+impl std::str::FromStr for ConvertTo {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "angles-csv" => Ok(ConvertTo::AnglesCsv),
+            _ => s.parse().map(ConvertTo::Keypoints),
+        }
+    }
+}
+
+/// Runs `phrit convert`: one frame (`--frame`) or the whole clip, one hand (`--hand`) or all.
+pub(super) fn run(a: &ConvertArgs) -> Result<()> {
+    let (input, out, to, hand) = (a.input.as_path(), a.out.as_path(), a.to, a.read.hand);
     if let ConvertTo::Keypoints(f) = to
         && !f.info().writable
     {
         let names: Vec<&str> = Format::writable().map(Format::name).collect();
         bail!("--to {f}: phrit writes only {}", names.join(", "));
     }
-    let mut rec = read_recording(input, &args.options(hand))?;
+    let mut rec = read_recording(input, &a.read.options())?;
     if let Some(h) = hand
         && rec.hands.len() > 1
     {
         rec.hands.retain(|t| t.hand == h);
     }
-    if let Some(n) = args.frame {
+    if let Some(n) = a.read.frame {
         rec = one_frame(rec, n, input)?;
     }
     let to = match to {

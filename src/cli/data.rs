@@ -1,8 +1,10 @@
-//! The `phrit data` commands.
+//! `phrit data`: synthetic and real scan datasets: generate, list, show, export a scan, the
+//! accuracy floor, and the ground-truth-against-model figure.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
 use glam::Vec3;
 use phrit::data::disk::{DiskDataset, write_synthetic};
 use phrit::data::stats::dataset_stats;
@@ -14,263 +16,393 @@ use phrit::render::{Paint, View, grid, render};
 use phrit::template::RenderMesh;
 use phrit::{Hand, KeypointOrder, Skeleton, Template, lbs, mesh, pose_file};
 
-use super::{DataCommand, TrainArgs};
+/// The `data` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum DataCommand {
+    /// Generate a synthetic scan set.
+    Synth(SynthArgs),
+    /// List the scans of a dataset.
+    List(ListArgs),
+    /// Export a scan's ground-truth mesh (and its keypoints) for a look.
+    Show(ShowArgs),
+    /// Write a scan's point cloud with normals and part labels as PLY.
+    ExportScan(ExportScanArgs),
+    /// Report the dataset's accuracy floor: LBS error against the ground truth and the
+    /// template's distance from the canonical ground truth.
+    Stats(StatsArgs),
+    /// Render a scan's ground truth next to the LBS baseline and their difference (PNG); with
+    /// `--model`, also the PHRIT reconstruction, its difference, the canonical mesh and the
+    /// reconstruction textured through dense correspondence.
+    Render(DataRenderArgs),
+}
+
+/// Options of `phrit data synth`.
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Number of identities (about 31:9 train:test).
+    #[arg(long, default_value_t = 40)]
+    pub identities: usize,
+    /// Number of poses (neutral, ten named poses, then random ones).
+    #[arg(long, default_value_t = 60)]
+    pub poses: usize,
+    /// Random seed; the same seed gives byte-identical output.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Surface points per scan.
+    #[arg(long, default_value_t = 100_000)]
+    pub points: usize,
+    /// Scanner noise along the normals, standard deviation in mm.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise_mm: f32,
+    /// Occlusion holes per scan.
+    #[arg(long, default_value_t = 0)]
+    pub holes: usize,
+    /// Loop subdivision levels of the template (3: about 74k vertices).
+    #[arg(long, default_value_t = 3)]
+    pub levels: usize,
+    /// Keep every scan in the hand's own frame instead of a random placement.
+    #[arg(long)]
+    pub no_placement: bool,
+}
+
+/// Options of `phrit data list`.
+#[derive(Debug, Args)]
+pub struct ListArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Options of `phrit data show`.
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Scan id (see `phrit data list`).
+    pub scan: String,
+    /// Output mesh (.glb, .gltf or .obj).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Also write the scan's keypoints as a pose file.
+    #[arg(long, value_name = "FILE")]
+    pub keypoints_out: Option<PathBuf>,
+}
+
+/// Options of `phrit data export-scan`.
+#[derive(Debug, Args)]
+pub struct ExportScanArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Scan id.
+    pub scan: String,
+    /// Output PLY.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+}
+
+/// Options of `phrit data stats`.
+#[derive(Debug, Args)]
+pub struct StatsArgs {
+    /// Dataset folder.
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Measure at most this many scans (evenly spread).
+    #[arg(long)]
+    pub max_scans: Option<usize>,
+}
+
+/// Options of `phrit data render`.
+#[derive(Debug, Args)]
+pub struct DataRenderArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Scan id.
+    pub scan: String,
+    /// Output PNG.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Size of each panel in pixels.
+    #[arg(long, default_value_t = 400)]
+    pub size: u32,
+    /// Add the PHRIT panels, from this model: a folder written by `phrit train`, or
+    /// `bundled` (left out: LBS panels only; see MODEL in `phrit --help`).
+    #[arg(long, value_name = "MODEL_DIR")]
+    pub model: Option<PathBuf>,
+    /// Texture for the textured panel (PNG/JPEG; a UV checker when absent).
+    #[arg(long, value_name = "FILE")]
+    pub texture: Option<PathBuf>,
+    /// Marching-cubes resolution of the canonical mesh.
+    #[arg(long, default_value_t = 128)]
+    pub resolution: usize,
+    /// Adam steps fitting γ on the identity's neutral scan (0: the mean code).
+    #[arg(long, default_value_t = 30)]
+    pub fit_steps: usize,
+}
 
 /// Runs a `data` subcommand.
-pub fn run(cmd: DataCommand) -> Result<()> {
+pub(super) fn run(cmd: DataCommand) -> Result<()> {
     match cmd {
-        DataCommand::Synth {
-            out,
-            identities,
-            poses,
-            seed,
-            points,
-            noise_mm,
-            holes,
-            levels,
-            no_placement,
-        } => {
-            if identities == 0 || poses == 0 {
-                bail!("--identities and --poses must be at least 1");
-            }
-            if !(noise_mm.is_finite() && noise_mm >= 0.0) {
-                bail!("--noise-mm must be a non-negative number");
-            }
-            if levels > 4 {
-                bail!("--levels above 4 would need gigabytes per scan");
-            }
-            let config = SynthConfig {
-                identities,
-                poses,
-                seed,
-                points,
-                levels,
-                noise_mm,
-                holes,
-                random_placement: !no_placement,
-            };
-            let start = std::time::Instant::now();
-            let synth = Synthesizer::new(config, Template::bundled()?)?;
-            let bar = indicatif::ProgressBar::new(synth.metas().len() as u64);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} scans, {elapsed} (eta {eta})",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            let index = write_synthetic(&synth, &out, &|| bar.inc(1))?;
-            bar.finish_and_clear();
-            eprintln!(
-                "wrote {} scans of {} identities to {} in {:.1} s",
-                index.scans.len(),
-                identities,
-                out.display(),
-                start.elapsed().as_secs_f32()
-            );
-            Ok(())
-        }
-        DataCommand::List { dir, json } => {
-            let ds = DiskDataset::open(&dir)?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(ds.metas())?);
-            } else {
-                println!(
-                    "{:<12} {:<6} {:>8} {:>5} {:<14} flexed",
-                    "id", "split", "identity", "pose", "pose name"
-                );
-                for m in ds.metas() {
-                    println!(
-                        "{:<12} {:<6} {:>8} {:>5} {:<14} {}",
-                        m.id,
-                        m.split.name(),
-                        m.identity,
-                        m.pose,
-                        m.pose_name,
-                        if m.flexed { "yes" } else { "no" }
-                    );
-                }
-            }
-            Ok(())
-        }
-        DataCommand::Show {
-            dir,
-            scan,
-            out,
-            keypoints_out,
-        } => {
-            let (ds, i) = open_scan(&dir, &scan)?;
+        DataCommand::Synth(a) => synth(&a),
+        DataCommand::List(a) => list(&a),
+        DataCommand::Show(a) => show(&a),
+        DataCommand::ExportScan(a) => {
+            let (ds, i) = open_scan(&a.dir, &a.scan)?;
             let s = ds.load(i)?;
-            let Some(gt) = &s.mesh else {
-                bail!("{}: scan {scan} has no ground-truth mesh", dir.display());
-            };
-            let m = RenderMesh {
-                normals: gt.vertex_normals(),
-                positions: gt.positions.clone(),
-                uvs: Vec::new(),
-                triangles: gt.triangles.clone(),
-            };
-            if let Some(k) = keypoints_out {
-                pose_file::write(
-                    &k,
-                    &s.keypoints,
-                    Hand::Right,
-                    KeypointOrder::Mediapipe,
-                    pose_file::Units::M,
-                )
-                .with_context(|| format!("{}: cannot write", k.display()))?;
-            }
-            export::export(
-                &out,
-                &ExportMesh {
-                    mesh: &m,
-                    skin: None,
-                    texture: None,
-                },
+            ply::write_file(
+                &a.out,
+                &ply::encode_points(&s.points, &s.normals, &s.labels),
             )?;
             Ok(())
         }
-        DataCommand::ExportScan { dir, scan, out } => {
-            let (ds, i) = open_scan(&dir, &scan)?;
-            let s = ds.load(i)?;
-            ply::write_file(&out, &ply::encode_points(&s.points, &s.normals, &s.labels))?;
-            Ok(())
-        }
-        DataCommand::Stats {
-            data,
-            json,
-            max_scans,
-        } => {
-            let ds = DiskDataset::open(&data)?;
-            let t = Template::bundled()?;
-            let canonical = ds.canonical()?.with_context(|| {
-                format!(
-                    "{}: the dataset has no canonical ground truth",
-                    data.display()
-                )
-            })?;
-            let stats = dataset_stats(&t, &ds, &canonical, max_scans)?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&stats)?);
-            } else {
-                println!("scans measured            {}", stats.scans);
-                println!("flexed scans              {}", stats.flexed_scans);
-                println!(
-                    "LBS V2S, flexed poses     {:.3} mm",
-                    stats.lbs_v2s_mm_flexed
-                );
-                println!("LBS V2S, all poses        {:.3} mm", stats.lbs_v2s_mm_all);
-                println!(
-                    "LBS V2S, neutral poses    {:.3} mm",
-                    stats.lbs_v2s_mm_neutral
-                );
-                println!(
-                    "template V2S, canonical   {:.3} mm",
-                    stats.template_v2s_mm_canonical
-                );
-                println!("fewest points in a scan   {}", stats.min_points);
-            }
-            Ok(())
-        }
-        DataCommand::Render {
-            dir,
-            scan,
-            out,
-            size,
-            model,
-            texture,
-            resolution,
-            fit_steps,
-        } => {
-            let (ds, i) = open_scan(&dir, &scan)?;
-            let s = ds.load(i)?;
-            let Some(gt) = &s.mesh else {
-                bail!("{}: scan {scan} has no ground-truth mesh", dir.display());
-            };
-            let t = Template::bundled()?;
-            let skel = Skeleton::new(s.keypoints, Hand::Right)?;
-            let lbs_mesh = mesh::geometry_view(&t, &lbs::pose_geometry(&t, &skel), Hand::Right);
-            let distances = |m: &phrit::geometry::TriMesh| -> Vec<f32> {
-                let bvh = Bvh::new(m.clone());
-                gt.positions.iter().map(|&p| bvh.distance(p)).collect()
-            };
-            let lbs_dist = distances(&lbs_mesh);
-            let texture = match &texture {
-                Some(path) => image::open(path)
-                    .with_context(|| format!("{}: not a readable image", path.display()))?
-                    .to_rgb8(),
-                None => phrit::render::uv_checker(512),
-            };
-            let phrit_panels = match &model {
-                Some(m) => {
-                    let p = phrit_reconstruction(m, &t, &ds, i, &skel, resolution, fit_steps)?;
-                    let dist = distances(&p.posed);
-                    Some((p, dist))
-                }
-                None => None,
-            };
-            let views_of = |palm: glam::Mat3| {
-                [
-                    View {
-                        forward: -palm.y_axis,
-                        up: palm.z_axis,
-                    },
-                    View {
-                        forward: palm.y_axis,
-                        up: palm.z_axis,
-                    },
-                ]
-            };
-            let views = views_of(skel.palm_rotation());
-            let rest_views = views_of(t.rest.palm_rotation());
-            let frame: Vec<Vec3> = gt.positions.clone();
-            let (skin, lbs_blue, phrit_green) = ([222, 184, 160], [170, 190, 220], [176, 214, 170]);
-            let rows: Vec<_> = (0..2)
-                .map(|r| {
-                    let v = views[r];
-                    let mut row = vec![
-                        render(gt, Paint::Solid(skin), v, size, Some(&frame)),
-                        render(&lbs_mesh, Paint::Solid(lbs_blue), v, size, Some(&frame)),
-                        render(gt, Paint::Heat(&lbs_dist, 0.004), v, size, Some(&frame)),
-                    ];
-                    if let Some((p, dist)) = &phrit_panels {
-                        row.extend([
-                            render(&p.posed, Paint::Solid(phrit_green), v, size, Some(&frame)),
-                            render(gt, Paint::Heat(dist, 0.004), v, size, Some(&frame)),
-                            render(
-                                &p.textured,
-                                Paint::Texture(&p.uvs, &texture),
-                                v,
-                                size,
-                                Some(&frame),
-                            ),
-                            render(&p.canonical, Paint::Solid(skin), rest_views[r], size, None),
-                        ]);
-                    }
-                    row
-                })
-                .collect();
-            if let Some((p, dist)) = &phrit_panels {
-                let mean = |d: &[f32]| d.iter().sum::<f32>() / d.len().max(1) as f32 * 1e3;
-                eprintln!(
-                    "{scan}: mean ground-truth vertex to surface: LBS {:.3} mm, PHRIT {:.3} mm ({})",
-                    mean(&lbs_dist),
-                    mean(dist),
-                    p.code
-                );
-            }
-            let img = grid(&rows);
-            let mut bytes = Vec::new();
-            img.write_to(
-                &mut std::io::Cursor::new(&mut bytes),
-                image::ImageFormat::Png,
-            )?;
-            export::write_atomic(&out, &bytes)
-                .with_context(|| format!("{}: cannot write", out.display()))?;
-            Ok(())
-        }
+        DataCommand::Stats(a) => stats(&a),
+        DataCommand::Render(a) => data_render(&a),
     }
 }
 
+/// `phrit data synth`.
+fn synth(a: &SynthArgs) -> Result<()> {
+    if a.identities == 0 || a.poses == 0 {
+        bail!("--identities and --poses must be at least 1");
+    }
+    if !(a.noise_mm.is_finite() && a.noise_mm >= 0.0) {
+        bail!("--noise-mm must be a non-negative number");
+    }
+    if a.levels > 4 {
+        bail!("--levels above 4 would need gigabytes per scan");
+    }
+    let config = SynthConfig {
+        identities: a.identities,
+        poses: a.poses,
+        seed: a.seed,
+        points: a.points,
+        levels: a.levels,
+        noise_mm: a.noise_mm,
+        holes: a.holes,
+        random_placement: !a.no_placement,
+    };
+    let start = std::time::Instant::now();
+    let synth = Synthesizer::new(config, Template::bundled()?)?;
+    let bar = indicatif::ProgressBar::new(synth.metas().len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} scans, {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let index = write_synthetic(&synth, &a.out, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    eprintln!(
+        "wrote {} scans of {} identities to {} in {:.1} s",
+        index.scans.len(),
+        a.identities,
+        a.out.display(),
+        start.elapsed().as_secs_f32()
+    );
+    Ok(())
+}
+
+/// `phrit data list`.
+fn list(a: &ListArgs) -> Result<()> {
+    let ds = DiskDataset::open(&a.dir)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(ds.metas())?);
+        return Ok(());
+    }
+    println!(
+        "{:<12} {:<6} {:>8} {:>5} {:<14} flexed",
+        "id", "split", "identity", "pose", "pose name"
+    );
+    for m in ds.metas() {
+        println!(
+            "{:<12} {:<6} {:>8} {:>5} {:<14} {}",
+            m.id,
+            m.split.name(),
+            m.identity,
+            m.pose,
+            m.pose_name,
+            if m.flexed { "yes" } else { "no" }
+        );
+    }
+    Ok(())
+}
+
+/// `phrit data show`.
+fn show(a: &ShowArgs) -> Result<()> {
+    let (ds, i) = open_scan(&a.dir, &a.scan)?;
+    let s = ds.load(i)?;
+    let Some(gt) = &s.mesh else {
+        bail!(
+            "{}: scan {} has no ground-truth mesh",
+            a.dir.display(),
+            a.scan
+        );
+    };
+    let m = RenderMesh {
+        normals: gt.vertex_normals(),
+        positions: gt.positions.clone(),
+        uvs: Vec::new(),
+        triangles: gt.triangles.clone(),
+    };
+    if let Some(k) = &a.keypoints_out {
+        pose_file::write(
+            k,
+            &s.keypoints,
+            Hand::Right,
+            KeypointOrder::Mediapipe,
+            pose_file::Units::M,
+        )
+        .with_context(|| format!("{}: cannot write", k.display()))?;
+    }
+    export::export(
+        &a.out,
+        &ExportMesh {
+            mesh: &m,
+            skin: None,
+            texture: None,
+        },
+    )?;
+    Ok(())
+}
+
+/// `phrit data stats`.
+fn stats(a: &StatsArgs) -> Result<()> {
+    let ds = DiskDataset::open(&a.data)?;
+    let t = Template::bundled()?;
+    let canonical = ds.canonical()?.with_context(|| {
+        format!(
+            "{}: the dataset has no canonical ground truth",
+            a.data.display()
+        )
+    })?;
+    let stats = dataset_stats(&t, &ds, &canonical, a.max_scans)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&stats)?);
+        return Ok(());
+    }
+    println!("scans measured            {}", stats.scans);
+    println!("flexed scans              {}", stats.flexed_scans);
+    println!(
+        "LBS V2S, flexed poses     {:.3} mm",
+        stats.lbs_v2s_mm_flexed
+    );
+    println!("LBS V2S, all poses        {:.3} mm", stats.lbs_v2s_mm_all);
+    println!(
+        "LBS V2S, neutral poses    {:.3} mm",
+        stats.lbs_v2s_mm_neutral
+    );
+    println!(
+        "template V2S, canonical   {:.3} mm",
+        stats.template_v2s_mm_canonical
+    );
+    println!("fewest points in a scan   {}", stats.min_points);
+    Ok(())
+}
+
+/// `phrit data render`: two rows (back and palm views) of panels, written as one PNG.
+fn data_render(a: &DataRenderArgs) -> Result<()> {
+    let (ds, i) = open_scan(&a.dir, &a.scan)?;
+    let s = ds.load(i)?;
+    let Some(gt) = &s.mesh else {
+        bail!(
+            "{}: scan {} has no ground-truth mesh",
+            a.dir.display(),
+            a.scan
+        );
+    };
+    let t = Template::bundled()?;
+    let skel = Skeleton::new(s.keypoints, Hand::Right)?;
+    let lbs_mesh = mesh::geometry_view(&t, &lbs::pose_geometry(&t, &skel), Hand::Right);
+    let distances = |m: &phrit::geometry::TriMesh| -> Vec<f32> {
+        let bvh = Bvh::new(m.clone());
+        gt.positions.iter().map(|&p| bvh.distance(p)).collect()
+    };
+    let lbs_dist = distances(&lbs_mesh);
+    let texture = match &a.texture {
+        Some(path) => image::open(path)
+            .with_context(|| format!("{}: not a readable image", path.display()))?
+            .to_rgb8(),
+        None => phrit::render::uv_checker(512),
+    };
+    let phrit_panels = match &a.model {
+        Some(m) => {
+            let p = phrit_reconstruction(m, &t, &ds, i, &skel, (a.resolution, a.fit_steps))?;
+            let dist = distances(&p.posed);
+            Some((p, dist))
+        }
+        None => None,
+    };
+    let views_of = |palm: glam::Mat3| {
+        [
+            View {
+                forward: -palm.y_axis,
+                up: palm.z_axis,
+            },
+            View {
+                forward: palm.y_axis,
+                up: palm.z_axis,
+            },
+        ]
+    };
+    let views = views_of(skel.palm_rotation());
+    let rest_views = views_of(t.rest.palm_rotation());
+    let frame: Vec<Vec3> = gt.positions.clone();
+    let size = a.size;
+    let (skin, lbs_blue, phrit_green) = ([222, 184, 160], [170, 190, 220], [176, 214, 170]);
+    let rows: Vec<_> = (0..2)
+        .map(|r| {
+            let v = views[r];
+            let mut row = vec![
+                render(gt, Paint::Solid(skin), v, size, Some(&frame)),
+                render(&lbs_mesh, Paint::Solid(lbs_blue), v, size, Some(&frame)),
+                render(gt, Paint::Heat(&lbs_dist, 0.004), v, size, Some(&frame)),
+            ];
+            if let Some((p, dist)) = &phrit_panels {
+                row.extend([
+                    render(&p.posed, Paint::Solid(phrit_green), v, size, Some(&frame)),
+                    render(gt, Paint::Heat(dist, 0.004), v, size, Some(&frame)),
+                    render(
+                        &p.textured,
+                        Paint::Texture(&p.uvs, &texture),
+                        v,
+                        size,
+                        Some(&frame),
+                    ),
+                    render(&p.canonical, Paint::Solid(skin), rest_views[r], size, None),
+                ]);
+            }
+            row
+        })
+        .collect();
+    if let Some((p, dist)) = &phrit_panels {
+        let mean = |d: &[f32]| d.iter().sum::<f32>() / d.len().max(1) as f32 * 1e3;
+        eprintln!(
+            "{}: mean ground-truth vertex to surface: LBS {:.3} mm, PHRIT {:.3} mm ({})",
+            a.scan,
+            mean(&lbs_dist),
+            mean(dist),
+            p.code
+        );
+    }
+    let img = grid(&rows);
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
+    export::write_atomic(&a.out, &bytes)
+        .with_context(|| format!("{}: cannot write", a.out.display()))?;
+    Ok(())
+}
+
+/// The dataset in `dir` and the index of scan `scan` in it.
 fn open_scan(dir: &Path, scan: &str) -> Result<(DiskDataset, usize)> {
     let ds = DiskDataset::open(dir)?;
     let i = ds.find(scan).with_context(|| {
@@ -280,76 +412,6 @@ fn open_scan(dir: &Path, scan: &str) -> Result<(DiskDataset, usize)> {
         )
     })?;
     Ok((ds, i))
-}
-
-/// `phrit train`.
-pub fn train(args: &TrainArgs) -> Result<()> {
-    let TrainArgs {
-        data,
-        out,
-        steps,
-        resume,
-        checkpoint_every,
-        no_norm_loss,
-        no_skip,
-        dense_mano,
-        dense_mano_mean,
-        lbs_registration,
-    } = args;
-    let (steps, resume, checkpoint_every) = (*steps, *resume, *checkpoint_every);
-    use phrit::train::{TrainConfig, TrainState};
-    let ds = DiskDataset::open(data)?.with_meshes(false);
-    let out = out.as_path();
-    let identities = {
-        let mut ids: Vec<usize> = ds
-            .metas()
-            .iter()
-            .filter(|m| m.split == phrit::data::Split::Train)
-            .map(|m| m.identity)
-            .collect();
-        ids.sort_unstable();
-        ids.dedup();
-        ids.len()
-    };
-    let config_path = out.join("config.json");
-    let mut config = if resume && config_path.exists() {
-        serde_json::from_slice::<TrainConfig>(&std::fs::read(&config_path)?)
-            .with_context(|| format!("{}: not a training config", config_path.display()))?
-    } else {
-        let mut c = TrainConfig::new(identities, steps);
-        let mut model = c.model_config()?;
-        model.no_skip = *no_skip;
-        c.model = serde_json::to_value(&model)?;
-        let mut w = c.loss_weights()?;
-        if *no_norm_loss {
-            w.norm = 0.0;
-        }
-        c.weights = serde_json::to_value(&w)?;
-        if *dense_mano || *dense_mano_mean {
-            c.sizes.dense_upsample = 10;
-            c.sizes.dense_mean = *dense_mano_mean;
-        }
-        c.lbs_registration = *lbs_registration;
-        c.checkpoint_every = checkpoint_every.max(1);
-        c
-    };
-    config.steps = steps;
-    let bar = indicatif::ProgressBar::new(steps as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {elapsed}<{eta} {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let state: TrainState =
-        phrit::train::train(&ds, out, &config, resume, None, &mut |step, v| {
-            bar.set_position(step as u64);
-            bar.set_message(format!(
-            "total {:.4} sdf {:.5} norm {:.3} cyc {:.5} mano {:.5} regu {:.3} off {:.3} igr {:.3}",
-            v.total, v.sdf, v.norm, v.cycle, v.mano, v.regu, v.off_surface, v.igr
-        ));
-        })?;
-    bar.finish();
-    eprintln!("trained to step {} into {}", state.step, out.display());
-    Ok(())
 }
 
 /// The PHRIT panels of `phrit data render`.
@@ -366,16 +428,16 @@ struct PhritPanels {
     code: String,
 }
 
-/// Reconstructs scan `i` with the model in `model_dir` (`bundled` for the bundled model): γ
-/// fitted on the identity's neutral scan (as in `phrit eval` setting (b)), or the mean code.
+/// Reconstructs scan `i` with the model in `model_dir` (`bundled` for the bundled model) at
+/// `resolution`: γ fitted in `fit_steps` steps on the identity's neutral scan (as in `phrit
+/// eval` setting (b)), or the mean code.
 fn phrit_reconstruction(
     model_dir: &Path,
     t: &Template,
     ds: &DiskDataset,
     i: usize,
     skel: &Skeleton,
-    resolution: usize,
-    fit_steps: usize,
+    (resolution, fit_steps): (usize, usize),
 ) -> Result<PhritPanels> {
     use phrit::model::infer::{Canonical, pose};
     let device = burn::tensor::Device::flex().autodiff();

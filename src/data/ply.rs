@@ -321,7 +321,7 @@ pub fn encode_mesh(mesh: &TriMesh) -> Vec<u8> {
 
 /// Writes bytes to `path` atomically, with an error naming the file.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), DataError> {
-    crate::export::write_atomic(path, bytes).map_err(|e| DataError::write(path.display(), e))
+    crate::files::write_atomic(path, bytes).map_err(|e| DataError::write(path.display(), e))
 }
 
 /// Writes a small ASCII PLY (for tests and hand-made fixtures).

@@ -4,7 +4,6 @@
 //! (folded first-layer biases, scales, target LCS) uploaded per frame. [`GpuEngine::new`]
 //! returns `None` where no adapter is available, and callers fall back to the CPU engine.
 
-use eframe::wgpu;
 use glam::Vec3;
 use wgpu::util::DeviceExt;
 
@@ -44,6 +43,54 @@ struct Params {
     _pad: f32,
 }
 
+/// The model as the shader reads it.
+struct FlatModel {
+    /// Per (part, stage) the first layer's point rows, the hidden layers and the output layer,
+    /// one after another.
+    flat: Vec<f32>,
+    /// Where each (part, stage) starts in `flat`.
+    offsets: Vec<u32>,
+    /// The pairs: local point and weight.
+    pairs: Vec<[f32; 4]>,
+    /// Each pair's part.
+    pair_part: Vec<u32>,
+}
+
+/// `engine`'s model laid out for the shader.
+fn flat_model(engine: &Engine) -> FlatModel {
+    // Weights: per (part, stage) first-layer point rows, hidden layers, output layer.
+    let mut flat: Vec<f32> = Vec::new();
+    let mut offsets: Vec<u32> = Vec::new();
+    for (p, parts) in engine.weights.deform.iter().enumerate() {
+        for (s, m) in parts.iter().enumerate() {
+            offsets.push(flat.len() as u32);
+            flat.extend_from_slice(&engine.first_points[p][s]);
+            for l in m.layers.iter().skip(1) {
+                flat.extend_from_slice(&l.weight);
+                flat.extend_from_slice(&l.bias);
+            }
+            flat.extend_from_slice(&m.output.weight);
+            flat.extend_from_slice(&m.output.bias);
+        }
+    }
+    let pairs: Vec<[f32; 4]> = engine
+        .pair_local
+        .iter()
+        .zip(&engine.pair_weight)
+        .map(|(l, &wt)| [l.x, l.y, l.z, wt])
+        .collect();
+    let mut pair_part = vec![0u32; pairs.len()];
+    for b in &engine.blocks {
+        pair_part[b.start..b.end].fill(b.part as u32);
+    }
+    FlatModel {
+        flat,
+        offsets,
+        pairs,
+        pair_part,
+    }
+}
+
 impl GpuEngine {
     /// Uploads `engine`'s model and mesh to the first adapter wgpu finds (`None` if none, or if
     /// the model's layout does not fit the shader).
@@ -73,31 +120,12 @@ impl GpuEngine {
         let info = adapter.get_info();
         let (device, queue) =
             pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor::default())).ok()?;
-        // Weights: per (part, stage) first-layer point rows, hidden layers, output layer.
-        let mut flat: Vec<f32> = Vec::new();
-        let mut offsets: Vec<u32> = Vec::new();
-        for (p, parts) in w.deform.iter().enumerate() {
-            for (s, m) in parts.iter().enumerate() {
-                offsets.push(flat.len() as u32);
-                flat.extend_from_slice(&engine.first_points[p][s]);
-                for l in m.layers.iter().skip(1) {
-                    flat.extend_from_slice(&l.weight);
-                    flat.extend_from_slice(&l.bias);
-                }
-                flat.extend_from_slice(&m.output.weight);
-                flat.extend_from_slice(&m.output.bias);
-            }
-        }
-        let pairs: Vec<[f32; 4]> = engine
-            .pair_local
-            .iter()
-            .zip(&engine.pair_weight)
-            .map(|(l, &wt)| [l.x, l.y, l.z, wt])
-            .collect();
-        let mut pair_part = vec![0u32; pairs.len()];
-        for b in &engine.blocks {
-            pair_part[b.start..b.end].fill(b.part as u32);
-        }
+        let FlatModel {
+            flat,
+            offsets,
+            pairs,
+            pair_part,
+        } = flat_model(engine);
         let n = engine.canonical.mesh.positions.len();
         let storage = |data: &[u8]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {

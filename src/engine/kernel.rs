@@ -14,33 +14,84 @@ use super::weights::Mlp;
 /// Rows per block: big enough for efficient GEMMs, small enough to stay in L2.
 pub const BLOCK: usize = 256;
 
-/// `cᵀ = (a·b)ᵀ` on transposed blocks (what `c_t` held is ignored): `a_t` `[k × m]`, `b_t`
-/// `[n × k]`, `c_t` `[n × m]`, all row-major; that is, column-major `a` `[m × k]`, `b`
-/// `[k × n]` and `c` `[m × n]`.
+/// The shape of a matrix product `c [m × n] = a [m × k] · b [k × n]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Product {
+    /// Rows of `a` and `c`.
+    pub m: usize,
+    /// Columns of `a`, rows of `b`.
+    pub k: usize,
+    /// Columns of `b` and `c`.
+    pub n: usize,
+}
+
+/// How a matrix lies in its slice: the steps, in elements, from one row to the next and from
+/// one column to the next (both positive).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Layout {
+    /// Elements from a row to the next.
+    pub row_stride: usize,
+    /// Elements from a column to the next.
+    pub col_stride: usize,
+}
+
+impl Layout {
+    /// Row-major with `cols` columns.
+    pub fn row_major(cols: usize) -> Layout {
+        Layout {
+            row_stride: cols,
+            col_stride: 1,
+        }
+    }
+
+    /// Column-major with `rows` rows (the transpose of a row-major matrix lies so).
+    pub fn col_major(rows: usize) -> Layout {
+        Layout {
+            row_stride: 1,
+            col_stride: rows,
+        }
+    }
+
+    /// Whether a `rows × cols` matrix laid out so fits in `len` elements.
+    fn fits(&self, rows: usize, cols: usize, len: usize) -> bool {
+        rows == 0 || cols == 0 || (rows - 1) * self.row_stride + (cols - 1) * self.col_stride < len
+    }
+}
+
+/// The one matrix product of the engine and the fit's reverse pass: `c ← a·b`, or `c += a·b`
+/// with `accumulate`, each matrix as its slice and [`Layout`] (the `gemm` crate,
+/// single-threaded: callers run it inside rayon tasks).
 ///
 /// # Panics
-/// If a slice is shorter than its shape says.
-pub fn matmul_t(m: usize, k: usize, n: usize, a_t: &[f32], b_t: &[f32], c_t: &mut [f32]) {
-    assert!(a_t.len() >= m * k && b_t.len() >= k * n && c_t.len() >= m * n);
+/// If a slice is shorter than its shape and layout say.
+pub fn matmul(
+    p: Product,
+    (a, la): (&[f32], Layout),
+    (b, lb): (&[f32], Layout),
+    (c, lc): (&mut [f32], Layout),
+    accumulate: bool,
+) {
+    let Product { m, k, n } = p;
+    assert!(la.fits(m, k, a.len()) && lb.fits(k, n, b.len()) && lc.fits(m, n, c.len()));
     if m == 0 || n == 0 {
         return;
     }
-    // SAFETY: the asserts above bound every access of the strided views below.
+    // SAFETY: the assert above bounds every access of the strided views.
     unsafe {
         gemm(
             m,
             n,
             k,
-            c_t.as_mut_ptr(),
-            m as isize,
-            1,
-            false,
-            a_t.as_ptr(),
-            m as isize,
-            1,
-            b_t.as_ptr(),
-            k as isize,
-            1,
+            c.as_mut_ptr(),
+            lc.col_stride as isize,
+            lc.row_stride as isize,
+            accumulate,
+            a.as_ptr(),
+            la.col_stride as isize,
+            la.row_stride as isize,
+            b.as_ptr(),
+            lb.col_stride as isize,
+            lb.row_stride as isize,
             1.0,
             1.0,
             false,
@@ -49,6 +100,22 @@ pub fn matmul_t(m: usize, k: usize, n: usize, a_t: &[f32], b_t: &[f32], c_t: &mu
             Parallelism::None,
         );
     }
+}
+
+/// `cᵀ = (a·b)ᵀ` on transposed blocks (what `c_t` held is ignored): `a_t` `[k × m]`, `b_t`
+/// `[n × k]`, `c_t` `[n × m]`, all row-major; that is, column-major `a` `[m × k]`, `b`
+/// `[k × n]` and `c` `[m × n]`.
+///
+/// # Panics
+/// If a slice is shorter than its shape says.
+pub fn matmul_t(m: usize, k: usize, n: usize, a_t: &[f32], b_t: &[f32], c_t: &mut [f32]) {
+    matmul(
+        Product { m, k, n },
+        (a_t, Layout::col_major(m)),
+        (b_t, Layout::col_major(k)),
+        (c_t, Layout::col_major(m)),
+        false,
+    );
 }
 
 /// Per-worker scratch buffers.

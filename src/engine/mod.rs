@@ -10,7 +10,7 @@
 //! run as GEMMs on blocks of pairs in parallel.
 
 pub mod act;
-#[cfg(feature = "gui")]
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod kernel;
 pub mod model;

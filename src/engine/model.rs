@@ -91,7 +91,7 @@ impl LoadedModel {
             ("state.json", BUNDLED_STATE),
             ("losses.csv", BUNDLED_LOSSES),
         ] {
-            crate::export::write_atomic(&dir.join(name), bytes)?;
+            crate::files::write_atomic(&dir.join(name), bytes)?;
         }
         Ok(())
     }
@@ -170,7 +170,7 @@ impl LoadedModel {
             if let Some(parent) = path.parent() {
                 let _ = std::fs::create_dir_all(parent);
             }
-            let _ = crate::export::write_atomic(&path, &mesh_bytes(&c.mesh));
+            let _ = crate::files::write_atomic(&path, &mesh_bytes(&c.mesh));
         }
         Ok(c)
     }

@@ -39,7 +39,7 @@ impl RenderEngine {
 
     /// The render mesh (world space: mirrored for a left hand) of an engine pose.
     pub fn render(&self, posed: &Posed, hand: Hand) -> RenderMesh {
-        crate::studio::poser::render_view(&self.view, &posed.positions, &posed.normals, hand)
+        self.view.render(&posed.positions, &posed.normals, hand)
     }
 
     /// Poses `skeleton` with shape code `gamma` on the CPU engine, as a render mesh.

@@ -7,7 +7,7 @@ use gltf_json as json;
 use json::validation::Checked::Valid;
 
 use super::ExportError;
-use super::gltf::{BufferBuilder, accessor};
+use super::buffer::{BufferBuilder, accessor};
 use super::skin::ExportSkin;
 
 /// Per-frame poses of a skin's joints, for [`super::export_animated`].

@@ -11,65 +11,9 @@ use json::validation::Checked::Valid;
 use json::validation::USize64;
 
 use super::anim::JointAnimation;
-use super::{ExportError, ExportMesh};
-
-/// Builds the buffer: each `push` appends 4-byte-aligned data and returns a view.
-pub(super) struct BufferBuilder {
-    pub(super) data: Vec<u8>,
-    pub(super) views: Vec<json::buffer::View>,
-}
-
-impl BufferBuilder {
-    pub(super) fn push(
-        &mut self,
-        bytes: &[u8],
-        target: Option<json::buffer::Target>,
-    ) -> json::Index<json::buffer::View> {
-        while !self.data.len().is_multiple_of(4) {
-            self.data.push(0);
-        }
-        let view = json::buffer::View {
-            buffer: json::Index::new(0),
-            byte_length: USize64::from(bytes.len()),
-            byte_offset: Some(USize64::from(self.data.len())),
-            byte_stride: None,
-            name: None,
-            target: target.map(Valid),
-            extensions: None,
-            extras: Default::default(),
-        };
-        self.data.extend_from_slice(bytes);
-        self.views.push(view);
-        json::Index::new(self.views.len() as u32 - 1)
-    }
-}
-
-pub(super) fn accessor(
-    view: json::Index<json::buffer::View>,
-    count: usize,
-    component: json::accessor::ComponentType,
-    type_: json::accessor::Type,
-    min_max: Option<(Vec<f32>, Vec<f32>)>,
-) -> json::Accessor {
-    let (min, max) = match min_max {
-        Some((lo, hi)) => (Some(json::Value::from(lo)), Some(json::Value::from(hi))),
-        None => (None, None),
-    };
-    json::Accessor {
-        buffer_view: Some(view),
-        byte_offset: None,
-        count: USize64::from(count),
-        component_type: Valid(json::accessor::GenericComponentType(component)),
-        extensions: None,
-        extras: Default::default(),
-        type_: Valid(type_),
-        min,
-        max,
-        name: None,
-        normalized: false,
-        sparse: None,
-    }
-}
+use super::buffer::{BufferBuilder, accessor};
+use super::skin::ExportSkin;
+use super::{ExportError, ExportMesh, Texture};
 
 fn trs(node: &mut json::Node, local: Affine3A) {
     let (scale, rotation, translation) = local.to_scale_rotation_translation();
@@ -267,54 +211,10 @@ fn add_hand(
     );
     let idx = root.push(accessor(v, indices.len(), C::U32, T::Scalar, None));
 
-    let mut material = skin_material();
-    if let Some(tex) = export.texture {
-        let image = if binary {
-            let view = buf.push(&tex.bytes, None);
-            json::Image {
-                buffer_view: Some(view),
-                mime_type: Some(json::image::MimeType(tex.mime().into())),
-                name: Some("albedo".into()),
-                uri: None,
-                extensions: None,
-                extras: Default::default(),
-            }
-        } else {
-            json::Image {
-                buffer_view: None,
-                mime_type: None,
-                name: Some("albedo".into()),
-                uri: Some(format!(
-                    "data:{};base64,{}",
-                    tex.mime(),
-                    base64::engine::general_purpose::STANDARD.encode(&tex.bytes)
-                )),
-                extensions: None,
-                extras: Default::default(),
-            }
-        };
-        let image = root.push(image);
-        let sampler = root.push(json::texture::Sampler {
-            mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
-            min_filter: Some(Valid(json::texture::MinFilter::LinearMipmapLinear)),
-            ..Default::default()
-        });
-        let texture = root.push(json::Texture {
-            name: Some("albedo".into()),
-            sampler: Some(sampler),
-            source: image,
-            extensions: None,
-            extras: Default::default(),
-        });
-        material.pbr_metallic_roughness.base_color_factor =
-            json::material::PbrBaseColorFactor([1.0; 4]);
-        material.pbr_metallic_roughness.base_color_texture = Some(json::texture::Info {
-            index: texture,
-            tex_coord: 0,
-            extensions: None,
-            extras: Default::default(),
-        });
-    }
+    let material = match export.texture {
+        Some(tex) => textured_material(root, buf, tex, binary),
+        None => skin_material(),
+    };
     let material = root.push(material);
 
     let mesh = root.push(json::Mesh {
@@ -340,43 +240,7 @@ fn add_hand(
         ..Default::default()
     };
     if let (Some(skin), Some(ibm)) = (export.skin, ibm_accessor) {
-        // Joint nodes first, so that joint k is node `first + k`.
-        let first = root.nodes.len() as u32;
-        for (k, name) in skin.names.iter().enumerate() {
-            let local = match skin.parents[k] {
-                Some(p) => skin.world_from_joint[p].inverse() * skin.world_from_joint[k],
-                None => skin.world_from_joint[k],
-            };
-            let mut node = json::Node {
-                name: Some(name.clone()),
-                ..Default::default()
-            };
-            trs(&mut node, local);
-            root.push(node);
-        }
-        for k in 0..skin.names.len() {
-            let children: Vec<json::Index<json::Node>> = (0..skin.names.len())
-                .filter(|&c| skin.parents[c] == Some(k))
-                .map(|c| json::Index::new(first + c as u32))
-                .collect();
-            if !children.is_empty() {
-                root.nodes[first as usize + k].children = Some(children);
-            }
-        }
-        let joints: Vec<json::Index<json::Node>> = (0..skin.names.len())
-            .map(|k| json::Index::new(first + k as u32))
-            .collect();
-        let root_joint = (0..skin.names.len())
-            .find(|&k| skin.parents[k].is_none())
-            .unwrap_or(0);
-        let skin_index = root.push(json::Skin {
-            extensions: None,
-            extras: Default::default(),
-            inverse_bind_matrices: Some(ibm),
-            joints,
-            name: Some(format!("{name}-skeleton")),
-            skeleton: Some(json::Index::new(first + root_joint as u32)),
-        });
+        let (skin_index, first, root_joint) = add_joints(root, skin, ibm, name);
         mesh_node.skin = Some(skin_index);
         scene_nodes.push(json::Index::new(first + root_joint as u32));
         if let Some(anim) = animation {
@@ -387,4 +251,110 @@ fn add_hand(
     let mesh_node = root.push(mesh_node);
     scene_nodes.insert(0, mesh_node);
     Ok(scene_nodes)
+}
+
+/// The skin material with `tex` as its base colour: the image embedded in `buf` (GLB) or as a
+/// data URI, its sampler and texture pushed onto `root`.
+fn textured_material(
+    root: &mut json::Root,
+    buf: &mut BufferBuilder,
+    tex: &Texture,
+    binary: bool,
+) -> json::Material {
+    let mut material = skin_material();
+    let image = if binary {
+        let view = buf.push(&tex.bytes, None);
+        json::Image {
+            buffer_view: Some(view),
+            mime_type: Some(json::image::MimeType(tex.mime().into())),
+            name: Some("albedo".into()),
+            uri: None,
+            extensions: None,
+            extras: Default::default(),
+        }
+    } else {
+        json::Image {
+            buffer_view: None,
+            mime_type: None,
+            name: Some("albedo".into()),
+            uri: Some(format!(
+                "data:{};base64,{}",
+                tex.mime(),
+                base64::engine::general_purpose::STANDARD.encode(&tex.bytes)
+            )),
+            extensions: None,
+            extras: Default::default(),
+        }
+    };
+    let image = root.push(image);
+    let sampler = root.push(json::texture::Sampler {
+        mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
+        min_filter: Some(Valid(json::texture::MinFilter::LinearMipmapLinear)),
+        ..Default::default()
+    });
+    let texture = root.push(json::Texture {
+        name: Some("albedo".into()),
+        sampler: Some(sampler),
+        source: image,
+        extensions: None,
+        extras: Default::default(),
+    });
+    material.pbr_metallic_roughness.base_color_factor =
+        json::material::PbrBaseColorFactor([1.0; 4]);
+    material.pbr_metallic_roughness.base_color_texture = Some(json::texture::Info {
+        index: texture,
+        tex_coord: 0,
+        extensions: None,
+        extras: Default::default(),
+    });
+
+    material
+}
+
+/// Pushes `skin`'s joint nodes (joint k is node `first + k`) and the skin over them; returns
+/// the skin, `first` and the root joint.
+fn add_joints(
+    root: &mut json::Root,
+    skin: &ExportSkin,
+    ibm: json::Index<json::Accessor>,
+    name: &str,
+) -> (json::Index<json::Skin>, u32, usize) {
+    // Joint nodes first, so that joint k is node `first + k`.
+    let first = root.nodes.len() as u32;
+    for (k, name) in skin.names.iter().enumerate() {
+        let local = match skin.parents[k] {
+            Some(p) => skin.world_from_joint[p].inverse() * skin.world_from_joint[k],
+            None => skin.world_from_joint[k],
+        };
+        let mut node = json::Node {
+            name: Some(name.clone()),
+            ..Default::default()
+        };
+        trs(&mut node, local);
+        root.push(node);
+    }
+    for k in 0..skin.names.len() {
+        let children: Vec<json::Index<json::Node>> = (0..skin.names.len())
+            .filter(|&c| skin.parents[c] == Some(k))
+            .map(|c| json::Index::new(first + c as u32))
+            .collect();
+        if !children.is_empty() {
+            root.nodes[first as usize + k].children = Some(children);
+        }
+    }
+    let joints: Vec<json::Index<json::Node>> = (0..skin.names.len())
+        .map(|k| json::Index::new(first + k as u32))
+        .collect();
+    let root_joint = (0..skin.names.len())
+        .find(|&k| skin.parents[k].is_none())
+        .unwrap_or(0);
+    let skin_index = root.push(json::Skin {
+        extensions: None,
+        extras: Default::default(),
+        inverse_bind_matrices: Some(ibm),
+        joints,
+        name: Some(format!("{name}-skeleton")),
+        skeleton: Some(json::Index::new(first + root_joint as u32)),
+    });
+    (skin_index, first, root_joint)
 }

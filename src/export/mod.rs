@@ -5,7 +5,8 @@
 //! (PC2). Every write is atomic (temporary file, then rename).
 
 mod anim;
-mod atomic;
+mod buffer;
+
 pub mod bvh;
 mod gltf;
 pub mod morph;
@@ -13,8 +14,8 @@ mod obj;
 pub mod pc2;
 mod skin;
 
+pub use crate::files::{AtomicFile, write_all_atomic, write_atomic};
 pub use anim::JointAnimation;
-pub use atomic::{AtomicFile, write_all_atomic, write_atomic};
 pub use skin::{
     ExportSkin, joint_hierarchy, joint_keypoints, joint_transforms, skin_for, skin_from_weights,
 };
@@ -55,6 +56,17 @@ pub enum ExportError {
     BadMesh(String),
 }
 
+/// Why encoded bytes are not a usable texture.
+#[derive(Debug, thiserror::Error)]
+pub enum TextureError {
+    /// Not an image the decoder knows, or one it cannot read.
+    #[error(transparent)]
+    Image(#[from] image::ImageError),
+    /// An image, but neither PNG nor JPEG.
+    #[error("{0:?} images are not supported")]
+    Unsupported(image::ImageFormat),
+}
+
 /// A base-colour texture to embed or copy.
 #[derive(Clone, Debug)]
 pub struct Texture {
@@ -73,22 +85,22 @@ impl Texture {
             path: path.to_path_buf(),
             source,
         })?;
-        Texture::from_bytes(bytes).map_err(|message| ExportError::BadTexture {
+        Texture::from_bytes(bytes).map_err(|e| ExportError::BadTexture {
             path: path.to_path_buf(),
-            message,
+            message: e.to_string(),
         })
     }
 
     /// Checks encoded PNG or JPEG bytes (format and dimensions).
-    pub fn from_bytes(bytes: Vec<u8>) -> Result<Texture, String> {
-        let format = image::guess_format(&bytes).map_err(|e| e.to_string())?;
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<Texture, TextureError> {
+        let format = image::guess_format(&bytes)?;
         let is_png = match format {
             image::ImageFormat::Png => true,
             image::ImageFormat::Jpeg => false,
-            other => return Err(format!("{other:?} images are not supported")),
+            other => return Err(TextureError::Unsupported(other)),
         };
         let reader = image::ImageReader::with_format(std::io::Cursor::new(&bytes), format);
-        let size = reader.into_dimensions().map_err(|e| e.to_string())?;
+        let size = reader.into_dimensions()?;
         Ok(Texture {
             bytes,
             is_png,

@@ -18,7 +18,8 @@ use gltf_json as json;
 use json::validation::Checked::Valid;
 use json::validation::USize64;
 
-use super::gltf::{accessor, skin_material};
+use super::buffer::accessor;
+use super::gltf::skin_material;
 use super::{AtomicFile, ExportError, Format};
 use crate::template::RenderMesh;
 
@@ -242,6 +243,38 @@ impl MorphWriter {
     }
 }
 
+/// The clip: `node`'s morph-target weights over the frame times `input`, linearly
+/// interpolated, from the weights `output`.
+fn weights_animation(
+    node: json::Index<json::Node>,
+    input: json::Index<json::Accessor>,
+    output: json::Index<json::Accessor>,
+) -> json::Animation {
+    json::Animation {
+        extensions: None,
+        extras: Default::default(),
+        channels: vec![json::animation::Channel {
+            sampler: json::Index::new(0),
+            target: json::animation::Target {
+                extensions: None,
+                extras: Default::default(),
+                node,
+                path: Valid(json::animation::Property::MorphTargetWeights),
+            },
+            extensions: None,
+            extras: Default::default(),
+        }],
+        name: Some("clip".into()),
+        samplers: vec![json::animation::Sampler {
+            extensions: None,
+            extras: Default::default(),
+            input,
+            interpolation: Valid(json::animation::Interpolation::Linear),
+            output,
+        }],
+    }
+}
+
 fn find(haystack: &[u8], needle: &[u8]) -> Option<usize> {
     haystack.windows(needle.len()).position(|w| w == needle)
 }
@@ -372,29 +405,7 @@ fn gltf_root(
         ..Default::default()
     });
     if let Some((input, output)) = animation_accessors {
-        root.push(json::Animation {
-            extensions: None,
-            extras: Default::default(),
-            channels: vec![json::animation::Channel {
-                sampler: json::Index::new(0),
-                target: json::animation::Target {
-                    extensions: None,
-                    extras: Default::default(),
-                    node,
-                    path: Valid(json::animation::Property::MorphTargetWeights),
-                },
-                extensions: None,
-                extras: Default::default(),
-            }],
-            name: Some("clip".into()),
-            samplers: vec![json::animation::Sampler {
-                extensions: None,
-                extras: Default::default(),
-                input,
-                interpolation: Valid(json::animation::Interpolation::Linear),
-                output,
-            }],
-        });
+        root.push(weights_animation(node, input, output));
     }
     let scene = root.push(json::Scene {
         extensions: None,

@@ -2,70 +2,29 @@
 //! camera) and of a fit to a depth image (the depth, its camera, a mask), all before anything
 //! is fitted or written: the one place `phrit fit` and the studio's *Fit to photo…* and
 //! *Fit to depth…* take them from, so both refuse the same input with the same message.
-//! The fits themselves are [`super::image::fit_image`] and [`super::Fitter::fit`].
+//! The fits themselves are [`crate::fit::photo::image::fit_image`] and [`crate::fit::Fitter::fit`].
 
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use image::RgbImage;
 
-use super::camera::{Camera, CameraError};
-use super::cloud::Cloud;
-use super::depth::{DepthError, DepthImage, Mask, depth_cloud};
-use super::image::ImageObservation;
-use super::keypoints2d::{Keypoints2d, Keypoints2dError, Read2dOptions};
-use super::options::FitError;
+use crate::camera::pinhole::{Camera, CameraError};
+use crate::fit::depth::crop::{DepthImage, Mask, depth_cloud};
+use crate::fit::error::InputError;
+use crate::fit::photo::image::ImageObservation;
+use crate::fit::photo::keypoints2d::{Keypoints2d, Read2dOptions};
+use crate::fit::shared::cloud::Cloud;
 use crate::hand::Hand;
 use crate::skeleton::NUM_KEYPOINTS;
 
-/// Identities sampled for a photo fit's shape prior ([`super::image::ShapePrior::synthetic`]):
+/// Identities sampled for a photo fit's shape prior ([`crate::fit::photo::image::ShapePrior::synthetic`]):
 /// the statistics have settled well before.
 pub const PRIOR_SAMPLES: usize = 4000;
 
 /// The confidence at or below which 2D keypoints are not used, by default (`phrit fit
 /// --min-confidence`).
 pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.3;
-
-/// Errors of reading a photo's or a depth image's files; each names the file.
-#[derive(Debug, thiserror::Error)]
-pub enum InputError {
-    /// The photo cannot be opened.
-    #[error("{path}: cannot open the image: {error}")]
-    ImageOpen {
-        /// The photo.
-        path: String,
-        /// The I/O error (in the message, not a separate cause, so it is said once).
-        error: std::io::Error,
-    },
-    /// The photo is not a PNG or JPEG that decodes.
-    #[error("{path}: not a readable PNG or JPEG image: {error}")]
-    ImageDecode {
-        /// The photo.
-        path: String,
-        /// The decoder's error (in the message, as above).
-        error: image::ImageError,
-    },
-    /// There is no camera file and nothing gives the image size for the default camera.
-    #[error(
-        "{path}: no camera: give a camera file (K.json), or the photo (or \"image_size\" in the keypoint file) for the default camera"
-    )]
-    NoCamera {
-        /// The keypoint file.
-        path: String,
-    },
-    /// The camera file, or the camera against the photo or keypoints.
-    #[error(transparent)]
-    Camera(#[from] CameraError),
-    /// The 2D keypoint file.
-    #[error(transparent)]
-    Keypoints(#[from] Keypoints2dError),
-    /// The depth image or its mask.
-    #[error(transparent)]
-    Depth(#[from] DepthError),
-    /// The depth image's hand as a cloud.
-    #[error(transparent)]
-    Cloud(#[from] FitError),
-}
 
 /// The files of a fit to a photo's 2D keypoints.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -129,7 +88,7 @@ pub fn read_photo(path: &Path) -> Result<RgbImage, InputError> {
 }
 
 /// Reads a photo fit's files and checks them against each other: the camera's size against
-/// the photo's and the keypoint file's, at least [`super::keypoints2d::MIN_CONFIDENT`]
+/// the photo's and the keypoint file's, at least [`crate::fit::photo::keypoints2d::MIN_CONFIDENT`]
 /// confident keypoints, each inside the image.
 pub fn read_photo_input(files: &PhotoFiles) -> Result<PhotoInput, InputError> {
     let photo = files.image.as_deref().map(read_photo).transpose()?;
@@ -152,9 +111,11 @@ pub fn read_photo_input(files: &PhotoFiles) -> Result<PhotoInput, InputError> {
             let Some((w, h)) = photo_size.or(keypoints.image_size) else {
                 return Err(InputError::NoCamera { path: kp_name });
             };
-            let c = Camera::default_for(w, h).map_err(|problem| CameraError::Invalid {
-                path: kp_name.clone(),
-                problem,
+            let c = Camera::default_for(w, h).map_err(|e| {
+                CameraError::File(crate::files::FileError::invalid(
+                    kp_name.clone(),
+                    e.to_string(),
+                ))
             })?;
             (c, format!("the default camera of a {w}×{h} image"))
         }

@@ -4,10 +4,9 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use super::error::FormatError;
 use super::npy::{self, Npy};
 use super::pickle::{Node, Pickle};
-use super::{Format, folder, freihand, hamer, ho3d, interhand, json, mediapipe, npz, phrit};
+use super::{Format, freihand, hamer, ho3d, interhand, json, mediapipe, npz, phrit};
 use crate::skeleton::NUM_KEYPOINTS;
 
 /// The format of a file from its bytes (`path` only breaks ties: a plain `.npy` array named
@@ -90,24 +89,4 @@ fn json_format(v: &Value) -> Option<Format> {
         },
         _ => None,
     }
-}
-
-/// The format of a file or folder on disk (a folder: that of its first recognised file).
-pub fn detect_path(path: &Path) -> Result<Option<Format>, FormatError> {
-    let name = path.display().to_string();
-    let io = |source| FormatError::Io {
-        path: name.clone(),
-        source,
-    };
-    let meta = std::fs::metadata(path).map_err(io)?;
-    if meta.is_dir() {
-        for file in folder::candidates(path, &name)? {
-            if let Some(f) = detect_path(&file)? {
-                return Ok(Some(f));
-            }
-        }
-        return Ok(None);
-    }
-    let bytes = super::read_bounded(path, &name, meta.len())?;
-    Ok(detect(path, &bytes))
 }

@@ -27,6 +27,26 @@ fn frame_number(path: &Path) -> Option<u64> {
     digits.parse().ok()
 }
 
+/// The format of a file or folder on disk (a folder: that of its first recognised file).
+pub fn detect_path(path: &Path) -> Result<Option<Format>, FormatError> {
+    let name = path.display().to_string();
+    let io = |source| FormatError::Io {
+        path: name.clone(),
+        source,
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if meta.is_dir() {
+        for file in candidates(path, &name)? {
+            if let Some(f) = detect_path(&file)? {
+                return Ok(Some(f));
+            }
+        }
+        return Ok(None);
+    }
+    let bytes = super::read_bounded(path, &name, meta.len())?;
+    Ok(detect(path, &bytes))
+}
+
 /// The files of `dir` that may hold keypoints, in frame order.
 pub(crate) fn candidates(dir: &Path, name: &str) -> Result<Vec<PathBuf>, FormatError> {
     let io = |source| FormatError::Io {

@@ -38,10 +38,11 @@ mod write;
 
 use std::path::Path;
 
-pub use detect::{detect, detect_path};
+pub use detect::detect;
 pub use error::FormatError;
 pub use fill::fill_gaps;
 pub use folder::MAX_FOLDER_FILES;
+pub use folder::detect_path;
 pub use format::{Format, FormatInfo, markdown_table};
 pub use joints::JointOrder;
 pub use recording::{ImageSpace, ImageTrack, Recording, Track};

@@ -33,11 +33,9 @@ pub fn is_zip(bytes: &[u8]) -> bool {
 /// not one.
 pub fn member_names(bytes: &[u8]) -> Option<Vec<String>> {
     let zip = zip::ZipArchive::new(std::io::Cursor::new(bytes)).ok()?;
-    Some(
-        zip.file_names()
-            .map(|n| n.trim_end_matches(".npy").to_string())
-            .collect(),
-    )
+    zip.file_names()
+        .map(|n| n.ok().map(|n| n.trim_end_matches(".npy").to_string()))
+        .collect()
 }
 
 /// Reads every numeric array of an archive; `limit` bounds the decompressed bytes in all.
@@ -60,7 +58,11 @@ pub fn parse(bytes: &[u8], limit: u64) -> Result<Npz, String> {
         if f.is_dir() {
             continue;
         }
-        let name = f.name().trim_end_matches(".npy").to_string();
+        let name = f
+            .name()
+            .map_err(|e| format!("archive member {i} has an unreadable name: {e}"))?
+            .trim_end_matches(".npy")
+            .to_string();
         if f.size() > left {
             return Err(format!(
                 "member {name:?} is too large ({} bytes uncompressed)",
@@ -88,7 +90,7 @@ pub fn parse(bytes: &[u8], limit: u64) -> Result<Npz, String> {
 /// Builds a stored (uncompressed) `.npz` of `f32` arrays, as `np.savez` does.
 pub fn write_f32(arrays: &[(&str, Vec<usize>, Vec<f32>)]) -> Result<Vec<u8>, String> {
     let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-    let opts = zip::write::FileOptions::default()
+    let opts = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Stored)
         .large_file(false);
     for (name, shape, data) in arrays {

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use super::error::FormatError;
 use super::{Format, Recording, interhand, mediapipe, npy, npz, openpose, phrit};
-use crate::export::{write_all_atomic, write_atomic};
+use crate::files::{write_all_atomic, write_atomic};
 
 /// Writes `rec` as `to` at `path`, returning the files written. An OpenPose sequence goes to
 /// the folder `path` (created), one `<folder>_<frame:012>_keypoints.json` per frame.

@@ -26,6 +26,30 @@ pub struct UvView {
     pub triangles: Vec<[u32; 3]>,
 }
 
+impl UvView {
+    /// The world-space render mesh from hand-space positions and normals of the canonical
+    /// mesh's vertices (mirrored for left hands).
+    pub fn render(
+        &self,
+        positions: &[Vec3],
+        normals: &[Vec3],
+        hand: crate::hand::Hand,
+    ) -> crate::template::RenderMesh {
+        let copy = |from: &[Vec3]| {
+            self.source
+                .iter()
+                .map(|&g| hand.mirror_point(from[g as usize]))
+                .collect()
+        };
+        crate::template::RenderMesh {
+            positions: copy(positions),
+            normals: copy(normals),
+            uvs: self.uvs.clone(),
+            triangles: crate::mesh::world_triangles(&self.triangles, hand),
+        }
+    }
+}
+
 /// Unclamped barycentric coordinates of `p` projected onto triangle `abc`'s plane.
 fn barycentric_unclamped(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3] {
     let (v0, v1, v2) = (b - a, c - a, p - a);

@@ -14,6 +14,10 @@
 //!
 //! [`metrics`] measures jitter, bone-length spread and keypoint error; [`synthetic`] makes the
 //! seeded test clip. One skeleton per clip also means one shape code γ per clip.
+//!
+//! [`read_clip`] reads a clip from a file (any format), picks its hands, settles its timing
+//! (a file without fps or timestamps runs at [`DEFAULT_FPS`]) and cleans it up: the one way
+//! the commands and the studio load a clip.
 
 pub mod clean;
 pub mod clip;
@@ -21,12 +25,14 @@ mod error;
 pub mod metrics;
 pub mod outliers;
 pub mod pose;
+pub mod read;
 pub mod smooth;
 pub mod synthetic;
 
 pub use clean::{CleanOptions, CleanReport, Smoothing, TrackReport, clean};
 pub use error::MotionError;
 pub use metrics::{bone_length_cv, jitter, keypoint_error};
+pub use read::{ClipError, ClipOptions, DEFAULT_FPS, ReadClip, Timing, read_clip};
 pub use smooth::{OfflineOptions, OneEuroOptions};
 pub use synthetic::{NoiseOptions, add_noise, synthetic_clip};
 

@@ -3,8 +3,8 @@
 
 use glam::Vec2;
 
-use crate::fit::camera::Camera;
-use crate::fit::depth::DepthImage;
+use crate::camera::Camera;
+use crate::camera::DepthImage;
 use crate::geometry::TriMesh;
 
 /// Renders camera-space `meshes` (OpenCV axes) into a depth image of `camera`'s size: at

@@ -6,8 +6,8 @@
 
 use image::RgbImage;
 
-use super::camera::OrbitCamera;
-use crate::fit::Camera;
+use crate::camera::Camera;
+use crate::camera::OrbitCamera;
 
 /// What the picture is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -204,9 +204,9 @@ impl Session {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::OrbitCamera;
     use crate::skeleton::Skeleton;
     use crate::skeleton::kinematics::NamedPose;
-    use crate::studio::OrbitCamera;
 
     fn right_hand() -> Session {
         let rest = crate::Template::bundled().unwrap().rest;

@@ -5,7 +5,7 @@
 //! itself is `crate::app` (feature `gui`).
 
 pub mod backdrop;
-pub mod camera;
+
 pub mod fitjob;
 pub mod hands;
 pub mod photojob;
@@ -13,8 +13,8 @@ pub mod poser;
 pub mod state;
 pub mod timeline;
 
+pub use crate::camera::OrbitCamera;
 pub use backdrop::{Backdrop, BackdropKind};
-pub use camera::OrbitCamera;
 pub use hands::SceneHand;
 pub use poser::{PosedHand, Poser};
 pub use state::{EditMode, History, Mode, RenderMode, Session, ShapeSpace};

@@ -7,18 +7,11 @@ use std::path::PathBuf;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use super::camera::OrbitCamera;
+use crate::camera::OrbitCamera;
 use crate::hand::Hand;
 use crate::skeleton::NUM_KEYPOINTS;
 
-/// Which deformation drives the mesh.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Mode {
-    /// The learned PHRIT model (fast engine).
-    Phrit,
-    /// The LBS baseline on the template.
-    Lbs,
-}
+pub use crate::posing::Mode;
 
 /// How the mesh is shaded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -204,29 +197,6 @@ impl ShapeSpace {
         }
         g
     }
-}
-
-/// The 16 part colours (linear RGB).
-pub fn part_palette() -> [[f32; 3]; 16] {
-    std::array::from_fn(|p| {
-        let h = p as f32 / 16.0 * 6.0;
-        let (i, f) = (h.floor() as i32, h.fract());
-        let (a, b) = (0.25, 0.9);
-        let (up, down) = (a + (b - a) * f, b - (b - a) * f);
-        let rgb = match i % 6 {
-            0 => [b, up, a],
-            1 => [down, b, a],
-            2 => [a, b, up],
-            3 => [a, down, b],
-            4 => [up, a, b],
-            _ => [b, a, down],
-        };
-        if p % 2 == 1 {
-            rgb.map(|c| c * 0.7)
-        } else {
-            rgb
-        }
-    })
 }
 
 /// A UV checker (8×8 squares, with a colour gradient so orientation shows).

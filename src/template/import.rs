@@ -163,50 +163,9 @@ pub fn import_gltf_slice(
         positions,
         triangles,
     };
-    // Average the weights of render vertices that weld together.
-    let mut weights = vec![[0.0f32; NUM_PARTS]; geometry.positions.len()];
-    let mut counts = vec![0u32; geometry.positions.len()];
-    for (r, &g) in render_to_geometry.iter().enumerate() {
-        for (w, v) in weights[g as usize].iter_mut().zip(render.1[r]) {
-            *w += v;
-        }
-        counts[g as usize] += 1;
-    }
-    for (w, &c) in weights.iter_mut().zip(&counts) {
-        let s: f32 = w.iter().sum();
-        if c == 0 || s <= 0.0 {
-            return Err(invalid("a vertex has no skin weight".into()));
-        }
-        w.iter_mut().for_each(|v| *v /= s);
-    }
-    for p in 0..NUM_PARTS {
-        if !weights.iter().any(|w| w[p] > 0.5) {
-            return Err(invalid(format!(
-                "not a hand: no vertex is mainly skinned to part {}",
-                crate::skeleton::topology::PART_NAMES[p]
-            )));
-        }
-    }
-
-    // Tips: where the distal bone's axis leaves the mesh, cast from the DIP joint.
-    for f in Finger::ALL {
-        let dip = kp[f.keypoint(2)].unwrap_or_default();
-        let pip = kp[f.keypoint(1)].unwrap_or_default();
-        let toward = tip_joint[f.index()].unwrap_or(dip + (dip - pip));
-        let dir = (toward - dip).try_normalize().ok_or_else(|| {
-            invalid(format!(
-                "not a hand: the {} distal bone has zero length",
-                f.name()
-            ))
-        })?;
-        let t = geometry.ray_cast(dip, dir).ok_or_else(|| {
-            invalid(format!(
-                "not a hand: the {} finger's distal axis never leaves the mesh",
-                f.name()
-            ))
-        })?;
-        kp[f.keypoint(3)] = Some(dip + dir * t);
-    }
+    let weights = welded_weights(&render_to_geometry, &render.1, geometry.positions.len())
+        .map_err(invalid)?;
+    cast_tips(&geometry, &mut kp, &tip_joint).map_err(invalid)?;
     let rest_kp: [Vec3; NUM_KEYPOINTS] = std::array::from_fn(|i| kp[i].unwrap_or_default());
     let rest =
         Skeleton::new(rest_kp, Hand::Right).map_err(|source| TemplateError::BadSkeleton {
@@ -222,6 +181,65 @@ pub fn import_gltf_slice(
         weights,
         rest,
     })
+}
+
+/// Per geometry vertex, the normalised mean of the skin weights of the `render_weights`
+/// vertices welded into it; refuses a vertex without weight and a part no vertex is mainly
+/// skinned to.
+fn welded_weights(
+    render_to_geometry: &[u32],
+    render_weights: &[PartWeights],
+    vertices: usize,
+) -> Result<Vec<PartWeights>, String> {
+    let mut weights = vec![[0.0f32; NUM_PARTS]; vertices];
+    let mut counts = vec![0u32; vertices];
+    for (r, &g) in render_to_geometry.iter().enumerate() {
+        for (w, v) in weights[g as usize].iter_mut().zip(render_weights[r]) {
+            *w += v;
+        }
+        counts[g as usize] += 1;
+    }
+    for (w, &c) in weights.iter_mut().zip(&counts) {
+        let s: f32 = w.iter().sum();
+        if c == 0 || s <= 0.0 {
+            return Err("a vertex has no skin weight".into());
+        }
+        w.iter_mut().for_each(|v| *v /= s);
+    }
+    for p in 0..NUM_PARTS {
+        if !weights.iter().any(|w| w[p] > 0.5) {
+            return Err(format!(
+                "not a hand: no vertex is mainly skinned to part {}",
+                crate::skeleton::topology::PART_NAMES[p]
+            ));
+        }
+    }
+    Ok(weights)
+}
+
+/// The fingertips (`kp`'s tip keypoints): where each distal bone's axis leaves the mesh, cast
+/// from the DIP joint towards the tip joint where the skin has one.
+fn cast_tips(
+    geometry: &TriMesh,
+    kp: &mut [Option<Vec3>; NUM_KEYPOINTS],
+    tip_joint: &[Option<Vec3>; 5],
+) -> Result<(), String> {
+    for f in Finger::ALL {
+        let dip = kp[f.keypoint(2)].unwrap_or_default();
+        let pip = kp[f.keypoint(1)].unwrap_or_default();
+        let toward = tip_joint[f.index()].unwrap_or(dip + (dip - pip));
+        let dir = (toward - dip)
+            .try_normalize()
+            .ok_or_else(|| format!("not a hand: the {} distal bone has zero length", f.name()))?;
+        let t = geometry.ray_cast(dip, dir).ok_or_else(|| {
+            format!(
+                "not a hand: the {} finger's distal axis never leaves the mesh",
+                f.name()
+            )
+        })?;
+        kp[f.keypoint(3)] = Some(dip + dir * t);
+    }
+    Ok(())
 }
 
 fn is_tip(i: usize) -> bool {

@@ -181,7 +181,13 @@ fn canonical_detail(p: Vec3, n: Vec3, w: &PartWeights, rest: &Skeleton, joints: 
         let k = std::f32::consts::TAU / (wavelength * MM);
         d += 0.06 * MM * (Vec3::from(dir).dot(p) * k + phase).sin();
     }
-    // Dorsal veins: four raised cords from the wrist towards the gaps between the knuckles.
+    dorsal_veins(p, n, w, rest, &mut d);
+    palm_creases(p, n, w, rest, &mut d);
+    d
+}
+
+/// Dorsal veins: four raised cords from the wrist towards the gaps between the knuckles (the normal offset added to `d`, m).
+fn dorsal_veins(p: Vec3, n: Vec3, w: &PartWeights, rest: &Skeleton, d: &mut f32) {
     if w[0] > 0.5 {
         let palm = rest.lcs(0);
         let q = palm.rotation.transpose() * (p - palm.origin);
@@ -203,14 +209,17 @@ fn canonical_detail(p: Vec3, n: Vec3, w: &PartWeights, rest: &Skeleton, joints: 
                 let end = gap + glam::Vec2::new(0.0, -12.0 * MM);
                 let start = wrist + glam::Vec2::new(lateral * MM, 8.0 * MM);
                 let mid = (start + end) * 0.5 + glam::Vec2::new(3.0 * MM, 0.0);
-                d += 0.7
+                *d += 0.7
                     * MM
                     * facing.min(1.0)
                     * gauss(bezier_distance(x, start, mid, end), 1.2 * MM);
             }
         }
     }
-    // Palm creases: three lines on the palm's front, each 0.5 mm deep and ~1.2 mm wide.
+}
+
+/// Palm creases: three lines on the palm's front, each 0.5 mm deep and ~1.2 mm wide, the wrist creases and the thenar and hypothenar eminences (the normal offset added to `d`, m).
+fn palm_creases(p: Vec3, n: Vec3, w: &PartWeights, rest: &Skeleton, d: &mut f32) {
     if w[0] > 0.5 {
         let palm = rest.lcs(0);
         let q = palm.rotation.transpose() * (p - palm.origin);
@@ -245,19 +254,18 @@ fn canonical_detail(p: Vec3, n: Vec3, w: &PartWeights, rest: &Skeleton, joints: 
             let x = glam::Vec2::new(q.x, q.z);
             for [a, b, c] in lines {
                 let dist = bezier_distance(x, a, b, c);
-                d -= 1.0 * MM * facing.min(1.0) * gauss(dist, 0.6 * MM);
+                *d -= 1.0 * MM * facing.min(1.0) * gauss(dist, 0.6 * MM);
             }
             // Two wrist creases across the palm's base.
             for off in [6.0, 11.0] {
-                d -= 0.7 * MM * facing.min(1.0) * gauss(q.z - wrist.y - off * MM, 0.6 * MM);
+                *d -= 0.7 * MM * facing.min(1.0) * gauss(q.z - wrist.y - off * MM, 0.6 * MM);
             }
             // Thenar and hypothenar eminences: the muscle pads the template lacks.
             let (thenar, hypothenar) = eminence_centres(rest);
-            d += 1.5 * MM * facing * gauss(x.distance(thenar), 13.0 * MM);
-            d += 1.2 * MM * facing * gauss(x.distance(hypothenar), 12.0 * MM);
+            *d += 1.5 * MM * facing * gauss(x.distance(thenar), 13.0 * MM);
+            *d += 1.2 * MM * facing * gauss(x.distance(hypothenar), 12.0 * MM);
         }
     }
-    d
 }
 
 /// Directions (unit), wavelengths (mm) and phases of the skin micro-relief ripples.

@@ -131,39 +131,7 @@ pub(super) fn parse_json(
             if frames.is_empty() {
                 return Err(invalid(name, "no frames"));
             }
-            // A list of poses (JSON Lines or a JSON array): each pose's hand picks its track.
-            let mut right = Vec::new();
-            let mut left = Vec::new();
-            for (i, f) in frames.iter().enumerate() {
-                let (ti, p, c, d) = frame(f, base, &format!("pose {i}"), name)?;
-                let h = d.hand.or(opts.hand).unwrap_or_default();
-                if h == Hand::Left {
-                    left.push((ti, p, c))
-                } else {
-                    right.push((ti, p, c))
-                }
-            }
-            if !right.is_empty() && !left.is_empty() && right.len() != left.len() {
-                return Err(invalid(
-                    name,
-                    format!(
-                        "{} right and {} left poses: cannot pair them into frames",
-                        right.len(),
-                        left.len()
-                    ),
-                ));
-            }
-            for (h, v) in [(Hand::Right, right), (Hand::Left, left)] {
-                if v.is_empty() {
-                    continue;
-                }
-                if times.is_empty() {
-                    times = v.iter().map(|x| x.0).collect();
-                }
-                let mut t = Track::new(h, v.iter().map(|x| x.1).collect());
-                t.confidence = v.iter().map(|x| x.2).collect();
-                rec.hands.push(t);
-            }
+            times = poses(frames, base, name, opts, &mut rec)?;
         }
         _ => {
             return Err(invalid(
@@ -178,4 +146,49 @@ pub(super) fn parse_json(
         return Err(invalid(name, "some frames have \"t\" and some do not"));
     }
     Ok(rec)
+}
+
+/// A list of poses (JSON Lines or a JSON array) into `rec`'s tracks, each pose's hand picking
+/// its track; returns the frames' times.
+fn poses(
+    frames: &[Value],
+    base: Decl,
+    name: &str,
+    opts: &ReadOptions,
+    rec: &mut Recording,
+) -> Result<Vec<Option<f32>>, FormatError> {
+    let mut times = Vec::new();
+    let mut right = Vec::new();
+    let mut left = Vec::new();
+    for (i, f) in frames.iter().enumerate() {
+        let (ti, p, c, d) = frame(f, base, &format!("pose {i}"), name)?;
+        let h = d.hand.or(opts.hand).unwrap_or_default();
+        if h == Hand::Left {
+            left.push((ti, p, c))
+        } else {
+            right.push((ti, p, c))
+        }
+    }
+    if !right.is_empty() && !left.is_empty() && right.len() != left.len() {
+        return Err(invalid(
+            name,
+            format!(
+                "{} right and {} left poses: cannot pair them into frames",
+                right.len(),
+                left.len()
+            ),
+        ));
+    }
+    for (h, v) in [(Hand::Right, right), (Hand::Left, left)] {
+        if v.is_empty() {
+            continue;
+        }
+        if times.is_empty() {
+            times = v.iter().map(|x| x.0).collect();
+        }
+        let mut t = Track::new(h, v.iter().map(|x| x.1).collect());
+        t.confidence = v.iter().map(|x| x.2).collect();
+        rec.hands.push(t);
+    }
+    Ok(times)
 }

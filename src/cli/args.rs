@@ -1,0 +1,222 @@
+//! The flags several commands share, declared once and flattened into each command's
+//! arguments: the model and its shape code ([`ModelArgs`], [`WhichModel`]), how a keypoint
+//! file is read ([`ReadArgs`]), a clip's clean-up ([`SmoothArgs`]) and the template
+//! ([`TemplateArgs`]), each with what it builds.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use phrit::Hand;
+use phrit::engine::LoadedModel;
+use phrit::formats::{Format, ReadOptions};
+use phrit::motion::outliers::OutlierOptions;
+use phrit::motion::{CleanOptions, ClipOptions, OfflineOptions, OneEuroOptions, Smoothing};
+use phrit::pose_file::Units;
+
+use super::common::{Shaped, model_dir};
+
+/// Which model: the LBS baseline or a PHRIT model (`--lbs`, `--model`).
+#[derive(Debug, Args, Clone, Default)]
+pub struct WhichModel {
+    /// Use the LBS baseline instead of the PHRIT model.
+    #[arg(long)]
+    pub lbs: bool,
+    /// The model: a `phrit train` folder or `bundled` (the default; see `phrit --help`).
+    #[arg(long, value_name = "MODEL_DIR", conflicts_with = "lbs")]
+    pub model: Option<PathBuf>,
+}
+
+impl WhichModel {
+    /// The PHRIT model these flags name, `None` for `--lbs`.
+    pub(super) fn open(&self) -> Result<Option<LoadedModel>> {
+        if self.lbs {
+            return Ok(None);
+        }
+        Ok(Some(LoadedModel::open(model_dir(self.model.as_deref()))?))
+    }
+}
+
+/// The model and its shape: which model, the shape code, and the canonical mesh's resolution.
+#[derive(Debug, Args, Clone)]
+pub struct ModelArgs {
+    /// `--lbs` and `--model`.
+    #[command(flatten)]
+    pub which: WhichModel,
+    /// The shape code of training identity N (default: the mean code), for every frame of a
+    /// clip.
+    #[arg(long, value_name = "N", conflicts_with = "lbs")]
+    pub identity: Option<usize>,
+    /// A shape code from a JSON array of floats (for every frame of a clip).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["identity", "lbs"])]
+    pub shape_code: Option<PathBuf>,
+    /// Marching-cubes resolution of the canonical mesh (extracted once, then cached).
+    #[arg(long, default_value_t = phrit::engine::DEFAULT_RESOLUTION, value_name = "R")]
+    pub resolution: usize,
+    /// Deform the template mesh itself instead of RefNet's surface (the paper's "Ours-low":
+    /// fewer vertices, faster, coarser).
+    #[arg(long, conflicts_with_all = ["lbs", "resolution"])]
+    pub template_resolution: bool,
+}
+
+impl ModelArgs {
+    /// The PHRIT model and the shape code these flags name (`--shape-code`'s file, training
+    /// identity `--identity`'s, or the mean code); `None` for `--lbs`.
+    pub(super) fn load(&self) -> Result<Option<Shaped>> {
+        let Some(model) = self.which.open()? else {
+            return Ok(None);
+        };
+        let gamma = match &self.shape_code {
+            Some(f) => read_shape_code(f, model.weights.latent())?,
+            None => model.gamma(self.identity)?,
+        };
+        Ok(Some(Shaped { model, gamma }))
+    }
+
+    /// The canonical mesh's resolution; `None` deforms the template mesh itself.
+    pub(super) fn canonical_resolution(&self) -> Option<usize> {
+        (!self.template_resolution).then_some(self.resolution)
+    }
+}
+
+/// A shape code from a JSON array of `latent` finite numbers.
+fn read_shape_code(f: &Path, latent: usize) -> Result<Vec<f32>> {
+    let text =
+        std::fs::read_to_string(f).with_context(|| format!("{}: cannot read", f.display()))?;
+    let v: Vec<f32> = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a JSON array of numbers", f.display()))?;
+    if v.len() != latent || v.iter().any(|x| !x.is_finite()) {
+        bail!(
+            "{}: expected {latent} finite numbers, found {}",
+            f.display(),
+            v.len()
+        );
+    }
+    Ok(v)
+}
+
+/// How a keypoint file is read: any format `phrit formats` lists, detected from the content
+/// unless `--format` says; the hand, and for one pose the frame, to use.
+#[derive(Debug, Args, Clone, Default)]
+pub struct ReadArgs {
+    /// The hand: picks one of a two-hand file (left out, commands that can take both hands
+    /// do), or the side of a file that does not say; a file declaring the other side is taken
+    /// as this hand, with a warning (convert and sequence info keep the side as read).
+    #[arg(long, value_name = "left|right")]
+    pub hand: Option<Hand>,
+    /// The keypoint file's format (default: detected from its content; see `phrit formats`).
+    #[arg(long, value_name = "NAME")]
+    pub format: Option<Format>,
+    /// Units of the keypoints, for formats that do not fix them (OpenPose 3D); default:
+    /// guessed from the hand's size, with a note saying so.
+    #[arg(long, value_name = "m|cm|mm", value_parser = parse_units)]
+    pub units: Option<Units>,
+    /// MediaPipe: the image was mirrored (selfie view) before detection, so its handedness
+    /// labels are swapped.
+    #[arg(long)]
+    pub mirrored_image: bool,
+    /// Joints with a lower confidence count as missing and are filled in time (sequences) or
+    /// refused (single frames).
+    #[arg(long, value_name = "C", default_value_t = 0.0)]
+    pub min_confidence: f32,
+    /// Which part of a file with several: an InterHand2.6M capture id, an OpenPose person
+    /// index.
+    #[arg(long, value_name = "ID")]
+    pub select: Option<String>,
+    /// Which frame of a sequence to use where one pose is read (default: the first); a
+    /// command that takes the whole clip refuses it.
+    #[arg(long, value_name = "N")]
+    pub frame: Option<usize>,
+}
+
+impl ReadArgs {
+    /// The reader's options (`--hand` as the side for files that do not say).
+    pub(super) fn options(&self) -> ReadOptions {
+        ReadOptions {
+            format: self.format,
+            units: self.units,
+            hand: self.hand,
+            mirrored_image: self.mirrored_image,
+            min_confidence: self.min_confidence,
+            select: self.select.clone(),
+            ..ReadOptions::default()
+        }
+    }
+
+    /// The options of a whole clip read by [`phrit::motion::read_clip`]; `--frame` is
+    /// refused with `refusal`.
+    pub(super) fn clip_options(&self, refusal: &str) -> Result<ClipOptions> {
+        if self.frame.is_some() {
+            bail!("{refusal}");
+        }
+        Ok(ClipOptions {
+            read: self.options(),
+            ..ClipOptions::default()
+        })
+    }
+}
+
+/// `m`, `cm` or `mm`.
+fn parse_units(s: &str) -> Result<Units, String> {
+    match s {
+        "m" => Ok(Units::M),
+        "cm" => Ok(Units::Cm),
+        "mm" => Ok(Units::Mm),
+        _ => Err(format!("unknown units {s:?} (expected m, cm or mm)")),
+    }
+}
+
+/// How a clip is cleaned up before use: outliers refilled, one skeleton per clip, then a
+/// smoother in joint-rotation space (see docs/motion.md).
+#[derive(Debug, Args, Clone)]
+pub struct SmoothArgs {
+    /// The smoother: none, the online One-Euro filter or the offline zero-lag one.
+    #[arg(long, default_value = "offline", value_parser = ["none", "one-euro", "offline"])]
+    pub smooth: String,
+    /// One-Euro: cutoff frequency at rest (Hz).
+    #[arg(long, default_value_t = 2.0, value_name = "HZ")]
+    pub min_cutoff: f32,
+    /// One-Euro: how fast the cutoff rises with speed.
+    #[arg(long, default_value_t = 1.0)]
+    pub beta: f32,
+    /// Offline: standard deviation of the smoother's Gaussian weights (seconds).
+    #[arg(long, default_value_t = 0.2, value_name = "SECONDS")]
+    pub sigma: f32,
+    /// Keep outlier keypoints (no rejection against the temporal median).
+    #[arg(long)]
+    pub keep_outliers: bool,
+}
+
+impl SmoothArgs {
+    /// The clean-up these flags ask for.
+    pub(super) fn options(&self) -> CleanOptions {
+        let smoothing = match self.smooth.as_str() {
+            "none" => Smoothing::None,
+            "one-euro" => Smoothing::OneEuro(OneEuroOptions {
+                min_cutoff_hz: self.min_cutoff,
+                beta: self.beta,
+                ..OneEuroOptions::default()
+            }),
+            _ => Smoothing::Offline(OfflineOptions {
+                sigma_s: self.sigma,
+                ..OfflineOptions::default()
+            }),
+        };
+        CleanOptions {
+            outliers: (!self.keep_outliers).then(OutlierOptions::default),
+            smoothing,
+        }
+    }
+}
+
+/// Options shared by commands that use a template.
+#[derive(Debug, Args, Clone)]
+pub struct TemplateArgs {
+    /// A skinned glTF/GLB hand to use instead of the bundled WebXR template (WebXR- or
+    /// MANO-style joint names).
+    #[arg(long, value_name = "FILE")]
+    pub template: Option<PathBuf>,
+    /// Which hand the --template file holds (default: from its joint names, else right).
+    #[arg(long, value_name = "left|right")]
+    pub template_hand: Option<Hand>,
+}

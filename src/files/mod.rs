@@ -1,0 +1,54 @@
+//! Files on disk, the lowest floor: atomic writes (a temporary file renamed over the
+//! destination) and [`FileError`], the error of a file that could not be read or holds
+//! something unusable, which the loaders above share.
+
+mod atomic;
+
+pub use atomic::{AtomicFile, write_all_atomic, write_atomic};
+
+/// A file that could not be read, or whose content is unusable; always names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The content is malformed or its values are impossible.
+    #[error("{path}: {problem}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+impl FileError {
+    /// An I/O error of the file at `path`.
+    pub fn io(path: impl std::fmt::Display, source: std::io::Error) -> FileError {
+        FileError::Io {
+            path: path.to_string(),
+            source,
+        }
+    }
+
+    /// Unusable content of the file at `path`.
+    pub fn invalid(path: impl std::fmt::Display, problem: impl Into<String>) -> FileError {
+        FileError::Invalid {
+            path: path.to_string(),
+            problem: problem.into(),
+        }
+    }
+
+    /// The file's name as the error gives it.
+    pub fn path(&self) -> &str {
+        match self {
+            FileError::Io { path, .. } | FileError::Invalid { path, .. } => path,
+        }
+    }
+}

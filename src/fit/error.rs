@@ -1,0 +1,108 @@
+//! The errors of fitting, one module for every family: a fit that cannot run
+//! ([`FitError`]), a photo's or depth image's files ([`InputError`]), 2D keypoint files
+//! ([`Keypoints2dError`]) and the 2D fit ([`ImageFitError`]). Each names its input.
+
+use crate::camera::{CameraError, DepthError};
+use crate::data::DataError;
+use crate::engine::EngineError;
+use crate::formats::FormatError;
+use crate::skeleton::SkeletonError;
+
+/// Errors of fitting.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    /// The scan (or other input) cannot be fitted.
+    #[error("{name}: {problem}")]
+    Input {
+        /// The file or input.
+        name: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A file could not be read.
+    #[error(transparent)]
+    Data(#[from] DataError),
+    /// Initial keypoints are not a valid hand.
+    #[error("initial keypoints: {0}")]
+    Skeleton(#[from] SkeletonError),
+    /// The model could not be used.
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    /// The depth image (or its mask) cannot be used.
+    #[error(transparent)]
+    Depth(#[from] DepthError),
+    /// The caller cancelled the fit.
+    #[error("the fit was cancelled")]
+    Cancelled,
+}
+/// Errors of reading a photo's or a depth image's files; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The photo cannot be opened.
+    #[error("{path}: cannot open the image: {error}")]
+    ImageOpen {
+        /// The photo.
+        path: String,
+        /// The I/O error (in the message, not a separate cause, so it is said once).
+        error: std::io::Error,
+    },
+    /// The photo is not a PNG or JPEG that decodes.
+    #[error("{path}: not a readable PNG or JPEG image: {error}")]
+    ImageDecode {
+        /// The photo.
+        path: String,
+        /// The decoder's error (in the message, as above).
+        error: image::ImageError,
+    },
+    /// There is no camera file and nothing gives the image size for the default camera.
+    #[error(
+        "{path}: no camera: give a camera file (K.json), or the photo (or \"image_size\" in the keypoint file) for the default camera"
+    )]
+    NoCamera {
+        /// The keypoint file.
+        path: String,
+    },
+    /// The camera file, or the camera against the photo or keypoints.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// The 2D keypoint file.
+    #[error(transparent)]
+    Keypoints(#[from] Keypoints2dError),
+    /// The depth image or its mask.
+    #[error(transparent)]
+    Depth(#[from] DepthError),
+    /// The depth image's hand as a cloud.
+    #[error(transparent)]
+    Cloud(#[from] FitError),
+}
+/// Errors of a 2D fit.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageFitError {
+    /// The 2D keypoints cannot be fitted.
+    #[error("{name}: {problem}")]
+    Input {
+        /// The input.
+        name: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The given 3D keypoints are not a valid hand.
+    #[error("3D keypoints: {0}")]
+    World(SkeletonError),
+    /// The template's rest skeleton is unusable.
+    #[error("rest skeleton: {0}")]
+    Rest(SkeletonError),
+}
+/// Errors of reading or checking 2D keypoints.
+#[derive(Debug, thiserror::Error)]
+pub enum Keypoints2dError {
+    /// The file could not be read, or its content is unusable.
+    #[error(transparent)]
+    File(#[from] crate::files::FileError),
+    /// Another tool's keypoint file could not be read.
+    #[error(transparent)]
+    Format(#[from] FormatError),
+    /// The keypoints do not match the camera.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+}

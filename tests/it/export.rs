@@ -1,0 +1,280 @@
+//! glTF/GLB and OBJ export: content read back by the gltf and tobj crates, skinning that
+//! re-poses, textures, and atomic failure.
+
+use crate::common;
+
+use glam::{Mat4, Quat, Vec3};
+use phrit::export::{self, ExportError, ExportMesh, Texture};
+use phrit::lbs;
+use phrit::skeleton::kinematics::NamedPose;
+
+fn png() -> Vec<u8> {
+    let img = image::RgbImage::from_fn(16, 8, |x, y| image::Rgb([x as u8 * 16, y as u8 * 32, 90]));
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .unwrap();
+    bytes
+}
+
+fn fist() -> (
+    phrit::Template,
+    phrit::Skeleton,
+    phrit::template::RenderMesh,
+) {
+    let t = common::template();
+    let s = NamedPose::Fist.skeleton(&t.rest).unwrap();
+    let m = lbs::pose(&t, &s);
+    (t, s, m)
+}
+
+#[test]
+fn glb_round_trips_with_skin_and_texture() {
+    let (t, s, mesh) = fist();
+    let skin = export::skin_for(&t, &s);
+    let tex = Texture::from_bytes(png()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fist.glb");
+    let written = export::export(
+        &path,
+        &ExportMesh {
+            mesh: &mesh,
+            skin: Some(&skin),
+            texture: Some(&tex),
+        },
+    )
+    .unwrap();
+    assert_eq!(written, vec![path.clone()]);
+
+    let (doc, buffers, images) = gltf::import(&path).unwrap();
+    assert_eq!(images.len(), 1);
+    assert_eq!((images[0].width, images[0].height), (16, 8));
+    let node = doc.nodes().find(|n| n.mesh().is_some()).unwrap();
+    let prim = node.mesh().unwrap().primitives().next().unwrap();
+    let r = prim.reader(|b| Some(&buffers[b.index()]));
+    let pos: Vec<Vec3> = r.read_positions().unwrap().map(Vec3::from).collect();
+    assert_eq!(pos, mesh.positions);
+    let idx: Vec<u32> = r.read_indices().unwrap().into_u32().collect();
+    assert_eq!(idx.len(), mesh.triangles.len() * 3);
+    assert!(
+        prim.material()
+            .pbr_metallic_roughness()
+            .base_color_texture()
+            .is_some()
+    );
+
+    // The skin: 16 MANO-named joints and 5 tips; at the bind pose, skinning reproduces the vertices.
+    let gskin = node.skin().unwrap();
+    let names: Vec<String> = gskin
+        .joints()
+        .map(|j| j.name().unwrap().to_string())
+        .collect();
+    assert_eq!(names.len(), 21);
+    assert_eq!(names[20], "pinky4");
+    assert_eq!(names[0], "wrist");
+    assert_eq!(names[4], "index1");
+    let sr = gskin.reader(|b| Some(&buffers[b.index()]));
+    let ibm: Vec<Mat4> = sr
+        .read_inverse_bind_matrices()
+        .unwrap()
+        .map(|m| Mat4::from_cols_array_2d(&m))
+        .collect();
+    let globals = global_transforms(&doc, &names, None);
+    let joints: Vec<[u16; 4]> = r.read_joints(0).unwrap().into_u16().collect();
+    let weights: Vec<[f32; 4]> = r.read_weights(0).unwrap().into_f32().collect();
+    let skinned = skin_vertices(&pos, &joints, &weights, &globals, &ibm);
+    for (a, b) in skinned.iter().zip(&pos) {
+        assert!(a.distance(*b) < 1e-5, "bind pose must be the exported pose");
+    }
+
+    // Re-posing: bend the index finger at its knuckle; the index tip moves, the pinky doesn't.
+    let bent = global_transforms(&doc, &names, Some(("index1", Quat::from_rotation_y(0.6))));
+    let moved = skin_vertices(&pos, &joints, &weights, &bent, &ibm);
+    let part_of = t.dominant_parts();
+    let mut index_moved = 0.0f32;
+    let mut pinky_moved = 0.0f32;
+    for (r_i, &g) in t.render_to_geometry.iter().enumerate() {
+        let d = moved[r_i].distance(pos[r_i]);
+        match part_of[g as usize] {
+            6 => index_moved = index_moved.max(d),
+            15 => pinky_moved = pinky_moved.max(d),
+            _ => {}
+        }
+    }
+    assert!(index_moved > 0.01, "index tip moved {index_moved}");
+    assert!(pinky_moved < 1e-6, "pinky moved {pinky_moved}");
+}
+
+fn global_transforms(
+    doc: &gltf::Document,
+    names: &[String],
+    edit: Option<(&str, Quat)>,
+) -> Vec<Mat4> {
+    fn walk(
+        n: gltf::Node,
+        parent: Mat4,
+        edit: Option<(&str, Quat)>,
+        out: &mut std::collections::HashMap<String, Mat4>,
+    ) {
+        let (t, r, s) = n.transform().decomposed();
+        let mut rot = Quat::from_array(r);
+        if let Some((name, q)) = edit
+            && n.name() == Some(name)
+        {
+            rot *= q;
+        }
+        let local = Mat4::from_scale_rotation_translation(Vec3::from(s), rot, Vec3::from(t));
+        let g = parent * local;
+        out.insert(n.name().unwrap_or("").to_string(), g);
+        for c in n.children() {
+            walk(c, g, edit, out);
+        }
+    }
+    let mut map = std::collections::HashMap::new();
+    for n in doc.default_scene().unwrap().nodes() {
+        walk(n, Mat4::IDENTITY, edit, &mut map);
+    }
+    names.iter().map(|n| map[n]).collect()
+}
+
+fn skin_vertices(
+    pos: &[Vec3],
+    joints: &[[u16; 4]],
+    weights: &[[f32; 4]],
+    globals: &[Mat4],
+    ibm: &[Mat4],
+) -> Vec<Vec3> {
+    pos.iter()
+        .zip(joints.iter().zip(weights))
+        .map(|(&p, (j, w))| {
+            let mut m = Mat4::ZERO;
+            for k in 0..4 {
+                m += (globals[j[k] as usize] * ibm[j[k] as usize]) * w[k];
+            }
+            m.transform_point3(p)
+        })
+        .collect()
+}
+
+#[test]
+fn gltf_json_is_self_contained() {
+    let (_, _, mesh) = fist();
+    let tex = Texture::from_bytes(png()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fist.gltf");
+    export::export(
+        &path,
+        &ExportMesh {
+            mesh: &mesh,
+            skin: None,
+            texture: Some(&tex),
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "one file, no side files"
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("data:application/octet-stream;base64,"));
+    let (doc, _, images) = gltf::import(&path).unwrap();
+    assert_eq!(images.len(), 1);
+    assert_eq!(doc.meshes().count(), 1);
+    assert!(doc.skins().next().is_none());
+}
+
+#[test]
+fn obj_with_mtl_and_texture_copy() {
+    let (_, _, mesh) = fist();
+    let bytes = png();
+    let tex = Texture::from_bytes(bytes.clone()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fist.obj");
+    let files = export::export(
+        &path,
+        &ExportMesh {
+            mesh: &mesh,
+            skin: None,
+            texture: Some(&tex),
+        },
+    )
+    .unwrap();
+    assert_eq!(files.len(), 3);
+    assert_eq!(
+        std::fs::read(dir.path().join("fist_albedo.png")).unwrap(),
+        bytes
+    );
+    let (models, materials) = tobj::load_obj(
+        &path,
+        &tobj::LoadOptions {
+            single_index: true,
+            triangulate: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let materials = materials.unwrap();
+    assert_eq!(
+        materials[0].diffuse_texture.as_deref(),
+        Some("fist_albedo.png")
+    );
+    let m = &models[0].mesh;
+    assert_eq!(m.positions.len(), mesh.positions.len() * 3);
+    assert_eq!(m.indices.len(), mesh.triangles.len() * 3);
+    // v is flipped for OBJ.
+    assert!((m.texcoords[1] - (1.0 - mesh.uvs[0].y)).abs() < 1e-6);
+}
+
+#[test]
+fn failed_exports_leave_nothing_behind() {
+    let (_, _, mesh) = fist();
+    let dir = tempfile::tempdir().unwrap();
+    let ok = ExportMesh {
+        mesh: &mesh,
+        skin: None,
+        texture: None,
+    };
+
+    let e = export::export(&dir.path().join("hand.stl"), &ok).unwrap_err();
+    assert!(matches!(e, ExportError::UnknownFormat { .. }));
+    let e = export::export(&dir.path().join("missing/hand.glb"), &ok).unwrap_err();
+    assert!(
+        e.to_string().contains("missing/hand.glb: cannot write"),
+        "{e}"
+    );
+
+    // A previous file survives a failed export to the same path.
+    let path = dir.path().join("hand.glb");
+    export::export(&path, &ok).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let mut bad = mesh.clone();
+    bad.positions[10].x = f32::NAN;
+    let e = export::export(
+        &path,
+        &ExportMesh {
+            mesh: &bad,
+            skin: None,
+            texture: None,
+        },
+    )
+    .unwrap_err();
+    assert!(matches!(e, ExportError::BadMesh(_)));
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "no temporary files: {names:?}");
+
+    assert!(Texture::from_bytes(b"not an image".to_vec()).is_err());
+    let gif = b"GIF89a\x01\x00\x01\x00\x00\x00\x00;".to_vec();
+    assert!(
+        Texture::from_bytes(gif)
+            .unwrap_err()
+            .to_string()
+            .contains("not supported")
+    );
+}

@@ -1,0 +1,439 @@
+//! The 2D fit (`phrit::fit::image`, `phrit fit --keypoints2d`) on synthetic photos'
+//! keypoints with a known camera: accuracy against ground truth, the pinhole overlay's
+//! registration, and bad input.
+
+use crate::common;
+use crate::common::{phrit, phrit_json};
+
+use std::path::Path;
+
+use glam::{Quat, Vec2, Vec3};
+use image::{Rgb, RgbImage};
+use phrit::Hand;
+use phrit::fit::Camera;
+use phrit::fit::image::{ImageFitOptions, ShapePrior};
+use phrit::fit::image_eval::{SyntheticView, evaluate, synthetic_views};
+use phrit::render::viewport::{Look, Surface, render_pinhole};
+use phrit::skeleton::Skeleton;
+use phrit::skeleton::kinematics::NamedPose;
+
+/// The shape prior as the CLI uses it (fewer samples: the statistics settle well before).
+fn prior() -> ShapePrior {
+    ShapePrior::synthetic(&common::template().rest, 1000)
+}
+
+fn views() -> Vec<SyntheticView> {
+    synthetic_views(&common::template().rest, 12, 2.0, 7).unwrap()
+}
+
+#[test]
+fn hands_are_recovered_from_2d_keypoints_within_the_targets() {
+    let rest = common::template().rest;
+    let s = evaluate(
+        &rest,
+        &views(),
+        &prior(),
+        &ImageFitOptions::default(),
+        false,
+    )
+    .unwrap();
+    assert_eq!(s.views, 12);
+    assert!(s.pa_mpjpe_mm <= 8.0, "PA-MPJPE {:.2} mm", s.pa_mpjpe_mm);
+    assert!(
+        s.root_relative_mm <= 15.0,
+        "root-relative {:.2} mm",
+        s.root_relative_mm
+    );
+    assert!(
+        s.reprojection_px <= 3.0,
+        "reprojection {:.2} px",
+        s.reprojection_px
+    );
+}
+
+#[test]
+fn with_the_bone_lengths_given_the_depth_is_within_5_percent() {
+    let rest = common::template().rest;
+    let s = evaluate(&rest, &views(), &prior(), &ImageFitOptions::default(), true).unwrap();
+    for v in &s.per_view {
+        assert!(
+            v.depth_error <= 0.05,
+            "{}: depth off by {:.1}%",
+            v.name,
+            v.depth_error * 100.0
+        );
+    }
+    assert!(s.pa_mpjpe_mm <= 8.0, "PA-MPJPE {:.2} mm", s.pa_mpjpe_mm);
+    assert!(s.root_relative_mm <= 15.0);
+    assert!(s.reprojection_px <= 3.0);
+}
+
+#[test]
+fn a_wrong_focal_length_shows_in_the_depth_error() {
+    // The depth measure can fail: the same views seen through a camera whose focal length is
+    // 30 % too long put the hand 30 % too far away.
+    let rest = common::template().rest;
+    let wrong: Vec<SyntheticView> = views()
+        .into_iter()
+        .take(4)
+        .map(|mut v| {
+            let c = v.camera;
+            v.camera = Camera::new(c.fx * 1.3, c.fy * 1.3, c.cx, c.cy, c.width, c.height).unwrap();
+            v
+        })
+        .collect();
+    let s = evaluate(&rest, &wrong, &prior(), &ImageFitOptions::default(), true).unwrap();
+    assert!(s.depth_error > 0.2, "depth error {:.3}", s.depth_error);
+}
+
+/// A known hand in front of a 320×240 camera: its camera-space keypoints.
+fn known_hand() -> (Camera, [Vec3; 21]) {
+    let t = common::template();
+    let camera = Camera::new(300.0, 300.0, 160.0, 120.0, 320, 240).unwrap();
+    let kp = NamedPose::Relaxed.keypoints(&t.rest);
+    let centre = kp.iter().copied().sum::<Vec3>() / 21.0;
+    let q = Quat::from_rotation_x(2.6) * Quat::from_rotation_z(0.4);
+    (
+        camera,
+        kp.map(|p| q * (p - centre) + Vec3::new(0.01, -0.005, 0.45)),
+    )
+}
+
+#[test]
+fn the_pinhole_render_lands_on_the_projected_keypoints() {
+    let t = common::template();
+    let (camera, kp) = known_hand();
+    let mesh = phrit::lbs::pose(&t, &Skeleton::new(kp, Hand::Right).unwrap());
+    let layer = render_pinhole(
+        &[Surface {
+            mesh: &mesh,
+            look: Look::Shaded,
+        }],
+        &camera,
+    );
+    let covered = |p: Vec2| layer.coverage[(p.y as u32 * camera.width + p.x as u32) as usize];
+    // Joints lie inside the fingers and palm: each projects into the silhouette.
+    for (k, p) in kp.iter().enumerate() {
+        if [4, 8, 12, 16, 20].contains(&k) {
+            continue;
+        }
+        let uv = camera.project(*p).unwrap();
+        assert!(
+            covered(uv) > 0.0,
+            "keypoint {k} at {uv} is outside the silhouette"
+        );
+    }
+    // The silhouette's extent is the projected mesh's, to the pixel.
+    let proj: Vec<Vec2> = mesh
+        .positions
+        .iter()
+        .map(|p| camera.project(*p).unwrap())
+        .collect();
+    let lo = proj.iter().fold(Vec2::splat(f32::MAX), |a, b| a.min(*b));
+    let hi = proj.iter().fold(Vec2::splat(f32::MIN), |a, b| a.max(*b));
+    let (mut slo, mut shi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
+    for y in 0..camera.height {
+        for x in 0..camera.width {
+            if layer.coverage[(y * camera.width + x) as usize] > 0.0 {
+                slo = slo.min(Vec2::new(x as f32, y as f32));
+                shi = shi.max(Vec2::new(x as f32 + 1.0, y as f32 + 1.0));
+            }
+        }
+    }
+    assert!((slo - lo).abs().max_element() <= 1.0, "{slo} vs {lo}");
+    assert!((shi - hi).abs().max_element() <= 1.0, "{shi} vs {hi}");
+}
+
+/// A synthetic photo of the known hand (rendered through its camera on a grey background),
+/// its keypoints file, camera file and 3D keypoints (in another frame) in `dir`.
+fn photo_files(dir: &Path) -> [Vec3; 21] {
+    let t = common::template();
+    let (camera, kp) = known_hand();
+    let mesh = phrit::lbs::pose(&t, &Skeleton::new(kp, Hand::Right).unwrap());
+    let layer = render_pinhole(
+        &[Surface {
+            mesh: &mesh,
+            look: Look::Shaded,
+        }],
+        &camera,
+    );
+    let grey = RgbImage::from_pixel(camera.width, camera.height, Rgb([90, 100, 110]));
+    phrit::render::viewport::overlay(&grey, &layer, 1.0)
+        .save(dir.join("photo.png"))
+        .unwrap();
+    let pts: Vec<String> = kp
+        .iter()
+        .map(|p| {
+            let uv = camera.project(*p).unwrap();
+            format!("[{}, {}]", uv.x, uv.y)
+        })
+        .collect();
+    std::fs::write(
+        dir.join("k2d.json"),
+        format!(
+            r#"{{"order": "mediapipe", "units": "px", "hand": "right", "image_size": [320, 240], "keypoints": [{}]}}"#,
+            pts.join(", ")
+        ),
+    )
+    .unwrap();
+    std::fs::write(dir.join("K.json"), camera.to_json()).unwrap();
+    let q = Quat::from_rotation_y(1.0);
+    let world = kp.map(|p| q * p + Vec3::new(0.2, 0.0, -1.0));
+    phrit::pose_file::write(
+        &dir.join("world.json"),
+        &world,
+        Hand::Right,
+        phrit::skeleton::KeypointOrder::Mediapipe,
+        phrit::pose_file::Units::M,
+    )
+    .unwrap();
+    kp
+}
+
+#[test]
+fn the_cli_writes_the_mesh_the_camera_space_pose_and_the_overlay() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = photo_files(dir.path());
+    let summary = phrit_json(
+        &[
+            "fit",
+            "--keypoints2d",
+            "k2d.json",
+            "--camera",
+            "K.json",
+            "--image",
+            "photo.png",
+            "--overlay",
+            "over.png",
+            "--keypoints",
+            "world.json",
+            "--out",
+            "hand.glb",
+            "--lbs",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(
+        summary["mean_reprojection_px"].as_f64().unwrap() < 2.0,
+        "{summary}"
+    );
+    for f in ["hand.glb", "hand.pose.json", "hand.camera.json", "over.png"] {
+        assert!(dir.path().join(f).is_file(), "{f} missing");
+    }
+    let pose = phrit::pose_file::read(&dir.path().join("hand.pose.json")).unwrap();
+    let err = pose
+        .keypoints
+        .iter()
+        .zip(&truth)
+        .map(|(a, b)| a.distance(*b))
+        .sum::<f32>()
+        / 21.0;
+    assert!(err < 0.01, "camera-space keypoints {:.1} mm off", err * 1e3);
+    let over = image::open(dir.path().join("over.png")).unwrap().to_rgb8();
+    assert_eq!(over.dimensions(), (320, 240));
+    // The photo is grey where there is no hand: the overlay changed the pixels of the hand.
+    let photo = image::open(dir.path().join("photo.png")).unwrap().to_rgb8();
+    assert_ne!(over, photo);
+}
+
+#[test]
+fn bad_photo_input_is_an_error_naming_the_file_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    photo_files(dir.path());
+    let d = dir.path();
+    let text = std::fs::read_to_string(d.join("k2d.json")).unwrap();
+    std::fs::write(
+        d.join("K-big.json"),
+        r#"{"fx": 600, "fy": 600, "cx": 320, "cy": 240, "width": 640, "height": 480}"#,
+    )
+    .unwrap();
+    let first = text.find("[[").unwrap() + 1;
+    let end = first + text[first..].find(']').unwrap() + 1;
+    std::fs::write(
+        d.join("outside.json"),
+        format!("{}[2000, 50]{}", &text[..first], &text[end..]),
+    )
+    .unwrap();
+    let conf: Vec<&str> = (0..21)
+        .map(|k| if k < 5 { "0.9" } else { "0.05" })
+        .collect();
+    std::fs::write(
+        d.join("few.json"),
+        text.replace(
+            "\"keypoints\"",
+            &format!("\"confidence\": [{}], \"keypoints\"", conf.join(", ")),
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("nan.json"),
+        format!("{}[NaN, 50]{}", &text[..first], &text[end..]),
+    )
+    .unwrap();
+    std::fs::write(d.join("broken.json"), &text[..text.len() / 2]).unwrap();
+    let cases: [(&[&str], &str, &str); 6] = [
+        (
+            &[
+                "--keypoints2d",
+                "k2d.json",
+                "--camera",
+                "K-big.json",
+                "--image",
+                "photo.png",
+            ],
+            "K-big.json",
+            "640×480",
+        ),
+        (
+            &["--keypoints2d", "k2d.json", "--camera", "K-big.json"],
+            "K-big.json",
+            "320×240",
+        ),
+        (
+            &["--keypoints2d", "outside.json", "--camera", "K.json"],
+            "outside.json",
+            "outside the 320×240 image",
+        ),
+        (
+            &["--keypoints2d", "few.json", "--camera", "K.json"],
+            "few.json",
+            "only 5 of 21",
+        ),
+        (
+            &["--keypoints2d", "nan.json", "--camera", "K.json"],
+            "nan.json",
+            "JSON",
+        ),
+        (
+            &["--keypoints2d", "broken.json", "--camera", "K.json"],
+            "broken.json",
+            "JSON",
+        ),
+    ];
+    for (args, file, needle) in cases {
+        let mut all = vec!["fit", "--out", "bad.glb", "--lbs"];
+        if args.contains(&"--image") {
+            all.extend(["--overlay", "bad.png"]);
+        }
+        all.extend(args);
+        let o = phrit(&all, d);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(
+            err.contains(file) && err.contains(needle),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+        for f in ["bad.glb", "bad.pose.json", "bad.camera.json", "bad.png"] {
+            assert!(!d.join(f).exists(), "{args:?} left {f}");
+        }
+    }
+}
+
+#[test]
+fn a_few_wild_keypoints_are_outvoted() {
+    // Two keypoints per view moved 60 px (a detector's mistakes), confidence left at 1: the
+    // pseudo-Huber loss bounds their pull, so the hand is still recovered.
+    let rest = common::template().rest;
+    let wild: Vec<SyntheticView> = views()
+        .into_iter()
+        .take(6)
+        .enumerate()
+        .map(|(i, mut v)| {
+            v.observed[8 + (i % 3) * 4] += Vec2::new(60.0, 0.0);
+            v.observed[3 + (i % 2)] += Vec2::new(0.0, -60.0);
+            v
+        })
+        .collect();
+    let s = evaluate(&rest, &wild, &prior(), &ImageFitOptions::default(), true).unwrap();
+    assert!(s.pa_mpjpe_mm <= 8.0, "PA-MPJPE {:.2} mm", s.pa_mpjpe_mm);
+    assert!(s.depth_error <= 0.05, "depth {:.3}", s.depth_error);
+}
+
+#[test]
+fn without_a_camera_file_the_default_camera_is_used_and_written() {
+    let dir = tempfile::tempdir().unwrap();
+    photo_files(dir.path());
+    let o = phrit(
+        &[
+            "fit",
+            "--keypoints2d",
+            "k2d.json",
+            "--image",
+            "photo.png",
+            "--out",
+            "hand.obj",
+            "--lbs",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(dir.path().join("hand.camera.json")).unwrap();
+    let cam = Camera::parse(&text, "hand.camera.json").unwrap();
+    assert_eq!(cam, Camera::default_for(320, 240).unwrap());
+    assert!(dir.path().join("hand.pose.json").is_file());
+}
+
+#[test]
+fn mediapipe_results_of_a_mirrored_image_fit_the_other_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    photo_files(dir.path()); // the photo and camera files
+    let (camera, kp) = known_hand();
+    // The same hand as MediaPipe's JavaScript result of a selfie (mirrored) image: normalised
+    // image landmarks, world landmarks, and the handedness label of the mirrored view ("Left").
+    let image: Vec<String> = kp
+        .iter()
+        .map(|p| {
+            let uv = camera.project(*p).unwrap();
+            format!(
+                r#"{{"x": {}, "y": {}, "z": 0.0}}"#,
+                uv.x / camera.width as f32,
+                uv.y / camera.height as f32
+            )
+        })
+        .collect();
+    let world: Vec<String> = kp
+        .iter()
+        .map(|p| {
+            let q = *p - kp[9];
+            format!(r#"{{"x": {}, "y": {}, "z": {}}}"#, q.x, q.y, q.z)
+        })
+        .collect();
+    std::fs::write(
+        dir.path().join("mp.json"),
+        format!(
+            r#"{{"landmarks": [[{}]], "worldLandmarks": [[{}]], "handednesses": [[{{"categoryName": "Left", "score": 0.98}}]]}}"#,
+            image.join(", "),
+            world.join(", ")
+        ),
+    )
+    .unwrap();
+    let summary = phrit_json(
+        &[
+            "fit",
+            "--keypoints2d",
+            "mp.json",
+            "--mirrored-image",
+            "--camera",
+            "K.json",
+            "--image",
+            "photo.png",
+            "--out",
+            "mp.glb",
+            "--lbs",
+            "--json",
+        ],
+        dir.path(),
+    );
+    let pose = phrit::pose_file::read(&dir.path().join("mp.pose.json")).unwrap();
+    assert_eq!(
+        pose.hand,
+        Some(Hand::Right),
+        "the label of a mirrored view is swapped"
+    );
+    assert!(
+        summary["mean_reprojection_px"].as_f64().unwrap() < 3.0,
+        "{summary}"
+    );
+}
