@@ -9,7 +9,7 @@ use glam::Vec3;
 use phrit::data::ScanSource;
 use phrit::engine::{Engine, LoadedModel};
 use phrit::export;
-use phrit::fit::harder::{Harder, degrade};
+use phrit::fit::scan::harder::{Harder, degrade};
 use phrit::fit::{Cloud, FitOptions, FitResult, Fitter};
 use phrit::geometry::TriMesh;
 use phrit::skeleton::Skeleton;

@@ -4,9 +4,9 @@
 use anyhow::{Result, bail};
 use clap::Args;
 use phrit::Template;
-use phrit::fit::image::{ImageFitOptions, ShapePrior};
-use phrit::fit::image_eval::{EvalSummary, evaluate, synthetic_views};
 use phrit::fit::inputs::PRIOR_SAMPLES;
+use phrit::fit::photo::image::{ImageFitOptions, ShapePrior};
+use phrit::fit::photo::image_eval::{EvalSummary, evaluate, synthetic_views};
 use serde_json::json;
 
 /// Options of `phrit eval-fit2d`.

@@ -11,8 +11,8 @@ use phrit::data::synth::{SynthConfig, Synthesizer};
 use phrit::data::{ScanSource, Split};
 use phrit::engine::{Engine, LoadedModel};
 use phrit::export;
-use phrit::fit::depth::{MM_SCALE, depth_cloud};
-use phrit::fit::depth_eval::{DepthScores, DepthView, depth_views, score_view};
+use phrit::fit::depth::crop::{MM_SCALE, depth_cloud};
+use phrit::fit::depth::eval::{DepthScores, DepthView, depth_views, score_view};
 use phrit::fit::{FitOptions, Fitter};
 use phrit::geometry::TriMesh;
 use phrit::pose_file::{self, Units};
@@ -187,7 +187,7 @@ pub(super) fn run(a: &EvalFitDepthArgs) -> Result<()> {
         "phrit": rp, "lbs": rl, "views": per_view,
         "noise_mm": a.noise_mm, "seed": a.seed, "iterations": a.iterations,
         "fit_resolution": a.fit_resolution, "resolution": a.resolution,
-        "camera": phrit::fit::depth_eval::benchmark_camera().to_json(),
+        "camera": phrit::fit::depth::eval::benchmark_camera().to_json(),
     });
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
