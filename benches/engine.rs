@@ -43,7 +43,7 @@ fn engine(c: &mut Criterion) {
 }
 
 fn fit_step(c: &mut Criterion) {
-    use phrit::fit::surface::{DiffSurface, Features};
+    use phrit::fit::shared::surface::{DiffSurface, Features};
     let t = Template::bundled().unwrap();
     let model = LoadedModel::bundled().unwrap();
     let gamma = model.weights.mean_code();

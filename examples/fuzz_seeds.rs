@@ -126,7 +126,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     write("dataset", "two-scans.json", index.as_bytes())?;
 
     // 2D keypoint files and cameras: a synthetic photo's keypoints in each 2D format.
-    use phrit::fit::image_eval::synthetic_views;
+    use phrit::fit::photo::image_eval::synthetic_views;
     use phrit::fit::{Camera, Keypoints2d};
     let views = synthetic_views(&t.rest, 3, 1.0, 5)?;
     let round = |v: f32| (v * 100.0).round() / 100.0;

@@ -1,5 +1,5 @@
 //! Writes a synthetic "photo" of a hand for trying `phrit fit --keypoints2d`: an unseen
-//! synthetic identity in a random pose (`phrit::fit::image_eval::synthetic_views`), posed
+//! synthetic identity in a random pose (`phrit::fit::photo::image_eval::synthetic_views`), posed
 //! with the LBS template and rendered through its pinhole camera (even views: 640×480,
 //! f = 600 px; odd ones: the default camera of a 1280×720 image) in part colours on a gradient, with its keypoints projected (2 px noise), the camera, and the true
 //! camera-space keypoints. Run from the repository root:
@@ -17,7 +17,7 @@ use std::path::PathBuf;
 
 use image::{Rgb, RgbImage};
 use phrit::fit::Keypoints2d;
-use phrit::fit::image_eval::synthetic_views;
+use phrit::fit::photo::image_eval::synthetic_views;
 use phrit::render::viewport::{Look, Surface, overlay, part_colours, render_pinhole};
 use phrit::skeleton::{KeypointOrder, Skeleton};
 use phrit::{Template, lbs, pose_file};

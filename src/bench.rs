@@ -251,7 +251,7 @@ pub fn fit(
     template: &Template,
     runs: usize,
 ) -> Result<FitBench, String> {
-    use crate::fit::surface::{DiffSurface, Features};
+    use crate::fit::shared::surface::{DiffSurface, Features};
     use crate::fit::{Cloud, FitOptions, Fitter};
     let scan = fit_scan(template).ok_or("the bench scan could not be generated")?;
     let cloud = Cloud::from_points(

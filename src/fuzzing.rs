@@ -170,5 +170,5 @@ pub fn depth(data: &[u8]) -> bool {
     let Ok(cam) = Camera::default_for(d.width, d.height) else {
         return false;
     };
-    crate::fit::depth::hand_points(&d, &cam, None, "fuzz-depth").is_ok()
+    crate::fit::depth::crop::hand_points(&d, &cam, None, "fuzz-depth").is_ok()
 }

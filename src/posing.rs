@@ -45,7 +45,7 @@ enum Surface {
         render: Box<RenderEngine>,
         /// The same engine on the GPU, when switched on.
         #[cfg(feature = "gpu")]
-        gpu: Option<crate::engine::gpu::GpuEngine>,
+        gpu: Option<Box<crate::engine::gpu::GpuEngine>>,
     },
     /// The template deformed by linear blend skinning.
     Lbs,
@@ -200,7 +200,7 @@ impl Posing {
             return Ok(None);
         }
         if gpu.is_none() {
-            *gpu = crate::engine::gpu::GpuEngine::new(&render.engine);
+            *gpu = crate::engine::gpu::GpuEngine::new(&render.engine).map(Box::new);
         }
         match gpu {
             Some(g) => Ok(Some(g.adapter.clone())),

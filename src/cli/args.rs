@@ -14,8 +14,6 @@ use phrit::motion::outliers::OutlierOptions;
 use phrit::motion::{CleanOptions, ClipOptions, OfflineOptions, OneEuroOptions, Smoothing};
 use phrit::pose_file::Units;
 
-use super::common::{Shaped, model_dir};
-
 /// Which model: the LBS baseline or a PHRIT model (`--lbs`, `--model`).
 #[derive(Debug, Args, Clone, Default)]
 pub struct WhichModel {
@@ -219,4 +217,18 @@ pub struct TemplateArgs {
     /// Which hand the --template file holds (default: from its joint names, else right).
     #[arg(long, value_name = "left|right")]
     pub template_hand: Option<Hand>,
+}
+
+/// The model folder `--model` names: `None` (the bundled model) when the flag is left out or
+/// says `bundled`.
+pub(super) fn model_dir(arg: Option<&Path>) -> Option<&Path> {
+    arg.filter(|p| *p != Path::new("bundled"))
+}
+
+/// A PHRIT model with the shape code it poses with.
+pub(super) struct Shaped {
+    /// The model.
+    pub(super) model: LoadedModel,
+    /// The shape code γ.
+    pub(super) gamma: Vec<f32>,
 }

@@ -8,7 +8,7 @@ use clap::Args;
 use phrit::Template;
 use phrit::export;
 
-use super::common::model_dir;
+use super::args::model_dir;
 
 /// Options of `phrit bench`.
 #[derive(Debug, Args)]

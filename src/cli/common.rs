@@ -16,13 +16,7 @@ use phrit::template::{ImportOptions, RenderMesh, import_gltf};
 use phrit::{Hand, Template};
 use serde_json::json;
 
-use super::args::{ReadArgs, TemplateArgs};
-
-/// The model folder `--model` names: `None` (the bundled model) when the flag is left out or
-/// says `bundled`.
-pub(super) fn model_dir(arg: Option<&Path>) -> Option<&Path> {
-    arg.filter(|p| *p != Path::new("bundled"))
-}
+use super::args::{ReadArgs, Shaped, TemplateArgs, model_dir};
 
 /// The template `--template` names, or the bundled one.
 pub(super) fn load_template(args: &TemplateArgs) -> Result<Template> {
@@ -171,14 +165,6 @@ pub(super) fn read_clip(path: &Path, opts: &ClipOptions, fps_flag: bool) -> Resu
         );
     }
     Ok(clip)
-}
-
-/// A PHRIT model with the shape code it poses with.
-pub(super) struct Shaped {
-    /// The model.
-    pub(super) model: LoadedModel,
-    /// The shape code γ.
-    pub(super) gamma: Vec<f32>,
 }
 
 /// How [`Shaped::pose`] makes its meshes.

@@ -441,7 +441,7 @@ fn phrit_reconstruction(
 ) -> Result<PhritPanels> {
     use phrit::model::infer::{Canonical, pose};
     let device = burn::tensor::Device::flex().autodiff();
-    let folder = phrit::engine::ModelFolder::open(super::common::model_dir(Some(model_dir)))?;
+    let folder = phrit::engine::ModelFolder::open(super::args::model_dir(Some(model_dir)))?;
     let dir = folder.path();
     let (m, _, _) = phrit::train::load_model(dir, &device)?;
     if !(8..=512).contains(&resolution) {

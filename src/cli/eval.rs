@@ -7,7 +7,7 @@ use anyhow::Result;
 use clap::Args;
 use phrit::Template;
 
-use super::common::model_dir;
+use super::args::model_dir;
 
 /// Options of `phrit eval`.
 #[derive(Debug, Args)]

@@ -18,7 +18,7 @@ use rand::SeedableRng;
 use serde::Serialize;
 use serde_json::json;
 
-use super::common::model_dir;
+use super::args::model_dir;
 use super::fit::{progress_bar, report};
 
 /// One method's Table 3 scores, averaged over scans, with its worst scan.

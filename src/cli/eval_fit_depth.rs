@@ -21,7 +21,7 @@ use phrit::{Hand, Template, lbs, mesh};
 use serde::Serialize;
 use serde_json::json;
 
-use super::common::model_dir;
+use super::args::model_dir;
 use super::fit::progress_bar;
 
 /// One method's scores over the views, with its worst view.

@@ -205,16 +205,48 @@ pub(super) fn check_outputs(a: &FitArgs) -> Result<()> {
     Ok(())
 }
 
-/// Runs `phrit fit`: to a scan here, to a depth image or a photo's 2D keypoints in their own
-/// files.
+/// Opacity of the fitted hand over the photo.
+const OVERLAY_OPACITY: f32 = 0.65;
+
+/// The fitted hand (camera coordinates) drawn over `picture` through `camera`, with the
+/// keypoints `used` (green) and the fitted ones (magenta), as PNG bytes; `beside`: with the
+/// picture itself on its left (for a depth image, which the hand would hide).
+pub(super) fn overlay_png(
+    picture: &image::RgbImage,
+    camera: &phrit::fit::Camera,
+    mesh: &phrit::template::RenderMesh,
+    used: &[glam::Vec2],
+    fitted: &[glam::Vec2],
+    beside: bool,
+) -> Result<Vec<u8>> {
+    let layer = phrit::render::viewport::render_pinhole(
+        &[phrit::render::viewport::Surface {
+            mesh,
+            look: phrit::render::viewport::Look::Shaded,
+        }],
+        camera,
+    );
+    let mut out = phrit::render::viewport::overlay(picture, &layer, OVERLAY_OPACITY);
+    phrit::render::viewport::mark_points(&mut out, used, [40, 220, 60], 2);
+    phrit::render::viewport::mark_points(&mut out, fitted, [230, 40, 200], 1);
+    if beside {
+        out = phrit::render::grid(&[vec![picture.clone(), out]]);
+    }
+    let mut bytes = Vec::new();
+    out.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
+    Ok(bytes)
+}
+
+/// Runs `phrit fit` to a scan (the depth image's and the photo's fits are `fit_depth` and
+/// `fit2d`, which the command's dispatch picks by the evidence given).
 pub(super) fn run(a: &FitArgs) -> Result<()> {
-    let points = match (&a.keypoints2d, &a.depth, &a.points) {
-        (Some(_), _, _) => return super::fit2d::run(a),
-        (None, Some(_), _) => return super::fit_depth::run(a),
-        (None, None, Some(p)) => p.clone(),
-        (None, None, None) => bail!(
+    let Some(points) = a.points.clone() else {
+        bail!(
             "give --points (a scan), --depth (a depth image) or --keypoints2d (a photo's keypoints)"
-        ),
+        );
     };
     check_cloud_args(a)?;
     if a.overlay.is_some() {
@@ -341,14 +373,9 @@ pub(super) fn fit_cloud(a: &FitArgs, cloud: &Cloud, evidence: Evidence) -> Resul
     let scores = phrit::fit::score_from(&fitted, cloud, evidence.viewpoint);
     let warnings = phrit::fit::confidence_warnings(&scores, &result);
     let overlay_png = match (&evidence.picture, &a.overlay) {
-        (Some((picture, camera)), Some(_)) => Some(super::fit2d::overlay_png(
-            picture,
-            camera,
-            &posed.0,
-            &[],
-            &[],
-            true,
-        )?),
+        (Some((picture, camera)), Some(_)) => {
+            Some(overlay_png(picture, camera, &posed.0, &[], &[], true)?)
+        }
         _ => None,
     };
     let pose_path = a

@@ -4,54 +4,16 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use image::RgbImage;
 use phrit::Template;
-use phrit::fit::Camera;
 use phrit::fit::inputs::{PRIOR_SAMPLES, PhotoFiles, PhotoInput, read_photo_input};
 use phrit::fit::photo::image::{ImageFit, ImageFitOptions, ShapePrior, fit_image};
-use phrit::render::viewport::{Look, Surface, mark_points, overlay, render_pinhole};
 use phrit::skeleton::Skeleton;
 use serde_json::json;
 
-use super::common::Shaped;
+use super::args::Shaped;
 use super::fit::{
-    FitArgs, beside, check_outputs, given_keypoints, pose_fitted, pose_text, write_fit,
+    FitArgs, beside, check_outputs, given_keypoints, overlay_png, pose_fitted, pose_text, write_fit,
 };
-
-/// Opacity of the fitted hand over the photo.
-const OVERLAY_OPACITY: f32 = 0.65;
-
-/// The fitted hand (camera coordinates) drawn over `picture` through `camera`, with the
-/// keypoints `used` (green) and the fitted ones (magenta), as PNG bytes; `beside`: with the
-/// picture itself on its left (for a depth image, which the hand would hide).
-pub(super) fn overlay_png(
-    picture: &RgbImage,
-    camera: &Camera,
-    mesh: &phrit::template::RenderMesh,
-    used: &[glam::Vec2],
-    fitted: &[glam::Vec2],
-    beside: bool,
-) -> Result<Vec<u8>> {
-    let layer = render_pinhole(
-        &[Surface {
-            mesh,
-            look: Look::Shaded,
-        }],
-        camera,
-    );
-    let mut out = overlay(picture, &layer, OVERLAY_OPACITY);
-    mark_points(&mut out, used, [40, 220, 60], 2);
-    mark_points(&mut out, fitted, [230, 40, 200], 1);
-    if beside {
-        out = phrit::render::grid(&[vec![picture.clone(), out]]);
-    }
-    let mut bytes = Vec::new();
-    out.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
-    Ok(bytes)
-}
 
 /// Runs `phrit fit --keypoints2d FILE [--camera K.json] [--image photo --overlay out.png]`.
 pub(super) fn run(a: &FitArgs) -> Result<()> {

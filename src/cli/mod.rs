@@ -125,7 +125,11 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Convert(a) => convert::run(&a),
         Command::Train(a) => train::run(&a),
         Command::Eval(a) => eval::run(&a),
-        Command::Fit(a) => fit::run(&a),
+        Command::Fit(a) => match (&a.keypoints2d, &a.depth) {
+            (Some(_), _) => fit2d::run(&a),
+            (None, Some(_)) => fit_depth::run(&a),
+            (None, None) => fit::run(&a),
+        },
         Command::EvalFit2d(a) => eval_fit2d::run(&a),
         Command::EvalFitDepth(a) => eval_fit_depth::run(&a),
         Command::EvalFit(a) => eval_fit::run(&a),

@@ -21,8 +21,9 @@ use phrit::{Hand, Template, lbs};
 use rayon::prelude::*;
 use serde_json::json;
 
+use super::args::Shaped;
 use super::args::{ModelArgs, ReadArgs, SmoothArgs};
-use super::common::{Shaped, preset_hand, read_clip, read_skeleton};
+use super::common::{preset_hand, read_clip, read_skeleton};
 use super::render_out::{OutKind, Sink, check_ffmpeg, frame_name, out_kind, parent};
 
 /// Options of `phrit render`.

@@ -9,7 +9,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 #[cfg(feature = "gui")]
-use super::common::model_dir;
+use super::args::model_dir;
 
 /// Options of `phrit studio`.
 #[derive(Debug, Args, Default)]

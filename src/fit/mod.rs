@@ -1,8 +1,8 @@
 //! Fitting the hand model to a scan or point cloud (the paper's reconstruction task, Table 3),
 //! to a photo's 2D keypoints or to a depth image: the keypoints, through a low-dimensional
 //! bone-length-preserving parameterisation
-//! ([`params`]), and the shape code γ are optimised by gradient descent through the
-//! differentiable model ([`surface`]) under a bidirectional point-to-surface distance, normal
+//! ([`shared::params`]), and the shape code γ are optimised by gradient descent through the
+//! differentiable model ([`shared::surface`]) under a bidirectional point-to-surface distance, normal
 //! agreement, joint-limit, bone-length and ‖γ − γ̄‖ terms. Robust (Huber) distances and
 //! trimming make it tolerate noise, holes and outliers; iterations and time are bounded.
 //!
@@ -10,27 +10,27 @@
 //! axes, and several pose and orientation hypotheses are tried on the cheap LBS surface first.
 //!
 //! The files stand by family:
-//! - [`shared`], every fit's core: [`params`] (the 60-parameter bone-length-preserving hand
-//!   and its keypoints), [`surface`] (the differentiable posed surface, PHRIT or LBS),
-//!   [`reverse`] (the DeformNets' hand-written reverse pass), [`cloud`] (the evidence point
+//! - [`shared`], every fit's core: [`shared::params`] (the 60-parameter bone-length-preserving hand
+//!   and its keypoints), [`shared::surface`] (the differentiable posed surface, PHRIT or LBS),
+//!   [`shared::reverse`] (the DeformNets' hand-written reverse pass), [`shared::cloud`] (the evidence point
 //!   cloud and its principal axes), `options` and `report` (what a fit is asked and what it
 //!   reports), `fitter` (what is fitted: the surface, the LBS template, the shape prior),
 //!   `energy` (the energy terms and their gradients at one step), `optimise` (Adam with
 //!   per-parameter rates and the descent loop), `score` (distances between a fitted mesh and
-//!   its scan, confidence warnings), [`visibility`] (what one camera sees of the fitted
-//!   surface: the one-sided terms) and [`vjp`] (the posed surface's vector-Jacobian product
+//!   its scan, confidence warnings), [`shared::visibility`] (what one camera sees of the fitted
+//!   surface: the one-sided terms) and [`shared::vjp`] (the posed surface's vector-Jacobian product
 //!   with respect to keypoints and γ);
 //! - [`scan`], a scan or point cloud: `init` (the orientation and pose hypotheses from the
 //!   cloud's principal axes), `schedule` (a whole fit: hypotheses, pose phase, shape phase)
-//!   and [`harder`] (partial, outlier and holed versions of a scan, for the robustness
+//!   and [`scan::harder`] (partial, outlier and holed versions of a scan, for the robustness
 //!   benchmark);
-//! - [`photo`], 2D keypoints and a pinhole camera ([`crate::camera`]): [`keypoints2d`] (2D
-//!   keypoint files, phrit's, OpenPose's, MediaPipe's, and their checks), [`image`] (the 2D
-//!   fit: reprojection, shape and pose priors, hypotheses, LM) and [`image_eval`] (its
+//! - [`photo`], 2D keypoints and a pinhole camera ([`crate::camera`]): [`photo::keypoints2d`] (2D
+//!   keypoint files, phrit's, OpenPose's, MediaPipe's, and their checks), [`photo::image`] (the 2D
+//!   fit: reprojection, shape and pose priors, hypotheses, LM) and [`photo::image_eval`] (its
 //!   synthetic benchmark and measures: PA-MPJPE, depth error, …);
 //! - [`depth`], one depth camera, one side of the hand: [`depth::crop`] (the crop to the
 //!   hand and its back-projection; the files are [`crate::camera::depth_image`]) and
-//!   [`depth_eval`] (depth images rendered from held-out synthetic scans, and the measures);
+//!   [`depth::eval`] (depth images rendered from held-out synthetic scans, and the measures);
 //! - [`inputs`]: a photo fit's and a depth fit's files, read and checked (CLI and studio).
 
 pub mod depth;
@@ -39,12 +39,6 @@ pub mod inputs;
 pub mod photo;
 pub mod scan;
 pub mod shared;
-
-// The public files of the families under their earlier paths (`fit::params`, `fit::image`, ...).
-pub use depth::eval as depth_eval;
-pub use photo::{image, image_eval, keypoints2d};
-pub use scan::harder;
-pub use shared::{cloud, params, reverse, surface, visibility, vjp};
 
 pub use crate::camera::{Camera, CameraError};
 pub use depth::crop::{DepthError, DepthImage, HandPoints, Mask};

@@ -6,8 +6,8 @@
 
 use std::sync::mpsc;
 
-use crate::fit::image::{ImageFit, ImageFitOptions, ShapePrior, fit_image};
 use crate::fit::inputs::{PRIOR_SAMPLES, PhotoFiles, PhotoInput, read_photo_input};
+use crate::fit::photo::image::{ImageFit, ImageFitOptions, ShapePrior, fit_image};
 use crate::skeleton::Skeleton;
 
 /// A finished photo fit: what was read, and the fitted hand (camera coordinates).

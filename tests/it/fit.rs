@@ -4,8 +4,8 @@
 use crate::common;
 
 use glam::{Mat3, Vec3};
-use phrit::fit::params::{self, Parameterisation};
-use phrit::fit::surface::{DiffSurface, Features};
+use phrit::fit::shared::params::{self, Parameterisation};
+use phrit::fit::shared::surface::{DiffSurface, Features};
 use phrit::fit::{Cloud, FitError, FitOptions, Fitter};
 use phrit::geometry::TriMesh;
 use phrit::skeleton::kinematics::{Articulation, NamedPose};

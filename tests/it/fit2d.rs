@@ -1,4 +1,4 @@
-//! The 2D fit (`phrit::fit::image`, `phrit fit --keypoints2d`) on synthetic photos'
+//! The 2D fit (`phrit::fit::photo::image`, `phrit fit --keypoints2d`) on synthetic photos'
 //! keypoints with a known camera: accuracy against ground truth, the pinhole overlay's
 //! registration, and bad input.
 
@@ -11,8 +11,8 @@ use glam::{Quat, Vec2, Vec3};
 use image::{Rgb, RgbImage};
 use phrit::Hand;
 use phrit::fit::Camera;
-use phrit::fit::image::{ImageFitOptions, ShapePrior};
-use phrit::fit::image_eval::{SyntheticView, evaluate, synthetic_views};
+use phrit::fit::photo::image::{ImageFitOptions, ShapePrior};
+use phrit::fit::photo::image_eval::{SyntheticView, evaluate, synthetic_views};
 use phrit::render::viewport::{Look, Surface, render_pinhole};
 use phrit::skeleton::Skeleton;
 use phrit::skeleton::kinematics::NamedPose;

@@ -9,8 +9,9 @@ use std::path::Path;
 
 use glam::{Quat, Vec3};
 use phrit::Hand;
-use phrit::fit::depth::{MM_SCALE, depth_cloud};
-use phrit::fit::depth_eval::{depth_view, score_view, view_seed};
+use phrit::camera::depth_image::MM_SCALE;
+use phrit::fit::depth::crop::depth_cloud;
+use phrit::fit::depth::eval::{depth_view, score_view, view_seed};
 use phrit::fit::{Camera, FitOptions, Fitter};
 use phrit::geometry::TriMesh;
 use phrit::render::depth::depth_image;
@@ -267,7 +268,7 @@ fn a_partial_scan_is_fitted_one_sided_with_seen_from() {
         30_000,
         &mut <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3),
     );
-    let (seen, seen_normals) = phrit::fit::harder::seen_points(&points, &normals, &bvh, eye);
+    let (seen, seen_normals) = phrit::fit::scan::harder::seen_points(&points, &normals, &bvh, eye);
     assert!(
         seen.len() < points.len() * 3 / 4,
         "{} of {}",

@@ -93,10 +93,15 @@ fn resume_matches_an_uninterrupted_run() {
     let set = tiny_set();
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let mut none = |_: usize, _: &LossValues| {};
-    train(&set, a.path(), &tiny_config(20), false, None, &mut none).unwrap();
-    // Run b stops after its checkpoint at step 10 (as if killed there), then resumes.
-    train(&set, b.path(), &tiny_config(20), false, Some(10), &mut none).unwrap();
-    train(&set, b.path(), &tiny_config(20), true, None, &mut none).unwrap();
+    // Both runs on one thread of their own: the other tests of this binary share the global
+    // pool, and rayon's work splitting under their load would change the order of float sums.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    pool.install(|| {
+        train(&set, a.path(), &tiny_config(20), false, None, &mut none).unwrap();
+        // Run b stops after its checkpoint at step 10 (as if killed there), then resumes.
+        train(&set, b.path(), &tiny_config(20), false, Some(10), &mut none).unwrap();
+        train(&set, b.path(), &tiny_config(20), true, None, &mut none).unwrap();
+    });
     let d = Device::flex();
     let (ma, _, sa) = load_model(a.path(), &d).unwrap();
     let (mb, _, sb) = load_model(b.path(), &d).unwrap();

@@ -3,5 +3,3 @@
 
 pub mod crop;
 pub mod eval;
-
-pub use crop::*;

@@ -192,7 +192,6 @@ impl Parameterisation {
                     .collect(),
             )
         };
-        let mut q = q;
         let settings = LmSettings {
             iterations: 60,
             step: 1e-4,
@@ -201,8 +200,8 @@ impl Parameterisation {
             done_below: 1e-14,
         };
         let all: Vec<usize> = (0..DIM).collect();
-        let as_params = |x: &[f32]| -> Params { x.try_into().expect("DIM parameters") };
-        levenberg_marquardt(&|x| residual(&as_params(x)), &mut q, &all, settings);
+        let r = |x: &[f32]| -> Option<Vec<f32>> { residual(&x.try_into().ok()?) };
+        levenberg_marquardt(&r, &mut q, &all, settings);
         let r = residual(&q).unwrap_or_default();
         let rms = (r.iter().map(|v| v * v).sum::<f32>() / NUM_KEYPOINTS as f32).sqrt();
         Ok((param, q, rms))
