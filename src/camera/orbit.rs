@@ -3,7 +3,7 @@
 //! template's fingers point along −y, so the hand is shown fingers up, wrist down.
 //!
 //! The camera can also look through a photo's pinhole camera (its *lens*, the photo view of
-//! [`super::backdrop`]): world coordinates are then that camera's (OpenCV axes: x right, y
+//! the studio's `backdrop`): world coordinates are then that camera's (OpenCV axes: x right, y
 //! down, z forward, metres), the photo letterboxed into the viewport. Orbiting, panning,
 //! zooming and framing leave the lens for the orbit view they stand for.
 
