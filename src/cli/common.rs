@@ -5,10 +5,11 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use phrit::engine::{LoadedModel, RenderEngine};
+use phrit::engine::LoadedModel;
 use phrit::export::ExportSkin;
 use phrit::formats::{self, ReadOptions, Recording, Track};
 use phrit::motion::{ClipOptions, DEFAULT_FPS, ReadClip, Timing};
+use phrit::posing::Posing;
 use phrit::skeleton::Skeleton;
 use phrit::skeleton::kinematics::NamedPose;
 use phrit::skeleton::topology::{BONES, KEYPOINT_NAMES, NUM_BONES, bone_name};
@@ -209,56 +210,35 @@ pub(super) fn pose_phrit(
     skels: &[Skeleton],
     how: &PoseSettings,
 ) -> Result<Vec<PosedMesh>> {
-    let render = RenderEngine::new(model, t, how.resolution)?;
+    let mut posing = Posing::phrit(model, t, how.resolution)?;
+    if how.gpu {
+        use_gpu(&mut posing);
+    }
     skels
         .iter()
         .map(|skel| {
-            let posed = if how.gpu {
-                pose_on_gpu(&render.engine, skel, gamma)?
-            } else {
-                render.engine.pose(skel, gamma)?
-            };
-            let mesh = render.render(&posed, skel.hand());
-            Ok((mesh, how.skinned.then(|| render.skin(skel))))
+            let mesh = posing.pose(skel, gamma)?;
+            Ok((mesh, how.skinned.then(|| posing.skin(skel))))
         })
         .collect()
 }
 
-/// The engine's frame on the GPU, or on the CPU with a warning when there is no adapter.
+/// Switches `posing` to the GPU, or warns and stays on the CPU when there is no adapter.
 #[cfg(feature = "gpu")]
-fn pose_on_gpu(
-    engine: &phrit::engine::Engine,
-    skel: &Skeleton,
-    gamma: &[f32],
-) -> Result<phrit::engine::Posed> {
-    match phrit::engine::gpu::GpuEngine::new(engine) {
-        Some(g) => {
-            eprintln!("GPU engine: {}", g.adapter);
-            let positions = g.pose_positions(engine, skel, gamma)?;
-            let normals =
-                phrit::geometry::vertex_normals(&positions, &engine.canonical().mesh.triangles);
-            Ok(phrit::engine::Posed { positions, normals })
-        }
-        None => {
-            tracing::warn!(
-                "no GPU adapter found (or the model does not fit the shader); using the CPU engine"
-            );
-            Ok(engine.pose(skel, gamma)?)
-        }
+fn use_gpu(posing: &mut Posing) {
+    match posing.set_gpu(true) {
+        Ok(Some(adapter)) => eprintln!("GPU engine: {adapter}"),
+        Ok(None) => {}
+        Err(e) => tracing::warn!("{e}; using the CPU engine"),
     }
 }
 
-/// The engine's frame on the CPU, with a warning: this build has no GPU engine.
+/// Warns that this build has no GPU engine and stays on the CPU.
 #[cfg(not(feature = "gpu"))]
-fn pose_on_gpu(
-    engine: &phrit::engine::Engine,
-    skel: &Skeleton,
-    gamma: &[f32],
-) -> Result<phrit::engine::Posed> {
+fn use_gpu(_: &mut Posing) {
     tracing::warn!(
         "this phrit was built without the GPU engine (cargo feature \"gpu\"); using the CPU engine"
     );
-    Ok(engine.pose(skel, gamma)?)
 }
 
 /// How `phrit skeleton --angles` and `phrit convert --to angles-csv` state joint angles.

@@ -11,12 +11,12 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use glam::Vec3;
 use image::RgbImage;
+use phrit::camera::OrbitCamera;
 use phrit::camera::view::{StandardView, floor_grid, palm_axes, studio_camera};
-use phrit::engine::RenderEngine;
+use phrit::posing::Posing;
 use phrit::render::viewport::{self, Look, Shot, Surface};
 use phrit::skeleton::Skeleton;
-use phrit::studio::OrbitCamera;
-use phrit::template::{PartWeights, RenderMesh};
+use phrit::template::RenderMesh;
 use phrit::{Hand, Template, lbs};
 use rayon::prelude::*;
 use serde_json::json;
@@ -189,56 +189,33 @@ fn load_clip(a: &RenderArgs) -> Result<Clip> {
     })
 }
 
-/// Turns skeletons into render meshes: LBS on the template, or the PHRIT engine with one
-/// shape code for every frame. The part weights per render vertex are the same for every
-/// frame (and both sides).
+/// Turns skeletons into render meshes: the posing the model flags name, with one shape code
+/// for every frame (the part weights per render vertex are the same for every frame and both
+/// sides).
 struct Poser {
-    template: Template,
-    model: Option<(RenderEngine, Vec<f32>)>,
-    weights: Vec<PartWeights>,
+    posing: Posing,
+    gamma: Vec<f32>,
 }
 
 impl Poser {
     /// The poser the model flags name.
     fn new(a: &ModelArgs) -> Result<Poser> {
         let template = Template::bundled()?;
-        let Some(Shaped { model, gamma }) = a.load()? else {
-            let weights = template
-                .render_to_geometry
-                .iter()
-                .map(|&g| template.weights[g as usize])
-                .collect();
-            return Ok(Poser {
-                template,
-                model: None,
-                weights,
-            });
-        };
-        let render = RenderEngine::new(&model, &template, a.canonical_resolution())?;
-        let canonical = render.engine.canonical();
-        let weights = render
-            .view
-            .source
-            .iter()
-            .map(|&g| canonical.weights[g as usize])
-            .collect();
-        Ok(Poser {
-            template,
-            model: Some((render, gamma)),
-            weights,
+        Ok(match a.load()? {
+            None => Poser {
+                posing: Posing::lbs(&template),
+                gamma: Vec::new(),
+            },
+            Some(Shaped { model, gamma }) => Poser {
+                posing: Posing::phrit(&model, &template, a.canonical_resolution())?,
+                gamma,
+            },
         })
     }
 
     /// The world-space render mesh of one hand.
     fn pose(&self, skel: &Skeleton) -> Result<RenderMesh> {
-        let Some((render, gamma)) = &self.model else {
-            return Ok(lbs::pose(&self.template, skel));
-        };
-        let posed = render.engine.pose(skel, gamma)?;
-        if posed.positions.iter().any(|p| !p.is_finite()) {
-            bail!("the model produced non-finite vertices for this pose");
-        }
-        Ok(render.render(&posed, skel.hand()))
+        Ok(self.posing.pose(skel, &self.gamma)?)
     }
 }
 
@@ -413,11 +390,11 @@ pub(super) fn run(a: &RenderArgs) -> Result<()> {
     let fps = a.fps.or(clip.fps).unwrap_or(phrit::motion::DEFAULT_FPS);
 
     let poser = Poser::new(&a.model)?;
-    let (lo, hi) = clip_bounds(&poser.template, &clip);
+    let (lo, hi) = clip_bounds(poser.posing.template(), &clip);
     let (dorsal, lateral, hand) = clip_axes(&clip);
     let camera = fixed_camera
         .unwrap_or_else(|| studio_camera(view, dorsal, lateral, hand, lo, hi, w as f32 / h as f32));
-    let colours = (a.mode == "parts").then(|| viewport::part_colours(&poser.weights));
+    let colours = (a.mode == "parts").then(|| viewport::part_colours(poser.posing.weights()));
     let look = match (&colours, &texture, a.mode.as_str()) {
         (Some(c), _, _) => Look::Colours(c),
         (_, _, "normals") => Look::Normals,

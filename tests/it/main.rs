@@ -27,4 +27,3 @@ mod studio;
 mod studio_photo;
 mod studio_ui;
 mod template;
-mod train;

@@ -87,9 +87,10 @@ fn in_parallel<J: Send, T: Send>(
                 })
                 .collect::<Vec<T>>()
         });
-        // The channel closes when the last job is done.
+        // The channel closes when the last job is done. Once cancelled, what the jobs had
+        // already sent is drained without being reported.
         for (k, p) in rx.iter().enumerate() {
-            if !progress(&renumber(k, p)) {
+            if !cancelled.load(Ordering::Relaxed) && !progress(&renumber(k, p)) {
                 cancelled.store(true, Ordering::Relaxed);
             }
         }

@@ -1,7 +1,13 @@
 //! The trainer on a tiny model and set: every supervised term falls, checkpoints resume to the
 //! same state as an uninterrupted run, and bad weight files give clear errors.
+//!
+//! A test binary of its own, not a module of `tests/it`: training draws from the backend's
+//! process-wide random generator, which the other tests' model initialisations would draw
+//! from between two runs that must see the same numbers.
 
-use crate::common;
+#[path = "it/common.rs"]
+#[allow(dead_code)]
+mod common;
 
 use burn::tensor::Device;
 use phrit::data::synth::{SynthConfig, Synthesizer};
@@ -93,15 +99,10 @@ fn resume_matches_an_uninterrupted_run() {
     let set = tiny_set();
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let mut none = |_: usize, _: &LossValues| {};
-    // Both runs on one thread of their own: the other tests of this binary share the global
-    // pool, and rayon's work splitting under their load would change the order of float sums.
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    pool.install(|| {
-        train(&set, a.path(), &tiny_config(20), false, None, &mut none).unwrap();
-        // Run b stops after its checkpoint at step 10 (as if killed there), then resumes.
-        train(&set, b.path(), &tiny_config(20), false, Some(10), &mut none).unwrap();
-        train(&set, b.path(), &tiny_config(20), true, None, &mut none).unwrap();
-    });
+    train(&set, a.path(), &tiny_config(20), false, None, &mut none).unwrap();
+    // Run b stops after its checkpoint at step 10 (as if killed there), then resumes.
+    train(&set, b.path(), &tiny_config(20), false, Some(10), &mut none).unwrap();
+    train(&set, b.path(), &tiny_config(20), true, None, &mut none).unwrap();
     let d = Device::flex();
     let (ma, _, sa) = load_model(a.path(), &d).unwrap();
     let (mb, _, sb) = load_model(b.path(), &d).unwrap();
