@@ -8,7 +8,7 @@
 //! ([`RenderEngine`]), on the CPU or, with feature `gpu` and [`Posing::set_gpu`], on the wgpu
 //! compute path; an LBS posing is the template deformed by linear blend skinning.
 
-use crate::engine::{EngineError, LoadedModel, Posed, RenderEngine};
+use crate::engine::{EngineError, LoadedModel, RenderEngine};
 use crate::export::{self, ExportSkin};
 use crate::skeleton::Skeleton;
 use crate::template::{PartWeights, RenderMesh, Template};
@@ -167,7 +167,7 @@ impl Posing {
                     &positions,
                     &render.engine.canonical().mesh.triangles,
                 );
-                (render, Posed { positions, normals })
+                (render, crate::engine::Posed { positions, normals })
             }
             Surface::Phrit { render, .. } => (render, render.engine.pose(skeleton, gamma)?),
         };
