@@ -2,28 +2,9 @@
 
 use crate::common;
 
-use std::path::Path;
 use std::process::Output;
 
-use crate::common::phrit;
-
-fn assert_fails(out: &Output, needle: &str) {
-    assert!(!out.status.success(), "expected failure");
-    let err = String::from_utf8_lossy(&out.stderr);
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "one-line error, got {err:?}");
-    assert!(lines[0].starts_with("error: "), "{err}");
-    assert!(err.contains(needle), "{err:?} lacks {needle:?}");
-}
-
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
+use crate::common::{assert_fails, files, phrit};
 
 #[test]
 fn template_skeleton_and_pose() {
