@@ -73,13 +73,7 @@ impl Posing {
     /// The PHRIT model through `render` (an engine on a canonical mesh of `template`, with the
     /// mesh's render view).
     pub fn with_engine(render: RenderEngine, template: &Template) -> Posing {
-        let canonical = render.engine.canonical();
-        let weights = render
-            .view
-            .source
-            .iter()
-            .map(|&g| canonical.weights[g as usize])
-            .collect();
+        let weights = render.weights();
         Posing {
             template: template.clone(),
             surface: Surface::Phrit {

@@ -10,7 +10,7 @@ use crate::hand::Hand;
 use crate::model::infer::Canonical;
 use crate::model::uv::{UvView, transfer_uvs};
 use crate::skeleton::Skeleton;
-use crate::template::{RenderMesh, Template};
+use crate::template::{PartWeights, RenderMesh, Template};
 
 /// An [`Engine`] on one canonical mesh and the render view of that mesh.
 pub struct RenderEngine {
@@ -47,16 +47,19 @@ impl RenderEngine {
         Ok(self.render(&self.engine.pose(skeleton, gamma)?, skeleton.hand()))
     }
 
-    /// The skin of a skinned export of a render mesh posed on `skeleton`.
-    pub fn skin(&self, skeleton: &Skeleton) -> ExportSkin {
+    /// Per render vertex, the part weights of the canonical vertex it copies.
+    pub fn weights(&self) -> Vec<PartWeights> {
         let canonical = self.engine.canonical();
-        let weights: Vec<_> = self
-            .view
+        self.view
             .source
             .iter()
             .map(|&g| canonical.weights[g as usize])
-            .collect();
-        export::skin_from_weights(&weights, skeleton)
+            .collect()
+    }
+
+    /// The skin of a skinned export of a render mesh posed on `skeleton`.
+    pub fn skin(&self, skeleton: &Skeleton) -> ExportSkin {
+        export::skin_from_weights(&self.weights(), skeleton)
     }
 
     /// The adjoint of [`RenderEngine::render`] for positions: per-render-vertex gradients
