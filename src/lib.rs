@@ -12,7 +12,8 @@
 //! 2. [`geometry`]: triangle-mesh primitives (closest points, rays, normals, BVH, marching
 //!    cubes).
 //! 3. [`skeleton`]: the 21-keypoint skeleton, bone frames, part LCS, θ and bone features.
-//! 4. [`pose_file`]: keypoint (pose) JSON files.
+//! 4. [`pose_file`]: keypoint (pose) JSON files; [`detector`]: seeing hands in images
+//!    (MediaPipe's palm detector and landmark model on tract).
 //! 5. [`formats`]: keypoint files of detectors and datasets (and phrit sequences), read into
 //!    one recording type; detection, joint orders, units, gap filling and writers.
 //! 6. [`template`]: the bundled WebXR hand and the generic skinned-glTF importer.
@@ -47,6 +48,7 @@ pub mod app;
 pub mod bench;
 pub mod camera;
 pub mod data;
+pub mod detector;
 pub mod engine;
 pub mod eval;
 pub mod export;

@@ -5,12 +5,13 @@
 //!
 //! One module per concept: `model` (`Model`: posing, shape codes), `posed` (`Posed`),
 //! `export` (writing meshes and clips), `vjp` (`Model.pose_vjp`), `fitting`
-//! (`Model.fit`, `read_scan`), `formats` (keypoint files), `skeleton` (the skeleton and
+//! (`Model.fit`, `read_scan`), `detect` (hands in images), `formats` (keypoint files), `skeleton` (the skeleton and
 //! presets), `bench` (speed), `errors` (exceptions), `convert` (arguments and arrays)
 //! and `signature` (calls with many parameters).
 
 mod bench;
 mod convert;
+mod detect;
 mod errors;
 mod export;
 mod fitting;
@@ -41,6 +42,8 @@ fn _phrit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(export::export, m)?)?;
     m.add_function(wrap_pyfunction!(bench::bench_engine, m)?)?;
     m.add_function(wrap_pyfunction!(fitting::read_scan, m)?)?;
+    m.add_function(wrap_pyfunction!(detect::detect, m)?)?;
+    m.add_function(wrap_pyfunction!(detect::read_image, m)?)?;
     m.add_function(wrap_pyfunction!(bench::threads, m)?)?;
     m.add_function(wrap_pyfunction!(skeleton::preset, m)?)?;
     m.add_function(wrap_pyfunction!(skeleton::presets, m)?)?;

@@ -469,3 +469,29 @@ def test_animate_matches_the_cli(cli, model, tmp_path):
     with pytest.raises(phrit.InputError):
         model.animate(tmp_path / "y.glb", bad)
     assert not (tmp_path / "x.glb").exists() and not (tmp_path / "y.glb").exists()
+
+
+PHOTOS = Path(__file__).resolve().parents[2] / "tests" / "data" / "detector"
+
+
+def test_detect_matches_mediapipe_and_the_cli(cli, tmp_path):
+    ref = json.loads((PHOTOS / "reference.json").read_text())
+    entry = next(e for e in ref["images"] if len(e["hands"]) == 2)
+    image = phrit.read_image(PHOTOS / entry["image"])
+    assert image.shape == (entry["height"], entry["width"], 3) and image.dtype == np.uint8
+    hands = phrit.detect(image)
+    assert len(hands) == 2
+    for ours, theirs in zip(hands, entry["hands"]):
+        # MediaPipe's labels assume a mirrored image; phrit's are the subject's hand.
+        assert ours["hand"] == ("right" if theirs["label"] == "Left" else "left")
+        assert ours["keypoints"].shape == (21, 2) and ours["world"].shape == (21, 3)
+        d = np.linalg.norm(ours["keypoints"] - np.array(theirs["landmarks"])[:, :2], axis=1)
+        assert np.median(d) * 640 / max(image.shape[:2]) < 2.0
+    out = tmp_path / "hands.json"
+    cli("detect", PHOTOS / entry["image"], "--out", out)
+    doc = json.loads(out.read_text())
+    for ours, theirs in zip(hands, doc["hands"]):
+        np.testing.assert_allclose(ours["keypoints"], theirs["keypoints"], atol=1e-3)
+    with pytest.raises(phrit.InputError):
+        phrit.detect(np.zeros((4, 4), np.uint8))
+    assert phrit.detect(np.zeros((1, 1, 3), np.uint8)) == []

@@ -265,3 +265,23 @@ pub(super) fn joint_angles_json(s: &Skeleton) -> serde_json::Value {
         .collect();
     serde_json::Value::Array(joints)
 }
+
+/// A progress bar over `len` items of `what` (`len` 0: a counter of unknown length).
+pub(super) fn count_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    let (bar, template) = if len == 0 {
+        (
+            indicatif::ProgressBar::new_spinner(),
+            format!("{{spinner}} {{pos}} {what}, {{elapsed}}"),
+        )
+    } else {
+        (
+            indicatif::ProgressBar::new(len),
+            format!("{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} (eta {{eta}})"),
+        )
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}

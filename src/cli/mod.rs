@@ -8,6 +8,7 @@ mod bench;
 mod common;
 mod convert;
 mod data;
+mod detect;
 mod eval;
 mod eval_fit;
 mod eval_fit2d;
@@ -72,6 +73,10 @@ pub enum Command {
     /// Evaluate a model and the LBS baseline on held-out scans (IoU, Chamfer-L1, normal
     /// consistency, V2V and V2S both ways), skeleton-only and with γ fitted per identity.
     Eval(eval::EvalArgs),
+    /// Find the hands in a photo, a folder of photos or a video (MediaPipe's palm detector and
+    /// landmark model, bundled) and write their 2D keypoints, world landmarks and handedness as
+    /// phrit's 2D keypoint JSON (see docs/seeing.md).
+    Detect(detect::DetectArgs),
     /// Fit the hand to a point cloud or scan (PLY points or mesh, OBJ mesh), a depth image, or
     /// 2D keypoints in a photo with its camera, and write the fitted mesh, its pose file and
     /// shape code.
@@ -125,6 +130,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Convert(a) => convert::run(&a),
         Command::Train(a) => train::run(&a),
         Command::Eval(a) => eval::run(&a),
+        Command::Detect(a) => detect::run(&a),
         Command::Fit(a) => match (&a.keypoints2d, &a.depth) {
             (Some(_), _) => fit2d::run(&a),
             (None, Some(_)) => fit_depth::run(&a),

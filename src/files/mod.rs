@@ -1,10 +1,15 @@
 //! Files on disk, the lowest floor: atomic writes (a temporary file renamed over the
 //! destination) and [`FileError`], the error of a file that could not be read or holds
-//! something unusable, which the loaders above share.
+//! something unusable, which the loaders above share; photos read upright and size-checked,
+//! and videos frame by frame through ffmpeg.
 
 mod atomic;
+mod image;
+mod video;
 
 pub use atomic::{AtomicFile, write_all_atomic, write_atomic};
+pub use image::{MAX_IMAGE_BYTES, MAX_IMAGE_SIDE, decode_image, read_image};
+pub use video::{VIDEO_EXTENSIONS, VideoReader, is_video};
 
 /// A file that could not be read, or whose content is unusable; always names the file.
 #[derive(Debug, thiserror::Error)]

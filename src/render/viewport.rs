@@ -414,6 +414,22 @@ pub fn mark_points(img: &mut RgbImage, points: &[Vec2], colour: [u8; 3], radius:
     }
 }
 
+/// Draws each segment `(from, to)` of `segments` on `img` in `colour`, `width` pixels wide
+/// (segments with a non-finite end are left out).
+pub fn mark_segments(img: &mut RgbImage, segments: &[(Vec2, Vec2)], colour: [u8; 3], width: u32) {
+    let r = (width as f32 / 2.0).max(0.5);
+    for &(a, b) in segments
+        .iter()
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+    {
+        let steps = ((b - a).length().ceil() as usize).clamp(1, 1 << 16);
+        let dots: Vec<Vec2> = (0..=steps)
+            .map(|i| a + (b - a) * (i as f32 / steps as f32))
+            .collect();
+        mark_points(img, &dots, colour, r.floor() as u32);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

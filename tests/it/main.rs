@@ -8,6 +8,7 @@ mod atomic;
 mod cli;
 mod data;
 mod degenerate;
+mod detector;
 mod engine;
 mod export;
 mod fit;

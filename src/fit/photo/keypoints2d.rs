@@ -14,6 +14,10 @@
 //! `order` (default mediapipe), `hand` (default right), `image_size` and `confidence`
 //! (default 1 each) are optional; a keypoint may be `null` (missing, confidence 0); `units` is
 //! `px`, or `normalized` (fractions of the image size, which `image_size` then must give).
+//!
+//! `phrit detect`'s output holds several such hand objects in a `hands` array (the order,
+//! units and image size said once beside it, as [`crate::detector::json`] writes them): the
+//! reader takes the hand the options name, else the first.
 
 use std::path::Path;
 
@@ -107,6 +111,9 @@ impl Keypoints2d {
         };
         match &value {
             Some(Value::Object(m)) if m.contains_key("people") => openpose(m, name, opts),
+            Some(Value::Object(m)) if matches!(m.get("hands"), Some(Value::Array(_))) => {
+                detection(m, name, opts)
+            }
             Some(Value::Object(m)) if m.contains_key("keypoints") && !m.contains_key("frames") => {
                 phrit(m, name, opts)
             }
@@ -333,6 +340,44 @@ fn phrit(
         image_size,
         format: "phrit".into(),
     })
+}
+
+/// `phrit detect`'s JSON of one image: a `hands` array of phrit 2D keypoint objects (the
+/// order, units and image size said once beside it); `--hand` picks one, else the first.
+fn detection(
+    m: &serde_json::Map<String, Value>,
+    name: &str,
+    opts: &Read2dOptions,
+) -> Result<Keypoints2d, Keypoints2dError> {
+    let hands = m
+        .get("hands")
+        .and_then(Value::as_array)
+        .map_or(&[][..], Vec::as_slice);
+    let side = |v: &Value| {
+        v.get("hand")
+            .and_then(Value::as_str)
+            .map(str::to_ascii_lowercase)
+    };
+    let chosen = match opts.hand {
+        Some(h) => hands.iter().find(|v| side(v).as_deref() == Some(h.name())),
+        None => hands.first(),
+    };
+    let Some(Value::Object(hand)) = chosen else {
+        let which = opts
+            .hand
+            .map_or("hand".to_string(), |h| format!("{h} hand"));
+        return Err(invalid(
+            name,
+            format!("no {which} among the {} detected hands", hands.len()),
+        ));
+    };
+    let mut merged = hand.clone();
+    for key in ["order", "units", "image_size"] {
+        if let (Some(v), false) = (m.get(key), merged.contains_key(key)) {
+            merged.insert(key.to_string(), v.clone());
+        }
+    }
+    phrit(&merged, name, opts)
 }
 
 fn side_key(h: Hand) -> String {

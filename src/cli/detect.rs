@@ -1,0 +1,195 @@
+//! `phrit detect`: the hands in a photo, a folder of photos or a video, as phrit's 2D
+//! keypoint JSON (with world landmarks, confidence and handedness; per frame for a video),
+//! and an overlay of what was found.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use image::RgbImage;
+use phrit::detector::{DetectedHand, Detector, DetectorOptions, json};
+use phrit::files::{VideoReader, is_video, read_image, write_atomic};
+use phrit::skeleton::topology::BONES;
+use serde_json::Value;
+
+use super::common::count_bar;
+
+/// Options of `phrit detect`.
+#[derive(Debug, Args)]
+pub struct DetectArgs {
+    /// A photo (PNG or JPEG), a folder of photos, or a video (.mp4, .mov, .avi, .mkv, .webm;
+    /// read through ffmpeg).
+    pub input: PathBuf,
+    /// Where the JSON goes: phrit's 2D keypoint file, every hand with its world landmarks
+    /// (metres), per-keypoint confidence and handedness; for a folder an `images` list, for a
+    /// video a `frames` list with their times.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Draw what was found over the photo (a PNG); for a folder or a video, a folder of PNGs.
+    #[arg(long, value_name = "PNG|DIR")]
+    pub overlay: Option<PathBuf>,
+    /// Most hands per image.
+    #[arg(long, default_value_t = 2, value_name = "N")]
+    pub max_hands: usize,
+    /// Lowest palm-detector score kept.
+    #[arg(long, default_value_t = 0.5, value_name = "C")]
+    pub min_detection: f32,
+    /// Lowest hand presence (landmark model) kept.
+    #[arg(long, default_value_t = 0.5, value_name = "C")]
+    pub min_presence: f32,
+}
+
+/// Colours of the overlay: the right hand orange, the left hand blue.
+fn colour(h: &DetectedHand) -> [u8; 3] {
+    match h.hand {
+        phrit::Hand::Right => [255, 140, 20],
+        phrit::Hand::Left => [40, 150, 255],
+    }
+}
+
+/// The photo with each hand's bones and keypoints drawn on it.
+pub(super) fn overlay(image: &RgbImage, hands: &[DetectedHand]) -> RgbImage {
+    let mut out = image.clone();
+    let width = (image.width().max(image.height()) / 320).max(1) + 1;
+    for h in hands {
+        let p = h.points();
+        let bones: Vec<_> = BONES.iter().map(|&(a, b)| (p[a], p[b])).collect();
+        phrit::render::viewport::mark_segments(&mut out, &bones, colour(h), width);
+        phrit::render::viewport::mark_points(&mut out, &p, [255, 255, 255], width);
+    }
+    out
+}
+
+fn png_bytes(image: &RgbImage) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    image.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
+    Ok(bytes)
+}
+
+/// The photos of a folder, by name.
+fn photos_in(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut photos: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list the folder", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
+        .collect();
+    photos.sort();
+    if photos.is_empty() {
+        bail!(
+            "{}: no photos (.png, .jpg, .jpeg) in the folder",
+            dir.display()
+        );
+    }
+    Ok(photos)
+}
+
+fn name_of(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}
+
+/// Runs `phrit detect`.
+pub(super) fn run(a: &DetectArgs) -> Result<()> {
+    let detector = Detector::new(DetectorOptions {
+        max_hands: a.max_hands,
+        min_detection: a.min_detection,
+        min_presence: a.min_presence,
+    })?;
+    let mut overlays: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    let (items, fps, found): (Vec<Value>, Option<f64>, usize) = if a.input.is_dir() {
+        let photos = photos_in(&a.input)?;
+        let bar = count_bar(photos.len() as u64, "photos");
+        let mut items = Vec::new();
+        let mut found = 0;
+        for path in &photos {
+            let image = read_image(path)?;
+            let hands = detector
+                .detect(&image)
+                .with_context(|| format!("{}", path.display()))?;
+            found += hands.len();
+            items.push(json::image_json(&name_of(path), image.dimensions(), &hands));
+            if let Some(dir) = &a.overlay {
+                let png = dir.join(Path::new(&name_of(path)).with_extension("png"));
+                overlays.push((png, png_bytes(&overlay(&image, &hands))?));
+            }
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        (items, None, found)
+    } else if is_video(&a.input) {
+        let mut video = VideoReader::open(&a.input)?;
+        let bar = count_bar(0, "frames");
+        let mut items = Vec::new();
+        let mut found = 0;
+        let mut last: Vec<DetectedHand> = Vec::new();
+        while let Some((frame, time)) = video.next_frame()? {
+            let i = video.frames_read() - 1;
+            last = detector
+                .track(&frame, &last)
+                .with_context(|| format!("{}: frame {i}", a.input.display()))?;
+            found += last.len();
+            let mut item = json::image_json(&name_of(&a.input), frame.dimensions(), &last);
+            if let Value::Object(m) = &mut item {
+                m.insert("frame".into(), i.into());
+                m.insert("time".into(), time.into());
+            }
+            items.push(item);
+            if let Some(dir) = &a.overlay {
+                let png = dir.join(format!("frame{i:05}.png"));
+                overlays.push((png, png_bytes(&overlay(&frame, &last))?));
+            }
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        if items.is_empty() {
+            bail!("{}: the video has no frames", a.input.display());
+        }
+        (items, Some(video.fps), found)
+    } else {
+        let image = read_image(&a.input)?;
+        let hands = detector
+            .detect(&image)
+            .with_context(|| format!("{}", a.input.display()))?;
+        if let Some(png) = &a.overlay {
+            overlays.push((png.clone(), png_bytes(&overlay(&image, &hands))?));
+        }
+        let n = hands.len();
+        (
+            vec![json::image_json(
+                &name_of(&a.input),
+                image.dimensions(),
+                &hands,
+            )],
+            None,
+            n,
+        )
+    };
+    if found == 0 {
+        bail!("{}: no hand found", a.input.display());
+    }
+    let doc = json::document(items, fps);
+    let text = serde_json::to_string_pretty(&doc)? + "\n";
+    if let Some(dir) = a
+        .overlay
+        .as_ref()
+        .filter(|_| fps.is_some() || a.input.is_dir())
+    {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the overlay folder", dir.display()))?;
+    }
+    for (path, bytes) in &overlays {
+        write_atomic(path, bytes).with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+    write_atomic(&a.out, text.as_bytes())
+        .with_context(|| format!("{}: cannot write", a.out.display()))?;
+    eprintln!("{found} hand(s) found; wrote {}", a.out.display());
+    Ok(())
+}

@@ -1,0 +1,185 @@
+//! The detector against MediaPipe's own Python package on real photos
+//! (`tests/data/detector`: the photos, `reference.json` and the script that wrote it): the same
+//! number of hands, the same handedness (MediaPipe's labels assume a mirrored image; phrit
+//! reports the subject's hand), landmarks within 2 px median on a 640 px image, and the
+//! `phrit detect` command's JSON read back by the 2D fit's reader.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec2;
+use phrit::Hand;
+use phrit::detector::{Detector, DetectorOptions};
+use phrit::files::read_image;
+use serde_json::Value;
+
+use crate::common::{files, phrit};
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/detector")
+}
+
+fn reference() -> Value {
+    let text = std::fs::read_to_string(data().join("reference.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// Per image: (name, long side, pixel distances of every landmark, world distances in mm).
+fn compare() -> Vec<(String, u32, Vec<f32>, Vec<f32>)> {
+    let detector = Detector::new(DetectorOptions::default()).unwrap();
+    let mut out = Vec::new();
+    for entry in reference()["images"].as_array().unwrap() {
+        let name = entry["image"].as_str().unwrap().to_string();
+        let image = read_image(&data().join(&name)).unwrap();
+        assert_eq!(
+            image.dimensions(),
+            (
+                entry["width"].as_u64().unwrap() as u32,
+                entry["height"].as_u64().unwrap() as u32
+            )
+        );
+        let found = detector.detect(&image).unwrap();
+        let theirs = entry["hands"].as_array().unwrap();
+        assert_eq!(found.len(), theirs.len(), "{name}: number of hands");
+        let mut px = Vec::new();
+        let mut mm = Vec::new();
+        for (ours, ref_hand) in found.iter().zip(theirs) {
+            let label = ref_hand["label"].as_str().unwrap();
+            let subject = if label == "Left" {
+                Hand::Right
+            } else {
+                Hand::Left
+            };
+            assert_eq!(
+                ours.hand, subject,
+                "{name}: handedness ({label} in MediaPipe)"
+            );
+            let lm = ref_hand["landmarks"].as_array().unwrap();
+            let world = ref_hand["world"].as_array().unwrap();
+            for k in 0..21 {
+                let r = Vec2::new(
+                    lm[k][0].as_f64().unwrap() as f32,
+                    lm[k][1].as_f64().unwrap() as f32,
+                );
+                px.push((ours.keypoints[k].truncate() - r).length());
+                let w = glam::Vec3::new(
+                    world[k][0].as_f64().unwrap() as f32,
+                    world[k][1].as_f64().unwrap() as f32,
+                    world[k][2].as_f64().unwrap() as f32,
+                );
+                mm.push((ours.world[k] - w).length() * 1000.0);
+            }
+        }
+        let long = image.width().max(image.height());
+        out.push((name, long, px, mm));
+    }
+    out
+}
+
+fn median(mut v: Vec<f32>) -> f32 {
+    v.sort_by(f32::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn landmarks_match_mediapipe_on_real_photos() {
+    let rows = compare();
+    let mut all = Vec::new();
+    for (name, long, px, mm) in &rows {
+        if px.is_empty() {
+            continue;
+        }
+        // On a 640 px image.
+        let at640: Vec<f32> = px.iter().map(|d| d * 640.0 / *long as f32).collect();
+        let (m, worst) = (
+            median(at640.clone()),
+            at640.iter().cloned().fold(0.0, f32::max),
+        );
+        eprintln!(
+            "{name}: median {m:.3} px, worst {worst:.3} px (640 px image); world median {:.3} mm",
+            median(mm.clone())
+        );
+        all.extend(at640);
+    }
+    let m = median(all.clone());
+    eprintln!("all: median {m:.3} px over {} landmarks", all.len());
+    assert!(
+        m <= 2.0,
+        "median landmark difference {m} px on a 640 px image"
+    );
+}
+
+#[test]
+fn phrit_detect_writes_what_the_2d_fit_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let photo = data().join("call_17d804b5-7118-462d-8191-58d764f591b8.jpg");
+    let out = dir.path().join("hands.json");
+    let overlay = dir.path().join("overlay.png");
+    let o = phrit(
+        &[
+            "detect",
+            photo.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--overlay",
+            overlay.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let hands = doc["hands"].as_array().unwrap();
+    assert_eq!(hands.len(), 2);
+    assert_eq!(hands[0]["world"].as_array().unwrap().len(), 21);
+    let overlay_png = image::open(&overlay).unwrap();
+    assert_eq!((overlay_png.width(), overlay_png.height()), (384, 512));
+    // The 2D fit's reader picks each hand by side.
+    for side in [Hand::Right, Hand::Left] {
+        let k = phrit::fit::photo::keypoints2d::Keypoints2d::load(
+            &out,
+            &phrit::fit::photo::keypoints2d::Read2dOptions {
+                hand: Some(side),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(k.hand, side);
+        assert_eq!(k.image_size, Some((384, 512)));
+        assert!(k.confident(0.3) == 21);
+    }
+    assert_eq!(files(dir.path()).len(), 2);
+}
+
+#[test]
+fn no_hand_is_an_error_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let photo = data().join("call_143f8b21-1dc3-4383-bf36-0a54244dfbc0.jpg");
+    let out = dir.path().join("hands.json");
+    let o = phrit(
+        &[
+            "detect",
+            photo.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no hand found"), "{err}");
+    assert!(files(dir.path()).is_empty());
+    let bad = dir.path().join("bad.jpg");
+    std::fs::write(&bad, b"\xff\xd8\xff\xe0 not really").unwrap();
+    let o = phrit(
+        &[
+            "detect",
+            bad.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.jpg"), "{err}");
+    assert_eq!(files(dir.path()).len(), 1);
+}
