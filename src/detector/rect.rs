@@ -8,6 +8,7 @@ use std::f32::consts::PI;
 use glam::Vec2;
 
 use super::tensor::PixelRect;
+use crate::skeleton::NUM_KEYPOINTS;
 
 /// A rotated rectangle in the image's unit square: centre and size as fractions of the
 /// image's width and height, rotation in radians (clockwise on screen).
@@ -92,18 +93,22 @@ impl NormRect {
         if union > 0.0 { inter / union } else { 0.0 }
     }
 
-    /// The rectangle that holds a hand's 21 landmarks (the image's unit square), turned
-    /// upright along the wrist-to-knuckles line, then shifted a tenth towards the fingers,
-    /// squared and doubled: where the landmark model looks for the hand in the next frame
-    /// (MediaPipe's `HandLandmarkLandmarksToRoi`).
-    pub fn from_landmarks(landmarks: &[Vec2], size: (u32, u32)) -> NormRect {
+    /// The rectangle that holds a hand's palm and lower finger joints (of the 21 landmarks,
+    /// in the image's unit square), turned upright along the line from the wrist to the
+    /// knuckles, then shifted a tenth towards the fingers, squared and doubled: where the
+    /// landmark model looks for the hand in the next frame (MediaPipe's
+    /// `HandLandmarkLandmarksToRoi`).
+    pub fn from_landmarks(all: &[Vec2; NUM_KEYPOINTS], size: (u32, u32)) -> NormRect {
         let (iw, ih) = (size.0 as f32, size.1 as f32);
         let px = |p: Vec2| Vec2::new(p.x * iw, p.y * ih);
-        // MediaPipe's indices 4, 6 and 8 (its constants' names say knuckles; in the 21
-        // landmarks they are the thumb's tip and the index finger's PIP joint and tip).
-        let mid = (landmarks[4] + landmarks[8]) / 2.0;
-        let to = (mid + landmarks[6]) / 2.0;
-        let rotation = NormRect::upright_rotation(px(landmarks[0]), px(to));
+        // MediaPipe's partial landmarks: the wrist, the thumb's lower three, and each
+        // finger's knuckle and PIP joint.
+        let landmarks = [0, 1, 2, 3, 5, 6, 9, 10, 13, 14, 17, 18].map(|k| all[k]);
+        // The knuckles' point: the mean of the index and ring knuckles, averaged with the
+        // middle knuckle.
+        let mid = (all[5] + all[13]) / 2.0;
+        let to = (mid + all[9]) / 2.0;
+        let rotation = NormRect::upright_rotation(px(all[0]), px(to));
         let reverse = normalize_radians(-rotation);
         let (lo, hi) = landmarks.iter().fold(
             (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN_POSITIVE)),

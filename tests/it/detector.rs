@@ -183,3 +183,67 @@ fn no_hand_is_an_error_and_writes_nothing() {
     assert!(err.contains("bad.jpg"), "{err}");
     assert_eq!(files(dir.path()).len(), 1);
 }
+
+#[test]
+fn tracking_a_video_matches_mediapipe_frame_by_frame() {
+    // `pan.mp4`: 24 frames panning over one of the photos (made with ffmpeg from it);
+    // `reference_video.json`: MediaPipe's tracking mode on the same frames.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pan.json");
+    let video = data().join("pan.mp4");
+    let o = phrit(
+        &[
+            "detect",
+            video.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ours: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(ours["fps"], 24.0);
+    let text = std::fs::read_to_string(data().join("reference_video.json")).unwrap();
+    let theirs: Value = serde_json::from_str(&text).unwrap();
+    let (ours, theirs) = (
+        ours["frames"].as_array().unwrap(),
+        theirs["frames"].as_array().unwrap(),
+    );
+    assert_eq!(ours.len(), theirs.len());
+    let mut px = Vec::new();
+    for (i, (o, t)) in ours.iter().zip(theirs).enumerate() {
+        assert_eq!(o["frame"], i);
+        assert!((o["time"].as_f64().unwrap() - i as f64 / 24.0).abs() < 1e-9);
+        let (oh, th) = (
+            o["hands"].as_array().unwrap(),
+            t["hands"].as_array().unwrap(),
+        );
+        assert_eq!(oh.len(), th.len(), "frame {i}: number of hands");
+        let point =
+            |v: &Value| Vec2::new(v[0].as_f64().unwrap() as f32, v[1].as_f64().unwrap() as f32);
+        for h in th {
+            let wrist = point(&h["landmarks"][0]);
+            let mine = oh
+                .iter()
+                .min_by(|a, b| {
+                    let da = (point(&a["keypoints"][0]) - wrist).length();
+                    let db = (point(&b["keypoints"][0]) - wrist).length();
+                    da.total_cmp(&db)
+                })
+                .unwrap();
+            let subject = if h["label"] == "Left" {
+                "right"
+            } else {
+                "left"
+            };
+            assert_eq!(mine["hand"], subject, "frame {i}");
+            for k in 0..21 {
+                let d = (point(&mine["keypoints"][k]) - point(&h["landmarks"][k])).length();
+                px.push(d * 640.0 / 400.0);
+            }
+        }
+    }
+    let m = median(px);
+    eprintln!("video: median {m:.3} px on a 640 px image");
+    assert!(m <= 2.0, "median {m} px");
+}
