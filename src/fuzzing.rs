@@ -14,7 +14,7 @@ use crate::skeleton::Skeleton;
 use crate::template::{ImportOptions, import_gltf_slice};
 
 /// The fuzz targets, by name (each has a folder of seeds and one of regressions in `fuzz/`).
-pub const TARGETS: [&str; 12] = [
+pub const TARGETS: [&str; 13] = [
     "pose_json",
     "obj",
     "gltf",
@@ -27,6 +27,7 @@ pub const TARGETS: [&str; 12] = [
     "keypoints2d",
     "camera",
     "depth",
+    "image",
 ];
 
 /// Runs target `name` on `data`: `Some(true)` when the input was accepted, `Some(false)` when
@@ -45,6 +46,7 @@ pub fn run(name: &str, data: &[u8]) -> Option<bool> {
         "keypoints2d" => keypoints2d(data),
         "camera" => camera(data),
         "depth" => depth(data),
+        "image" => image(data),
         _ => return None,
     })
 }
@@ -171,4 +173,9 @@ pub fn depth(data: &[u8]) -> bool {
         return false;
     };
     crate::fit::depth::crop::hand_points(&d, &cam, None, "fuzz-depth").is_ok()
+}
+
+/// A photo (PNG or JPEG) decoded upright, as `phrit detect` and the photo fit read it.
+pub fn image(data: &[u8]) -> bool {
+    crate::files::decode_image(data, "fuzz.jpg").is_ok()
 }

@@ -142,6 +142,15 @@ impl From<EngineError> for Fail {
     }
 }
 
+impl From<phrit::posing::PosingError> for Fail {
+    fn from(e: phrit::posing::PosingError) -> Fail {
+        match e {
+            phrit::posing::PosingError::Engine(x) => x.into(),
+            other => input(other.to_string()),
+        }
+    }
+}
+
 impl From<SkeletonError> for Fail {
     fn from(e: SkeletonError) -> Fail {
         input(e.to_string())
@@ -151,10 +160,14 @@ impl From<SkeletonError> for Fail {
 impl From<FormatError> for Fail {
     fn from(e: FormatError) -> Fail {
         let kind = match &e {
-            FormatError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            FormatError::File(phrit::files::FileError::Io { source, .. })
+                if source.kind() == std::io::ErrorKind::NotFound =>
+            {
                 Kind::Missing
             }
-            FormatError::Io { .. } | FormatError::Write { .. } => Kind::File,
+            FormatError::File(phrit::files::FileError::Io { .. }) | FormatError::Write { .. } => {
+                Kind::File
+            }
             _ => Kind::Input,
         };
         Fail {

@@ -78,16 +78,9 @@ pub fn pose_and_export(model: &Model, a: ExportArgs<'_>) -> PyResult<Vec<PathBuf
             return Err(ExportError::UnknownFormat { path: path.clone() }.into());
         }
         let texture = texture.as_deref().map(Texture::from_file).transpose()?;
-        let (mesh, skin) = match &gamma {
-            Some(g) => {
-                let e = model.engine(a.resolution)?;
-                (e.pose(&skel, g)?, skinned.then(|| e.skin(&skel)))
-            }
-            None => (
-                phrit::lbs::pose(&model.template, &skel),
-                skinned.then(|| phrit::export::skin_for(&model.template, &skel)),
-            ),
-        };
+        let posing = model.posing(a.resolution)?;
+        let mesh = posing.pose(&skel, gamma.as_deref().unwrap_or_default())?;
+        let skin = skinned.then(|| posing.skin(&skel));
         Ok(phrit::export::export(
             &path,
             &ExportMesh {

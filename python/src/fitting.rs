@@ -127,10 +127,8 @@ pub fn fit<'py>(model: &Model, a: FitArgs<'py>) -> PyResult<Bound<'py, PyDict>> 
                 .unwrap_or_else(|e| e.into_inner())
                 .fit(&cloud, &opts, &mut |_| true)?;
         let skel = Skeleton::new(result.keypoints, result.hand)?;
-        let mesh = match &result.gamma {
-            Some(g) if !lbs => model.engine(Some(resolution))?.pose(&skel, g)?,
-            _ => phrit::lbs::pose(&model.template, &skel),
-        };
+        let gamma = result.gamma.clone().filter(|_| !lbs).unwrap_or_default();
+        let mesh = model.posing(Some(resolution))?.pose(&skel, &gamma)?;
         let fitted = phrit::geometry::TriMesh {
             positions: mesh.positions.clone(),
             triangles: mesh.triangles.clone(),

@@ -1,4 +1,4 @@
-//! `phrit.Model`: the class, its caches (engines, gradients and fitters per resolution) and its
+//! `phrit.Model`: the class, its caches (posings, gradients and fitters per resolution) and its
 //! methods. Posing and the shape space are here; exporting (`export.rs`), the VJP (`vjp.rs`)
 //! and fitting (`fitting.rs`) are in their own modules.
 
@@ -9,8 +9,9 @@ use std::sync::{Arc, Mutex};
 use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
 use phrit::Template;
-use phrit::engine::{LoadedModel, RenderEngine};
+use phrit::engine::LoadedModel;
 use phrit::fit::{Fitter, PoseGradient};
+use phrit::posing::Posing;
 use phrit::template::RenderMesh;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -34,7 +35,7 @@ pub struct Model {
     pub template: Template,
     /// The model (`None` for the LBS baseline).
     pub model: Option<LoadedModel>,
-    engines: Mutex<HashMap<Option<usize>, Arc<RenderEngine>>>,
+    posings: Mutex<HashMap<Option<usize>, Arc<Posing>>>,
     gradients: Mutex<HashMap<usize, Arc<Mutex<PoseGradient>>>>,
     fitters: Mutex<HashMap<usize, Arc<Mutex<Fitter>>>>,
 }
@@ -49,16 +50,20 @@ impl Model {
         })
     }
 
-    /// The engine at `resolution` (cached).
-    pub fn engine(&self, resolution: Option<usize>) -> Res<Arc<RenderEngine>> {
-        let model = self.loaded("pose")?;
-        let mut cache = self.engines.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(e) = cache.get(&resolution) {
-            return Ok(Arc::clone(e));
+    /// The posing at `resolution` (cached): PHRIT through the engine on the canonical mesh of
+    /// that resolution, or LBS for the baseline (which has one, whatever the resolution).
+    pub fn posing(&self, resolution: Option<usize>) -> Res<Arc<Posing>> {
+        let key = self.model.as_ref().and(resolution);
+        let mut cache = self.posings.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(p) = cache.get(&key) {
+            return Ok(Arc::clone(p));
         }
-        let e = Arc::new(RenderEngine::new(model, &self.template, resolution)?);
-        cache.insert(resolution, Arc::clone(&e));
-        Ok(e)
+        let p = Arc::new(match &self.model {
+            Some(model) => Posing::phrit(model, &self.template, resolution)?,
+            None => Posing::lbs(&self.template),
+        });
+        cache.insert(key, Arc::clone(&p));
+        Ok(p)
     }
 
     /// Shape codes for a batch of `n` frames: the mean code, one `(D,)` code, or `(n, D)`.
@@ -141,7 +146,7 @@ impl Model {
         Model {
             template,
             model,
-            engines: Mutex::default(),
+            posings: Mutex::default(),
             gradients: Mutex::default(),
             fitters: Mutex::default(),
         }
@@ -227,23 +232,21 @@ impl Model {
         let hand = parse_hand(hand)?;
         let (frames, batched) = keypoint_frames(keypoints, order, units)?;
         let skels = skeletons(&frames, hand, batched)?;
-        let meshes: Vec<RenderMesh> = if self.model.is_none() {
-            if gamma.is_some_and(|g| !g.is_none()) {
+        let gammas = match self.model {
+            Some(_) => self.gammas(gamma, skels.len())?,
+            None if gamma.is_some_and(|g| !g.is_none()) => {
                 return Err(input("gamma: the LBS baseline has no shape code").into());
             }
-            let t = &self.template;
-            py.detach(|| skels.par_iter().map(|s| phrit::lbs::pose(t, s)).collect())
-        } else {
-            let gammas = self.gammas(gamma, skels.len())?;
-            py.detach(|| -> Res<Vec<RenderMesh>> {
-                let e = self.engine(resolution)?;
-                skels
-                    .par_iter()
-                    .enumerate()
-                    .map(|(i, s)| Ok(e.pose(s, &gammas[i.min(gammas.len() - 1)])?))
-                    .collect()
-            })?
+            None => vec![Vec::new()],
         };
+        let meshes: Vec<RenderMesh> = py.detach(|| -> Res<Vec<RenderMesh>> {
+            let p = self.posing(resolution)?;
+            skels
+                .par_iter()
+                .enumerate()
+                .map(|(i, s)| Ok(p.pose(s, &gammas[i.min(gammas.len() - 1)])?))
+                .collect()
+        })?;
         Ok(posed_from_meshes(py, &meshes, hand, batched)?)
     }
 

@@ -71,7 +71,10 @@ pub fn pose_vjp<'py>(
     let gammas = model.gammas(a.gamma.as_ref(), frames.len())?;
     let g = float_array(&a.grad_vertices, "grad_vertices")?;
     let (b, resolution) = (frames.len(), a.resolution);
-    let render = py.detach(|| model.engine(Some(resolution)))?;
+    let posing = py.detach(|| model.posing(Some(resolution)))?;
+    let render = posing
+        .render_engine()
+        .ok_or_else(|| input("pose_vjp: the LBS baseline has no learned surface"))?;
     let v = render.view.source.len();
     let want: Vec<usize> = if batched { vec![b, v, 3] } else { vec![v, 3] };
     if g.shape() != want.as_slice() {

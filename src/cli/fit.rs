@@ -27,8 +27,8 @@ pub struct FitArgs {
     #[arg(
         long,
         value_name = "FILE",
-        required_unless_present_any = ["keypoints2d", "depth"],
-        conflicts_with_all = ["keypoints2d", "depth"]
+        required_unless_present_any = ["keypoints2d", "depth", "image"],
+        conflicts_with_all = ["keypoints2d", "depth", "image"]
     )]
     pub points: Option<PathBuf>,
     /// With --points: the scan shows one side of the hand only, as seen from this point
@@ -57,8 +57,10 @@ pub struct FitArgs {
     /// field of view, principal point at the centre; a depth image needs its own).
     #[arg(long, value_name = "K.json")]
     pub camera: Option<PathBuf>,
-    /// With --keypoints2d: the photo (PNG or JPEG), for its size and the overlay.
-    #[arg(long, value_name = "IMAGE", requires = "keypoints2d")]
+    /// Fit to a photo (PNG or JPEG): without --keypoints2d, phrit's detector finds every hand
+    /// in it and each is fitted (its world landmarks binding the depth), into one scene file;
+    /// with --keypoints2d, the photo gives their image's size and the overlay.
+    #[arg(long, value_name = "IMAGE", conflicts_with = "depth")]
     pub image: Option<PathBuf>,
     /// With --image or --depth: write the fitted hand drawn over the photo (or the depth
     /// image) here (PNG).

@@ -16,6 +16,7 @@ mod eval_fit_depth;
 mod fit;
 mod fit2d;
 mod fit_depth;
+mod fit_photo;
 mod formats;
 mod pose;
 mod render;
@@ -131,10 +132,11 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(a) => train::run(&a),
         Command::Eval(a) => eval::run(&a),
         Command::Detect(a) => detect::run(&a),
-        Command::Fit(a) => match (&a.keypoints2d, &a.depth) {
-            (Some(_), _) => fit2d::run(&a),
-            (None, Some(_)) => fit_depth::run(&a),
-            (None, None) => fit::run(&a),
+        Command::Fit(a) => match (&a.keypoints2d, &a.depth, &a.image) {
+            (Some(_), _, _) => fit2d::run(&a),
+            (None, Some(_), _) => fit_depth::run(&a),
+            (None, None, Some(_)) => fit_photo::run(&a),
+            (None, None, None) => fit::run(&a),
         },
         Command::EvalFit2d(a) => eval_fit2d::run(&a),
         Command::EvalFitDepth(a) => eval_fit_depth::run(&a),

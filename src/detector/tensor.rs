@@ -165,14 +165,15 @@ mod tests {
             rotation: 0.0,
         };
         let t = warp(&image, &roi, 4, 4, Border::Replicate);
+        let unit = |v: u32| v as f32 * (1.0 / 255.0);
         // Pixel (x, y) of the tensor reads pixel (x, y) of the image (MediaPipe's half-pixel
         // convention: corners to corners, samples at integer coordinates).
         for y in 0..4 {
             for x in 0..4 {
                 let o = (y * 4 + x) * 3;
-                assert_eq!(t[o], (x * 60) as f32 / 255.0);
-                assert_eq!(t[o + 1], (y * 60) as f32 / 255.0);
-                assert_eq!(t[o + 2], 7.0 / 255.0);
+                assert_eq!(t[o], unit(x as u32 * 60));
+                assert_eq!(t[o + 1], unit(y as u32 * 60));
+                assert_eq!(t[o + 2], unit(7));
             }
         }
     }

@@ -100,6 +100,13 @@ mod tests {
     }
 
     #[test]
+    fn the_exif_orientation_turns_the_photo_upright() {
+        let bytes = include_bytes!("../../fuzz/corpus/image/exif-rotated-24x32.jpg");
+        // Stored 24 × 32, tagged "rotate 90° clockwise to view".
+        assert_eq!(decode_image(bytes, "r.jpg").unwrap().dimensions(), (32, 24));
+    }
+
+    #[test]
     fn a_huge_image_is_refused_from_its_header() {
         // A PNG header claiming 20000 × 20000 pixels (its checksum redone), no data behind it.
         fn crc32(bytes: &[u8]) -> u32 {

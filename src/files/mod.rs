@@ -15,7 +15,7 @@ pub use video::{VIDEO_EXTENSIONS, VideoReader, is_video};
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
     /// The file could not be read.
-    #[error("{path}: {source}")]
+    #[error("{path}: cannot read: {source}")]
     Io {
         /// The file.
         path: String,

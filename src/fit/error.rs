@@ -38,22 +38,9 @@ pub enum FitError {
 /// Errors of reading a photo's or a depth image's files; each names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
-    /// The photo cannot be opened.
-    #[error("{path}: cannot open the image: {error}")]
-    ImageOpen {
-        /// The photo.
-        path: String,
-        /// The I/O error (in the message, not a separate cause, so it is said once).
-        error: std::io::Error,
-    },
-    /// The photo is not a PNG or JPEG that decodes.
-    #[error("{path}: not a readable PNG or JPEG image: {error}")]
-    ImageDecode {
-        /// The photo.
-        path: String,
-        /// The decoder's error (in the message, as above).
-        error: image::ImageError,
-    },
+    /// The photo cannot be read, or is not a PNG or JPEG that decodes.
+    #[error(transparent)]
+    Image(#[from] crate::files::FileError),
     /// There is no camera file and nothing gives the image size for the default camera.
     #[error(
         "{path}: no camera: give a camera file (K.json), or the photo (or \"image_size\" in the keypoint file) for the default camera"

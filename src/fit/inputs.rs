@@ -73,18 +73,9 @@ impl PhotoInput {
     }
 }
 
-/// Decodes a PNG or JPEG photo to RGB.
+/// Decodes a PNG or JPEG photo to upright RGB ([`crate::files::read_image`]).
 pub fn read_photo(path: &Path) -> Result<RgbImage, InputError> {
-    let name = path.display().to_string();
-    let img = image::ImageReader::open(path)
-        .and_then(|r| r.with_guessed_format())
-        .map_err(|error| InputError::ImageOpen {
-            path: name.clone(),
-            error,
-        })?
-        .decode()
-        .map_err(|error| InputError::ImageDecode { path: name, error })?;
-    Ok(img.to_rgb8())
+    Ok(crate::files::read_image(path)?)
 }
 
 /// Reads a photo fit's files and checks them against each other: the camera's size against

@@ -3,18 +3,15 @@
 
 use thiserror::Error;
 
+use crate::files::FileError;
+
 /// A keypoint file that could not be read or written.
 #[derive(Debug, Error)]
 pub enum FormatError {
-    /// The file or folder could not be opened or read.
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
+    /// The file or folder could not be opened or read, or its content is malformed or holds
+    /// no usable keypoints.
+    #[error(transparent)]
+    File(#[from] FileError),
     /// The file (or a folder's contents) is over the size limit.
     #[error("{path}: too large ({len} bytes; limit {limit})")]
     TooLarge {
@@ -34,14 +31,6 @@ pub enum FormatError {
         path: String,
         /// The format names, comma-separated.
         known: String,
-    },
-    /// The content is malformed or does not hold usable keypoints.
-    #[error("{path}: {problem}")]
-    Invalid {
-        /// The file.
-        path: String,
-        /// What is wrong.
-        problem: String,
     },
     /// A joint is missing (flagged invalid, zero confidence or NaN) and no other frame can
     /// fill it in.
@@ -81,10 +70,7 @@ pub enum FormatError {
     },
 }
 
-/// Shorthand for [`FormatError::Invalid`].
+/// Shorthand for a [`FileError::Invalid`] of file `path`.
 pub(crate) fn invalid(path: &str, problem: impl Into<String>) -> FormatError {
-    FormatError::Invalid {
-        path: path.to_string(),
-        problem: problem.into(),
-    }
+    FormatError::File(FileError::invalid(path, problem))
 }

@@ -30,10 +30,7 @@ fn frame_number(path: &Path) -> Option<u64> {
 /// The format of a file or folder on disk (a folder: that of its first recognised file).
 pub fn detect_path(path: &Path) -> Result<Option<Format>, FormatError> {
     let name = path.display().to_string();
-    let io = |source| FormatError::Io {
-        path: name.clone(),
-        source,
-    };
+    let io = |source| FormatError::File(crate::files::FileError::io(name.clone(), source));
     let meta = std::fs::metadata(path).map_err(io)?;
     if meta.is_dir() {
         for file in candidates(path, &name)? {
@@ -49,10 +46,7 @@ pub fn detect_path(path: &Path) -> Result<Option<Format>, FormatError> {
 
 /// The files of `dir` that may hold keypoints, in frame order.
 pub(crate) fn candidates(dir: &Path, name: &str) -> Result<Vec<PathBuf>, FormatError> {
-    let io = |source| FormatError::Io {
-        path: name.to_string(),
-        source,
-    };
+    let io = |source| FormatError::File(crate::files::FileError::io(name.to_string(), source));
     let mut files = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(io)? {
         let p = entry.map_err(io)?.path();
@@ -91,10 +85,7 @@ pub(crate) fn read(dir: &Path, name: &str, opts: &ReadOptions) -> Result<Recordi
     let mut times = Vec::new();
     for path in candidates(dir, name)? {
         let fname = path.display().to_string();
-        let io = |source| FormatError::Io {
-            path: fname.clone(),
-            source,
-        };
+        let io = |source| FormatError::File(crate::files::FileError::io(fname.clone(), source));
         let len = std::fs::metadata(&path).map_err(io)?.len();
         if len > MAX_POSE_FILE_BYTES {
             return Err(FormatError::TooLarge {

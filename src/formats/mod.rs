@@ -103,10 +103,7 @@ pub(crate) struct Input<'a> {
 /// Reads a keypoint file, or a folder of per-frame files, into a [`Recording`].
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, FormatError> {
     let name = path.display().to_string();
-    let io = |source| FormatError::Io {
-        path: name.clone(),
-        source,
-    };
+    let io = |source| FormatError::File(crate::files::FileError::io(name.clone(), source));
     let meta = std::fs::metadata(path).map_err(io)?;
     let rec = if meta.is_dir() {
         folder::read(path, &name, opts)?
@@ -133,10 +130,8 @@ pub(crate) fn read_bounded(path: &Path, name: &str, len: u64) -> Result<Vec<u8>,
             limit: MAX_RECORDING_BYTES,
         });
     }
-    std::fs::read(path).map_err(|source| FormatError::Io {
-        path: name.to_string(),
-        source,
-    })
+    std::fs::read(path)
+        .map_err(|source| FormatError::File(crate::files::FileError::io(name.to_string(), source)))
 }
 
 /// Reads keypoints from bytes (no sibling files are consulted); `name` labels errors and

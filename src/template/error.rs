@@ -7,14 +7,9 @@ use crate::skeleton::SkeletonError;
 /// Why a glTF file cannot be used as a hand template. Every variant names the file.
 #[derive(Debug, Error)]
 pub enum TemplateError {
-    /// The file could not be read.
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The OS error.
-        source: std::io::Error,
-    },
+    /// The file could not be read, or it parsed but its content is unusable.
+    #[error(transparent)]
+    File(#[from] crate::files::FileError),
     /// The file is larger than the importer accepts.
     #[error("{path}: too large ({bytes} bytes; the limit is {limit} bytes)")]
     TooLarge {
@@ -31,14 +26,6 @@ pub enum TemplateError {
         /// The file.
         path: String,
         /// The parser's message.
-        message: String,
-    },
-    /// The file parsed but its content is unusable; `message` says why.
-    #[error("{path}: {message}")]
-    Invalid {
-        /// The file.
-        path: String,
-        /// What is wrong.
         message: String,
     },
     /// Required hand joints are missing from the skin.

@@ -27,10 +27,8 @@ pub fn import_gltf(
     options: &ImportOptions,
 ) -> Result<Template, TemplateError> {
     let name = path.display().to_string();
-    let meta = std::fs::metadata(path).map_err(|source| TemplateError::Io {
-        path: name.clone(),
-        source,
-    })?;
+    let io = |source| TemplateError::File(crate::files::FileError::io(&name, source));
+    let meta = std::fs::metadata(path).map_err(io)?;
     if meta.len() > MAX_TEMPLATE_BYTES {
         return Err(TemplateError::TooLarge {
             path: name,
@@ -38,10 +36,7 @@ pub fn import_gltf(
             limit: MAX_TEMPLATE_BYTES,
         });
     }
-    let bytes = std::fs::read(path).map_err(|source| TemplateError::Io {
-        path: name.clone(),
-        source,
-    })?;
+    let bytes = std::fs::read(path).map_err(io)?;
     import_gltf_slice(&bytes, &name, options)
 }
 
@@ -52,10 +47,8 @@ pub fn import_gltf_slice(
     name: &str,
     options: &ImportOptions,
 ) -> Result<Template, TemplateError> {
-    let invalid = |message: String| TemplateError::Invalid {
-        path: name.to_string(),
-        message,
-    };
+    let invalid =
+        |message: String| TemplateError::File(crate::files::FileError::invalid(name, message));
     let gltf_err = |message: String| TemplateError::Gltf {
         path: name.to_string(),
         message,

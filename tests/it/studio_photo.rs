@@ -335,7 +335,7 @@ fn bad_photo_files_show_the_error_and_keep_the_session() {
                 ..files.clone()
             },
             "missing.png",
-            "cannot open",
+            "cannot read",
         ),
     ];
     for (bad, file, needle) in cases {
