@@ -158,9 +158,9 @@ fn write(
         let kp: Vec<[f32; 3]> = f.fit.keypoints.iter().map(|p| p.to_array()).collect();
         sides.insert(f.fit.hand.name().to_string(), json!([{"keypoints": kp}]));
     }
+    // Camera coordinates (x right, y down, z forward), as phrit's sequence files hold hands.
     let pose = serde_json::to_string_pretty(&json!({
-        "order": "mediapipe", "units": "m", "frame": "camera (x right, y down, z forward)",
-        "hands": sides,
+        "order": "mediapipe", "units": "m", "hands": sides,
     }))? + "\n";
     let camera_text = format!("{}\n", camera.to_json());
     let detected: Vec<DetectedHand> = fitted.iter().map(|f| f.detected.clone()).collect();

@@ -247,3 +247,68 @@ fn tracking_a_video_matches_mediapipe_frame_by_frame() {
     eprintln!("video: median {m:.3} px on a 640 px image");
     assert!(m <= 2.0, "median {m} px");
 }
+
+#[test]
+fn fit_from_a_photo_detects_and_fits_both_hands_into_one_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let photo = data().join("call_17d804b5-7118-462d-8191-58d764f591b8.jpg");
+    let out = dir.path().join("hands.glb");
+    let o = phrit(
+        &[
+            "fit",
+            "--image",
+            photo.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--overlay",
+            dir.path().join("fit.png").to_str().unwrap(),
+            "--lbs",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let hands = summary["hands"].as_array().unwrap();
+    assert_eq!(hands.len(), 2);
+    for h in hands {
+        // In front of the camera, a plausible distance for a person at a desk.
+        let z = h["wrist_camera_m"][2].as_f64().unwrap();
+        assert!((0.2..3.0).contains(&z), "{h}");
+        assert!(h["mean_reprojection_px"].as_f64().unwrap() < 10.0, "{h}");
+    }
+    let (doc, _, _) = gltf::import(&out).unwrap();
+    let mut names: Vec<String> = doc
+        .meshes()
+        .map(|m| m.name().unwrap_or("").to_string())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["left hand", "right hand"]);
+    let pose: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("hands.pose.json")).unwrap())
+            .unwrap();
+    assert!(pose["hands"]["right"].is_array() && pose["hands"]["left"].is_array());
+    assert_eq!(
+        files(dir.path()),
+        [
+            "fit.png",
+            "hands.camera.json",
+            "hands.glb",
+            "hands.keypoints2d.json",
+            "hands.pose.json"
+        ]
+    );
+    // The pose file reads back as the two hands.
+    let o = phrit(
+        &[
+            "pose",
+            "--keypoints",
+            dir.path().join("hands.pose.json").to_str().unwrap(),
+            "--lbs",
+            "--out",
+            dir.path().join("again.glb").to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
