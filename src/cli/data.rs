@@ -392,11 +392,7 @@ fn data_render(a: &DataRenderArgs) -> Result<()> {
         );
     }
     let img = grid(&rows);
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
+    let bytes = super::render_out::png_bytes(&img)?;
     export::write_atomic(&a.out, &bytes)
         .with_context(|| format!("{}: cannot write", a.out.display()))?;
     Ok(())

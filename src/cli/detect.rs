@@ -13,6 +13,7 @@ use phrit::skeleton::topology::BONES;
 use serde_json::Value;
 
 use super::common::count_bar;
+use super::render_out::png_bytes;
 
 /// Options of `phrit detect`.
 #[derive(Debug, Args)]
@@ -58,15 +59,6 @@ pub(super) fn overlay(image: &RgbImage, hands: &[DetectedHand]) -> RgbImage {
         phrit::render::viewport::mark_points(&mut out, &p, [255, 255, 255], width);
     }
     out
-}
-
-fn png_bytes(image: &RgbImage) -> Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    image.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
-    Ok(bytes)
 }
 
 /// The photos of a folder, by name.

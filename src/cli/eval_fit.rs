@@ -192,12 +192,7 @@ fn figure_png(cloud: &Cloud, fitted: &TriMesh) -> Result<Vec<u8>> {
         &shot,
     );
     let both = phrit::render::grid(&[vec![dots, hand]]);
-    let mut bytes = Vec::new();
-    both.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
-    Ok(bytes)
+    super::render_out::png_bytes(&both)
 }
 
 /// Runs `phrit eval-fit`: the Table 3 analogue.

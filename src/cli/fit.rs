@@ -210,36 +210,32 @@ pub(super) fn check_outputs(a: &FitArgs) -> Result<()> {
 /// Opacity of the fitted hand over the photo.
 const OVERLAY_OPACITY: f32 = 0.65;
 
-/// The fitted hand (camera coordinates) drawn over `picture` through `camera`, with the
+/// The fitted hands (camera coordinates) drawn over `picture` through `camera`, with the
 /// keypoints `used` (green) and the fitted ones (magenta), as PNG bytes; `beside`: with the
 /// picture itself on its left (for a depth image, which the hand would hide).
 pub(super) fn overlay_png(
     picture: &image::RgbImage,
     camera: &phrit::fit::Camera,
-    mesh: &phrit::template::RenderMesh,
+    meshes: &[&phrit::template::RenderMesh],
     used: &[glam::Vec2],
     fitted: &[glam::Vec2],
     beside: bool,
 ) -> Result<Vec<u8>> {
-    let layer = phrit::render::viewport::render_pinhole(
-        &[phrit::render::viewport::Surface {
+    let surfaces: Vec<phrit::render::viewport::Surface> = meshes
+        .iter()
+        .map(|mesh| phrit::render::viewport::Surface {
             mesh,
             look: phrit::render::viewport::Look::Shaded,
-        }],
-        camera,
-    );
+        })
+        .collect();
+    let layer = phrit::render::viewport::render_pinhole(&surfaces, camera);
     let mut out = phrit::render::viewport::overlay(picture, &layer, OVERLAY_OPACITY);
     phrit::render::viewport::mark_points(&mut out, used, [40, 220, 60], 2);
     phrit::render::viewport::mark_points(&mut out, fitted, [230, 40, 200], 1);
     if beside {
         out = phrit::render::grid(&[vec![picture.clone(), out]]);
     }
-    let mut bytes = Vec::new();
-    out.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
-    Ok(bytes)
+    super::render_out::png_bytes(&out)
 }
 
 /// Runs `phrit fit` to a scan (the depth image's and the photo's fits are `fit_depth` and
@@ -376,7 +372,7 @@ pub(super) fn fit_cloud(a: &FitArgs, cloud: &Cloud, evidence: Evidence) -> Resul
     let warnings = phrit::fit::confidence_warnings(&scores, &result);
     let overlay_png = match (&evidence.picture, &a.overlay) {
         (Some((picture, camera)), Some(_)) => {
-            Some(overlay_png(picture, camera, &posed.0, &[], &[], true)?)
+            Some(overlay_png(picture, camera, &[&posed.0], &[], &[], true)?)
         }
         _ => None,
     };

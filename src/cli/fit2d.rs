@@ -62,7 +62,14 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
                 .iter()
                 .filter_map(|p| camera.project(*p))
                 .collect();
-            Some(overlay_png(img, &camera, &posed.0, &used, &fitted, false)?)
+            Some(overlay_png(
+                img,
+                &camera,
+                &[&posed.0],
+                &used,
+                &fitted,
+                false,
+            )?)
         }
         _ => None,
     };

@@ -19,7 +19,7 @@ use serde_json::json;
 
 use super::args::Shaped;
 use super::common::PosedMesh;
-use super::fit::{FitArgs, beside, check_outputs, pose_fitted};
+use super::fit::{FitArgs, beside, check_outputs, overlay_png, pose_fitted};
 
 /// One detected hand and its fit.
 struct Fitted {
@@ -110,32 +110,13 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
 /// The overlay: every fitted hand drawn over the photo, with the detected landmarks (green)
 /// and where the fits put them (magenta).
 fn overlay(photo: &image::RgbImage, camera: &Camera, fitted: &[Fitted]) -> Result<Vec<u8>> {
-    use phrit::render::viewport::{Look, Surface, mark_points, overlay, render_pinhole};
-    let surfaces: Vec<Surface> = fitted
+    let meshes: Vec<&phrit::template::RenderMesh> = fitted.iter().map(|f| &f.posed.0).collect();
+    let used: Vec<glam::Vec2> = fitted.iter().flat_map(|f| f.detected.points()).collect();
+    let projected: Vec<glam::Vec2> = fitted
         .iter()
-        .map(|f| Surface {
-            mesh: &f.posed.0,
-            look: Look::Shaded,
-        })
+        .flat_map(|f| f.fit.keypoints.iter().filter_map(|p| camera.project(*p)))
         .collect();
-    let layer = render_pinhole(&surfaces, camera);
-    let mut out = overlay(photo, &layer, 0.65);
-    for f in fitted {
-        mark_points(&mut out, &f.detected.points(), [40, 220, 60], 2);
-        let projected: Vec<glam::Vec2> = f
-            .fit
-            .keypoints
-            .iter()
-            .filter_map(|p| camera.project(*p))
-            .collect();
-        mark_points(&mut out, &projected, [230, 40, 200], 1);
-    }
-    let mut bytes = Vec::new();
-    out.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )?;
-    Ok(bytes)
+    overlay_png(photo, camera, &meshes, &used, &projected, false)
 }
 
 /// Writes the scene, then the pose file (both hands), the camera, the detection and the

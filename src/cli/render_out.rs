@@ -88,7 +88,7 @@ pub(super) enum Prepared {
 }
 
 /// `img` encoded as PNG.
-fn png_bytes(img: &RgbImage) -> Result<Vec<u8>> {
+pub(super) fn png_bytes(img: &RgbImage) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
     img.write_to(
         &mut std::io::Cursor::new(&mut bytes),
