@@ -121,7 +121,7 @@ fn iou(a_min: Vec2, a_size: Vec2, b_min: Vec2, b_size: Vec2) -> f32 {
 }
 
 /// MediaPipe's weighted non-maximum suppression: the best remaining palm and every palm
-/// overlapping it by more than [`NMS_OVERLAP`] become one palm, their boxes and keypoints
+/// overlapping it by more than 0.3 (IoU) become one palm, their boxes and keypoints
 /// averaged by score, with the best one's score; best first.
 pub fn suppress(mut palms: Vec<Palm>) -> Vec<Palm> {
     palms.sort_by(|a, b| b.score.total_cmp(&a.score));
