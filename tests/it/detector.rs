@@ -12,7 +12,7 @@ use phrit::detector::{Detector, DetectorOptions};
 use phrit::files::read_image;
 use serde_json::Value;
 
-use crate::common::{files, phrit};
+use crate::common::{assert_fails, files, phrit};
 
 fn data() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/detector")
@@ -152,36 +152,26 @@ fn phrit_detect_writes_what_the_2d_fit_reads() {
 #[test]
 fn no_hand_is_an_error_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let photo = data().join("call_143f8b21-1dc3-4383-bf36-0a54244dfbc0.jpg");
     let out = dir.path().join("hands.json");
-    let o = phrit(
-        &[
+    let detect = |input: &Path| {
+        let args = [
             "detect",
-            photo.to_str().unwrap(),
+            input.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("no hand found"), "{err}");
+        ];
+        phrit(&args, dir.path())
+    };
+    let photo = data().join("call_143f8b21-1dc3-4383-bf36-0a54244dfbc0.jpg");
+    assert_fails(&detect(&photo), "no hand found");
     assert!(files(dir.path()).is_empty());
     let bad = dir.path().join("bad.jpg");
     std::fs::write(&bad, b"\xff\xd8\xff\xe0 not really").unwrap();
-    let o = phrit(
-        &[
-            "detect",
-            bad.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("bad.jpg"), "{err}");
-    assert_eq!(files(dir.path()).len(), 1);
+    assert_fails(&detect(&bad), "bad.jpg");
+    let video = dir.path().join("empty.mp4");
+    std::fs::write(&video, b"").unwrap();
+    assert_fails(&detect(&video), "empty.mp4");
+    assert_eq!(files(dir.path()), ["bad.jpg", "empty.mp4"]);
 }
 
 #[test]
