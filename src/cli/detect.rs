@@ -88,6 +88,25 @@ fn name_of(path: &Path) -> String {
         .unwrap_or_else(|| path.display().to_string())
 }
 
+/// One photo read and searched: its JSON object and how many hands it holds; its overlay goes
+/// to `overlays` when `png` names one.
+fn detect_photo(
+    detector: &Detector,
+    path: &Path,
+    png: Option<PathBuf>,
+    overlays: &mut Vec<(PathBuf, Vec<u8>)>,
+) -> Result<(Value, usize)> {
+    let image = read_image(path)?;
+    let hands = detector
+        .detect(&image)
+        .with_context(|| format!("{}", path.display()))?;
+    if let Some(png) = png {
+        overlays.push((png, png_bytes(&overlay(&image, &hands))?));
+    }
+    let item = json::image_json(&name_of(path), image.dimensions(), &hands);
+    Ok((item, hands.len()))
+}
+
 /// Runs `phrit detect`.
 pub(super) fn run(a: &DetectArgs) -> Result<()> {
     let detector = Detector::new(DetectorOptions {
@@ -96,22 +115,20 @@ pub(super) fn run(a: &DetectArgs) -> Result<()> {
         min_presence: a.min_presence,
     })?;
     let mut overlays: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    let (items, fps, found): (Vec<Value>, Option<f64>, usize) = if a.input.is_dir() {
+    let folder = a.input.is_dir();
+    let (items, fps, found): (Vec<Value>, Option<f64>, usize) = if folder {
         let photos = photos_in(&a.input)?;
         let bar = count_bar(photos.len() as u64, "photos");
         let mut items = Vec::new();
         let mut found = 0;
         for path in &photos {
-            let image = read_image(path)?;
-            let hands = detector
-                .detect(&image)
-                .with_context(|| format!("{}", path.display()))?;
-            found += hands.len();
-            items.push(json::image_json(&name_of(path), image.dimensions(), &hands));
-            if let Some(dir) = &a.overlay {
-                let png = dir.join(Path::new(&name_of(path)).with_extension("png"));
-                overlays.push((png, png_bytes(&overlay(&image, &hands))?));
-            }
+            let png = a
+                .overlay
+                .as_ref()
+                .map(|dir| dir.join(Path::new(&name_of(path)).with_extension("png")));
+            let (item, n) = detect_photo(&detector, path, png, &mut overlays)?;
+            found += n;
+            items.push(item);
             bar.inc(1);
         }
         bar.finish_and_clear();
@@ -146,34 +163,15 @@ pub(super) fn run(a: &DetectArgs) -> Result<()> {
         }
         (items, Some(video.fps), found)
     } else {
-        let image = read_image(&a.input)?;
-        let hands = detector
-            .detect(&image)
-            .with_context(|| format!("{}", a.input.display()))?;
-        if let Some(png) = &a.overlay {
-            overlays.push((png.clone(), png_bytes(&overlay(&image, &hands))?));
-        }
-        let n = hands.len();
-        (
-            vec![json::image_json(
-                &name_of(&a.input),
-                image.dimensions(),
-                &hands,
-            )],
-            None,
-            n,
-        )
+        let (item, n) = detect_photo(&detector, &a.input, a.overlay.clone(), &mut overlays)?;
+        (vec![item], None, n)
     };
     if found == 0 {
         bail!("{}: no hand found", a.input.display());
     }
     let doc = json::document(items, fps);
     let text = serde_json::to_string_pretty(&doc)? + "\n";
-    if let Some(dir) = a
-        .overlay
-        .as_ref()
-        .filter(|_| fps.is_some() || a.input.is_dir())
-    {
+    if let Some(dir) = a.overlay.as_ref().filter(|_| fps.is_some() || folder) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the overlay folder", dir.display()))?;
     }

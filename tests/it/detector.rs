@@ -108,25 +108,34 @@ fn landmarks_match_mediapipe_on_real_photos() {
     );
 }
 
+/// Runs `phrit detect INPUT --out DIR/OUT ARGS…`, asserts that it succeeded, and returns the
+/// JSON it wrote.
+fn detect_json(input: &Path, dir: &Path, out: &str, args: &[&str]) -> Value {
+    let out = dir.join(out);
+    let mut all = vec![
+        "detect",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    all.extend_from_slice(args);
+    let o = phrit(&all, dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+}
+
 #[test]
 fn phrit_detect_writes_what_the_2d_fit_reads() {
     let dir = tempfile::tempdir().unwrap();
     let photo = data().join("call_17d804b5-7118-462d-8191-58d764f591b8.jpg");
     let out = dir.path().join("hands.json");
     let overlay = dir.path().join("overlay.png");
-    let o = phrit(
-        &[
-            "detect",
-            photo.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--overlay",
-            overlay.to_str().unwrap(),
-        ],
+    let doc = detect_json(
+        &photo,
         dir.path(),
+        "hands.json",
+        &["--overlay", overlay.to_str().unwrap()],
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let doc: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     let hands = doc["hands"].as_array().unwrap();
     assert_eq!(hands.len(), 2);
     assert_eq!(hands[0]["world"].as_array().unwrap().len(), 21);
@@ -179,19 +188,7 @@ fn tracking_a_video_matches_mediapipe_frame_by_frame() {
     // `pan.mp4`: 24 frames panning over one of the photos (made with ffmpeg from it);
     // `reference_video.json`: MediaPipe's tracking mode on the same frames.
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("pan.json");
-    let video = data().join("pan.mp4");
-    let o = phrit(
-        &[
-            "detect",
-            video.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let ours: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let ours = detect_json(&data().join("pan.mp4"), dir.path(), "pan.json", &[]);
     assert_eq!(ours["fps"], 24.0);
     let text = std::fs::read_to_string(data().join("reference_video.json")).unwrap();
     let theirs: Value = serde_json::from_str(&text).unwrap();
