@@ -54,8 +54,19 @@ fn main() -> ExitCode {
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // One line: the error and its causes, joined.
-            let msg = format!("{e:#}").replace('\n', " ");
+            // One line: the error and its causes, joined; a cause that the error before it
+            // already quotes (a message that includes its source) is said once.
+            let mut msg = String::new();
+            for cause in e.chain() {
+                let text = cause.to_string().replace('\n', " ");
+                if msg.ends_with(&text) {
+                    continue;
+                }
+                if !msg.is_empty() {
+                    msg.push_str(": ");
+                }
+                msg.push_str(&text);
+            }
             eprintln!("error: {msg}");
             ExitCode::FAILURE
         }

@@ -73,7 +73,7 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
     }
     let clips = read_clips(a)?;
     let t = load_template(&a.template)?;
-    let (posing, gamma) = posing(a, &t)?;
+    let (posing, gamma) = posing(&a.model, &t)?;
 
     let frames = clips[0].frames.len();
     let bar = indicatif::ProgressBar::new((frames * clips.len()) as u64);
@@ -167,10 +167,10 @@ fn read_clips(a: &AnimateArgs) -> Result<Vec<Clip>> {
 }
 
 /// The posing the model flags name, with its shape code: LBS, or PHRIT at its resolution.
-fn posing(a: &AnimateArgs, t: &Template) -> Result<(Posing, Vec<f32>)> {
-    let Some(shaped) = a.model.load()? else {
+pub(super) fn posing(model: &ModelArgs, t: &Template) -> Result<(Posing, Vec<f32>)> {
+    let Some(shaped) = model.load()? else {
         return Ok((Posing::lbs(t), Vec::new()));
     };
-    let resolution = a.model.canonical_resolution();
+    let resolution = model.canonical_resolution();
     Ok((Posing::phrit(&shaped.model, t, resolution)?, shaped.gamma))
 }

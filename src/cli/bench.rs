@@ -36,10 +36,237 @@ pub struct BenchArgs {
     /// Also write the JSON here.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// Time the detector instead, on the photos (PNG, JPEG) of this folder (for example
+    /// tests/data/detector), per photo, per hand and by stage.
+    #[arg(long, value_name = "DIR")]
+    pub detector: Option<PathBuf>,
+    /// With --detector: MediaPipe's Python package (in this interpreter) timed on the same
+    /// photos, its rounds interleaved with phrit's, for the ratio.
+    #[arg(long, value_name = "PYTHON", requires = "detector")]
+    pub mediapipe: Option<PathBuf>,
+    /// With --detector: `phrit track`'s pipeline (tracking, fits, clean-up) on this video's
+    /// frames, decoded first.
+    #[arg(long, value_name = "VIDEO", requires = "detector")]
+    pub video: Option<PathBuf>,
+    /// With --detector: rounds over the photos.
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub rounds: usize,
+}
+
+/// What `phrit bench --detector` measured.
+#[derive(Debug, serde::Serialize)]
+struct SeeingReport {
+    machine: String,
+    detector: phrit::bench::seeing::DetectorBench,
+    mediapipe: Option<MediapipeTiming>,
+    track: Option<phrit::bench::seeing::TrackBench>,
+    video: Option<String>,
+}
+
+/// MediaPipe's timings on the same photos, and phrit's over them.
+#[derive(Debug, serde::Serialize)]
+struct MediapipeTiming {
+    version: String,
+    photo_ms: f64,
+    hand_ms: f64,
+    hands: usize,
+    photo_ratio: f64,
+    hand_ratio: f64,
+}
+
+/// MediaPipe's side of the interleaved rounds: the Python process, waiting for "round".
+struct Mediapipe {
+    child: std::process::Child,
+    input: std::process::ChildStdin,
+    output: std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
+    version: String,
+    ms: Vec<f64>,
+    hands: usize,
+}
+
+impl Mediapipe {
+    /// Starts `python` on the photos and waits until it has warmed up.
+    fn start(python: &std::path::Path, photos: &[PathBuf]) -> Result<Mediapipe> {
+        use std::io::BufRead;
+        let script =
+            std::env::temp_dir().join(format!("phrit-mediapipe-{}.py", std::process::id()));
+        std::fs::write(&script, include_str!("mediapipe_rounds.py"))?;
+        let mut child = std::process::Command::new(python)
+            .arg(&script)
+            .args(photos)
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .with_context(|| format!("{}: cannot run", python.display()))?;
+        let (Some(input), Some(out)) = (child.stdin.take(), child.stdout.take()) else {
+            anyhow::bail!("{}: no pipes", python.display());
+        };
+        let mut output = std::io::BufReader::new(out).lines();
+        let first = output.next().transpose()?.unwrap_or_default();
+        let _ = std::fs::remove_file(&script);
+        let ready: serde_json::Value = serde_json::from_str(&first).with_context(|| {
+            format!(
+                "{}: MediaPipe did not start (is mediapipe 0.10 installed there?)",
+                python.display()
+            )
+        })?;
+        Ok(Mediapipe {
+            child,
+            input,
+            output,
+            version: ready["ready"].as_str().unwrap_or("?").to_string(),
+            ms: Vec::new(),
+            hands: 0,
+        })
+    }
+
+    /// One timed round over the photos.
+    fn round(&mut self) -> Result<()> {
+        use std::io::Write;
+        writeln!(self.input, "round")?;
+        self.input.flush()?;
+        let line = self.output.next().transpose()?.unwrap_or_default();
+        let v: serde_json::Value =
+            serde_json::from_str(&line).context("MediaPipe's round did not answer")?;
+        let ms = v["ms"].as_array().context("MediaPipe's round: no times")?;
+        self.ms.extend(ms.iter().filter_map(|m| m.as_f64()));
+        self.hands = v["hands"].as_u64().unwrap_or(0) as usize;
+        Ok(())
+    }
+}
+
+impl Drop for Mediapipe {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Runs `phrit bench --detector DIR`.
+fn run_detector(a: &BenchArgs, dir: &std::path::Path) -> Result<()> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list the folder", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
+        .collect();
+    paths.sort();
+    if paths.is_empty() {
+        anyhow::bail!(
+            "{}: no photos (.png, .jpg, .jpeg) in the folder",
+            dir.display()
+        );
+    }
+    let photos = paths
+        .iter()
+        .map(|p| phrit::files::read_image(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let detector = phrit::detector::Detector::new(Default::default())?;
+    let mut mediapipe = a
+        .mediapipe
+        .as_deref()
+        .map(|py| Mediapipe::start(py, &paths))
+        .transpose()?;
+    let mut failed = None;
+    let detector_bench = phrit::bench::seeing::detector(&detector, &photos, a.rounds, |_| {
+        if let Some(m) = mediapipe.as_mut()
+            && failed.is_none()
+            && let Err(e) = m.round()
+        {
+            failed = Some(e);
+        }
+    });
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    let mediapipe = mediapipe.map(|m| {
+        let photo_ms = phrit::bench::median(m.ms.clone());
+        let hand_ms = m.ms.iter().sum::<f64>() / (a.rounds.max(1) * m.hands.max(1)) as f64;
+        MediapipeTiming {
+            version: m.version.clone(),
+            photo_ms,
+            hand_ms,
+            hands: m.hands,
+            photo_ratio: detector_bench.photo_ms / photo_ms,
+            hand_ratio: detector_bench.hand_ms / hand_ms,
+        }
+    });
+    let track = match &a.video {
+        Some(v) => {
+            let mut reader = phrit::files::VideoReader::open(v)?;
+            let mut frames = Vec::new();
+            while let Some((f, _)) = reader.next_frame()? {
+                frames.push(f);
+            }
+            let t = Template::bundled()?;
+            let bench = phrit::bench::seeing::track(
+                &detector,
+                &t.rest,
+                &frames,
+                reader.fps as f32,
+                Default::default(),
+            )
+            .with_context(|| format!("{}: the track pipeline failed", v.display()))?;
+            Some(bench)
+        }
+        None => None,
+    };
+    let report = SeeingReport {
+        machine: phrit::bench::machine_line(),
+        detector: detector_bench,
+        mediapipe,
+        track,
+        video: a.video.as_ref().map(|v| v.display().to_string()),
+    };
+    let text = serde_json::to_string_pretty(&report)?;
+    if let Some(out) = &a.out {
+        export::write_atomic(out, text.as_bytes())
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    if a.json {
+        println!("{text}");
+        return Ok(());
+    }
+    let d = &report.detector;
+    println!("{}", report.machine);
+    println!(
+        "detector: {} photos, {} hands, {} rounds, {} threads: {:.1} ms a photo (median), {:.1} ms \
+         a hand (mean); palm stage {:.1} ms, landmark stage {:.1} ms a hand",
+        d.photos, d.hands, d.rounds, d.threads, d.photo_ms, d.hand_ms, d.palm_ms, d.landmark_ms
+    );
+    if let Some(m) = &report.mediapipe {
+        println!(
+            "MediaPipe {} (Python, the same photos, interleaved): {:.1} ms a photo, {:.1} ms a \
+             hand ({} hands); phrit / MediaPipe: {:.2}× a photo, {:.2}× a hand",
+            m.version, m.photo_ms, m.hand_ms, m.hands, m.photo_ratio, m.hand_ratio
+        );
+    }
+    if let (Some(t), Some(v)) = (&report.track, &report.video) {
+        println!(
+            "track ({v}, {} frames of {}×{}, {} hands): {:.1} ms a frame = {:.1} frames/s \
+             (detection {:.1}, fits {:.1}, clean-up {:.2} ms a frame)",
+            t.frames,
+            t.size.0,
+            t.size.1,
+            t.hands,
+            t.total_ms,
+            t.fps,
+            t.detect_ms,
+            t.fit_ms,
+            t.clean_ms
+        );
+    }
+    Ok(())
 }
 
 /// Runs `phrit bench`.
 pub(super) fn run(a: &BenchArgs) -> Result<()> {
+    if let Some(dir) = &a.detector {
+        return run_detector(a, dir);
+    }
     let model = a.model.as_deref();
     let fit_runs = a.fit_runs;
     let device = burn::tensor::Device::flex();

@@ -221,6 +221,19 @@ pub(super) fn overlay_png(
     fitted: &[glam::Vec2],
     beside: bool,
 ) -> Result<Vec<u8>> {
+    let out = overlay_image(picture, camera, meshes, used, fitted, beside);
+    super::render_out::png_bytes(&out)
+}
+
+/// [`overlay_png`]'s image.
+pub(super) fn overlay_image(
+    picture: &image::RgbImage,
+    camera: &phrit::fit::Camera,
+    meshes: &[&phrit::template::RenderMesh],
+    used: &[glam::Vec2],
+    fitted: &[glam::Vec2],
+    beside: bool,
+) -> image::RgbImage {
     let surfaces: Vec<phrit::render::viewport::Surface> = meshes
         .iter()
         .map(|mesh| phrit::render::viewport::Surface {
@@ -235,7 +248,7 @@ pub(super) fn overlay_png(
     if beside {
         out = phrit::render::grid(&[vec![picture.clone(), out]]);
     }
-    super::render_out::png_bytes(&out)
+    out
 }
 
 /// Runs `phrit fit` to a scan (the depth image's and the photo's fits are `fit_depth` and

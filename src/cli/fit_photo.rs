@@ -28,18 +28,6 @@ struct Fitted {
     posed: PosedMesh,
 }
 
-/// What the fit of one detected hand is given: its landmarks above `min_confidence`, its world
-/// landmarks.
-fn observation(d: &DetectedHand, min_confidence: f32) -> ImageObservation {
-    let confidence = d.confidence();
-    ImageObservation {
-        hand: d.hand,
-        points: d.points(),
-        weights: confidence.map(|c| if c > min_confidence { c } else { 0.0 }),
-        world: Some(d.world),
-    }
-}
-
 /// Runs `phrit fit --image PHOTO` without 2D keypoints.
 pub(super) fn run(a: &FitArgs) -> Result<()> {
     let Some(photo_path) = a.image.clone() else {
@@ -91,7 +79,7 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
     };
     let mut fitted = Vec::new();
     for d in hands {
-        let obs = observation(&d, a.min_confidence);
+        let obs = ImageObservation::detected(&d, a.min_confidence, true);
         let fit = fit_image(&t.rest, &camera, &obs, &prior, &ImageFitOptions::default())
             .with_context(|| format!("{photo_name}: the {} hand", d.hand))?;
         let skel = Skeleton::new(fit.keypoints, fit.hand)?;

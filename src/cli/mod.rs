@@ -25,6 +25,7 @@ mod sequence;
 mod skeleton;
 mod studio;
 mod template;
+mod track;
 mod train;
 
 #[cfg(test)]
@@ -78,6 +79,10 @@ pub enum Command {
     /// landmark model, bundled) and write their 2D keypoints, world landmarks and handedness as
     /// phrit's 2D keypoint JSON (see docs/seeing.md).
     Detect(detect::DetectArgs),
+    /// Follow and fit the hands of a video frame by frame, clean them up into a clip and write
+    /// it as a sequence, a glTF/BVH/PC2 animation or the video with the hands drawn over it
+    /// (see docs/seeing.md).
+    Track(track::TrackArgs),
     /// Fit the hand to a point cloud or scan (PLY points or mesh, OBJ mesh), a depth image, or
     /// 2D keypoints in a photo with its camera, and write the fitted mesh, its pose file and
     /// shape code.
@@ -132,6 +137,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(a) => train::run(&a),
         Command::Eval(a) => eval::run(&a),
         Command::Detect(a) => detect::run(&a),
+        Command::Track(a) => track::run(&a),
         Command::Fit(a) => match (&a.keypoints2d, &a.depth, &a.image) {
             (Some(_), _, _) => fit2d::run(&a),
             (None, Some(_), _) => fit_depth::run(&a),

@@ -17,6 +17,7 @@ pub mod networks;
 pub mod palm;
 pub mod rect;
 pub mod tensor;
+pub mod tracker;
 
 use glam::{Vec2, Vec3};
 use image::RgbImage;
@@ -27,6 +28,7 @@ use networks::Networks;
 use palm::{PALM_INPUT, Palm};
 pub use rect::NormRect;
 use tensor::{Border, PixelRect};
+pub use tracker::{HandTracker, TrackedHand, TrackerOptions};
 
 use crate::hand::Hand;
 use crate::skeleton::NUM_KEYPOINTS;
@@ -203,6 +205,23 @@ impl Detector {
         image: &RgbImage,
         previous: &[DetectedHand],
     ) -> Result<Vec<DetectedHand>, DetectError> {
+        let search = previous.len() < self.options.max_hands;
+        Ok(self
+            .track_from(image, previous, search)?
+            .into_iter()
+            .map(|(hand, _)| hand)
+            .collect())
+    }
+
+    /// [`Detector::track`] with the palm search asked for (`search_palms`) rather than
+    /// decided, and with each hand the index in `previous` of the hand it was tracked from
+    /// (`None` for a hand the palm detector found).
+    pub fn track_from(
+        &self,
+        image: &RgbImage,
+        previous: &[DetectedHand],
+        search_palms: bool,
+    ) -> Result<Vec<(DetectedHand, Option<usize>)>, DetectError> {
         check_image(image)?;
         let size = image.dimensions();
         let tracked: Vec<NormRect> = previous
@@ -214,21 +233,31 @@ impl Detector {
                 NormRect::from_landmarks(&unit, size)
             })
             .collect();
-        let mut rects: Vec<(NormRect, Option<f32>)> = Vec::new();
-        if tracked.len() < self.options.max_hands {
+        // Each rectangle carries (palm score, index of the hand it tracks).
+        let mut rects: Vec<(NormRect, (Option<f32>, Option<usize>))> = Vec::new();
+        if search_palms {
             for p in self.palms(image)? {
-                rects.push((p.hand_rect(size), Some(p.score)));
+                rects.push((p.hand_rect(size), (Some(p.score), None)));
             }
         }
-        rects.extend(tracked.into_iter().map(|r| (r, None)));
-        let mut hands = Vec::new();
-        for (rect, score) in rect::associate(rects, SAME_HAND_IOU) {
-            if let Some(mut hand) = self.hand_in(image, &rect)? {
-                hand.palm_score = score;
-                hands.push(hand);
-            }
-        }
-        Ok(hands)
+        rects.extend(
+            tracked
+                .into_iter()
+                .enumerate()
+                .map(|(i, r)| (r, (None, Some(i)))),
+        );
+        // The hands' landmark runs are independent: one per core.
+        use rayon::prelude::*;
+        let found: Vec<_> = rect::associate(rects, SAME_HAND_IOU)
+            .into_par_iter()
+            .map(|(rect, (score, from))| {
+                Ok(self.hand_in(image, &rect)?.map(|mut hand| {
+                    hand.palm_score = score;
+                    (hand, from)
+                }))
+            })
+            .collect::<Result<_, DetectError>>()?;
+        Ok(found.into_iter().flatten().collect())
     }
 }
 

@@ -30,6 +30,8 @@ pub struct VideoReader {
     pub size: (u32, u32),
     /// Frames per second (the stream's average rate).
     pub fps: f64,
+    /// The number of frames the container states, where it does (for progress only).
+    pub frame_count: Option<usize>,
     child: Child,
     out: ChildStdout,
     next: usize,
@@ -64,7 +66,7 @@ impl VideoReader {
         }
         let probe = Command::new("ffprobe")
             .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
-            .arg("stream=width,height,avg_frame_rate,r_frame_rate:stream_side_data=rotation")
+            .arg("stream=width,height,avg_frame_rate,r_frame_rate,nb_frames:stream_side_data=rotation")
             .args(["-of", "json"])
             .arg(path)
             .output()
@@ -105,6 +107,10 @@ impl VideoReader {
         let fps = rate(stream.get("avg_frame_rate"))
             .or(rate(stream.get("r_frame_rate")))
             .ok_or_else(|| bad("the video stream states no frame rate".into()))?;
+        let frame_count = stream["nb_frames"]
+            .as_str()
+            .and_then(|n| n.parse().ok())
+            .filter(|&n: &usize| n > 0);
         let mut child = Command::new("ffmpeg")
             .args(["-v", "error", "-nostdin", "-i"])
             .arg(path)
@@ -120,6 +126,7 @@ impl VideoReader {
             path: path.to_path_buf(),
             size,
             fps,
+            frame_count,
             child,
             out,
             next: 0,

@@ -93,3 +93,33 @@ pub enum Keypoints2dError {
     #[error(transparent)]
     Camera(#[from] CameraError),
 }
+
+/// Errors of fitting a video ([`crate::fit::video::VideoFitter`]); the caller adds the
+/// video's name.
+#[derive(Debug, thiserror::Error)]
+pub enum VideoFitError {
+    /// A frame is not the camera's size.
+    #[error("frame {frame}: a {}×{} image, but the camera is {}×{}", image.0, image.1, camera.0, camera.1)]
+    Size {
+        /// The frame's index.
+        frame: usize,
+        /// The frame's size (px).
+        image: (u32, u32),
+        /// The camera's image size (px).
+        camera: (u32, u32),
+    },
+    /// The detector failed on a frame.
+    #[error("frame {frame}: {error}")]
+    Detect {
+        /// The frame's index.
+        frame: usize,
+        /// What went wrong.
+        error: crate::detector::DetectError,
+    },
+    /// No frame was pushed.
+    #[error("the video has no frames")]
+    NoFrames,
+    /// No hand was found and fitted in any frame.
+    #[error("no hand found in any frame")]
+    NoHands,
+}

@@ -31,6 +31,8 @@
 //! - [`depth`], one depth camera, one side of the hand: [`depth::crop`] (the crop to the
 //!   hand and its back-projection; the files are [`crate::camera::depth_image`]) and
 //!   [`depth::eval`] (depth images rendered from held-out synthetic scans, and the measures);
+//! - [`video`]: a video, frame by frame: the detector's tracker, each hand's fit started from
+//!   its last, and the hands as one recording for the clean-up;
 //! - [`inputs`]: a photo fit's and a depth fit's files, read and checked (CLI and studio).
 
 pub mod depth;
@@ -39,12 +41,15 @@ pub mod inputs;
 pub mod photo;
 pub mod scan;
 pub mod shared;
+pub mod video;
 
 pub use crate::camera::{Camera, CameraError};
 pub use depth::crop::{DepthError, DepthImage, HandPoints, Mask};
-pub use error::{FitError, ImageFitError, InputError, Keypoints2dError};
+pub use error::{FitError, ImageFitError, InputError, Keypoints2dError, VideoFitError};
 pub use inputs::{DepthFiles, DepthInput, PhotoFiles, PhotoInput};
-pub use photo::image::{ImageFit, ImageFitOptions, ImageObservation, ShapePrior, fit_image};
+pub use photo::image::{
+    ImageFit, ImageFitOptions, ImageObservation, ShapePrior, fit_image, fit_image_from,
+};
 pub use photo::keypoints2d::{Keypoints2d, Read2dOptions};
 pub use shared::cloud::Cloud;
 pub use shared::fitter::{Fitter, coarse_resolution};
@@ -53,3 +58,4 @@ pub use shared::report::{FitResult, Progress, StageTime, Terms};
 pub use shared::score::{FitScores, confidence_warnings, score, score_from};
 pub use shared::surface::DiffSurface;
 pub use shared::vjp::{PoseGradient, PoseVjp};
+pub use video::{FittedHand, FrameHands, VideoFitOptions, VideoFitter};

@@ -299,3 +299,95 @@ fn fit_from_a_photo_detects_and_fits_both_hands_into_one_scene() {
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn phrit_track_follows_both_hands_into_one_skeleton_clip() {
+    // `pan.mp4`'s two hands, tracked, fitted and cleaned into a sequence, then as BVH and
+    // as the video with the hands drawn over it.
+    let dir = tempfile::tempdir().unwrap();
+    let video = data().join("pan.mp4");
+    let clip = dir.path().join("clip.json");
+    let summary = crate::common::phrit_json(
+        &[
+            "track",
+            video.to_str().unwrap(),
+            "--out",
+            clip.to_str().unwrap(),
+            "--palm-interval",
+            "1",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert_eq!(summary["frames"], 24);
+    let hands = summary["hands"].as_array().unwrap();
+    assert_eq!(hands.len(), 2, "{summary}");
+    for h in hands {
+        assert!(h["frames_fitted"].as_u64().unwrap() >= 23, "{h}");
+        assert!(h["mean_reprojection_px"].as_f64().unwrap() < 8.0, "{h}");
+    }
+    // The clip reads back: two hands, 24 frames at the video's times, one skeleton each.
+    let rec = phrit::formats::read(&clip, &Default::default()).unwrap();
+    assert_eq!(rec.frame_count(), 24);
+    assert_eq!(rec.hands.len(), 2);
+    let times = rec.times.clone().unwrap();
+    assert!((times[23] - 23.0 / 24.0).abs() < 1e-4, "{times:?}");
+    for t in &rec.hands {
+        let cv = phrit::motion::bone_length_cv(&t.frames);
+        assert!(cv.iter().all(|&c| c < 1e-3), "{cv:?}");
+        // In front of the camera throughout.
+        assert!(t.frames.iter().all(|f| f[0].z > 0.1), "{}", t.hand);
+    }
+    let bvh = dir.path().join("clip.bvh");
+    let o = phrit(
+        &[
+            "track",
+            video.to_str().unwrap(),
+            "--out",
+            bvh.to_str().unwrap(),
+            "--frames",
+            "6",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mp4 = dir.path().join("overlay.mp4");
+    let o = phrit(
+        &[
+            "track",
+            video.to_str().unwrap(),
+            "--out",
+            mp4.to_str().unwrap(),
+            "--frames",
+            "6",
+            "--lbs",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let probe = std::process::Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+        .args(["-show_entries", "stream=nb_read_frames", "-of", "csv=p=0"])
+        .arg(&mp4)
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8_lossy(&probe.stdout).trim(), "6");
+    assert_eq!(
+        files(dir.path()),
+        [
+            "clip-left.bvh",
+            "clip-right.bvh",
+            "clip.json",
+            "overlay.mp4"
+        ]
+    );
+    // A file that is not a video: one line naming it, nothing written.
+    let bad = dir.path().join("not-a-video.mp4");
+    std::fs::write(&bad, b"no video here").unwrap();
+    let o = phrit(
+        &["track", bad.to_str().unwrap(), "--out", "x.json"],
+        dir.path(),
+    );
+    assert_fails(&o, "not-a-video.mp4");
+    assert!(!dir.path().join("x.json").exists());
+}

@@ -32,6 +32,7 @@ use rand::SeedableRng;
 
 use crate::camera::pinhole::Camera;
 use crate::data::synth::IdentityParams;
+use crate::detector::DetectedHand;
 use crate::fit::error::ImageFitError;
 use crate::fit::shared::params::{
     ANGLES, DIM, LENGTHS, PALM_WIDTH, Parameterisation, Params, ROTATION, SCALE, THUMB,
@@ -59,6 +60,22 @@ pub struct ImageObservation {
     /// 3D keypoints of the same hand in any frame (metres, its true side), when known: their
     /// bone lengths and angles then bind the fit, and with them the depth.
     pub world: Option<[Vec3; NUM_KEYPOINTS]>,
+}
+
+impl ImageObservation {
+    /// What the detector saw of one hand: its landmarks, weighted by their confidence where
+    /// that is above `min_confidence` (unused below), and its world landmarks as the 3D prior
+    /// when `world` is set.
+    pub fn detected(d: &DetectedHand, min_confidence: f32, world: bool) -> ImageObservation {
+        ImageObservation {
+            hand: d.hand,
+            points: d.points(),
+            weights: d
+                .confidence()
+                .map(|c| if c > min_confidence { c } else { 0.0 }),
+            world: world.then_some(d.world),
+        }
+    }
 }
 
 /// Settings of a 2D fit.
@@ -118,6 +135,9 @@ pub struct ImageFit {
     pub world_given: bool,
     /// Wall-clock time (s).
     pub seconds: f32,
+    /// The fitted parameters (of the right hand the fit solves for; a left hand is their
+    /// mirror image): where the next frame's fit of a video starts.
+    pub params: Params,
 }
 
 /// The prior on the shape parameters: a mean and a standard deviation for each of
@@ -268,7 +288,8 @@ pub fn pose_residuals(q: &Params, rest: &Params, out: &mut Vec<f32>) {
     }
 }
 
-/// With given 3D keypoints (parameters `given`): shape parameters about theirs (/ 0.01) and
+/// With given 3D keypoints (parameters `given`, their shape within
+/// [`GIVEN_SHAPE_LIMIT_SIGMAS`] of the prior's): shape parameters about theirs (/ 0.01) and
 /// joint angles about theirs (/ 0.15 rad).
 pub fn given_residuals(q: &Params, given: &Params, out: &mut Vec<f32>) {
     for i in SCALE..ANGLES {
@@ -289,6 +310,22 @@ struct Problem<'a> {
     rest_q: Params,
     given: Option<Params>,
     opts: &'a ImageFitOptions,
+}
+
+/// How far (in σ of the shape prior) given 3D keypoints' shape may stray from the
+/// population before it is taken as wrong: a detector's world landmarks of a hand half out of
+/// view can shrink a finger's bone to nothing.
+pub const GIVEN_SHAPE_LIMIT_SIGMAS: f32 = 3.0;
+
+impl ShapePrior {
+    /// Brings the shape parameters of given 3D keypoints within
+    /// [`GIVEN_SHAPE_LIMIT_SIGMAS`] of the prior's means.
+    pub fn clamp_given(&self, q: &mut Params) {
+        for i in 0..SHAPE_DIM {
+            let (m, s) = (self.mean[i], GIVEN_SHAPE_LIMIT_SIGMAS * self.sigma[i]);
+            q[SCALE + i] = q[SCALE + i].clamp(m - s, m + s);
+        }
+    }
 }
 
 impl Problem<'_> {
@@ -456,71 +493,35 @@ fn reprojection(
     (reprojection_px, sum / n.max(1) as f32)
 }
 
-/// Fits the hand to 2D keypoints seen by `camera`; `template_rest` is the template's rest
-/// skeleton (right hand), `prior` the shape prior.
-pub fn fit_image(
+/// Levenberg-Marquardt over all parameters from `q`: the energy and where it ends.
+fn refine(problem: &Problem, mut q: Params, iterations: usize) -> (f64, Params) {
+    let resid = |x: &[f32]| -> Option<Vec<f32>> {
+        let q: Params = x.try_into().ok()?;
+        problem.residuals(&q)
+    };
+    let all: Vec<usize> = (0..DIM).collect();
+    let (c, _) = levenberg_marquardt(&resid, &mut q, &all, lm_settings(iterations));
+    (c, q)
+}
+
+/// The search: the hand's rigid placement for every start pose (the given 3D keypoints' own,
+/// else [`ImageFitOptions::start_poses`]) seen from every viewing direction, the best
+/// distinct few refined over all parameters; the lowest energy, or `None` when none is finite.
+fn search(
+    problem: &Problem,
     template_rest: &Skeleton,
-    camera: &Camera,
-    obs: &ImageObservation,
-    prior: &ShapePrior,
+    given: Option<&Params>,
     opts: &ImageFitOptions,
-) -> Result<ImageFit, ImageFitError> {
-    let start = Instant::now();
-    let used = obs
-        .weights
-        .iter()
-        .zip(&obs.points)
-        .filter(|(w, p)| **w > 0.0 && p.is_finite())
-        .count();
-    if used < crate::fit::photo::keypoints2d::MIN_CONFIDENT {
-        return Err(ImageFitError::Input {
-            name: "2D keypoints".into(),
-            problem: format!(
-                "only {used} usable keypoints; a 2D fit needs at least {}",
-                crate::fit::photo::keypoints2d::MIN_CONFIDENT
-            ),
-        });
-    }
-    // Into right-hand space: mirror the observations about the principal point's column.
-    let left = obs.hand == Hand::Left;
-    let points = obs.points.map(|p| {
-        if left {
-            Vec2::new(2.0 * camera.cx - p.x, p.y)
-        } else {
-            p
-        }
-    });
-    let weights = std::array::from_fn(|k| {
-        if points[k].is_finite() {
-            obs.weights[k].max(0.0)
-        } else {
-            0.0
-        }
-    });
-    let param = Parameterisation::new(template_rest);
-    let rest_q = param.rest_params();
-    let given = match &obs.world {
-        Some(w) => {
-            let w = w.map(|p| obs.hand.mirror_point(p));
-            let (_, q, _) = Parameterisation::from_keypoints(template_rest, &w)
-                .map_err(ImageFitError::World)?;
-            Some(q)
-        }
-        None => None,
-    };
-    let problem = Problem {
-        param: param.clone(),
-        camera,
-        obs: points,
-        weights,
-        prior,
-        rest_q,
-        given,
-        opts,
-    };
+) -> Result<Option<(f64, Params, String)>, ImageFitError> {
+    let param = &problem.param;
+    let rest_q = problem.rest_q;
+    let prior = problem.prior;
+    let camera = problem.camera;
+    let points = &problem.obs;
+    let weights = &problem.weights;
     // Start shapes and poses: the given hand's, else the prior's mean shape in three poses.
     let mut starts: Vec<(String, Params)> = Vec::new();
-    match &given {
+    match given {
         Some(g) => {
             let mut q = *g;
             q[ROTATION..ROTATION + 3].fill(0.0);
@@ -559,7 +560,7 @@ pub fn fit_image(
     hyps.sort_by(|a, b| a.0.total_cmp(&b.0));
     let chosen = distinct_placements(hyps, opts.refine.max(1));
     // Refine each over all parameters.
-    let refined: Vec<(f64, Params, String, usize)> = {
+    let refined: Vec<(f64, Params, String)> = {
         use rayon::prelude::*;
         chosen
             .par_iter()
@@ -568,19 +569,134 @@ pub fn fit_image(
                 let mut q = *q;
                 q[ROTATION..ROTATION + 3].copy_from_slice(&rig[..3]);
                 q[TRANSLATION..TRANSLATION + 3].copy_from_slice(&rig[3..]);
-                let resid = |x: &[f32]| -> Option<Vec<f32>> {
-                    let q: Params = x.try_into().ok()?;
-                    problem.residuals(&q)
-                };
-                let all: Vec<usize> = (0..DIM).collect();
-                let (c, it) =
-                    levenberg_marquardt(&resid, &mut q, &all, lm_settings(opts.iterations));
-                (c, q, format!("{name}, view {i}"), it)
+                let (c, q) = refine(problem, q, opts.iterations);
+                (c, q, format!("{name}, view {i}"))
             })
             .collect()
     };
-    let Some((energy, q, hypothesis, _)) = refined
+    Ok(refined
         .into_iter()
+        .filter(|r| r.0.is_finite())
+        .min_by(|a, b| a.0.total_cmp(&b.0)))
+}
+
+/// Fits the hand to 2D keypoints seen by `camera` (searching placements and poses);
+/// `template_rest` is the template's rest
+/// skeleton (right hand), `prior` the shape prior.
+pub fn fit_image(
+    template_rest: &Skeleton,
+    camera: &Camera,
+    obs: &ImageObservation,
+    prior: &ShapePrior,
+    opts: &ImageFitOptions,
+) -> Result<ImageFit, ImageFitError> {
+    fit_image_started(template_rest, camera, obs, prior, opts, None)
+}
+
+/// [`fit_image`] for the next frame of a video: refined from `previous` (the last frame's fit
+/// of the same hand) alone, without the search over placements and poses, unless that ends
+/// more than [`RESTART_SIGMAS`] pixel σ off the keypoints on average (the hand moved too far,
+/// or the last fit was wrong): then the full search runs too and the lower energy wins.
+pub fn fit_image_from(
+    template_rest: &Skeleton,
+    camera: &Camera,
+    obs: &ImageObservation,
+    prior: &ShapePrior,
+    opts: &ImageFitOptions,
+    previous: &ImageFit,
+) -> Result<ImageFit, ImageFitError> {
+    let previous = (previous.hand == obs.hand).then_some(previous);
+    fit_image_started(template_rest, camera, obs, prior, opts, previous)
+}
+
+/// A frame-to-frame refinement that ends this many pixel σ off on average starts over.
+pub const RESTART_SIGMAS: f32 = 4.0;
+
+/// [`fit_image`], started from `previous` when given.
+fn fit_image_started(
+    template_rest: &Skeleton,
+    camera: &Camera,
+    obs: &ImageObservation,
+    prior: &ShapePrior,
+    opts: &ImageFitOptions,
+    previous: Option<&ImageFit>,
+) -> Result<ImageFit, ImageFitError> {
+    let start = Instant::now();
+    let used = obs
+        .weights
+        .iter()
+        .zip(&obs.points)
+        .filter(|(w, p)| **w > 0.0 && p.is_finite())
+        .count();
+    if used < crate::fit::photo::keypoints2d::MIN_CONFIDENT {
+        return Err(ImageFitError::Input {
+            name: "2D keypoints".into(),
+            problem: format!(
+                "only {used} usable keypoints; a 2D fit needs at least {}",
+                crate::fit::photo::keypoints2d::MIN_CONFIDENT
+            ),
+        });
+    }
+    // Into right-hand space: mirror the observations about the principal point's column.
+    let left = obs.hand == Hand::Left;
+    let points = obs.points.map(|p| {
+        if left {
+            Vec2::new(2.0 * camera.cx - p.x, p.y)
+        } else {
+            p
+        }
+    });
+    let weights = std::array::from_fn(|k| {
+        if points[k].is_finite() {
+            obs.weights[k].max(0.0)
+        } else {
+            0.0
+        }
+    });
+    let param = Parameterisation::new(template_rest);
+    let rest_q = param.rest_params();
+    let given = match &obs.world {
+        Some(w) => {
+            let w = w.map(|p| obs.hand.mirror_point(p));
+            let (_, mut q, _) = Parameterisation::from_keypoints(template_rest, &w)
+                .map_err(ImageFitError::World)?;
+            prior.clamp_given(&mut q);
+            Some(q)
+        }
+        None => None,
+    };
+    let problem = Problem {
+        param: param.clone(),
+        camera,
+        obs: points,
+        weights,
+        prior,
+        rest_q,
+        given,
+        opts,
+    };
+    let warm = previous.map(|p| {
+        let (c, q) = refine(&problem, p.params, opts.iterations);
+        (c, q, "the last frame's fit".to_string())
+    });
+    let needs_search = match &warm {
+        None => true,
+        Some((c, q, _)) => {
+            !c.is_finite()
+                || param.keypoints(q).map_or(true, |kp| {
+                    reprojection(camera, &kp, &points, &weights).1
+                        > RESTART_SIGMAS * opts.pixel_sigma
+                })
+        }
+    };
+    let searched = if needs_search {
+        search(&problem, template_rest, given.as_ref(), opts)?
+    } else {
+        None
+    };
+    let Some((energy, q, hypothesis)) = [warm, searched]
+        .into_iter()
+        .flatten()
         .filter(|r| r.0.is_finite())
         .min_by(|a, b| a.0.total_cmp(&b.0))
     else {
@@ -602,6 +718,7 @@ pub fn fit_image(
         hypothesis,
         world_given: given.is_some(),
         seconds: start.elapsed().as_secs_f32(),
+        params: q,
     })
 }
 

@@ -2,7 +2,10 @@
 //! forward pass and plain LBS on the same canonical meshes, the GEMM rate the machine reaches
 //! between those frames, and canonical-mesh extraction time, with the machine they ran on (the
 //! CPU model and the SIMD level the kernels picked: the ratios depend on both). Every ratio in
-//! docs/performance.md's table comes from one run of this.
+//! docs/performance.md's table comes from one run of this. [`seeing`] times the detector and
+//! `phrit track`'s pipeline (docs/seeing.md).
+
+pub mod seeing;
 
 use std::time::Instant;
 
@@ -429,7 +432,7 @@ impl GemmProbe {
 }
 
 /// The median of `v` (NaN when empty).
-fn median(mut v: Vec<f64>) -> f64 {
+pub fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }

@@ -1,0 +1,274 @@
+//! Fitting a video: every frame's hands found by the detector's tracker (each hand followed
+//! from its last crop, with its identity and side, the palm detector at an interval), each
+//! hand fitted to its 2D landmarks with its world landmarks as the 3D prior, in the camera's
+//! coordinates, every fit after a hand's first started from its last
+//! ([`crate::fit::photo::image::fit_image_from`]); then the hands as one [`Recording`] (one
+//! track per side, gaps filled, the video's times), which [`crate::motion::clean`] turns
+//! into a clip with one skeleton.
+//!
+//! Frames are pushed one at a time ([`VideoFitter::push`]), so a caller decodes, shows
+//! progress and cancels as it likes.
+
+use glam::{Vec2, Vec3};
+use image::RgbImage;
+
+use crate::camera::pinhole::Camera;
+use crate::detector::{
+    DetectedHand, Detector, DetectorOptions, HandTracker, TrackedHand, TrackerOptions,
+};
+use crate::fit::error::VideoFitError;
+use crate::fit::photo::image::{
+    ImageFit, ImageFitOptions, ImageObservation, ShapePrior, fit_image, fit_image_from,
+};
+use crate::formats::{Format, ImageSpace, ImageTrack, Recording, Track, fill_gaps};
+use crate::hand::Hand;
+use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
+
+/// How a video is fitted.
+#[derive(Clone, Debug)]
+pub struct VideoFitOptions {
+    /// The detector's thresholds and number of hands.
+    pub detector: DetectorOptions,
+    /// How often the palm detector looks for new hands.
+    pub tracker: TrackerOptions,
+    /// The per-frame 2D fit.
+    pub fit: ImageFitOptions,
+    /// Landmarks at or below this confidence are not fitted.
+    pub min_confidence: f32,
+    /// Whether the detector's world landmarks bind each frame's fit (bone lengths, angles
+    /// and with them the depth); without, the shape prior alone gives the depth.
+    pub world_prior: bool,
+}
+
+impl Default for VideoFitOptions {
+    fn default() -> Self {
+        VideoFitOptions {
+            detector: DetectorOptions::default(),
+            tracker: TrackerOptions::default(),
+            fit: ImageFitOptions::default(),
+            min_confidence: crate::fit::inputs::DEFAULT_MIN_CONFIDENCE,
+            world_prior: true,
+        }
+    }
+}
+
+/// One hand in one frame: what the detector saw and the fit.
+#[derive(Clone, Debug)]
+pub struct FittedHand {
+    /// The tracker's id of the hand (the same while it is followed).
+    pub id: usize,
+    /// The detection (its side the track's vote).
+    pub detected: DetectedHand,
+    /// The fit, in camera coordinates.
+    pub fit: ImageFit,
+}
+
+/// One frame's hands.
+#[derive(Clone, Debug)]
+pub struct FrameHands {
+    /// The frame's time in the video (s).
+    pub time: f32,
+    /// The hands found and fitted.
+    pub hands: Vec<FittedHand>,
+    /// Hands found but not fitted, with why.
+    pub unfitted: Vec<(Hand, String)>,
+    /// Wall-clock seconds the detector took on the frame.
+    pub detect_seconds: f32,
+    /// Wall-clock seconds the fits took.
+    pub fit_seconds: f32,
+}
+
+/// Fits the frames of one video, in order.
+pub struct VideoFitter {
+    tracker: HandTracker,
+    camera: Camera,
+    template_rest: Skeleton,
+    prior: ShapePrior,
+    options: VideoFitOptions,
+    frames: Vec<FrameHands>,
+}
+
+impl VideoFitter {
+    /// A fitter for a video seen by `camera`; `detector`'s networks are shared (its options
+    /// are replaced by `options.detector`), `template_rest` is the template's rest skeleton
+    /// and `prior` the 2D fit's shape prior.
+    pub fn new(
+        detector: &Detector,
+        camera: Camera,
+        template_rest: &Skeleton,
+        prior: ShapePrior,
+        options: VideoFitOptions,
+    ) -> VideoFitter {
+        let detector = detector.with_options(options.detector);
+        VideoFitter {
+            tracker: HandTracker::new(detector, options.tracker),
+            camera,
+            template_rest: template_rest.clone(),
+            prior,
+            options,
+            frames: Vec::new(),
+        }
+    }
+
+    /// The camera the fits are in.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Detects and fits the hands of the next frame (at `time` seconds); `frame` errors name
+    /// the frame's index.
+    pub fn push(&mut self, image: &RgbImage, time: f32) -> Result<&FrameHands, VideoFitError> {
+        let frame = self.frames.len();
+        if image.dimensions() != (self.camera.width, self.camera.height) {
+            return Err(VideoFitError::Size {
+                frame,
+                image: image.dimensions(),
+                camera: (self.camera.width, self.camera.height),
+            });
+        }
+        let started = std::time::Instant::now();
+        let tracked = self
+            .tracker
+            .next(image)
+            .map_err(|error| VideoFitError::Detect { frame, error })?;
+        let detect_seconds = started.elapsed().as_secs_f32();
+        let last: Vec<FittedHand> = self
+            .frames
+            .last()
+            .map(|f| f.hands.clone())
+            .unwrap_or_default();
+        let fit_one = |t: &TrackedHand| {
+            let obs = ImageObservation::detected(
+                &t.detected,
+                self.options.min_confidence,
+                self.options.world_prior,
+            );
+            let before = last.iter().find(|h| h.id == t.id);
+            match before {
+                Some(b) => fit_image_from(
+                    &self.template_rest,
+                    &self.camera,
+                    &obs,
+                    &self.prior,
+                    &self.options.fit,
+                    &b.fit,
+                ),
+                None => fit_image(
+                    &self.template_rest,
+                    &self.camera,
+                    &obs,
+                    &self.prior,
+                    &self.options.fit,
+                ),
+            }
+        };
+        let fits: Vec<_> = {
+            use rayon::prelude::*;
+            tracked.par_iter().map(fit_one).collect()
+        };
+        let mut out = FrameHands {
+            time,
+            hands: Vec::new(),
+            unfitted: Vec::new(),
+            detect_seconds,
+            fit_seconds: started.elapsed().as_secs_f32() - detect_seconds,
+        };
+        for (t, fit) in tracked.into_iter().zip(fits) {
+            match fit {
+                Ok(fit) => {
+                    tracing::debug!(
+                        "frame {frame}, hand {} ({}): {:.2} px from {}, wrist at {:?}, {:.3} s",
+                        t.id,
+                        fit.hand,
+                        fit.mean_reprojection_px,
+                        fit.hypothesis,
+                        fit.keypoints[0],
+                        fit.seconds
+                    );
+                    out.hands.push(FittedHand {
+                        id: t.id,
+                        detected: t.detected,
+                        fit,
+                    })
+                }
+                Err(e) => out.unfitted.push((t.detected.hand, e.to_string())),
+            }
+        }
+        self.frames.push(out);
+        Ok(self.frames.last().expect("just pushed"))
+    }
+
+    /// The frames pushed so far.
+    pub fn frames(&self) -> &[FrameHands] {
+        &self.frames
+    }
+
+    /// The fitted hands as a recording: one track per side that was fitted in any frame
+    /// (the right hand first), camera coordinates in metres, the detector's confidence and
+    /// 2D landmarks, the frames' times from 0; a side's missing frames are filled from its
+    /// neighbours (held before its first and after its last) with confidence 0, so that the
+    /// clean-up refills them.
+    pub fn recording(&self) -> Result<Recording, VideoFitError> {
+        let n = self.frames.len();
+        if n == 0 {
+            return Err(VideoFitError::NoFrames);
+        }
+        let t0 = self.frames[0].time;
+        let times: Vec<f32> = self.frames.iter().map(|f| f.time - t0).collect();
+        let mut rec = Recording::new(Format::Phrit);
+        rec.times = Some(times.clone());
+        if n > 1 {
+            let span = times[n - 1];
+            if span > 0.0 {
+                rec.fps = Some((n - 1) as f32 / span);
+            }
+        }
+        for side in [Hand::Right, Hand::Left] {
+            let mut track = Track::missing(side, n);
+            let mut points = vec![[Vec2::NAN; NUM_KEYPOINTS]; n];
+            let mut seen = 0;
+            for (i, f) in self.frames.iter().enumerate() {
+                if let Some(h) = f.hands.iter().find(|h| h.fit.hand == side) {
+                    track.frames[i] = h.fit.keypoints;
+                    track.confidence[i] = h.detected.confidence();
+                    points[i] = h.detected.points();
+                    seen += 1;
+                }
+            }
+            if seen == 0 {
+                continue;
+            }
+            let valid: Vec<[bool; NUM_KEYPOINTS]> = track
+                .confidence
+                .iter()
+                .map(|c| c.map(|v| v > 0.0))
+                .collect();
+            // Every keypoint of a fitted frame is finite, so each has a valid frame.
+            if fill_gaps(&mut track.frames, &valid, Some(&times)).is_err() {
+                continue;
+            }
+            if track.frames.iter().flatten().any(|p: &Vec3| !p.is_finite()) {
+                continue;
+            }
+            track.image = Some(ImageTrack {
+                space: ImageSpace::Pixels,
+                points,
+            });
+            if seen < n {
+                rec.notes.push(format!(
+                    "the {side} hand was fitted in {seen} of {n} frames; the others are filled in"
+                ));
+            }
+            rec.hands.push(track);
+        }
+        let unfitted: usize = self.frames.iter().map(|f| f.unfitted.len()).sum();
+        if unfitted > 0 {
+            rec.notes
+                .push(format!("{unfitted} detections could not be fitted"));
+        }
+        if rec.hands.is_empty() {
+            return Err(VideoFitError::NoHands);
+        }
+        Ok(rec)
+    }
+}
