@@ -32,6 +32,7 @@ from ._phrit import (
     read_scan,
     skeleton,
     threads,
+    track,
     write_pose,
 )
 
@@ -54,5 +55,6 @@ __all__ = [
     "read_scan",
     "skeleton",
     "threads",
+    "track",
     "write_pose",
 ]

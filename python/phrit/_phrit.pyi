@@ -113,6 +113,15 @@ class Model:
         time_limit: float = 300.0,
         trim: float = 0.0,
     ) -> Dict[str, Any]: ...
+    def fit_image(
+        self,
+        image: _Array,
+        camera: Optional[Any] = None,
+        hand: Optional[str] = None,
+        min_confidence: float = 0.3,
+        world: bool = True,
+        resolution: Optional[int] = None,
+    ) -> List[Dict[str, Any]]: ...
 
 def skeleton(
     keypoints: _Array, hand: str = "right", order: str = "mediapipe", units: str = "m"
@@ -132,6 +141,17 @@ def read_image(path: _Path) -> Any: ...
 def detect(
     image: _Array, max_hands: int = 2, min_detection: float = 0.5, min_presence: float = 0.5
 ) -> List[Dict[str, Any]]: ...
+def track(
+    video: _Path,
+    out: Optional[_Path] = None,
+    camera: Optional[Any] = None,
+    max_hands: int = 2,
+    palm_interval: int = 5,
+    min_confidence: float = 0.3,
+    world: bool = True,
+    smooth: str = "offline",
+    frames: Optional[int] = None,
+) -> Dict[str, Any]: ...
 def write_pose(
     path: _Path,
     keypoints: _Array,

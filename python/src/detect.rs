@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 use glam::Vec2;
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLikeDyn};
-use phrit::detector::{Detector, DetectorOptions};
+use phrit::detector::{DetectedHand, Detector, DetectorOptions};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -14,7 +14,7 @@ use crate::convert::{f32_array, vec3s_array};
 use crate::errors::{Res, input, other};
 
 /// The bundled networks, loaded on first use.
-fn detector() -> Res<&'static Detector> {
+pub fn detector() -> Res<&'static Detector> {
     static DETECTOR: OnceLock<Result<Detector, String>> = OnceLock::new();
     DETECTOR
         .get_or_init(|| Detector::new(DetectorOptions::default()).map_err(|e| e.to_string()))
@@ -23,7 +23,7 @@ fn detector() -> Res<&'static Detector> {
 }
 
 /// An `(H, W, 3)` array of 0..255 as an RGB image.
-fn rgb_image(obj: &Bound<'_, PyAny>) -> Res<image::RgbImage> {
+pub fn rgb_image(obj: &Bound<'_, PyAny>) -> Res<image::RgbImage> {
     let a: PyArrayLikeDyn<'_, u8, AllowTypeChange> = obj
         .extract()
         .map_err(|e| input(format!("image: expected an (H, W, 3) uint8 array ({e})")))?;
@@ -76,24 +76,29 @@ pub fn detect<'py>(
     })?;
     let out = PyList::empty(py);
     for h in &hands {
-        let d = PyDict::new(py);
-        d.set_item("hand", h.hand.name())?;
-        d.set_item("handedness", h.handedness)?;
-        d.set_item("presence", h.presence)?;
-        d.set_item("palm_score", h.palm_score)?;
-        let pts: Vec<Vec2> = h.points().to_vec();
-        let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();
-        let kp = Array2::from_shape_vec((pts.len(), 2), flat).expect("21 × 2 values");
-        d.set_item("keypoints", kp.into_pyarray(py))?;
-        d.set_item(
-            "depth",
-            f32_array(py, h.keypoints.iter().map(|p| p.z).collect()),
-        )?;
-        d.set_item("confidence", f32_array(py, h.confidence().to_vec()))?;
-        d.set_item("world", vec3s_array(py, &h.world))?;
-        out.append(d)?;
+        out.append(hand_dict(py, h)?)?;
     }
     Ok(out)
+}
+
+/// One detected hand as `detect` returns it.
+pub fn hand_dict<'py>(py: Python<'py>, h: &DetectedHand) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("hand", h.hand.name())?;
+    d.set_item("handedness", h.handedness)?;
+    d.set_item("presence", h.presence)?;
+    d.set_item("palm_score", h.palm_score)?;
+    let pts: Vec<Vec2> = h.points().to_vec();
+    let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();
+    let kp = Array2::from_shape_vec((pts.len(), 2), flat).expect("21 × 2 values");
+    d.set_item("keypoints", kp.into_pyarray(py))?;
+    d.set_item(
+        "depth",
+        f32_array(py, h.keypoints.iter().map(|p| p.z).collect()),
+    )?;
+    d.set_item("confidence", f32_array(py, h.confidence().to_vec()))?;
+    d.set_item("world", vec3s_array(py, &h.world))?;
+    Ok(d)
 }
 
 /// A PNG or JPEG photo as an `(H, W, 3)` uint8 RGB array, turned upright by its EXIF

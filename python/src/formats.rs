@@ -102,6 +102,16 @@ pub fn read_keypoints<'py>(
     let py = args.py();
     let (path, opts) = ReadArgs::bind(args, kwargs)?.options()?;
     let rec = py.detach(|| phrit::formats::read(&path, &opts).map_err(Fail::from))?;
+    recording_dict(py, &rec, opts.hand)
+}
+
+/// A recording as `read_keypoints` returns it; `hand` picks the track of a two-hand one for
+/// the top-level `keypoints`.
+pub fn recording_dict<'py>(
+    py: Python<'py>,
+    rec: &phrit::formats::Recording,
+    hand: Option<phrit::Hand>,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("format", rec.format.name())?;
     d.set_item("fps", rec.fps)?;
@@ -114,7 +124,7 @@ pub fn read_keypoints<'py>(
     for t in &rec.hands {
         hands.set_item(t.hand.name(), track_dict(py, t)?)?;
     }
-    let chosen = match (rec.hands.as_slice(), opts.hand) {
+    let chosen = match (rec.hands.as_slice(), hand) {
         ([one], _) => Some(one),
         (_, Some(h)) => rec.track(h),
         _ => None,

@@ -20,6 +20,7 @@ mod model;
 mod posed;
 mod signature;
 mod skeleton;
+mod track;
 mod vjp;
 
 use pyo3::prelude::*;
@@ -44,6 +45,7 @@ fn _phrit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fitting::read_scan, m)?)?;
     m.add_function(wrap_pyfunction!(detect::detect, m)?)?;
     m.add_function(wrap_pyfunction!(detect::read_image, m)?)?;
+    m.add_function(wrap_pyfunction!(track::track, m)?)?;
     m.add_function(wrap_pyfunction!(bench::threads, m)?)?;
     m.add_function(wrap_pyfunction!(skeleton::preset, m)?)?;
     m.add_function(wrap_pyfunction!(skeleton::presets, m)?)?;

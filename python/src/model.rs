@@ -14,7 +14,7 @@ use phrit::fit::{Fitter, PoseGradient};
 use phrit::posing::Posing;
 use phrit::template::RenderMesh;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 
 use crate::convert::{f32_array, float_array, keypoint_frames, parse_hand, skeletons};
@@ -374,5 +374,36 @@ impl Model {
         kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         crate::fitting::fit(self, FitArgs::bind(args, kwargs)?)
+    }
+
+    /// Detects and fits every hand of a photo (an `(H, W, 3)` uint8 RGB array, unmirrored),
+    /// one of each side, as `phrit fit --image` does: each fitted to its 2D landmarks with its
+    /// world landmarks as the 3D prior (`world=False`: the 2D landmarks alone), in the
+    /// coordinates of `camera` (a `K.json` path or a dict with `fx`, `fy`, `cx`, `cy`; default:
+    /// the default camera of the image's size). `hand` keeps one side. Returns one dict per
+    /// hand: `detect`'s keys plus `keypoints3d` `(21, 3)` metres (x right, y down, z forward),
+    /// `bone_lengths`, `reprojection_px`, `mean_reprojection_px` and `posed`.
+    #[pyo3(signature = (image, camera=None, hand=None, min_confidence=0.3, world=true, resolution=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit_image<'py>(
+        &self,
+        py: Python<'py>,
+        image: &Bound<'py, PyAny>,
+        camera: Option<&Bound<'py, PyAny>>,
+        hand: Option<&str>,
+        min_confidence: f32,
+        world: bool,
+        resolution: Option<usize>,
+    ) -> PyResult<Bound<'py, PyList>> {
+        crate::track::fit_image(
+            self,
+            py,
+            image,
+            camera,
+            hand,
+            min_confidence,
+            world,
+            resolution.or(Some(phrit::engine::DEFAULT_RESOLUTION)),
+        )
     }
 }

@@ -495,3 +495,41 @@ def test_detect_matches_mediapipe_and_the_cli(cli, tmp_path):
     with pytest.raises(phrit.InputError):
         phrit.detect(np.zeros((4, 4), np.uint8))
     assert phrit.detect(np.zeros((1, 1, 3), np.uint8)) == []
+
+
+def test_fit_image_fits_every_hand_like_the_cli(cli, tmp_path):
+    photo = PHOTOS / "call_17d804b5-7118-462d-8191-58d764f591b8.jpg"
+    image = phrit.read_image(photo)
+    model = phrit.Model.lbs()
+    hands = model.fit_image(image)
+    assert sorted(h["hand"] for h in hands) == ["left", "right"]
+    out = tmp_path / "hands.glb"
+    cli("fit", "--image", photo, "--out", out, "--lbs")
+    pose = json.loads((tmp_path / "hands.pose.json").read_text())
+    for h in hands:
+        assert h["keypoints3d"].shape == (21, 3) and h["mean_reprojection_px"] < 10.0
+        assert 0.2 < h["keypoints3d"][0, 2] < 3.0
+        # The same fit as `phrit fit --image`.
+        theirs = np.array(pose["hands"][h["hand"]][0]["keypoints"])
+        assert np.abs(h["keypoints3d"] - theirs).max() < 1e-4
+        assert h["posed"].vertices.shape[1] == 3
+    # A camera as a dict; one side only.
+    k = {"fx": 500.0, "fy": 500.0, "cx": image.shape[1] / 2, "cy": image.shape[0] / 2}
+    (left,) = model.fit_image(image, camera=k, hand="left")
+    assert left["hand"] == "left"
+    with pytest.raises(phrit.InputError):
+        model.fit_image(np.zeros((64, 64, 3), np.uint8))  # no hand
+
+
+def test_track_gives_the_cli_clip(cli, tmp_path):
+    video = PHOTOS / "pan.mp4"
+    clip = phrit.track(video, frames=6, out=tmp_path / "py.json")
+    assert clip["frames"] == 6 and "left" in clip["hands"]
+    assert clip["fitted"]["left"].shape == (6,) and clip["fitted"]["left"].all()
+    cli("track", video, "--frames", "6", "--out", tmp_path / "cli.json")
+    a, b = phrit.read_keypoints(tmp_path / "py.json"), phrit.read_keypoints(tmp_path / "cli.json")
+    for side in clip["hands"]:
+        np.testing.assert_allclose(a["hands"][side]["keypoints"], b["hands"][side]["keypoints"], atol=1e-5)
+        np.testing.assert_allclose(clip["hands"][side]["keypoints"], b["hands"][side]["keypoints"], atol=1e-5)
+    with pytest.raises(phrit.InputError):
+        phrit.track(tmp_path / "py.json")  # not a video

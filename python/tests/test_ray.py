@@ -93,3 +93,38 @@ def test_ray_fit_equals_loop(tmp_path, model):
             assert np.isclose(z["v2s_scan_to_fit_mm"][j], r["scores"]["v2s_scan_to_fit_mm"], rtol=1e-2)
             assert z["vertices"][j].shape == r["posed"].vertices.shape
             assert z["v2s_scan_to_fit_mm"][j] < 2.0
+
+
+VIDEOS = Path(__file__).parents[1] / "examples" / "ray_videos.py"
+PAN = Path(__file__).parents[2] / "tests" / "data" / "detector" / "pan.mp4"
+
+
+def test_ray_videos_equal_track_and_resume(tmp_path):
+    inp, out = tmp_path / "videos", tmp_path / "clips"
+    inp.mkdir()
+    for name in ["a.mp4", "b.mp4"]:
+        (inp / name).write_bytes(PAN.read_bytes())
+    (inp / "broken.mp4").write_bytes(b"not a video")
+
+    def run():
+        r = subprocess.run(
+            [sys.executable, str(VIDEOS), "--input", str(inp), "--out", str(out), "--workers", "2",
+             "--num-cpus", "2", "--frames", "8", "--json"],
+            capture_output=True, text=True, timeout=600,
+        )
+        return r.returncode, json.loads(r.stdout.strip().splitlines()[-1]), r.stderr
+
+    code, s, err = run()
+    assert code == 1 and s["done"] == 2 and s["failed"] == 1 and s["frames"] == 16, err
+    assert "broken.mp4" in err
+    assert sorted(p.name for p in out.iterdir()) == ["a.json", "b.json"]
+    # Each clip is what phrit.track gives for the same video.
+    expect = phrit.track(str(PAN), frames=8)
+    for name in ["a.json", "b.json"]:
+        got = phrit.read_keypoints(out / name)
+        assert got["frames"] == 8 and sorted(got["hands"]) == sorted(expect["hands"])
+        for side, t in expect["hands"].items():
+            assert np.abs(got["hands"][side]["keypoints"] - t["keypoints"]).max() < 1e-5
+    # Resumable: the clips are skipped, the broken video tried again.
+    code, s, _ = run()
+    assert s["skipped"] == 2 and s["done"] == 0 and s["failed"] == 1

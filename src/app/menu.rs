@@ -129,6 +129,39 @@ impl Studio {
                 self.fit_to_scan(&p, &ctx);
             }
         }
+        if ui
+            .add_enabled(!self.fitting(), egui::Button::new("Open photo…"))
+            .on_hover_text("find and fit every hand of a photo, seen through its camera")
+            .clicked()
+        {
+            ui.close();
+            if let Some(p) = rfd::FileDialog::new()
+                .add_filter("photo", &["png", "jpg", "jpeg"])
+                .pick_file()
+            {
+                let ctx = ui.ctx().clone();
+                self.open_photo(&p, &ctx);
+            }
+        }
+        if ui
+            .add_enabled(!self.fitting(), egui::Button::new("Open video…"))
+            .on_hover_text("track and fit the hands of a video into a clip on the timeline")
+            .clicked()
+        {
+            ui.close();
+            if let Some(p) = rfd::FileDialog::new()
+                .add_filter("video", &["mp4", "mov", "avi", "mkv", "webm"])
+                .pick_file()
+            {
+                let ctx = ui.ctx().clone();
+                self.open_video(&p, &ctx);
+            }
+        }
+        if self.has_video() && ui.button("Re-detect frame").clicked() {
+            ui.close();
+            let ctx = ui.ctx().clone();
+            self.redetect_frame(&ctx);
+        }
         if ui.button("Fit to photo…").clicked() {
             ui.close();
             self.photo_window.open = true;

@@ -42,6 +42,7 @@ mod inspect;
 mod jobs;
 mod photo;
 mod posing;
+mod seeing;
 mod shortcuts;
 mod startup;
 mod texture;
@@ -185,6 +186,12 @@ pub struct Studio {
     heat: Option<Vec<f32>>,
     /// The photo fit in progress.
     photo_fit: Option<PhotoFitJob>,
+    /// File › Open photo… (or Re-detect frame) in progress.
+    detect_job: Option<crate::studio::photojob::DetectPhotoJob>,
+    /// File › Open video… in progress.
+    video_job: Option<crate::studio::videojob::VideoJob>,
+    /// The tracked video's frames behind the clip.
+    video: Option<seeing::VideoBackdrop>,
     /// The photo (or depth picture) behind the viewport in the photo view.
     backdrop: Option<Backdrop>,
     /// Whether the viewport has the backdrop's picture (uploaded once per picture).
@@ -208,6 +215,7 @@ impl eframe::App for Studio {
         self.shortcuts(&ctx);
         self.poll_fit();
         self.poll_photo_fit();
+        self.poll_seeing(&ctx);
         self.play_timeline(&ctx);
         egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));

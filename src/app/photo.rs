@@ -141,7 +141,7 @@ impl Studio {
     }
 
     /// Puts `backdrop` behind the viewport (uploaded on the next frame).
-    fn set_backdrop(&mut self, backdrop: Backdrop) {
+    pub(super) fn set_backdrop(&mut self, backdrop: Backdrop) {
         self.backdrop = Some(backdrop);
         self.backdrop_uploaded = false;
     }
@@ -197,10 +197,10 @@ impl Studio {
             let half = letterbox(w / h, rect.width() / rect.height().max(1.0));
             let size = egui::vec2(half.x * rect.width(), half.y * rect.height());
             let origin = rect.center() - size / 2.0;
-            let green = egui::Color32::from_rgb(40, 220, 60);
-            for p in &b.keypoints {
+            for (i, p) in b.keypoints.iter().enumerate() {
                 let s = origin + egui::vec2(p.x / w * size.x, p.y / h * size.y);
-                painter.circle_stroke(s, 3.0, egui::Stroke::new(1.5, green));
+                let c = b.confidence.get(i).copied().unwrap_or(1.0);
+                painter.circle_stroke(s, 3.0, egui::Stroke::new(1.5, confidence_colour(c)));
             }
             "photo view: orbiting leaves it, P returns"
         } else {
@@ -216,7 +216,16 @@ impl Studio {
     }
 }
 
+/// A keypoint mark's colour: green when fully confident, through yellow to red at 0.5 and
+/// below (the detector's presence; a keypoint outside the picture has half).
+pub(super) fn confidence_colour(c: f32) -> egui::Color32 {
+    let t = ((c - 0.5) / 0.5).clamp(0.0, 1.0);
+    let r = (230.0 * (1.0 - t) + 40.0 * t) as u8;
+    let g = (60.0 * (1.0 - t) + 220.0 * t) as u8;
+    egui::Color32::from_rgb(r, g, 60)
+}
+
 /// The mean depth (camera z) of `keypoints`.
-fn mean_depth(keypoints: &[Vec3; NUM_KEYPOINTS]) -> f32 {
+pub(super) fn mean_depth(keypoints: &[Vec3; NUM_KEYPOINTS]) -> f32 {
     keypoints.iter().map(|p| p.z).sum::<f32>() / NUM_KEYPOINTS as f32
 }

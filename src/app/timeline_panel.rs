@@ -262,7 +262,7 @@ impl Studio {
     }
 
     /// Moves the playhead to `frame` and shows its pose (not an edit: undo skips it).
-    pub(super) fn seek(&mut self, frame: usize) {
+    pub fn seek(&mut self, frame: usize) {
         self.player.playing = false;
         if let Some(t) = &mut self.session.timeline {
             t.playhead = frame.min(t.frames - 1) as f32;
@@ -378,6 +378,23 @@ impl Studio {
             _ => "",
         };
         let (rec, tracks) = (&clip.recording, &clip.recording.hands);
+        self.load_clip(rec, fps);
+        self.recent.add(path.to_path_buf());
+        let sides: Vec<&str> = tracks.iter().map(|t| t.hand.name()).collect();
+        let status = format!(
+            "opened clip {}: {} frames at {fps:.3} fps{assumed} ({} hand)",
+            path.display(),
+            rec.frame_count(),
+            sides.join(" and ")
+        );
+        self.set_status(status, false);
+    }
+
+    /// Makes every hand of `rec` (at `fps`) the scene's clip, one keyframe per frame, as one
+    /// edit (the scene's other hands are replaced; the session's hand stays edited when `rec`
+    /// has it); the clean-up starts from these frames.
+    pub(super) fn load_clip(&mut self, rec: &crate::formats::Recording, fps: f32) {
+        let tracks = &rec.hands;
         let poses: Vec<(Hand, Frame)> = tracks.iter().map(|t| (t.hand, t.frames[0])).collect();
         self.player = Player {
             sources: tracks.iter().map(|t| (t.hand, t.frames.clone())).collect(),
@@ -394,15 +411,6 @@ impl Studio {
             }
         });
         self.tool.selected = None;
-        self.recent.add(path.to_path_buf());
-        let sides: Vec<&str> = tracks.iter().map(|t| t.hand.name()).collect();
-        let status = format!(
-            "opened clip {}: {} frames at {fps:.3} fps{assumed} ({} hand)",
-            path.display(),
-            rec.frame_count(),
-            sides.join(" and ")
-        );
-        self.set_status(status, false);
     }
 
     /// The loaded clip of `hand` as read (its timeline sampled when nothing was loaded).

@@ -11,9 +11,8 @@ use phrit::detector::{DetectedHand, Detector, DetectorOptions, json as detection
 use phrit::export::{self, ExportMesh};
 use phrit::fit::Camera;
 use phrit::fit::inputs::PRIOR_SAMPLES;
-use phrit::fit::photo::image::{
-    ImageFit, ImageFitOptions, ImageObservation, ShapePrior, fit_image,
-};
+use phrit::fit::photo::image::{ImageFit, ShapePrior};
+use phrit::fit::{DetectedFit, PhotoFitOptions, fit_photo};
 use phrit::skeleton::Skeleton;
 use serde_json::json;
 
@@ -53,40 +52,26 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
         None => Camera::default_for(size.0, size.1)?,
     };
     let detector = Detector::new(DetectorOptions::default())?;
-    let mut hands = detector
-        .detect(&photo)
-        .with_context(|| photo_name.clone())?;
-    if let Some(side) = a.hand {
-        hands.retain(|h| h.hand == side);
-    }
-    if hands.is_empty() {
-        let which = a.hand.map_or("hand".to_string(), |h| format!("{h} hand"));
-        bail!("{photo_name}: no {which} found");
-    }
-    // One hand of each side at most: a second of the same side is the weaker detection.
-    hands.sort_by(|x, y| y.presence.total_cmp(&x.presence));
-    let mut seen = Vec::new();
-    hands.retain(|h| {
-        let first = !seen.contains(&h.hand);
-        seen.push(h.hand);
-        first
-    });
     let t = Template::bundled()?;
     let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
+    let options = PhotoFitOptions {
+        hand: a.hand,
+        min_confidence: a.min_confidence,
+        ..PhotoFitOptions::default()
+    };
+    let found = fit_photo(&detector, &photo, &camera, &t.rest, &prior, &options)
+        .with_context(|| photo_name.clone())?;
     let shaped = match a.which.lbs {
         true => None,
         false => Some(Shaped::mean(a.which.model.as_deref())?),
     };
     let mut fitted = Vec::new();
-    for d in hands {
-        let obs = ImageObservation::detected(&d, a.min_confidence, true);
-        let fit = fit_image(&t.rest, &camera, &obs, &prior, &ImageFitOptions::default())
-            .with_context(|| format!("{photo_name}: the {} hand", d.hand))?;
+    for DetectedFit { detected, fit } in found {
         let skel = Skeleton::new(fit.keypoints, fit.hand)?;
         let phrit = shaped.as_ref().map(|s| (&s.model, s.gamma.as_slice()));
         let posed = pose_fitted(a, &t, &skel, phrit)?;
         fitted.push(Fitted {
-            detected: d,
+            detected,
             fit,
             posed,
         });

@@ -26,7 +26,8 @@
 //!   benchmark);
 //! - [`photo`], 2D keypoints and a pinhole camera ([`crate::camera`]): [`photo::keypoints2d`] (2D
 //!   keypoint files, phrit's, OpenPose's, MediaPipe's, and their checks), [`photo::image`] (the 2D
-//!   fit: reprojection, shape and pose priors, hypotheses, LM) and [`photo::image_eval`] (its
+//!   fit: reprojection, shape and pose priors, hypotheses, LM), [`photo::detected`] (a photo's
+//!   hands from the detector to fits) and [`photo::image_eval`] (its
 //!   synthetic benchmark and measures: PA-MPJPE, depth error, …);
 //! - [`depth`], one depth camera, one side of the hand: [`depth::crop`] (the crop to the
 //!   hand and its back-projection; the files are [`crate::camera::depth_image`]) and
@@ -47,6 +48,7 @@ pub use crate::camera::{Camera, CameraError};
 pub use depth::crop::{DepthError, DepthImage, HandPoints, Mask};
 pub use error::{FitError, ImageFitError, InputError, Keypoints2dError, VideoFitError};
 pub use inputs::{DepthFiles, DepthInput, PhotoFiles, PhotoInput};
+pub use photo::detected::{DetectedFit, PhotoFitError, PhotoFitOptions, fit_photo};
 pub use photo::image::{
     ImageFit, ImageFitOptions, ImageObservation, ShapePrior, fit_image, fit_image_from,
 };

@@ -33,6 +33,9 @@ pub struct Backdrop {
     pub opacity: f32,
     /// The 2D keypoints fitted (pixels), drawn as marks in the photo view.
     pub keypoints: Vec<glam::Vec2>,
+    /// Each keypoint's confidence in [0, 1] (the detector's), shown by the mark's colour;
+    /// empty when there is none (every mark fully confident).
+    pub confidence: Vec<f32>,
 }
 
 impl Backdrop {
@@ -56,6 +59,7 @@ impl Backdrop {
             kind,
             opacity: 1.0,
             keypoints: Vec::new(),
+            confidence: Vec::new(),
         }
     }
 

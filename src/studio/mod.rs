@@ -1,7 +1,8 @@
 //! PHRIT Studio's core, without GUI dependencies: the orbit camera, the editable session (one
 //! or two hands) and its history, the shape space over the learned codes, textures, the
 //! keyframed clip (timeline), the photo view's picture (backdrop), the background fits (to a
-//! scan or depth image, to a photo), and the poser that turns the session into a mesh. The window
+//! scan or depth image, to a photo), a photo's and a video's hands found and fitted
+//! (*Open photo…*, *Open video…*), and the poser that turns the session into a mesh. The window
 //! itself is `crate::app` (feature `gui`).
 
 pub mod backdrop;
@@ -12,6 +13,7 @@ pub mod photojob;
 pub mod poser;
 pub mod state;
 pub mod timeline;
+pub mod videojob;
 
 pub use crate::camera::OrbitCamera;
 pub use backdrop::{Backdrop, BackdropKind};

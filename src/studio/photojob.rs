@@ -56,3 +56,109 @@ impl PhotoFitJob {
         }
     }
 }
+
+/// A photo's hands as *File › Open photo…* finds them: the photo, its (default) camera, and
+/// every hand detected and fitted ([`crate::fit::fit_photo`]).
+#[derive(Clone, Debug)]
+pub struct DetectedPhoto {
+    /// The photo.
+    pub photo: image::RgbImage,
+    /// The default camera of its size.
+    pub camera: crate::camera::pinhole::Camera,
+    /// The photo's file.
+    pub name: String,
+    /// The hands, one of each side at most.
+    pub hands: Vec<crate::fit::DetectedFit>,
+    /// The video frame it is, for a re-detected frame.
+    pub frame: Option<usize>,
+}
+
+/// What *Open photo…* reads: a file, or a video frame already in memory (*Re-detect frame*).
+#[derive(Clone, Debug)]
+pub enum PhotoSource {
+    /// A PNG or JPEG file.
+    File(std::path::PathBuf),
+    /// Frame `frame` of the video `name`, seen by `camera`.
+    Frame {
+        /// The frame.
+        image: image::RgbImage,
+        /// The video's camera.
+        camera: crate::camera::pinhole::Camera,
+        /// The video's file.
+        name: String,
+        /// The frame's index.
+        frame: usize,
+    },
+}
+
+/// A running *Open photo…*: the photo read, its hands detected and fitted on a thread.
+pub struct DetectPhotoJob {
+    rx: mpsc::Receiver<Result<DetectedPhoto, String>>,
+}
+
+impl DetectPhotoJob {
+    /// Starts reading the photo (`source`), detecting its hands and fitting them (the
+    /// template's rest skeleton `rest`); `wake` is called when the result is ready.
+    pub fn start(
+        source: PhotoSource,
+        rest: Skeleton,
+        wake: Box<dyn Fn() + Send>,
+    ) -> DetectPhotoJob {
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            let result = (|| -> Result<DetectedPhoto, String> {
+                let (photo, camera, name, frame) = match source {
+                    PhotoSource::File(path) => {
+                        let name = path.display().to_string();
+                        let photo = crate::files::read_image(&path).map_err(|e| e.to_string())?;
+                        let (w, h) = photo.dimensions();
+                        let camera = crate::camera::pinhole::Camera::default_for(w, h)
+                            .map_err(|e| format!("{name}: {e}"))?;
+                        (photo, camera, name, None)
+                    }
+                    PhotoSource::Frame {
+                        image,
+                        camera,
+                        name,
+                        frame,
+                    } => (image, camera, name, Some(frame)),
+                };
+                let label = match frame {
+                    Some(f) => format!("{name}: frame {f}"),
+                    None => name.clone(),
+                };
+                let detector = crate::detector::Detector::new(Default::default())
+                    .map_err(|e| e.to_string())?;
+                let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
+                let hands = crate::fit::fit_photo(
+                    &detector,
+                    &photo,
+                    &camera,
+                    &rest,
+                    &prior,
+                    &Default::default(),
+                )
+                .map_err(|e| format!("{label}: {e}"))?;
+                Ok(DetectedPhoto {
+                    photo,
+                    camera,
+                    name,
+                    hands,
+                    frame,
+                })
+            })();
+            let _ = tx.send(result);
+            wake();
+        });
+        DetectPhotoJob { rx }
+    }
+
+    /// The result, once the job has finished (`None` while it runs).
+    pub fn poll(&self) -> Option<Result<DetectedPhoto, String>> {
+        match self.rx.try_recv() {
+            Ok(r) => Some(r),
+            Err(mpsc::TryRecvError::Empty) => None,
+            Err(mpsc::TryRecvError::Disconnected) => Some(Err("opening the photo stopped".into())),
+        }
+    }
+}

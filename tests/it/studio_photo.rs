@@ -419,3 +419,72 @@ fn a_depth_fit_runs_in_the_background_and_lands_on_the_truth() {
     h.run();
     assert_eq!(keypoints(&h), fitted);
 }
+
+/// The detector's test data (real photos and a video).
+fn detector_data() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/detector")
+}
+
+#[test]
+fn open_photo_and_open_video_find_the_hands_themselves() {
+    let mut h = studio();
+    h.get_by_label("File").click();
+    h.run();
+    h.get_by_label("Open photo…");
+    h.get_by_label("Open video…");
+    h.key_press(Key::Escape);
+    h.run();
+    // A real photo with two hands: both found, fitted and seen through its camera.
+    let ctx = h.ctx.clone();
+    let photo = detector_data().join("call_17d804b5-7118-462d-8191-58d764f591b8.jpg");
+    h.state_mut().open_photo(&photo, &ctx);
+    assert!(h.state().fitting());
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e));
+    assert_eq!(status.as_ref().map(|s| s.1), Some(false), "{status:?}");
+    let s = h.state().session();
+    assert!(s.other.is_some(), "two hands in the scene");
+    let mut sides = [s.hand, s.other.as_ref().unwrap().hand];
+    sides.sort_by_key(|h| h.name());
+    assert_eq!(sides, [Hand::Left, Hand::Right]);
+    let b = h.state().backdrop().expect("the photo behind");
+    assert_eq!(b.kind, BackdropKind::Photo);
+    assert_eq!((b.keypoints.len(), b.confidence.len()), (42, 42));
+    assert!(h.state().in_photo_view());
+    assert!(
+        s.keypoints.iter().all(|p| p.z > 0.1),
+        "in front of the camera"
+    );
+    // Undo returns to the scene before.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert!(h.state().session().other.is_none());
+
+    // A video: tracked into a clip on the timeline, the frame behind the playhead.
+    let video = detector_data().join("pan.mp4");
+    h.state_mut().open_video(&video, &ctx);
+    assert!(h.state().fitting());
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e));
+    assert_eq!(status.as_ref().map(|s| s.1), Some(false), "{status:?}");
+    let s = h.state().session();
+    let t = s.timeline.as_ref().expect("a clip");
+    assert_eq!(t.frames, 24);
+    assert!(s.other.as_ref().is_some_and(|o| o.timeline.is_some()));
+    assert!(h.state().in_photo_view());
+    let first = h.state().backdrop().unwrap().image.clone();
+    h.state_mut().seek(20);
+    h.run();
+    let later = &h.state().backdrop().unwrap().image;
+    assert_ne!(&first, later, "the backdrop follows the playhead");
+    // A file that is not a video: one status line, the session kept.
+    let before = h.state().session().clone();
+    let bad = tempfile::tempdir().unwrap();
+    let not_video = bad.path().join("x.mp4");
+    std::fs::write(&not_video, b"no").unwrap();
+    h.state_mut().open_video(&not_video, &ctx);
+    h.run();
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(status.1 && status.0.contains("x.mp4"), "{status:?}");
+    assert_eq!(h.state().session(), &before);
+}

@@ -1,0 +1,224 @@
+//! `track` and `Model.fit_image`: a video's hands followed and fitted into a clip, and a
+//! photo's hands detected and fitted, through the crate's `fit::video` and `fit::photo`.
+
+use std::path::PathBuf;
+
+use phrit::camera::pinhole::Camera;
+use phrit::detector::{DetectorOptions, TrackerOptions};
+use phrit::fit::inputs::PRIOR_SAMPLES;
+use phrit::fit::{PhotoFitOptions, ShapePrior, VideoFitOptions, VideoFitter, fit_photo};
+use phrit::formats::Format;
+use phrit::motion::{CleanOptions, Smoothing};
+use phrit::skeleton::Skeleton;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::convert::{f32_array, vec3s_array};
+use crate::detect::{detector, hand_dict, rgb_image};
+use crate::errors::{Fail, Kind, Res, input, missing_or, other};
+use crate::model::Model;
+
+/// The camera: a `K.json` path, a dict with `fx`, `fy`, `cx`, `cy`, or `None` for the default
+/// camera of a `size` image.
+fn camera(obj: Option<&Bound<'_, PyAny>>, size: (u32, u32)) -> Res<Camera> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Camera::default_for(size.0, size.1).map_err(other);
+    };
+    let c = if let Ok(path) = obj.extract::<PathBuf>() {
+        Camera::load(&path).map_err(|e| Fail {
+            kind: missing_or(&path, Kind::Input),
+            msg: e.to_string(),
+        })?
+    } else {
+        let get = |k: &str| -> Res<f32> {
+            obj.get_item(k)
+                .and_then(|v| v.extract::<f32>())
+                .map_err(|_| input(format!("camera: expected a number \"{k}\"")))
+        };
+        Camera::new(
+            get("fx")?,
+            get("fy")?,
+            get("cx")?,
+            get("cy")?,
+            size.0,
+            size.1,
+        )
+        .map_err(|e| input(format!("camera: {e}")))?
+    };
+    c.check_size("camera", "the image", size)
+        .map_err(|e| input(e.to_string()))?;
+    Ok(c)
+}
+
+/// The clean-up `smooth` names ("offline", "one-euro" or "none").
+fn clean_options(smooth: &str) -> Res<CleanOptions> {
+    let mut o = CleanOptions::default();
+    o.smoothing = match smooth {
+        "offline" => o.smoothing,
+        "one-euro" => Smoothing::OneEuro(Default::default()),
+        "none" => Smoothing::None,
+        s => {
+            return Err(input(format!(
+                "smooth: \"{s}\" is not one of \"offline\", \"one-euro\", \"none\""
+            )));
+        }
+    };
+    Ok(o)
+}
+
+/// Follows and fits the hands of the video at `video` (read through ffmpeg) as `phrit
+/// track` does, and cleans them into a clip with one skeleton per hand.
+///
+/// Returns `read_keypoints`' dict of the clip (camera coordinates, metres: `fps`, `times`,
+/// `hands` by side with `keypoints` `(T, 21, 3)` and `confidence` `(T, 21)`, `notes`), plus
+/// `fitted` by side, `(T,)` booleans (the frames where the hand was seen and fitted). With
+/// `out`, the clip is also written there as phrit's sequence file (`.json`, `.npz`).
+#[pyfunction]
+#[pyo3(signature = (video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=true, smooth="offline", frames=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn track<'py>(
+    py: Python<'py>,
+    video: PathBuf,
+    out: Option<PathBuf>,
+    camera: Option<&Bound<'py, PyAny>>,
+    max_hands: usize,
+    palm_interval: usize,
+    min_confidence: f32,
+    world: bool,
+    smooth: &str,
+    frames: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    if max_hands == 0 || palm_interval == 0 {
+        return Err(input("max_hands and palm_interval must be at least 1").into());
+    }
+    let clean_opts = clean_options(smooth)?;
+    let name = video.display().to_string();
+    let mut reader = phrit::files::VideoReader::open(&video).map_err(|e| Fail {
+        kind: missing_or(&video, Kind::Input),
+        msg: e.to_string(),
+    })?;
+    let cam = self::camera(camera, reader.size)?;
+    let (clip, fitted) = py.detach(|| -> Res<_> {
+        let t = phrit::Template::bundled().map_err(other)?;
+        let options = VideoFitOptions {
+            detector: DetectorOptions {
+                max_hands,
+                ..DetectorOptions::default()
+            },
+            tracker: TrackerOptions { palm_interval },
+            min_confidence,
+            world_prior: world,
+            ..VideoFitOptions::default()
+        };
+        let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
+        let mut fitter = VideoFitter::new(detector()?, cam, &t.rest, prior, options);
+        let limit = frames.unwrap_or(usize::MAX);
+        while fitter.frames().len() < limit {
+            let Some((frame, time)) = reader.next_frame().map_err(|e| input(e.to_string()))? else {
+                break;
+            };
+            fitter
+                .push(&frame, time as f32)
+                .map_err(|e| input(format!("{name}: {e}")))?;
+        }
+        let raw = fitter
+            .recording()
+            .map_err(|e| input(format!("{name}: {e}")))?;
+        let mut opts = clean_opts;
+        if raw.frame_count() < 2 {
+            opts.smoothing = Smoothing::None;
+        }
+        let (clip, _) = phrit::motion::clean(&raw, &opts)
+            .map_err(|e| input(format!("{name}: clean-up: {e}")))?;
+        if let Some(out) = &out {
+            phrit::formats::write(out, &clip, Format::Phrit)?;
+        }
+        let fitted: Vec<(phrit::Hand, Vec<bool>)> = clip
+            .hands
+            .iter()
+            .map(|t| {
+                let seen = fitter
+                    .frames()
+                    .iter()
+                    .map(|f| f.hands.iter().any(|h| h.fit.hand == t.hand))
+                    .collect();
+                (t.hand, seen)
+            })
+            .collect();
+        Ok((clip, fitted))
+    })?;
+    let d = crate::formats::recording_dict(py, &clip, None)?;
+    let seen = PyDict::new(py);
+    for (hand, v) in fitted {
+        seen.set_item(hand.name(), numpy::PyArray1::from_vec(py, v))?;
+    }
+    d.set_item("fitted", seen)?;
+    Ok(d)
+}
+
+/// `Model.fit_image`: every hand of the photo detected and fitted (one of each side), each a
+/// dict of its detection (as `detect` gives it) with `keypoints3d` `(21, 3)` in camera
+/// coordinates (metres, x right, y down, z forward), `bone_lengths` `(20,)`,
+/// `reprojection_px` `(21,)`, `mean_reprojection_px` and `posed` (the model's surface).
+#[allow(clippy::too_many_arguments)]
+pub fn fit_image<'py>(
+    model: &Model,
+    py: Python<'py>,
+    image: &Bound<'py, PyAny>,
+    camera: Option<&Bound<'py, PyAny>>,
+    hand: Option<&str>,
+    min_confidence: f32,
+    world: bool,
+    resolution: Option<usize>,
+) -> PyResult<Bound<'py, PyList>> {
+    let img = rgb_image(image)?;
+    let cam = self::camera(camera, img.dimensions())?;
+    let hand = hand.map(crate::convert::parse_hand).transpose()?;
+    let lbs = model.model.is_none();
+    let found = py.detach(|| -> Res<_> {
+        let t = &model.template;
+        let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
+        let options = PhotoFitOptions {
+            hand,
+            min_confidence,
+            world_prior: world,
+            ..PhotoFitOptions::default()
+        };
+        let found = fit_photo(detector()?, &img, &cam, &t.rest, &prior, &options)
+            .map_err(|e| input(format!("image: {e}")))?;
+        let posing = model.posing(resolution)?;
+        let gamma = if lbs {
+            Vec::new()
+        } else {
+            model.loaded("fit_image")?.gamma(None).map_err(other)?
+        };
+        found
+            .into_iter()
+            .map(|f| -> Res<_> {
+                let skel = Skeleton::new(f.fit.keypoints, f.fit.hand)?;
+                let mesh = posing.pose(&skel, &gamma)?;
+                Ok((f, mesh))
+            })
+            .collect::<Res<Vec<_>>>()
+    })?;
+    let out = PyList::empty(py);
+    for (f, mesh) in found {
+        let d = hand_dict(py, &f.detected)?;
+        d.set_item("keypoints3d", vec3s_array(py, &f.fit.keypoints))?;
+        d.set_item("bone_lengths", f32_array(py, f.fit.bone_lengths.to_vec()))?;
+        d.set_item(
+            "reprojection_px",
+            f32_array(py, f.fit.reprojection_px.to_vec()),
+        )?;
+        d.set_item("mean_reprojection_px", f.fit.mean_reprojection_px)?;
+        d.set_item(
+            "posed",
+            Py::new(
+                py,
+                crate::posed::posed_from_meshes(py, &[mesh], f.fit.hand, false)?,
+            )?,
+        )?;
+        out.append(d)?;
+    }
+    Ok(out)
+}

@@ -1,0 +1,313 @@
+//! *File › Open photo…* and *File › Open video…*: the studio finds the hands itself. A photo's
+//! hands are detected and fitted on a [`DetectPhotoJob`] and land as the scene's hands, seen
+//! through the photo's camera with the detected landmarks marked by confidence; a video is
+//! tracked on a [`VideoJob`] (progress and Cancel in a small window) into a clip on the
+//! timeline, with the video's frame behind the hand at each playhead position. *Re-detect
+//! frame* runs the detector and the fit again on the frame under the playhead and keys the
+//! result there.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use eframe::egui;
+
+use super::Studio;
+use super::photo::mean_depth;
+use crate::studio::photojob::{DetectPhotoJob, DetectedPhoto, PhotoSource};
+use crate::studio::videojob::{TrackedVideo, VideoJob};
+use crate::studio::{Backdrop, BackdropKind};
+
+/// A tracked video's frames and detections, shown behind the clip.
+pub(super) struct VideoBackdrop {
+    /// The video.
+    pub(super) video: TrackedVideo,
+    /// The frame the backdrop shows now.
+    shown: Option<usize>,
+}
+
+impl Studio {
+    /// Whether a photo or video is being opened.
+    pub(super) fn seeing_busy(&self) -> bool {
+        self.detect_job.is_some() || self.video_job.is_some()
+    }
+
+    /// Detects and fits every hand of the photo at `path` in the background (File › Open
+    /// photo…); the hands replace the scene's when it ends.
+    pub fn open_photo(&mut self, path: &Path, ctx: &egui::Context) {
+        if self.fitting() {
+            return self.set_status("busy: open the photo when the running job ends", true);
+        }
+        let ctx2 = ctx.clone();
+        self.detect_job = Some(DetectPhotoJob::start(
+            PhotoSource::File(path.to_path_buf()),
+            self.poser.template.rest.clone(),
+            Box::new(move || ctx2.request_repaint()),
+        ));
+        self.set_status(format!("finding the hands in {}…", path.display()), false);
+    }
+
+    /// Tracks the video at `path` into a clip in the background (File › Open video…).
+    pub fn open_video(&mut self, path: &Path, ctx: &egui::Context) {
+        if self.fitting() {
+            return self.set_status("busy: open the video when the running job ends", true);
+        }
+        let ctx2 = ctx.clone();
+        match VideoJob::start(
+            path.to_path_buf(),
+            self.poser.template.rest.clone(),
+            Arc::new(move || ctx2.request_repaint()),
+        ) {
+            Ok(job) => {
+                self.video_job = Some(job);
+                self.set_status(format!("tracking the hands of {}…", path.display()), false);
+            }
+            Err(e) => self.set_status(format!("open video: {e}"), true),
+        }
+    }
+
+    /// Runs the detector and the fit again on the video frame under the playhead; the hands
+    /// found are keyed there (one edit).
+    pub(super) fn redetect_frame(&mut self, ctx: &egui::Context) {
+        let Some(v) = &self.video else {
+            return self.set_status("no video: File › Open video…", true);
+        };
+        let frame = self
+            .session
+            .timeline
+            .as_ref()
+            .map_or(0, |t| t.current_frame());
+        let Some(image) = v.video.frames.get(frame) else {
+            return self.set_status(format!("frame {frame} is not kept in memory"), true);
+        };
+        if self.fitting() {
+            return self.set_status("busy: re-detect when the running job ends", true);
+        }
+        let ctx2 = ctx.clone();
+        self.detect_job = Some(DetectPhotoJob::start(
+            PhotoSource::Frame {
+                image: image.clone(),
+                camera: v.video.camera,
+                name: v.video.name.clone(),
+                frame,
+            },
+            self.poser.template.rest.clone(),
+            Box::new(move || ctx2.request_repaint()),
+        ));
+        self.set_status(format!("finding the hands in frame {frame}…"), false);
+    }
+
+    /// Applies a finished photo or video job; an error goes to the status bar, the session
+    /// untouched.
+    pub(super) fn poll_seeing(&mut self, ctx: &egui::Context) {
+        if let Some(result) = self.detect_job.as_ref().and_then(DetectPhotoJob::poll) {
+            self.detect_job = None;
+            match result {
+                Ok(found) if found.frame.is_some() => self.key_detected_frame(found),
+                Ok(found) => self.apply_photo(found),
+                Err(e) => self.set_status(format!("open photo: {e}"), true),
+            }
+        }
+        if let Some(result) = self.video_job.as_ref().and_then(VideoJob::poll) {
+            self.video_job = None;
+            match result {
+                Ok(video) => self.apply_video(video),
+                Err(e) => self.set_status(format!("open video: {e}"), true),
+            }
+        }
+        if let Some(job) = &self.video_job {
+            let (done, total) = job.progress();
+            let mut cancel = false;
+            egui::Window::new("Open video")
+                .collapsible(false)
+                .resizable(false)
+                .show(ctx, |ui| {
+                    ui.label(job.path.display().to_string());
+                    let bar = match total {
+                        Some(n) if n > 0 => egui::ProgressBar::new(done as f32 / n as f32)
+                            .text(format!("{done} of {n} frames")),
+                        _ => egui::ProgressBar::new(0.0).text(format!("{done} frames")),
+                    };
+                    ui.add(bar);
+                    cancel = ui.button("Cancel").clicked();
+                });
+            if cancel {
+                job.cancel();
+            }
+        }
+        self.follow_video_frame();
+    }
+
+    /// The photo's hands become the scene's, seen through its camera (one edit).
+    fn apply_photo(&mut self, found: DetectedPhoto) {
+        let mut backdrop = Backdrop::new(
+            found.photo,
+            found.camera,
+            found.name.clone(),
+            BackdropKind::Photo,
+        );
+        for h in &found.hands {
+            backdrop.keypoints.extend(h.detected.points());
+            backdrop.confidence.extend(h.detected.confidence());
+        }
+        let poses: Vec<_> = found
+            .hands
+            .iter()
+            .map(|h| (h.fit.hand, h.fit.keypoints))
+            .collect();
+        let depth = mean_depth(&poses[0].1);
+        let view = backdrop.view(depth);
+        self.video = None;
+        self.set_backdrop(backdrop);
+        self.edit(|s| {
+            s.set_poses(&poses);
+            s.timeline = None;
+            s.camera = view;
+        });
+        self.tool.selected = None;
+        let hands: Vec<String> = found
+            .hands
+            .iter()
+            .map(|h| {
+                format!(
+                    "{} (presence {:.2}, {:.1} px)",
+                    h.fit.hand, h.detected.presence, h.fit.mean_reprojection_px
+                )
+            })
+            .collect();
+        self.set_status(
+            format!(
+                "{}: found and fitted the {} hand{}; undo returns to the scene before",
+                found.name,
+                hands.join(" and "),
+                if hands.len() > 1 { "s" } else { "" }
+            ),
+            false,
+        );
+    }
+
+    /// A re-detected frame's hands keyed at that frame of their clips (one edit).
+    fn key_detected_frame(&mut self, found: DetectedPhoto) {
+        let frame = found.frame.unwrap_or(0);
+        let poses: Vec<_> = found
+            .hands
+            .iter()
+            .map(|h| (h.fit.hand, h.fit.keypoints))
+            .collect();
+        let mut keyed = Vec::new();
+        self.edit(|s| {
+            for (hand, kp) in &poses {
+                let timeline = if s.hand == *hand {
+                    s.timeline.as_mut()
+                } else {
+                    s.other
+                        .as_mut()
+                        .filter(|o| o.hand == *hand)
+                        .and_then(|o| o.timeline.as_mut())
+                };
+                if let Some(t) = timeline {
+                    t.set_key(frame, *kp);
+                    keyed.push(hand.name());
+                }
+            }
+            s.follow_playhead();
+        });
+        if let (Some(v), Some(b)) = (&mut self.video, &mut self.backdrop) {
+            b.keypoints.clear();
+            b.confidence.clear();
+            for h in &found.hands {
+                b.keypoints.extend(h.detected.points());
+                b.confidence.extend(h.detected.confidence());
+            }
+            v.shown = Some(frame);
+        }
+        if keyed.is_empty() {
+            self.set_status(
+                format!("frame {frame}: the hands found have no clip to key"),
+                true,
+            );
+        } else {
+            self.set_status(
+                format!(
+                    "frame {frame}: re-detected and keyed the {} hand",
+                    keyed.join(" and ")
+                ),
+                false,
+            );
+        }
+    }
+
+    /// A tracked video becomes the scene's clip, its first frame behind the hands.
+    fn apply_video(&mut self, video: TrackedVideo) {
+        let Some(first) = video.frames.first().cloned() else {
+            return self.set_status(format!("{}: no frames kept", video.name), true);
+        };
+        let depth = video
+            .clip
+            .hands
+            .first()
+            .map_or(0.5, |t| mean_depth(&t.frames[0]));
+        let backdrop = Backdrop::new(first, video.camera, video.name.clone(), BackdropKind::Photo);
+        let view = backdrop.view(depth);
+        self.load_clip(&video.clip, video.fps);
+        self.session.camera = view;
+        self.set_backdrop(backdrop);
+        let frames = video.clip.frame_count();
+        let kept = video.frames.len();
+        let sides: Vec<&str> = video.clip.hands.iter().map(|t| t.hand.name()).collect();
+        let status = format!(
+            "tracked {}: {frames} frames at {:.3} fps ({} hand){}",
+            video.name,
+            video.fps,
+            sides.join(" and "),
+            if kept < frames {
+                format!("; frames after {kept} are not shown (memory)")
+            } else {
+                String::new()
+            }
+        );
+        self.video = Some(VideoBackdrop { video, shown: None });
+        self.set_status(status, false);
+    }
+
+    /// Shows the video frame under the playhead behind the hands, with that frame's detected
+    /// landmarks.
+    fn follow_video_frame(&mut self) {
+        let (Some(v), Some(b)) = (&mut self.video, &mut self.backdrop) else {
+            return;
+        };
+        if b.name != v.video.name {
+            // Another picture replaced the video's (Fit to photo…, Open photo…).
+            self.video = None;
+            return;
+        }
+        let frame = self
+            .session
+            .timeline
+            .as_ref()
+            .map_or(0, |t| t.current_frame());
+        if v.shown == Some(frame) {
+            return;
+        }
+        let Some(image) = v.video.frames.get(frame) else {
+            return;
+        };
+        b.image = image.clone();
+        b.keypoints.clear();
+        b.confidence.clear();
+        for (_, per_frame) in &v.video.seen {
+            if let Some(Some(points)) = per_frame.get(frame) {
+                for (p, c) in points {
+                    b.keypoints.push(*p);
+                    b.confidence.push(*c);
+                }
+            }
+        }
+        v.shown = Some(frame);
+        self.backdrop_uploaded = false;
+    }
+
+    /// Whether a tracked video's frames are behind the clip (for the menu).
+    pub(super) fn has_video(&self) -> bool {
+        self.video.is_some()
+    }
+}

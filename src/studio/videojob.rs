@@ -1,0 +1,165 @@
+//! *File › Open video…* off the UI thread: the video decoded (ffmpeg), its hands followed and
+//! fitted frame by frame ([`crate::fit::VideoFitter`], as `phrit track` does) and cleaned
+//! into a clip ([`crate::motion::clean`]); the frames are kept (up to [`MAX_FRAME_BYTES`]) to
+//! show behind the hand at each playhead position. Progress is a frame count; a cancel stops
+//! at the next frame.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+
+use image::RgbImage;
+
+use crate::camera::pinhole::Camera;
+use crate::fit::inputs::PRIOR_SAMPLES;
+use crate::fit::photo::image::ShapePrior;
+use crate::fit::video::{VideoFitOptions, VideoFitter};
+use crate::formats::Recording;
+use crate::hand::Hand;
+use crate::motion::{CleanOptions, Smoothing};
+use crate::skeleton::Skeleton;
+
+/// The most bytes of decoded frames kept for the backdrop (later frames are not shown).
+pub const MAX_FRAME_BYTES: usize = 1 << 30;
+
+/// A tracked video.
+#[derive(Clone, Debug)]
+pub struct TrackedVideo {
+    /// The video's file.
+    pub name: String,
+    /// The default camera of its frame size (the clip is in its coordinates).
+    pub camera: Camera,
+    /// The cleaned clip: one track per side, the frames' times.
+    pub clip: Recording,
+    /// Frames per second of the clip.
+    pub fps: f32,
+    /// The decoded frames, from the first (fewer than the clip's when they would pass
+    /// [`MAX_FRAME_BYTES`]).
+    pub frames: Vec<RgbImage>,
+    /// Per side, per frame, the detected 2D landmarks (px) where the hand was seen, with
+    /// each one's confidence.
+    pub seen: Vec<(Hand, Vec<Option<Vec<(glam::Vec2, f32)>>>)>,
+}
+
+/// A running *Open video…*.
+pub struct VideoJob {
+    rx: mpsc::Receiver<Result<TrackedVideo, String>>,
+    done: Arc<AtomicUsize>,
+    total: Option<usize>,
+    cancel: Arc<AtomicBool>,
+    /// The video's file.
+    pub path: PathBuf,
+}
+
+impl VideoJob {
+    /// Opens the video at `path` (its size and frame count now, so that a file that is not a
+    /// video fails at once) and starts tracking it on a thread; `rest` is the template's rest
+    /// skeleton, `wake` is called after each frame and at the end.
+    pub fn start(
+        path: PathBuf,
+        rest: Skeleton,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> Result<VideoJob, String> {
+        let mut reader = crate::files::VideoReader::open(&path).map_err(|e| e.to_string())?;
+        let total = reader.frame_count;
+        let (tx, rx) = mpsc::channel();
+        let done = Arc::new(AtomicUsize::new(0));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (job_done, job_cancel) = (Arc::clone(&done), Arc::clone(&cancel));
+        let name = path.display().to_string();
+        std::thread::spawn(move || {
+            let result = (|| -> Result<TrackedVideo, String> {
+                let (w, h) = reader.size;
+                let camera = Camera::default_for(w, h).map_err(|e| format!("{name}: {e}"))?;
+                let detector = crate::detector::Detector::new(Default::default())
+                    .map_err(|e| e.to_string())?;
+                let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
+                let mut fitter =
+                    VideoFitter::new(&detector, camera, &rest, prior, VideoFitOptions::default());
+                let mut frames = Vec::new();
+                let mut bytes = 0;
+                while let Some((frame, time)) = reader.next_frame().map_err(|e| e.to_string())? {
+                    if job_cancel.load(Ordering::Relaxed) {
+                        return Err(format!("{name}: cancelled"));
+                    }
+                    fitter
+                        .push(&frame, time as f32)
+                        .map_err(|e| format!("{name}: {e}"))?;
+                    bytes += frame.as_raw().len();
+                    if bytes <= MAX_FRAME_BYTES {
+                        frames.push(frame);
+                    }
+                    job_done.fetch_add(1, Ordering::Relaxed);
+                    wake();
+                }
+                let raw = fitter.recording().map_err(|e| format!("{name}: {e}"))?;
+                let mut opts = CleanOptions::default();
+                if raw.frame_count() < 2 {
+                    opts.smoothing = Smoothing::None;
+                }
+                let (clip, _) = crate::motion::clean(&raw, &opts)
+                    .map_err(|e| format!("{name}: clean-up: {e}"))?;
+                let fps = clip.fps.unwrap_or(reader.fps as f32);
+                let seen = clip
+                    .hands
+                    .iter()
+                    .map(|t| {
+                        let per_frame = fitter
+                            .frames()
+                            .iter()
+                            .map(|f| {
+                                f.hands.iter().find(|h| h.fit.hand == t.hand).map(|h| {
+                                    let c = h.detected.confidence();
+                                    h.detected
+                                        .points()
+                                        .iter()
+                                        .zip(c)
+                                        .map(|(p, c)| (*p, c))
+                                        .collect()
+                                })
+                            })
+                            .collect();
+                        (t.hand, per_frame)
+                    })
+                    .collect();
+                Ok(TrackedVideo {
+                    name: name.clone(),
+                    camera,
+                    clip,
+                    fps,
+                    frames,
+                    seen,
+                })
+            })();
+            let _ = tx.send(result);
+            wake();
+        });
+        Ok(VideoJob {
+            rx,
+            done,
+            total,
+            cancel,
+            path,
+        })
+    }
+
+    /// Frames tracked so far, and the number the video states (when it does).
+    pub fn progress(&self) -> (usize, Option<usize>) {
+        (self.done.load(Ordering::Relaxed), self.total)
+    }
+
+    /// Asks the job to stop at the next frame (it then reports "cancelled").
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// The result, once the job has finished (`None` while it runs).
+    pub fn poll(&self) -> Option<Result<TrackedVideo, String>> {
+        match self.rx.try_recv() {
+            Ok(r) => Some(r),
+            Err(mpsc::TryRecvError::Empty) => None,
+            Err(mpsc::TryRecvError::Disconnected) => Some(Err("tracking the video stopped".into())),
+        }
+    }
+}
