@@ -232,3 +232,39 @@ pub(super) struct Shaped {
     /// The shape code γ.
     pub(super) gamma: Vec<f32>,
 }
+
+/// The detector's thresholds and number of hands (`phrit detect`, `phrit track`).
+#[derive(Debug, Args, Clone)]
+pub struct DetectorArgs {
+    /// Most hands per image.
+    #[arg(long, default_value_t = 2, value_name = "N")]
+    pub max_hands: usize,
+    /// Lowest palm-detector score kept.
+    #[arg(long, default_value_t = 0.5, value_name = "C")]
+    pub min_detection: f32,
+    /// Lowest hand presence (landmark model) kept; in a video, under it a hand is lost.
+    #[arg(long, default_value_t = 0.5, value_name = "C")]
+    pub min_presence: f32,
+}
+
+impl DetectorArgs {
+    /// The options these flags ask for, checked.
+    pub(super) fn options(&self) -> Result<phrit::detector::DetectorOptions> {
+        if self.max_hands == 0 {
+            bail!("--max-hands must be at least 1");
+        }
+        for (flag, v) in [
+            ("--min-detection", self.min_detection),
+            ("--min-presence", self.min_presence),
+        ] {
+            if !(0.0..1.0).contains(&v) {
+                bail!("{flag} must be in 0..1, not {v}");
+            }
+        }
+        Ok(phrit::detector::DetectorOptions {
+            max_hands: self.max_hands,
+            min_detection: self.min_detection,
+            min_presence: self.min_presence,
+        })
+    }
+}

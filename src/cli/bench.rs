@@ -144,22 +144,7 @@ impl Drop for Mediapipe {
 
 /// Runs `phrit bench --detector DIR`.
 fn run_detector(a: &BenchArgs, dir: &std::path::Path) -> Result<()> {
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot list the folder", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
-        })
-        .collect();
-    paths.sort();
-    if paths.is_empty() {
-        anyhow::bail!(
-            "{}: no photos (.png, .jpg, .jpeg) in the folder",
-            dir.display()
-        );
-    }
+    let paths = super::detect::photos_in(dir)?;
     let photos = paths
         .iter()
         .map(|p| phrit::files::read_image(p))
@@ -221,13 +206,7 @@ fn run_detector(a: &BenchArgs, dir: &std::path::Path) -> Result<()> {
         track,
         video: a.video.as_ref().map(|v| v.display().to_string()),
     };
-    let text = serde_json::to_string_pretty(&report)?;
-    if let Some(out) = &a.out {
-        export::write_atomic(out, text.as_bytes())
-            .with_context(|| format!("{}: cannot write", out.display()))?;
-    }
-    if a.json {
-        println!("{text}");
+    if emit(a, &report)? {
         return Ok(());
     }
     let d = &report.detector;
@@ -296,17 +275,24 @@ pub(super) fn run(a: &BenchArgs) -> Result<()> {
         runs: fit_runs,
     });
     let rows = phrit::bench::run(&weights, &framework, &t, &opts, inputs);
-    let text = serde_json::to_string_pretty(&rows)?;
+    if !emit(a, &rows)? {
+        print_table(&rows);
+    }
+    Ok(())
+}
+
+/// Writes the report's JSON to `--out` (when given) and prints it with `--json`; true when
+/// it was printed (no table then).
+fn emit(a: &BenchArgs, report: &impl serde::Serialize) -> Result<bool> {
+    let text = serde_json::to_string_pretty(report)?;
     if let Some(out) = &a.out {
         export::write_atomic(out, text.as_bytes())
             .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     if a.json {
         println!("{text}");
-        return Ok(());
     }
-    print_table(&rows);
-    Ok(())
+    Ok(a.json)
 }
 
 /// The timings as a table, then the playback, animate and fitting lines.

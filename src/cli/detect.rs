@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use image::RgbImage;
-use phrit::detector::{DetectedHand, Detector, DetectorOptions, json};
+use phrit::detector::{DetectedHand, Detector, json};
 use phrit::files::{VideoReader, is_video, read_image, write_atomic};
 use phrit::skeleton::topology::BONES;
 use serde_json::Value;
 
+use super::args::DetectorArgs;
 use super::common::count_bar;
 use super::render_out::png_bytes;
 
@@ -29,15 +30,9 @@ pub struct DetectArgs {
     /// Draw what was found over the photo (a PNG); for a folder or a video, a folder of PNGs.
     #[arg(long, value_name = "PNG|DIR")]
     pub overlay: Option<PathBuf>,
-    /// Most hands per image.
-    #[arg(long, default_value_t = 2, value_name = "N")]
-    pub max_hands: usize,
-    /// Lowest palm-detector score kept.
-    #[arg(long, default_value_t = 0.5, value_name = "C")]
-    pub min_detection: f32,
-    /// Lowest hand presence (landmark model) kept.
-    #[arg(long, default_value_t = 0.5, value_name = "C")]
-    pub min_presence: f32,
+    /// The detector's thresholds.
+    #[command(flatten)]
+    pub detector: DetectorArgs,
 }
 
 /// Colours of the overlay: the right hand orange, the left hand blue.
@@ -61,8 +56,8 @@ pub(super) fn overlay(image: &RgbImage, hands: &[DetectedHand]) -> RgbImage {
     out
 }
 
-/// The photos of a folder, by name.
-fn photos_in(dir: &Path) -> Result<Vec<PathBuf>> {
+/// The photos (.png, .jpg, .jpeg) of a folder, by name; none is an error.
+pub(super) fn photos_in(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut photos: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("{}: cannot list the folder", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -109,11 +104,7 @@ fn detect_photo(
 
 /// Runs `phrit detect`.
 pub(super) fn run(a: &DetectArgs) -> Result<()> {
-    let detector = Detector::new(DetectorOptions {
-        max_hands: a.max_hands,
-        min_detection: a.min_detection,
-        min_presence: a.min_presence,
-    })?;
+    let detector = Detector::new(a.detector.options()?)?;
     let mut overlays: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     let folder = a.input.is_dir();
     let (items, fps, found): (Vec<Value>, Option<f64>, usize) = if folder {

@@ -211,21 +211,8 @@ pub(super) fn check_outputs(a: &FitArgs) -> Result<()> {
 const OVERLAY_OPACITY: f32 = 0.65;
 
 /// The fitted hands (camera coordinates) drawn over `picture` through `camera`, with the
-/// keypoints `used` (green) and the fitted ones (magenta), as PNG bytes; `beside`: with the
-/// picture itself on its left (for a depth image, which the hand would hide).
-pub(super) fn overlay_png(
-    picture: &image::RgbImage,
-    camera: &phrit::fit::Camera,
-    meshes: &[&phrit::template::RenderMesh],
-    used: &[glam::Vec2],
-    fitted: &[glam::Vec2],
-    beside: bool,
-) -> Result<Vec<u8>> {
-    let out = overlay_image(picture, camera, meshes, used, fitted, beside);
-    super::render_out::png_bytes(&out)
-}
-
-/// [`overlay_png`]'s image.
+/// keypoints `used` (green) and the fitted ones (magenta); `beside`: with the picture itself
+/// on its left (for a depth image, which the hand would hide).
 pub(super) fn overlay_image(
     picture: &image::RgbImage,
     camera: &phrit::fit::Camera,
@@ -383,12 +370,13 @@ pub(super) fn fit_cloud(a: &FitArgs, cloud: &Cloud, evidence: Evidence) -> Resul
     };
     let scores = phrit::fit::score_from(&fitted, cloud, evidence.viewpoint);
     let warnings = phrit::fit::confidence_warnings(&scores, &result);
-    let overlay_png = match (&evidence.picture, &a.overlay) {
-        (Some((picture, camera)), Some(_)) => {
-            Some(overlay_png(picture, camera, &[&posed.0], &[], &[], true)?)
-        }
-        _ => None,
-    };
+    let overlay_png =
+        match (&evidence.picture, &a.overlay) {
+            (Some((picture, camera)), Some(_)) => Some(super::render_out::png_bytes(
+                &overlay_image(picture, camera, &[&posed.0], &[], &[], true),
+            )?),
+            _ => None,
+        };
     let pose_path = a
         .pose_out
         .clone()

@@ -12,7 +12,8 @@ use serde_json::json;
 
 use super::args::Shaped;
 use super::fit::{
-    FitArgs, beside, check_outputs, given_keypoints, overlay_png, pose_fitted, pose_text, write_fit,
+    FitArgs, beside, check_outputs, given_keypoints, overlay_image, pose_fitted, pose_text,
+    write_fit,
 };
 
 /// Runs `phrit fit --keypoints2d FILE [--camera K.json] [--image photo --overlay out.png]`.
@@ -62,14 +63,14 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
                 .iter()
                 .filter_map(|p| camera.project(*p))
                 .collect();
-            Some(overlay_png(
+            Some(super::render_out::png_bytes(&overlay_image(
                 img,
                 &camera,
                 &[&posed.0],
                 &used,
                 &fitted,
                 false,
-            )?)
+            ))?)
         }
         _ => None,
     };

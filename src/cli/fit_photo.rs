@@ -18,7 +18,7 @@ use serde_json::json;
 
 use super::args::Shaped;
 use super::common::PosedMesh;
-use super::fit::{FitArgs, beside, check_outputs, overlay_png, pose_fitted};
+use super::fit::{FitArgs, beside, check_outputs, overlay_image, pose_fitted};
 
 /// One detected hand and its fit.
 struct Fitted {
@@ -89,7 +89,9 @@ fn overlay(photo: &image::RgbImage, camera: &Camera, fitted: &[Fitted]) -> Resul
         .iter()
         .flat_map(|f| f.fit.keypoints.iter().filter_map(|p| camera.project(*p)))
         .collect();
-    overlay_png(photo, camera, &meshes, &used, &projected, false)
+    super::render_out::png_bytes(&overlay_image(
+        photo, camera, &meshes, &used, &projected, false,
+    ))
 }
 
 /// Writes the scene, then the pose file (both hands), the camera, the detection and the

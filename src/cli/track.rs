@@ -1,7 +1,7 @@
 //! `phrit track VIDEO --out clip.json|.glb|.gltf|.bvh|.pc2|.mp4`: the hands of a video
 //! detected, followed and fitted frame by frame in the camera's coordinates
 //! ([`phrit::fit::VideoFitter`]), cleaned up into a clip with one skeleton per hand
-//! ([`phrit::motion::clean`]), then written as a phrit sequence, an animation (the writers of
+//! ([`phrit::motion::clean()`]), then written as a phrit sequence, an animation (the writers of
 //! `phrit animate`) or the video with the fitted hands drawn over it.
 
 use std::path::PathBuf;
@@ -20,7 +20,7 @@ use phrit::posing::Posing;
 use phrit::skeleton::Skeleton;
 use serde_json::json;
 
-use super::args::{ModelArgs, SmoothArgs};
+use super::args::{DetectorArgs, ModelArgs, SmoothArgs};
 use super::common::count_bar;
 use super::fit::overlay_image;
 use super::render_out::{OutKind, Sink};
@@ -38,15 +38,9 @@ pub struct TrackArgs {
     /// The camera (K.json, the video's frame size); default: the default camera of that size.
     #[arg(long, value_name = "K.json")]
     pub camera: Option<PathBuf>,
-    /// Most hands followed.
-    #[arg(long, default_value_t = 2, value_name = "N")]
-    pub max_hands: usize,
-    /// Lowest palm-detector score kept.
-    #[arg(long, default_value_t = 0.5, value_name = "C")]
-    pub min_detection: f32,
-    /// Lowest hand presence (landmark model) kept; under it a hand is lost.
-    #[arg(long, default_value_t = 0.5, value_name = "C")]
-    pub min_presence: f32,
+    /// The detector's thresholds and the most hands followed.
+    #[command(flatten)]
+    pub detector: DetectorArgs,
     /// While fewer than --max-hands are followed, look for new hands every N frames (1: every
     /// frame, as MediaPipe does).
     #[arg(long, default_value_t = TrackerOptions::default().palm_interval, value_name = "N")]
@@ -106,20 +100,12 @@ fn track_out(a: &TrackArgs) -> Result<TrackOut> {
 /// Checks the flags before the video is read.
 fn check_args(a: &TrackArgs) -> Result<TrackOut> {
     let out = track_out(a)?;
-    if a.max_hands == 0 {
-        bail!("--max-hands must be at least 1");
-    }
+    a.detector.options()?;
     if a.palm_interval == 0 {
         bail!("--palm-interval must be at least 1");
     }
-    for (flag, v) in [
-        ("--min-detection", a.min_detection),
-        ("--min-presence", a.min_presence),
-        ("--min-confidence", a.min_confidence),
-    ] {
-        if !(0.0..1.0).contains(&v) {
-            bail!("{flag} must be in 0..1, not {v}");
-        }
+    if !(0.0..1.0).contains(&a.min_confidence) {
+        bail!("--min-confidence must be in 0..1, not {}", a.min_confidence);
     }
     if a.frames == Some(0) {
         bail!("--frames must be at least 1");
@@ -159,11 +145,7 @@ fn fit_video(a: &TrackArgs) -> Result<(VideoFitter, f64)> {
     let detector = Detector::new(DetectorOptions::default())?;
     let t = phrit::Template::bundled()?;
     let options = VideoFitOptions {
-        detector: DetectorOptions {
-            max_hands: a.max_hands,
-            min_detection: a.min_detection,
-            min_presence: a.min_presence,
-        },
+        detector: a.detector.options()?,
         tracker: TrackerOptions {
             palm_interval: a.palm_interval,
         },
@@ -256,13 +238,10 @@ fn write_video(a: &TrackArgs, fitter: &VideoFitter, clip: &Recording) -> Result<
     let t = phrit::Template::bundled()?;
     let (posing, gamma) = super::animate::posing(&a.model, &t)?;
     let mut video = VideoReader::open(&a.video)?;
-    let fps = fitter
-        .frames()
-        .len()
-        .gt(&1)
-        .then(|| clip.fps)
-        .flatten()
-        .unwrap_or(video.fps as f32);
+    let fps = match clip.fps {
+        Some(f) if fitter.frames().len() > 1 => f,
+        _ => video.fps as f32,
+    };
     let mut sink = Sink::open(OutKind::Mp4, &a.out, video.size, fps)?;
     let bar = if a.json {
         indicatif::ProgressBar::hidden()

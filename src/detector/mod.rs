@@ -234,7 +234,8 @@ impl Detector {
             })
             .collect();
         // Each rectangle carries (palm score, index of the hand it tracks).
-        let mut rects: Vec<(NormRect, (Option<f32>, Option<usize>))> = Vec::new();
+        type Origin = (Option<f32>, Option<usize>);
+        let mut rects: Vec<(NormRect, Origin)> = Vec::new();
         if search_palms {
             for p in self.palms(image)? {
                 rects.push((p.hand_rect(size), (Some(p.score), None)));

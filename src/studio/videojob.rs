@@ -1,6 +1,6 @@
 //! *File › Open video…* off the UI thread: the video decoded (ffmpeg), its hands followed and
 //! fitted frame by frame ([`crate::fit::VideoFitter`], as `phrit track` does) and cleaned
-//! into a clip ([`crate::motion::clean`]); the frames are kept (up to [`MAX_FRAME_BYTES`]) to
+//! into a clip ([`crate::motion::clean()`]); the frames are kept (up to [`MAX_FRAME_BYTES`]) to
 //! show behind the hand at each playhead position. Progress is a frame count; a cancel stops
 //! at the next frame.
 
@@ -23,6 +23,10 @@ use crate::skeleton::Skeleton;
 /// The most bytes of decoded frames kept for the backdrop (later frames are not shown).
 pub const MAX_FRAME_BYTES: usize = 1 << 30;
 
+/// One frame's detected landmarks of one hand (px) with their confidence; `None` where the
+/// hand was not seen.
+pub type SeenFrame = Option<Vec<(glam::Vec2, f32)>>;
+
 /// A tracked video.
 #[derive(Clone, Debug)]
 pub struct TrackedVideo {
@@ -39,7 +43,7 @@ pub struct TrackedVideo {
     pub frames: Vec<RgbImage>,
     /// Per side, per frame, the detected 2D landmarks (px) where the hand was seen, with
     /// each one's confidence.
-    pub seen: Vec<(Hand, Vec<Option<Vec<(glam::Vec2, f32)>>>)>,
+    pub seen: Vec<(Hand, Vec<SeenFrame>)>,
 }
 
 /// A running *Open video…*.

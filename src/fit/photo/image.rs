@@ -550,7 +550,7 @@ fn search(
             dirs.par_iter()
                 .enumerate()
                 .map(|(i, &d)| {
-                    let (rig, c) = rigid_hypothesis(camera, &local, &points, &weights, d, opts);
+                    let (rig, c) = rigid_hypothesis(camera, &local, points, weights, d, opts);
                     (c, s, i, rig)
                 })
                 .collect()

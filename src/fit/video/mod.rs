@@ -3,7 +3,7 @@
 //! hand fitted to its 2D landmarks with its world landmarks as the 3D prior, in the camera's
 //! coordinates, every fit after a hand's first started from its last
 //! ([`crate::fit::photo::image::fit_image_from`]); then the hands as one [`Recording`] (one
-//! track per side, gaps filled, the video's times), which [`crate::motion::clean`] turns
+//! track per side, gaps filled, the video's times), which [`crate::motion::clean()`] turns
 //! into a clip with one skeleton.
 //!
 //! Frames are pushed one at a time ([`VideoFitter::push`]), so a caller decodes, shows
