@@ -120,7 +120,7 @@ class Model:
         hand: Optional[str] = None,
         min_confidence: float = 0.3,
         world: bool = True,
-        resolution: Optional[int] = None,
+        resolution: int = 160,
     ) -> List[Dict[str, Any]]: ...
 
 def skeleton(

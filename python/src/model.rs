@@ -383,27 +383,15 @@ impl Model {
     /// the default camera of the image's size). `hand` keeps one side. Returns one dict per
     /// hand: `detect`'s keys plus `keypoints3d` `(21, 3)` metres (x right, y down, z forward),
     /// `bone_lengths`, `reprojection_px`, `mean_reprojection_px` and `posed`.
-    #[pyo3(signature = (image, camera=None, hand=None, min_confidence=0.3, world=true, resolution=None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (*args, **kwargs))]
+    #[pyo3(
+        text_signature = r#"($self, image, camera=None, hand=None, min_confidence=0.3, world=True, resolution=160)"#
+    )]
     fn fit_image<'py>(
         &self,
-        py: Python<'py>,
-        image: &Bound<'py, PyAny>,
-        camera: Option<&Bound<'py, PyAny>>,
-        hand: Option<&str>,
-        min_confidence: f32,
-        world: bool,
-        resolution: Option<usize>,
+        args: &Bound<'py, PyTuple>,
+        kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyList>> {
-        crate::track::fit_image(
-            self,
-            py,
-            image,
-            camera,
-            hand,
-            min_confidence,
-            world,
-            resolution.or(Some(phrit::engine::DEFAULT_RESOLUTION)),
-        )
+        crate::track::fit_image(self, crate::track::FitImageArgs::bind(args, kwargs)?)
     }
 }

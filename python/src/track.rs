@@ -11,12 +11,13 @@ use phrit::formats::Format;
 use phrit::motion::{CleanOptions, Smoothing};
 use phrit::skeleton::Skeleton;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::convert::{f32_array, vec3s_array};
 use crate::detect::{detector, hand_dict, rgb_image};
 use crate::errors::{Fail, Kind, Res, input, missing_or, other};
 use crate::model::Model;
+use crate::signature::Signature;
 
 /// The camera: a `K.json` path, a dict with `fx`, `fy`, `cx`, `cy`, or `None` for the default
 /// camera of a `size` image.
@@ -73,31 +74,91 @@ fn clean_options(smooth: &str) -> Res<CleanOptions> {
 /// `hands` by side with `keypoints` `(T, 21, 3)` and `confidence` `(T, 21)`, `notes`), plus
 /// `fitted` by side, `(T,)` booleans (the frames where the hand was seen and fitted). With
 /// `out`, the clip is also written there as phrit's sequence file (`.json`, `.npz`).
-#[pyfunction]
-#[pyo3(signature = (video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=true, smooth="offline", frames=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn track<'py>(
-    py: Python<'py>,
+/// `track`'s arguments.
+struct TrackArgs<'py> {
     video: PathBuf,
     out: Option<PathBuf>,
-    camera: Option<&Bound<'py, PyAny>>,
+    camera: Option<Bound<'py, PyAny>>,
     max_hands: usize,
     palm_interval: usize,
     min_confidence: f32,
     world: bool,
-    smooth: &str,
+    smooth: String,
     frames: Option<usize>,
+}
+
+impl<'py> TrackArgs<'py> {
+    const SIGNATURE: Signature = Signature {
+        name: "track",
+        params: &[
+            "video",
+            "out",
+            "camera",
+            "max_hands",
+            "palm_interval",
+            "min_confidence",
+            "world",
+            "smooth",
+            "frames",
+        ],
+        required: 1,
+    };
+
+    /// Binds a call's arguments (defaults as in the text signature).
+    fn bind(args: &Bound<'py, PyTuple>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Self> {
+        let a = Self::SIGNATURE.bind(args, kwargs)?;
+        Ok(TrackArgs {
+            video: a.req("video")?,
+            out: a.or("out", None)?,
+            camera: a.or("camera", None)?,
+            max_hands: a.or("max_hands", 2)?,
+            palm_interval: a.or("palm_interval", 5)?,
+            min_confidence: a.or("min_confidence", 0.3)?,
+            world: a.or("world", true)?,
+            smooth: a.or("smooth", "offline".into())?,
+            frames: a.or("frames", None)?,
+        })
+    }
+}
+
+/// Follows and fits the hands of the video at `video` (read through ffmpeg) as `phrit
+/// track` does, and cleans them into a clip with one skeleton per hand.
+///
+/// Returns `read_keypoints`' dict of the clip (camera coordinates, metres: `fps`, `times`,
+/// `hands` by side with `keypoints` `(T, 21, 3)` and `confidence` `(T, 21)`, `notes`), plus
+/// `fitted` by side, `(T,)` booleans (the frames where the hand was seen and fitted). With
+/// `out`, the clip is also written there as phrit's sequence file (`.json`, `.npz`).
+#[pyfunction]
+#[pyo3(signature = (*args, **kwargs))]
+#[pyo3(
+    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None)"#
+)]
+pub fn track<'py>(
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let py = args.py();
+    let TrackArgs {
+        video,
+        out,
+        camera,
+        max_hands,
+        palm_interval,
+        min_confidence,
+        world,
+        smooth,
+        frames,
+    } = TrackArgs::bind(args, kwargs)?;
     if max_hands == 0 || palm_interval == 0 {
         return Err(input("max_hands and palm_interval must be at least 1").into());
     }
-    let clean_opts = clean_options(smooth)?;
+    let clean_opts = clean_options(&smooth)?;
     let name = video.display().to_string();
     let mut reader = phrit::files::VideoReader::open(&video).map_err(|e| Fail {
         kind: missing_or(&video, Kind::Input),
         msg: e.to_string(),
     })?;
-    let cam = self::camera(camera, reader.size)?;
+    let cam = self::camera(camera.as_ref(), reader.size)?;
     let (clip, fitted) = py.detach(|| -> Res<_> {
         let t = phrit::Template::bundled().map_err(other)?;
         let options = VideoFitOptions {
@@ -156,21 +217,62 @@ pub fn track<'py>(
     Ok(d)
 }
 
+/// `Model.fit_image`'s arguments.
+pub struct FitImageArgs<'py> {
+    image: Bound<'py, PyAny>,
+    camera: Option<Bound<'py, PyAny>>,
+    hand: Option<String>,
+    min_confidence: f32,
+    world: bool,
+    resolution: usize,
+}
+
+impl<'py> FitImageArgs<'py> {
+    const SIGNATURE: Signature = Signature {
+        name: "Model.fit_image",
+        params: &[
+            "image",
+            "camera",
+            "hand",
+            "min_confidence",
+            "world",
+            "resolution",
+        ],
+        required: 1,
+    };
+
+    /// Binds a call's arguments (defaults as in the text signature).
+    pub fn bind(args: &Bound<'py, PyTuple>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Self> {
+        let a = Self::SIGNATURE.bind(args, kwargs)?;
+        Ok(FitImageArgs {
+            image: a.req("image")?,
+            camera: a.or("camera", None)?,
+            hand: a.or("hand", None)?,
+            min_confidence: a.or("min_confidence", 0.3)?,
+            world: a.or("world", true)?,
+            resolution: a.or("resolution", phrit::engine::DEFAULT_RESOLUTION)?,
+        })
+    }
+}
+
 /// `Model.fit_image`: every hand of the photo detected and fitted (one of each side), each a
 /// dict of its detection (as `detect` gives it) with `keypoints3d` `(21, 3)` in camera
 /// coordinates (metres, x right, y down, z forward), `bone_lengths` `(20,)`,
 /// `reprojection_px` `(21,)`, `mean_reprojection_px` and `posed` (the model's surface).
-#[allow(clippy::too_many_arguments)]
-pub fn fit_image<'py>(
-    model: &Model,
-    py: Python<'py>,
-    image: &Bound<'py, PyAny>,
-    camera: Option<&Bound<'py, PyAny>>,
-    hand: Option<&str>,
-    min_confidence: f32,
-    world: bool,
-    resolution: Option<usize>,
-) -> PyResult<Bound<'py, PyList>> {
+pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py, PyList>> {
+    let py = a.image.py();
+    let FitImageArgs {
+        image,
+        camera,
+        hand,
+        min_confidence,
+        world,
+        resolution,
+    } = a;
+    let image = &image;
+    let resolution = Some(resolution);
+    let hand = hand.as_deref();
+    let camera = camera.as_ref();
     let img = rgb_image(image)?;
     let cam = self::camera(camera, img.dimensions())?;
     let hand = hand.map(crate::convert::parse_hand).transpose()?;

@@ -18,13 +18,7 @@ use crate::fit::shared::cloud::Cloud;
 use crate::hand::Hand;
 use crate::skeleton::NUM_KEYPOINTS;
 
-/// Identities sampled for a photo fit's shape prior ([`crate::fit::photo::image::ShapePrior::synthetic`]):
-/// the statistics have settled well before.
-pub const PRIOR_SAMPLES: usize = 4000;
-
-/// The confidence at or below which 2D keypoints are not used, by default (`phrit fit
-/// --min-confidence`).
-pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.3;
+pub use crate::fit::photo::image::{DEFAULT_MIN_CONFIDENCE, PRIOR_SAMPLES};
 
 /// The files of a fit to a photo's 2D keypoints.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -30,7 +30,7 @@ impl Default for PhotoFitOptions {
     fn default() -> Self {
         PhotoFitOptions {
             hand: None,
-            min_confidence: crate::fit::inputs::DEFAULT_MIN_CONFIDENCE,
+            min_confidence: crate::fit::photo::image::DEFAULT_MIN_CONFIDENCE,
             world_prior: true,
             fit: ImageFitOptions::default(),
         }

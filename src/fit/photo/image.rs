@@ -48,6 +48,14 @@ use crate::skeleton::{Finger, NUM_BONES, NUM_KEYPOINTS, Skeleton};
 /// factors): `q[SCALE..ANGLES]`.
 pub const SHAPE_DIM: usize = ANGLES - SCALE;
 
+/// Identities sampled for a photo fit's shape prior ([`ShapePrior::synthetic`]): the
+/// statistics have settled well before.
+pub const PRIOR_SAMPLES: usize = 4000;
+
+/// The confidence at or below which 2D keypoints are not used, by default (`phrit fit
+/// --min-confidence`).
+pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.3;
+
 /// What a 2D fit is given besides the camera.
 #[derive(Clone, Debug)]
 pub struct ImageObservation {

@@ -46,7 +46,7 @@ impl Default for VideoFitOptions {
             detector: DetectorOptions::default(),
             tracker: TrackerOptions::default(),
             fit: ImageFitOptions::default(),
-            min_confidence: crate::fit::inputs::DEFAULT_MIN_CONFIDENCE,
+            min_confidence: crate::fit::photo::image::DEFAULT_MIN_CONFIDENCE,
             world_prior: true,
         }
     }
