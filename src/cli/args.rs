@@ -113,6 +113,11 @@ pub struct ReadArgs {
     /// labels are swapped.
     #[arg(long)]
     pub mirrored_image: bool,
+    /// MediaPipe: how the file's handedness labels are meant: `subject` (the Tasks API from
+    /// 0.10.5 on) or `mirrored` (the legacy Solutions API, and Tasks up to 0.10.3); default: by
+    /// the file's API. For two-hand files, where --hand cannot fix a side.
+    #[arg(long, value_name = "subject|mirrored")]
+    pub mediapipe_labels: Option<phrit::formats::MediapipeLabels>,
     /// Joints with a lower confidence count as missing and are filled in time (sequences) or
     /// refused (single frames).
     #[arg(long, value_name = "C", default_value_t = 0.0)]
@@ -135,6 +140,7 @@ impl ReadArgs {
             units: self.units,
             hand: self.hand,
             mirrored_image: self.mirrored_image,
+            mediapipe_labels: self.mediapipe_labels,
             min_confidence: self.min_confidence,
             select: self.select.clone(),
             ..ReadOptions::default()

@@ -122,6 +122,14 @@ pub(crate) fn parse(input: &Input, opts: &ReadOptions) -> Result<Recording, Form
 
 type Entry = (Vec<Vec3>, Option<Vec<f32>>, Option<String>);
 
+/// A validity flag: a number, or a boolean (1 or 0).
+fn flag(v: &Value) -> Option<f32> {
+    match v {
+        Value::Bool(b) => Some(f32::from(u8::from(*b))),
+        other => json::num(other),
+    }
+}
+
 fn entry(m: &Map<String, Value>) -> Result<Entry, String> {
     let coords = json::points(
         m.get("world_coord").ok_or("no \"world_coord\"")?,
@@ -130,17 +138,17 @@ fn entry(m: &Map<String, Value>) -> Result<Entry, String> {
     let valid = match m.get("joint_valid") {
         None => None,
         Some(v) => {
-            // [[1], [0], ...] or [1, 0, ...]
+            // [[1], [0], ...] or [1, 0, ...], numbers or booleans (the released files hold
+            // [[true], [false], ...]).
             let flat: Vec<f32> = match v {
                 Value::Array(a) => a
                     .iter()
                     .map(|x| match x {
-                        Value::Array(inner) => inner.first().and_then(json::num),
-                        Value::Bool(b) => Some(f32::from(u8::from(*b))),
-                        other => json::num(other),
+                        Value::Array(inner) => inner.first().and_then(flag),
+                        other => flag(other),
                     })
                     .collect::<Option<_>>()
-                    .ok_or("\"joint_valid\" must be numbers")?,
+                    .ok_or("\"joint_valid\" must be numbers or booleans")?,
                 _ => return Err("\"joint_valid\" must be a list".into()),
             };
             if flat.len() != 2 * NUM_KEYPOINTS {

@@ -45,6 +45,7 @@ pub use folder::MAX_FOLDER_FILES;
 pub use folder::detect_path;
 pub use format::{Format, FormatInfo, markdown_table};
 pub use joints::JointOrder;
+pub use mediapipe::Labels as MediapipeLabels;
 pub use recording::{ImageSpace, ImageTrack, Recording, Track};
 pub use units::{guess as guess_units, hand_size};
 pub use write::write;
@@ -76,6 +77,9 @@ pub struct ReadOptions {
     pub select: Option<String>,
     /// Image size in pixels `(width, height)`, to turn normalised image keypoints to pixels.
     pub image_size: Option<(u32, u32)>,
+    /// MediaPipe: how the file's handedness labels are meant; `None`: by its API (the Tasks
+    /// API's are the subject's, the legacy Solutions API's are a mirrored view's).
+    pub mediapipe_labels: Option<mediapipe::Labels>,
 }
 
 impl Default for ReadOptions {
@@ -89,6 +93,7 @@ impl Default for ReadOptions {
             fill_gaps: true,
             select: None,
             image_size: None,
+            mediapipe_labels: None,
         }
     }
 }

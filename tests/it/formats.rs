@@ -254,6 +254,21 @@ fn mediapipe_javascript_python_and_legacy_results() {
     let rec = read_text(dir.path(), "mirrored.json", &mirrored, &opts).unwrap();
     assert_eq!(rec.hands[0].hand, Hand::Left);
     assert_close(&rec.hands[0].frames[0], &l, "mirrored");
+    // Tasks results of 0.10.3 and older label as a mirrored view does: --mediapipe-labels
+    // mirrored swaps both hands of a two-hand file (which --hand cannot); subject keeps them.
+    for (labels, swapped) in [
+        (formats::MediapipeLabels::Mirrored, true),
+        (formats::MediapipeLabels::Subject, false),
+    ] {
+        let opts = ReadOptions {
+            mediapipe_labels: Some(labels),
+            ..Default::default()
+        };
+        let rec = read_text(dir.path(), "js.json", &js, &opts).unwrap();
+        let (want_r, want_l) = if swapped { (&l, &r) } else { (&r, &l) };
+        assert_close(&rec.track(Hand::Right).unwrap().frames[0], want_r, "labels");
+        assert_close(&rec.track(Hand::Left).unwrap().frames[0], want_l, "labels");
+    }
     // Python dicts, a list of frames with timestamps; the left hand missing in frame 1.
     let frame = |i: usize, both: bool| {
         let mut world = vec![mp_points(&shifted(r, i))];
@@ -908,5 +923,34 @@ fn joint_orders_and_the_format_table() {
     );
     for f in Format::ALL {
         assert_eq!(f.name().parse::<Format>().unwrap(), f);
+    }
+}
+
+#[test]
+fn a_real_interhand_file_with_boolean_flags_reads_as_plausible_hands() {
+    // tests/data/formats/interhand2.6m_joint_3d.json: four frames of the released
+    // annotations, as mmpose ships them for its tests ("joint_valid": [[true], ...],
+    // "hand_type_valid": true; see tests/data/formats/README.md).
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/formats/interhand2.6m_joint_3d.json");
+    for cap in ["2", "3", "4", "7"] {
+        let opts = ReadOptions {
+            select: Some(cap.into()),
+            ..ReadOptions::default()
+        };
+        let rec = formats::read(&path, &opts).unwrap_or_else(|e| panic!("capture {cap}: {e}"));
+        assert_eq!(rec.format, Format::Interhand);
+        assert!(!rec.hands.is_empty(), "capture {cap}");
+        for t in &rec.hands {
+            let kp = t.frames[0];
+            Skeleton::new(kp, t.hand).unwrap_or_else(|e| panic!("capture {cap}, {}: {e}", t.hand));
+            // Wrist to middle knuckle: a human palm's length.
+            let palm = kp[0].distance(kp[9]);
+            assert!(
+                (0.06..0.13).contains(&palm),
+                "capture {cap}, {}: {palm} m",
+                t.hand
+            );
+        }
     }
 }

@@ -104,8 +104,9 @@ pub(super) fn frame(
             .and_then(category)
             .ok_or_else(|| format!("{at}, hand {i}: no handedness label"))?;
         let label: Hand = label.parse().map_err(|e| format!("{at}, hand {i}: {e}"))?;
-        // Tasks: labels are the subject's for unmirrored input; legacy: for mirrored input.
-        let side = if legacy != opts.mirrored_image {
+        // Tasks (0.10.5 on): labels are the subject's for unmirrored input; legacy (and Tasks
+        // up to 0.10.3): for mirrored input; `--mediapipe-labels` says which when given.
+        let side = if super::swapped_labels(legacy, opts) != opts.mirrored_image {
             label.opposite()
         } else {
             label

@@ -20,6 +20,28 @@ mod write;
 
 pub(crate) use write::to_json;
 
+/// How a MediaPipe file's handedness labels are meant, for an unmirrored image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Labels {
+    /// The subject's own hands (the Tasks API from 0.10.5 on).
+    Subject,
+    /// The hands as a mirrored (selfie) view shows them: swapped for the subject (the legacy
+    /// Solutions API, and the Tasks API up to 0.10.3, before MediaPipe's commit ed0c8d8
+    /// "Swap left and right hand labels").
+    Mirrored,
+}
+
+impl std::str::FromStr for Labels {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Labels, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "subject" => Ok(Labels::Subject),
+            "mirrored" => Ok(Labels::Mirrored),
+            _ => Err(format!("{s:?}: expected subject or mirrored")),
+        }
+    }
+}
+
 use glam::Vec2;
 use landmarks::frame;
 use serde_json::{Map, Value};
@@ -135,11 +157,14 @@ pub(crate) fn parse(input: &Input, opts: &ReadOptions) -> Result<Recording, Form
         rec.notes
             .push("image landmarks kept normalised to [0, 1] (image size unknown)".into());
     }
-    rec.notes.push(match (legacy, opts.mirrored_image) {
-        (false, false) => "handedness labels taken as the subject's (unmirrored input; pass --mirrored-image for selfie input)".into(),
-        (false, true) => "mirrored input: labels inverted and x flipped back".into(),
-        (true, false) => "legacy results assume mirrored input: labels swapped for unmirrored input (pass --mirrored-image if it was mirrored)".into(),
-        (true, true) => "legacy results of mirrored input: labels kept, x flipped back".into(),
+    let swapped = swapped_labels(legacy, opts);
+    rec.notes.push(match (swapped, opts.mirrored_image, opts.mediapipe_labels) {
+        (false, false, None) => "handedness labels taken as the subject's (Tasks API from 0.10.5, unmirrored input; pass --mirrored-image for selfie input, --mediapipe-labels mirrored for Tasks 0.10.3 and older)".into(),
+        (true, false, None) => "legacy results assume mirrored input: labels swapped for unmirrored input (pass --mirrored-image if it was mirrored)".into(),
+        (false, false, Some(_)) => "handedness labels taken as the subject's (--mediapipe-labels subject)".into(),
+        (true, false, Some(_)) => "handedness labels swapped (--mediapipe-labels mirrored)".into(),
+        (_, true, _) if swapped => "mirrored input: labels kept, x flipped back".into(),
+        (_, true, _) => "mirrored input: labels inverted and x flipped back".into(),
     });
     if times.iter().all(Option::is_some) {
         rec.times = Some(times.into_iter().flatten().collect());
@@ -149,4 +174,14 @@ pub(crate) fn parse(input: &Input, opts: &ReadOptions) -> Result<Recording, Form
         return Err(invalid(name, "no hands detected in any frame"));
     }
     Ok(rec)
+}
+
+/// Whether a file's labels name the other side than the subject's hand, before
+/// `mirrored_image` is applied: `--mediapipe-labels` when given, else by API (`legacy`).
+pub(crate) fn swapped_labels(legacy: bool, opts: &ReadOptions) -> bool {
+    match opts.mediapipe_labels {
+        Some(Labels::Mirrored) => true,
+        Some(Labels::Subject) => false,
+        None => legacy,
+    }
 }
