@@ -145,7 +145,7 @@ pub fn keypoints2d(data: &[u8]) -> bool {
         image_size: Some((640, 480)),
         ..Read2dOptions::default()
     };
-    let Ok(k) = Keypoints2d::parse(data, "fuzz.json", &opts) else {
+    let Ok(mut k) = Keypoints2d::parse(data, "fuzz.json", &opts) else {
         return false;
     };
     let Ok(cam) = Camera::default_for(640, 480) else {

@@ -96,10 +96,14 @@ impl Studio {
         self.photo_window.open = false;
         self.set_status(
             format!(
-                "fitted the {} hand to {} ({} keypoints) in {:.2} s: mean reprojection {:.1} px; undo returns to the pose before",
+                "fitted the {} hand to {} ({} keypoints{}) in {:.2} s: mean reprojection {:.1} px; undo returns to the pose before",
                 fit.hand,
                 input.keypoints_name,
                 weights.iter().filter(|w| **w > 0.0).count(),
+                match input.notes.len() {
+                    0 => String::new(),
+                    n => format!("; {n} outside the image not used"),
+                },
                 fit.seconds,
                 fit.mean_reprojection_px
             ),

@@ -64,7 +64,7 @@ pub(super) fn read_recording(path: &Path, opts: &ReadOptions) -> Result<Recordin
 }
 
 /// Prints the reader's notes about `path` on stderr.
-fn print_notes(path: &Path, notes: &[String]) {
+pub(super) fn print_notes(path: &Path, notes: &[String]) {
     for note in notes {
         eprintln!("note: {}: {note}", path.display());
     }

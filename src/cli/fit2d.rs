@@ -37,6 +37,7 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
         mirrored_image: a.mirrored_image,
         min_confidence: a.min_confidence,
     })?;
+    super::common::print_notes(&kp_path, &input.notes);
     let camera = input.camera;
     let world = given_keypoints(a, input.keypoints.hand)?;
     let t = Template::bundled()?;

@@ -52,6 +52,8 @@ pub struct PhotoInput {
     pub keypoints_name: String,
     /// The confidence the keypoints were checked with.
     pub min_confidence: f32,
+    /// What the check changed (keypoints outside the image dropped).
+    pub notes: Vec<String>,
 }
 
 impl PhotoInput {
@@ -108,7 +110,8 @@ pub fn read_photo_input(files: &PhotoFiles) -> Result<PhotoInput, InputError> {
     if let (Some(size), Some(img)) = (photo_size, &files.image) {
         camera.check_size(&camera_name, &img.display().to_string(), size)?;
     }
-    keypoints.check(&kp_name, &camera, &camera_name, files.min_confidence)?;
+    let mut keypoints = keypoints;
+    let notes = keypoints.check(&kp_name, &camera, &camera_name, files.min_confidence)?;
     Ok(PhotoInput {
         photo,
         camera,
@@ -116,6 +119,7 @@ pub fn read_photo_input(files: &PhotoFiles) -> Result<PhotoInput, InputError> {
         keypoints,
         keypoints_name: kp_name,
         min_confidence: files.min_confidence,
+        notes,
     })
 }
 

@@ -272,7 +272,7 @@ fn bad_photo_input_is_an_error_naming_the_file_and_leaves_nothing() {
     )
     .unwrap();
     std::fs::write(d.join("broken.json"), &text[..text.len() / 2]).unwrap();
-    let cases: [(&[&str], &str, &str); 6] = [
+    let cases: [(&[&str], &str, &str); 5] = [
         (
             &[
                 "--keypoints2d",
@@ -289,11 +289,6 @@ fn bad_photo_input_is_an_error_naming_the_file_and_leaves_nothing() {
             &["--keypoints2d", "k2d.json", "--camera", "K-big.json"],
             "K-big.json",
             "320×240",
-        ),
-        (
-            &["--keypoints2d", "outside.json", "--camera", "K.json"],
-            "outside.json",
-            "outside the 320×240 image",
         ),
         (
             &["--keypoints2d", "few.json", "--camera", "K.json"],
@@ -329,6 +324,27 @@ fn bad_photo_input_is_an_error_naming_the_file_and_leaves_nothing() {
             assert!(!d.join(f).exists(), "{args:?} left {f}");
         }
     }
+    // One keypoint far outside the image (a detector's extrapolation): not used, said in a
+    // note, and the hand fitted to the others.
+    let o = phrit(
+        &[
+            "fit",
+            "--out",
+            "out.glb",
+            "--lbs",
+            "--keypoints2d",
+            "outside.json",
+            "--camera",
+            "K.json",
+        ],
+        d,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("outside.json") && err.contains("outside the 320×240 image: not used"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -145,55 +145,66 @@ impl Keypoints2d {
     }
 
     /// Checks the keypoints (file `name`) against `camera` (file `camera_name`): the image
-    /// size the file states, at least [`MIN_CONFIDENT`] confident keypoints, each inside the
-    /// image up to [`OUTSIDE_MARGIN`].
+    /// size the file states, and at least [`MIN_CONFIDENT`] confident keypoints inside the
+    /// image up to [`OUTSIDE_MARGIN`]. A confident keypoint further out (a detector's
+    /// extrapolation past the frame) is dropped (its confidence set to 0) rather than the file
+    /// refused; returns a note for each one dropped. Coordinates that all lie in 0..1 while
+    /// some fall outside are taken as normalised ones given as pixels, and refused.
     pub fn check(
-        &self,
+        &mut self,
         name: &str,
         camera: &Camera,
         camera_name: &str,
         min_confidence: f32,
-    ) -> Result<(), Keypoints2dError> {
+    ) -> Result<Vec<String>, Keypoints2dError> {
         if let Some(size) = self.image_size {
             camera.check_size(camera_name, name, size)?;
         }
-        let n = self.confident(min_confidence);
-        if n < MIN_CONFIDENT {
-            return Err(invalid(
-                name,
-                format!(
-                    "only {n} of 21 keypoints are confident (confidence above {min_confidence}, finite); a 2D fit needs at least {MIN_CONFIDENT}"
-                ),
-            ));
-        }
         let (w, h) = (camera.width as f32, camera.height as f32);
         let (mx, my) = (OUTSIDE_MARGIN * w, OUTSIDE_MARGIN * h);
+        let all_unit = self
+            .points
+            .iter()
+            .filter(|p| p.is_finite())
+            .all(|p| (0.0..=1.0).contains(&p.x) && (0.0..=1.0).contains(&p.y));
+        let mut notes = Vec::new();
         for (k, joint) in KEYPOINT_NAMES.iter().enumerate() {
             if !self.is_confident(k, min_confidence) {
                 continue;
             }
             let p = self.points[k];
             if p.x < -mx || p.y < -my || p.x > w + mx || p.y > h + my {
-                let all_unit = self
-                    .points
-                    .iter()
-                    .filter(|p| p.is_finite())
-                    .all(|p| (0.0..=1.0).contains(&p.x) && (0.0..=1.0).contains(&p.y));
-                let hint = if all_unit {
-                    " (all keypoints are within 0..1: normalised coordinates? give units \"normalized\" and the image size)"
-                } else {
-                    ""
-                };
-                return Err(invalid(
-                    name,
-                    format!(
-                        "keypoint {k} ({joint}) at ({:.1}, {:.1}) px is outside the {}×{} image{hint}",
-                        p.x, p.y, camera.width, camera.height
-                    ),
+                if all_unit {
+                    return Err(invalid(
+                        name,
+                        format!(
+                            "keypoint {k} ({joint}) at ({:.1}, {:.1}) px is outside the {}×{} image (all keypoints are within 0..1: normalised coordinates? give units \"normalized\" and the image size)",
+                            p.x, p.y, camera.width, camera.height
+                        ),
+                    ));
+                }
+                self.confidence[k] = 0.0;
+                notes.push(format!(
+                    "keypoint {k} ({joint}) at ({:.1}, {:.1}) px lies outside the {}×{} image: not used",
+                    p.x, p.y, camera.width, camera.height
                 ));
             }
         }
-        Ok(())
+        let n = self.confident(min_confidence);
+        if n < MIN_CONFIDENT {
+            let dropped = if notes.is_empty() {
+                String::new()
+            } else {
+                format!(" ({} dropped outside the image)", notes.len())
+            };
+            return Err(invalid(
+                name,
+                format!(
+                    "only {n} of 21 keypoints are confident (confidence above {min_confidence}, finite){dropped}; a 2D fit needs at least {MIN_CONFIDENT}"
+                ),
+            ));
+        }
+        Ok(notes)
     }
 
     /// phrit's 2D keypoint JSON of these keypoints (missing ones as `null`).
@@ -540,7 +551,12 @@ mod tests {
         let k = Keypoints2d::parse(text.as_bytes(), "k.json", &Read2dOptions::default()).unwrap();
         assert_eq!(k.points[3], Vec2::new(130.0, 100.0));
         assert_eq!(k.image_size, Some((640, 480)));
-        k.check("k.json", &camera(), "K.json", 0.0).unwrap();
+        let mut k = k;
+        assert!(
+            k.check("k.json", &camera(), "K.json", 0.0)
+                .unwrap()
+                .is_empty()
+        );
         let back = Keypoints2d::parse(k.to_json().as_bytes(), "k2.json", &Read2dOptions::default())
             .unwrap();
         assert_eq!(back, k);
@@ -552,13 +568,19 @@ mod tests {
         let check = |text: &str| -> String {
             let e = match Keypoints2d::parse(text.as_bytes(), "k.json", &Read2dOptions::default()) {
                 Err(e) => e.to_string(),
-                Ok(k) => k
+                Ok(mut k) => k
                     .check("k.json", &cam, "K.json", 0.3)
-                    .map(|_| "ok".to_string())
+                    .map(|notes| {
+                        if notes.is_empty() {
+                            "ok".to_string()
+                        } else {
+                            notes.join("; ")
+                        }
+                    })
                     .unwrap_or_else(|e| e.to_string()),
             };
-            // Every error names the keypoint file.
-            assert!(e == "ok" || e.contains("k.json"), "{e}");
+            // Every error names the keypoint file (notes are not errors).
+            assert!(e == "ok" || e.contains("not used") || e.contains("k.json"), "{e}");
             e
         };
         let conf: Vec<String> = (0..21)
@@ -569,12 +591,24 @@ mod tests {
             &format!(r#", "confidence": [{}]"#, conf.join(", ")),
         );
         assert!(check(&few).contains("only 7 of 21"), "{}", check(&few));
+        // One keypoint far outside (a detector's extrapolation): dropped, said in a note.
         let outside = file(&grid().replacen("[100, 100]", "[900, 100]", 1), "");
         let e = check(&outside);
         assert!(
-            e.starts_with("k.json: ")
-                && e.contains("keypoint 0 (wrist)")
-                && e.contains("outside the 640×480"),
+            e.contains("keypoint 0 (wrist)") && e.contains("outside the 640×480 image: not used"),
+            "{e}"
+        );
+        // Most of them outside: too few left, said so.
+        let mut far = grid();
+        for x in ["100", "110", "120", "130", "140"] {
+            far = far.replace(
+                &format!("[{x}, "),
+                &format!("[{}, ", x.parse::<i32>().unwrap() + 2000),
+            );
+        }
+        let e = check(&file(&far, ""));
+        assert!(
+            e.starts_with("k.json: ") && e.contains("dropped outside the image"),
             "{e}"
         );
         let mismatch = file(&grid(), r#", "image_size": [1280, 720]"#);
