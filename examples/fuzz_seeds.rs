@@ -142,6 +142,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         confidence: [0.95; 21],
         image_size: Some((640, 480)),
         format: "phrit".into(),
+        notes: Vec::new(),
     };
     k.confidence[20] = 0.2;
     write("keypoints2d", "phrit-px.json", k.to_json().as_bytes())?;

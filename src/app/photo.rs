@@ -100,10 +100,11 @@ impl Studio {
                 fit.hand,
                 input.keypoints_name,
                 weights.iter().filter(|w| **w > 0.0).count(),
-                match input.notes.len() {
-                    0 => String::new(),
-                    n => format!("; {n} outside the image not used"),
-                },
+                input
+                    .notes
+                    .iter()
+                    .map(|n| format!("; {n}"))
+                    .collect::<String>(),
                 fit.seconds,
                 fit.mean_reprojection_px
             ),

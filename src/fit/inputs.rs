@@ -52,7 +52,8 @@ pub struct PhotoInput {
     pub keypoints_name: String,
     /// The confidence the keypoints were checked with.
     pub min_confidence: f32,
-    /// What the check changed (keypoints outside the image dropped).
+    /// What the reader chose (which hand of several) and the check changed (keypoints
+    /// outside the image dropped).
     pub notes: Vec<String>,
 }
 
@@ -111,7 +112,8 @@ pub fn read_photo_input(files: &PhotoFiles) -> Result<PhotoInput, InputError> {
         camera.check_size(&camera_name, &img.display().to_string(), size)?;
     }
     let mut keypoints = keypoints;
-    let notes = keypoints.check(&kp_name, &camera, &camera_name, files.min_confidence)?;
+    let mut notes = keypoints.notes.clone();
+    notes.extend(keypoints.check(&kp_name, &camera, &camera_name, files.min_confidence)?);
     Ok(PhotoInput {
         photo,
         camera,

@@ -54,6 +54,8 @@ pub struct Keypoints2d {
     pub image_size: Option<(u32, u32)>,
     /// The format read: `phrit`, `openpose` or another [`formats::Format`]'s name.
     pub format: String,
+    /// What the reader chose or changed (which hand of several it took).
+    pub notes: Vec<String>,
 }
 
 /// How a 2D keypoint file is read.
@@ -350,6 +352,7 @@ fn phrit(
         confidence: order.to_mediapipe(&confidence),
         image_size,
         format: "phrit".into(),
+        notes: Vec::new(),
     })
 }
 
@@ -413,7 +416,7 @@ fn openpose(
         Some(h) => vec![h],
         None => vec![Hand::Right, Hand::Left],
     };
-    let found = match opts.select {
+    let persons: Vec<(usize, &Value)> = match opts.select {
         Some(i) => {
             let p = people.get(i).ok_or_else(|| {
                 invalid(
@@ -421,12 +424,48 @@ fn openpose(
                     format!("no person {i} (the file has {})", people.len()),
                 )
             })?;
-            sides.iter().find(|&&h| has(p, h)).map(|&h| (p, h))
+            vec![(i, p)]
         }
-        None => people
-            .iter()
-            .find_map(|p| sides.iter().find(|&&h| has(p, h)).map(|&h| (p, h))),
+        None => people.iter().enumerate().collect(),
     };
+    // Of every hand present, the one with the most confident keypoints (the first on a tie):
+    // a frame's other hand may be barely seen.
+    let confident = |p: &Value, h: Hand| {
+        p.get(side_key(h)).and_then(Value::as_array).map_or(0, |a| {
+            a.chunks(3)
+                .filter(|c| c.get(2).and_then(Value::as_f64).is_some_and(|v| v > 0.0))
+                .count()
+        })
+    };
+    let candidates: Vec<(usize, &Value, Hand, usize)> = persons
+        .iter()
+        .flat_map(|&(i, p)| {
+            sides
+                .iter()
+                .filter(move |&&h| has(p, h))
+                .map(move |&h| (i, p, h, confident(p, h)))
+        })
+        .collect();
+    let best = candidates
+        .iter()
+        .enumerate()
+        .max_by(|(ia, a), (ib, b)| a.3.cmp(&b.3).then(ib.cmp(ia)))
+        .map(|(_, c)| *c);
+    let mut notes = Vec::new();
+    if let Some((i, _, h, n)) = best
+        && candidates.len() > 1
+    {
+        let others: Vec<String> = candidates
+            .iter()
+            .filter(|c| (c.0, c.2) != (i, h))
+            .map(|c| format!("person {}'s {} hand {}", c.0, c.2, c.3))
+            .collect();
+        notes.push(format!(
+            "took person {i}'s {h} hand ({n} confident keypoints; {}): --hand and --select choose",
+            others.join(", ")
+        ));
+    }
+    let found = best.map(|(_, p, h, _)| (p, h));
     let Some((person, hand)) = found else {
         let which = opts
             .hand
@@ -468,6 +507,7 @@ fn openpose(
         confidence,
         image_size: None,
         format: "openpose".into(),
+        notes,
     })
 }
 
@@ -521,6 +561,7 @@ fn other_format(
         confidence,
         image_size: opts.image_size,
         format: rec.format.info().name.to_string(),
+        notes: Vec::new(),
     })
 }
 
@@ -580,7 +621,10 @@ mod tests {
                     .unwrap_or_else(|e| e.to_string()),
             };
             // Every error names the keypoint file (notes are not errors).
-            assert!(e == "ok" || e.contains("not used") || e.contains("k.json"), "{e}");
+            assert!(
+                e == "ok" || e.contains("not used") || e.contains("k.json"),
+                "{e}"
+            );
             e
         };
         let conf: Vec<String> = (0..21)
@@ -654,5 +698,41 @@ mod tests {
             ..Default::default()
         };
         assert!(Keypoints2d::parse(text.as_bytes(), "op.json", &left).is_err());
+    }
+
+    #[test]
+    fn of_two_openpose_hands_the_better_seen_one_is_taken_and_said() {
+        // The right hand with 5 confident keypoints, the left with 21.
+        let hand = |confident: usize| -> String {
+            (0..21)
+                .map(|k| {
+                    let c = if k < confident { 0.8 } else { 0.0 };
+                    format!("{}, {}, {c}", 200 + k, 150 + k)
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let text = format!(
+            r#"{{"people": [{{"hand_right_keypoints_2d": [{}], "hand_left_keypoints_2d": [{}]}}]}}"#,
+            hand(5),
+            hand(21)
+        );
+        let k = Keypoints2d::parse(text.as_bytes(), "op.json", &Read2dOptions::default()).unwrap();
+        assert_eq!(k.hand, Hand::Left);
+        assert_eq!(k.confident(0.5), 21);
+        assert!(
+            k.notes.len() == 1
+                && k.notes[0].contains("left hand (21")
+                && k.notes[0].contains("right hand 5"),
+            "{:?}",
+            k.notes
+        );
+        // --hand still chooses.
+        let right = Read2dOptions {
+            hand: Some(Hand::Right),
+            ..Default::default()
+        };
+        let k = Keypoints2d::parse(text.as_bytes(), "op.json", &right).unwrap();
+        assert_eq!((k.hand, k.notes.len()), (Hand::Right, 0));
     }
 }
