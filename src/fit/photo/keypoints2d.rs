@@ -501,11 +501,44 @@ fn openpose(
             confidence[k] = c.min(1.0);
         }
     }
+    // ControlNet's OpenPose JSON (the Stable Diffusion editors') states the image as
+    // `canvas_width` × `canvas_height` and may give coordinates as fractions of it.
+    let side = |k: &str| {
+        m.get(k)
+            .and_then(Value::as_f64)
+            .filter(|v| {
+                v.fract() == 0.0 && (1.0..=f64::from(crate::files::MAX_IMAGE_SIDE)).contains(v)
+            })
+            .map(|v| v as u32)
+    };
+    let canvas = match (m.get("canvas_width"), m.get("canvas_height")) {
+        (None, None) => None,
+        _ => Some(side("canvas_width").zip(side("canvas_height")).ok_or_else(|| {
+            invalid(
+                name,
+                "\"canvas_width\" and \"canvas_height\" must both be whole numbers of pixels",
+            )
+        })?),
+    };
+    if let Some((w, h)) = canvas {
+        let unit = points
+            .iter()
+            .filter(|p| p.is_finite())
+            .all(|p| (0.0..=1.0).contains(&p.x) && (0.0..=1.0).contains(&p.y));
+        if unit {
+            for p in &mut points {
+                *p *= Vec2::new(w as f32, h as f32);
+            }
+            notes.push(format!(
+                "coordinates in 0..1 of the {w}×{h} canvas (ControlNet's OpenPose JSON): scaled to pixels"
+            ));
+        }
+    }
     Ok(Keypoints2d {
         hand,
         points,
         confidence,
-        image_size: None,
+        image_size: canvas,
         format: "openpose".into(),
         notes,
     })
@@ -727,6 +760,29 @@ mod tests {
             "{:?}",
             k.notes
         );
+        // ControlNet's variant: fractions of the canvas, which is the image size.
+        let unit: String = (0..21)
+            .map(|k| format!("{}, {}, 0.9", 0.3 + 0.01 * k as f32, 0.4 + 0.01 * k as f32))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let cn = format!(
+            r#"{{"people": [{{"hand_right_keypoints_2d": [{unit}]}}], "canvas_width": 512, "canvas_height": 768}}"#
+        );
+        let k = Keypoints2d::parse(cn.as_bytes(), "cn.json", &Read2dOptions::default()).unwrap();
+        assert_eq!(k.image_size, Some((512, 768)));
+        assert!((k.points[0] - Vec2::new(0.3 * 512.0, 0.4 * 768.0)).length() < 1e-3);
+        assert!(
+            k.notes.iter().any(|n| n.contains("512×768 canvas")),
+            "{:?}",
+            k.notes
+        );
+        // Against a camera of another size, refused, naming the file.
+        let mut k = k;
+        let e = k
+            .check("cn.json", &camera(), "K.json", 0.3)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("512×768"), "{e}");
         // --hand still chooses.
         let right = Read2dOptions {
             hand: Some(Hand::Right),
