@@ -74,10 +74,20 @@ pub(crate) fn parse_pickle(
             Mat3::from_cols_slice(&d).transpose()
         });
     let mut rec = Recording::new(Format::Ho3d);
+    // A `side` ("left" / "right") says which hand `handJoints3D` is (HO-3D's own files hold
+    // right hands only and say nothing).
+    let file_side = match p.get(root, "side").map(|id| p.text(id)) {
+        None => None,
+        Some(Some(t)) => Some(
+            t.parse::<Hand>()
+                .map_err(|e| invalid(name, format!("\"side\": {e}")))?,
+        ),
+        Some(None) => return Err(invalid(name, "\"side\" is not a string")),
+    };
     for (key, side) in KEYS {
         let Some(id) = p.get(root, key) else { continue };
         let hand = if key == "handJoints3D" {
-            opts.hand.unwrap_or(side)
+            opts.hand.or(file_side).unwrap_or(side)
         } else {
             side
         };
@@ -88,6 +98,13 @@ pub(crate) fn parse_pickle(
         return Err(invalid(
             name,
             format!("no handJoints3D (keys: {})", p.keys(root).join(", ")),
+        ));
+    }
+    if let (Some(f), Some(h)) = (file_side, opts.hand)
+        && f != h
+    {
+        rec.notes.push(format!(
+            "the file says \"side\": \"{f}\"; read as the {h} hand (--hand)"
         ));
     }
     Ok(rec)

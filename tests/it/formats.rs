@@ -458,6 +458,11 @@ fn ho3d_pickles_of_every_protocol() {
     }
     let rec = read(&fixtures().join("h2o3d.pkl"));
     assert_sides(&rec, 0, &right(), &left());
+    // A pickle that says `side: 'left'` is a left hand.
+    let rec = read(&fixtures().join("ho3d-left.pkl"));
+    assert_eq!(rec.hands.len(), 1);
+    assert_eq!(rec.hands[0].hand, Hand::Left);
+    assert_close(&rec.hands[0].frames[0], &left(), "ho3d-left.pkl");
     let err = formats::read(&fixtures().join("ho3d-eval.pkl"), &ReadOptions::default())
         .unwrap_err()
         .to_string();
