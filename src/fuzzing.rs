@@ -175,7 +175,20 @@ pub fn depth(data: &[u8]) -> bool {
     crate::fit::depth::crop::hand_points(&d, &cam, None, "fuzz-depth").is_ok()
 }
 
-/// A photo (PNG or JPEG) decoded upright, as `phrit detect` and the photo fit read it.
+/// Most pixels the `image` target decodes: a few hundred bytes of JPEG can state a
+/// 5632 × 10016 image, inside the reader's limits, whose decoding alone passes the fuzzer's
+/// one-second budget under AddressSanitizer; larger images have their header read only.
+pub const FUZZ_IMAGE_PIXELS: u64 = 4 << 20;
+
+/// A photo (PNG or JPEG) decoded upright, as `phrit detect` and the photo fit read it (its
+/// header only above [`FUZZ_IMAGE_PIXELS`]).
 pub fn image(data: &[u8]) -> bool {
-    crate::files::decode_image(data, "fuzz.jpg").is_ok()
+    let header = image::ImageReader::new(std::io::Cursor::new(data))
+        .with_guessed_format()
+        .ok()
+        .and_then(|r| r.into_dimensions().ok());
+    match header {
+        Some((w, h)) if u64::from(w) * u64::from(h) > FUZZ_IMAGE_PIXELS => false,
+        _ => crate::files::decode_image(data, "fuzz.jpg").is_ok(),
+    }
 }
