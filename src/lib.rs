@@ -33,10 +33,12 @@
 //!     [`train`]: the trainer (§3.2), resumable.
 //! 13. [`eval`]: held-out reconstruction scores (§4, Table 2); [`fit`]: fitting the model to
 //!     a point cloud or scan (Table 3), a photo's 2D keypoints or a depth image.
-//! 14. [`studio`]: the studio's GUI-free core.
-//! 15. [`bench`](mod@bench): `phrit bench`'s timings; [`fuzzing`]: the loaders' entry points
+//! 14. [`personal`]: a personal model from scans of one hand (fits, the scans carried into
+//!     canonical space, RefNet refined for the hand).
+//! 15. [`studio`]: the studio's GUI-free core.
+//! 16. [`bench`](mod@bench): `phrit bench`'s timings; [`fuzzing`]: the loaders' entry points
 //!     shared by the fuzz targets.
-//! 16. `app` (feature `gui`): the studio's window. Above it all, the `phrit` binary's `cli`
+//! 17. `app` (feature `gui`): the studio's window. Above it all, the `phrit` binary's `cli`
 //!     (feature `cli`).
 
 #![warn(missing_docs)]
@@ -64,6 +66,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod model;
 pub mod motion;
+pub mod personal;
 pub mod pose_file;
 pub mod posing;
 pub mod render;

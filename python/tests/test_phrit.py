@@ -533,3 +533,24 @@ def test_track_gives_the_cli_clip(cli, tmp_path):
         np.testing.assert_allclose(clip["hands"][side]["keypoints"], b["hands"][side]["keypoints"], atol=1e-5)
     with pytest.raises(phrit.InputError):
         phrit.track(tmp_path / "py.json")  # not a video
+
+
+def test_a_personal_model_is_a_model(cli, tmp_path):
+    # A hand beyond the training set, scanned once, made into a personal model by the CLI.
+    cli("data", "synth", "--beyond", "1", "--identities", "2", "--poses", "3", "--points", "8000",
+        "--levels", "1", "--seed", "7", "--out", tmp_path / "set")
+    cli("data", "export-scan", tmp_path / "set", "i00-p02", "--out", tmp_path / "scan.ply")
+    cli("data", "show", tmp_path / "set", "i00-p02", "--out", tmp_path / "scan.glb",
+        "--keypoints-out", tmp_path / "scan.pose.json")
+    out = tmp_path / "myhand"
+    cli("personalise", "--points", tmp_path / "scan.ply", "--keypoints", tmp_path / "scan.pose.json",
+        "--out", out, "--steps", "4", "--batch", "256", "--json")
+    report = json.loads((out / "personal.json").read_text())
+    m = phrit.Model(out)
+    assert m.identities == 1
+    assert np.abs(np.asarray(m.mean_gamma()) - np.asarray(report["scans"][0]["gamma"])).max() < 1e-6
+    p = m.pose(phrit.preset("fist"), resolution=RES)
+    assert p.vertices.shape[0] > 1000 and np.isfinite(p.vertices).all()
+    # The CLI poses it the same way.
+    cli("pose", "--model", out, "--preset", "fist", "--resolution", RES, "--out", tmp_path / "fist.glb")
+    assert np.abs(read_glb(tmp_path / "fist.glb")["vertices"] - p.vertices).max() <= 1e-6

@@ -92,7 +92,10 @@ impl Studio {
     /// Whether a fit (to a scan, a depth image or a photo) or a photo or video being opened
     /// is running.
     pub fn fitting(&self) -> bool {
-        self.fit.is_some() || self.photo_fit.is_some() || self.seeing_busy()
+        self.fit.is_some()
+            || self.photo_fit.is_some()
+            || self.personal.is_some()
+            || self.seeing_busy()
     }
 
     /// The photo (or depth picture) behind the viewport, if any.

@@ -180,6 +180,26 @@ impl Studio {
                 let ctx = ui.ctx().clone();
                 self.start_fit(&ctx);
             }
+            if ui
+                .add_enabled(
+                    !self.fitting() && self.poser.model.is_some(),
+                    egui::Button::new("Make a personal hand from this scan…"),
+                )
+                .on_hover_text(
+                    "refine the model's surface to this scan's hand (about a minute) and write it as a model folder",
+                )
+                .clicked()
+            {
+                ui.close();
+                if let Some(p) = rfd::FileDialog::new()
+                    .set_title("Folder for the personal hand")
+                    .set_file_name("myhand")
+                    .save_file()
+                {
+                    let ctx = ui.ctx().clone();
+                    self.make_personal_hand(&p, &ctx);
+                }
+            }
             if ui.button("Close scan").clicked() {
                 ui.close();
                 self.close_scan();

@@ -40,6 +40,7 @@ mod framing;
 mod hands;
 mod inspect;
 mod jobs;
+mod personal;
 mod photo;
 mod posing;
 mod seeing;
@@ -186,6 +187,8 @@ pub struct Studio {
     heat: Option<Vec<f32>>,
     /// The photo fit in progress.
     photo_fit: Option<PhotoFitJob>,
+    /// File › Make a personal hand… in progress, the session before it and its status line.
+    personal: Option<(crate::studio::personaljob::PersonalJob, Session, String)>,
     /// File › Open photo… (or Re-detect frame) in progress.
     detect_job: Option<crate::studio::photojob::DetectPhotoJob>,
     /// File › Open video… in progress.
@@ -215,6 +218,7 @@ impl eframe::App for Studio {
         self.shortcuts(&ctx);
         self.poll_fit();
         self.poll_photo_fit();
+        self.poll_personal();
         self.poll_seeing(&ctx);
         self.play_timeline(&ctx);
         egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
@@ -286,11 +290,18 @@ impl Studio {
                 (Mode::Phrit, false) => "PHRIT",
                 (Mode::Lbs, _) => "LBS",
             },
-            fit: self.fit.as_ref().map(|(_, _, line)| line.as_str()),
+            fit: self
+                .fit
+                .as_ref()
+                .map(|(_, _, line)| line.as_str())
+                .or(self.personal.as_ref().map(|(_, _, line)| line.as_str())),
             status: self.status.as_ref().map(|(t, e)| (t.as_str(), *e)),
         }
         .ui(ui);
         if cancel && let Some((job, _, _)) = &self.fit {
+            job.cancel();
+        }
+        if cancel && let Some((job, _, _)) = &self.personal {
             job.cancel();
         }
     }

@@ -129,6 +129,7 @@ impl Studio {
             fit: None,
             heat: None,
             photo_fit: None,
+            personal: None,
             detect_job: None,
             video_job: None,
             video: None,

@@ -5,6 +5,7 @@
 //! docs/performance.md's table comes from one run of this. [`seeing`] times the detector and
 //! `phrit track`'s pipeline (docs/seeing.md).
 
+pub mod personal;
 pub mod seeing;
 
 use std::time::Instant;

@@ -51,6 +51,33 @@ pub struct BenchArgs {
     /// With --detector: rounds over the photos.
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub rounds: usize,
+    /// Measure `phrit personalise` instead: personal models of synthetic hands beyond the
+    /// training distribution, scored in the scanned pose, in poses not scanned, from one scan
+    /// and from two, with the time each took (docs/model.md).
+    #[arg(long, conflicts_with = "detector")]
+    pub personal: bool,
+    /// With --personal: how far beyond the training distribution the hands are.
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        value_name = "AMOUNT",
+        requires = "personal"
+    )]
+    pub beyond: f32,
+    /// With --personal: how many hands.
+    #[arg(long, default_value_t = 3, value_name = "N", requires = "personal")]
+    pub hands: usize,
+    /// With --personal: scanner noise of the scans personalised from (mm along the normal;
+    /// the scores are against the clean scans).
+    #[arg(long, default_value_t = 0.0, value_name = "MM", requires = "personal")]
+    pub noise_mm: f32,
+    /// With --personal: occlusion holes per scan personalised from.
+    #[arg(long, default_value_t = 0, value_name = "N", requires = "personal")]
+    pub holes: usize,
+    /// With --personal: personalise from one side of each scan (the scanned pose seen from
+    /// the palm, the second scan's from the back).
+    #[arg(long, requires = "personal")]
+    pub one_sided: bool,
 }
 
 /// What `phrit bench --detector` measured.
@@ -241,10 +268,96 @@ fn run_detector(a: &BenchArgs, dir: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
+/// `phrit bench --personal`.
+fn run_personal(a: &BenchArgs) -> Result<()> {
+    if !(a.beyond.is_finite() && (0.0..=3.0).contains(&a.beyond)) || a.hands == 0 {
+        anyhow::bail!("--beyond must be from 0 to 3 and --hands at least 1");
+    }
+    if !(a.noise_mm.is_finite() && a.noise_mm >= 0.0) {
+        anyhow::bail!("--noise-mm must be a non-negative number");
+    }
+    let model = phrit::engine::LoadedModel::open(model_dir(a.model.as_deref()))?;
+    let opts = phrit::bench::personal::PersonalBenchOptions {
+        beyond: a.beyond,
+        hands: a.hands,
+        noise_mm: a.noise_mm,
+        holes: a.holes,
+        one_sided: a.one_sided,
+        ..Default::default()
+    };
+    let quiet = a.json;
+    let report = phrit::bench::personal::run(&model, &opts, &mut |line| {
+        if !quiet {
+            eprintln!("{line}…");
+        }
+    })
+    .map_err(anyhow::Error::msg)?;
+    if emit(a, &report)? {
+        return Ok(());
+    }
+    println!("{}", report.machine);
+    let [pa, pb, pc] = &report.poses;
+    println!(
+        "hands beyond the training set by {}, scanned {}with {} mm noise and {} holes; V2S fit→scan / scan→fit (mm, against the clean whole scans); scanned {pa}, new poses {pb} and {pc}",
+        report.beyond,
+        if report.one_sided {
+            "from one side (A the palm, B the back) "
+        } else {
+            ""
+        },
+        report.noise_mm,
+        report.holes
+    );
+    let cell = |s: &phrit::personal::Scores| {
+        format!("{:.2} / {:.2}", s.v2s_fit_to_scan_mm, s.v2s_scan_to_fit_mm)
+    };
+    println!(
+        "| hand | {pa}: plain fit | {pa}: personal | {pb}: plain γ | {pb}: personal | {pc}: plain γ | {pc}: one scan | {pc}: two scans | seconds (1 scan, 2 scans) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for r in &report.rows {
+        println!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1}, {:.1} |",
+            r.identity,
+            cell(&r.plain_a),
+            cell(&r.personal_a),
+            cell(&r.plain_b),
+            cell(&r.personal_b),
+            cell(&r.plain_c),
+            cell(&r.one_scan_c),
+            cell(&r.two_scans_c),
+            r.one_scan_seconds,
+            r.two_scans_seconds
+        );
+    }
+    let m = &report.mean;
+    println!(
+        "| mean | {} | {} | {} | {} | {} | {} | {} | {:.1}, {:.1} |",
+        cell(&m.plain_a),
+        cell(&m.personal_a),
+        cell(&m.plain_b),
+        cell(&m.personal_b),
+        cell(&m.plain_c),
+        cell(&m.one_scan_c),
+        cell(&m.two_scans_c),
+        m.one_scan_seconds,
+        m.two_scans_seconds
+    );
+    println!(
+        "the model on its own training identities at {pb}: {}; personal at {pb} / that: {:.2}×",
+        cell(&report.training_b),
+        m.personal_b_over_training_b
+    );
+    Ok(())
+}
+
 /// Runs `phrit bench`.
 pub(super) fn run(a: &BenchArgs) -> Result<()> {
     if let Some(dir) = &a.detector {
         return run_detector(a, dir);
+    }
+    if a.personal {
+        return run_personal(a);
     }
     let model = a.model.as_deref();
     let fit_runs = a.fit_runs;

@@ -66,6 +66,11 @@ pub struct SynthArgs {
     /// Keep every scan in the hand's own frame instead of a random placement.
     #[arg(long)]
     pub no_placement: bool,
+    /// Push the identities this far beyond the training distribution (0: within it; 1: thicker
+    /// or thinner, longer or shorter fingers past the ranges, fuller pads, bumps and creases):
+    /// hands for testing `phrit personalise`.
+    #[arg(long, default_value_t = 0.0, value_name = "AMOUNT")]
+    pub beyond: f32,
 }
 
 /// Options of `phrit data list`.
@@ -175,6 +180,9 @@ fn synth(a: &SynthArgs) -> Result<()> {
     if !(a.noise_mm.is_finite() && a.noise_mm >= 0.0) {
         bail!("--noise-mm must be a non-negative number");
     }
+    if !(a.beyond.is_finite() && (0.0..=3.0).contains(&a.beyond)) {
+        bail!("--beyond must be a number from 0 to 3");
+    }
     if a.levels > 4 {
         bail!("--levels above 4 would need gigabytes per scan");
     }
@@ -187,6 +195,7 @@ fn synth(a: &SynthArgs) -> Result<()> {
         noise_mm: a.noise_mm,
         holes: a.holes,
         random_placement: !a.no_placement,
+        beyond: a.beyond,
     };
     let start = std::time::Instant::now();
     let synth = Synthesizer::new(config, Template::bundled()?)?;

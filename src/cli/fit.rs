@@ -121,7 +121,7 @@ pub struct FitArgs {
 }
 
 /// Parses `X,Y,Z` (three finite numbers) for a point.
-fn parse_point(s: &str) -> Result<glam::Vec3, String> {
+pub(super) fn parse_point(s: &str) -> Result<glam::Vec3, String> {
     let v: Vec<f32> = s
         .split(',')
         .map(|c| c.trim().parse::<f32>())

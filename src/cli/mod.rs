@@ -18,6 +18,7 @@ mod fit2d;
 mod fit_depth;
 mod fit_photo;
 mod formats;
+mod personalise;
 mod pose;
 mod render;
 mod render_out;
@@ -95,6 +96,9 @@ pub enum Command {
     EvalFitDepth(eval_fit_depth::EvalFitDepthArgs),
     /// Fit PHRIT and the LBS template to held-out scans and score both (Table 3, docs/fitting.md).
     EvalFit(eval_fit::EvalFitArgs),
+    /// Make a personal model from scans of one hand: a model folder whose canonical surface is
+    /// refined to this hand, for --model everywhere (see docs/model.md).
+    Personalise(personalise::PersonaliseArgs),
     /// Time the fast engine against the training framework and LBS (docs/performance.md).
     Bench(bench::BenchArgs),
     /// Synthetic and real scan datasets.
@@ -138,6 +142,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Eval(a) => eval::run(&a),
         Command::Detect(a) => detect::run(&a),
         Command::Track(a) => track::run(&a),
+        Command::Personalise(a) => personalise::run(&a),
         Command::Fit(a) => match (&a.keypoints2d, &a.depth, &a.image) {
             (Some(_), _, _) => fit2d::run(&a),
             (None, Some(_), _) => fit_depth::run(&a),

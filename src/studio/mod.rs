@@ -2,13 +2,14 @@
 //! or two hands) and its history, the shape space over the learned codes, textures, the
 //! keyframed clip (timeline), the photo view's picture (backdrop), the background fits (to a
 //! scan or depth image, to a photo), a photo's and a video's hands found and fitted
-//! (*Open photo…*, *Open video…*), and the poser that turns the session into a mesh. The window
+//! (*Open photo…*, *Open video…*), a personal model made from the loaded scan, and the poser that turns the session into a mesh. The window
 //! itself is `crate::app` (feature `gui`).
 
 pub mod backdrop;
 
 pub mod fitjob;
 pub mod hands;
+pub mod personaljob;
 pub mod photojob;
 pub mod poser;
 pub mod state;

@@ -21,6 +21,7 @@ mod import;
 mod lbs;
 mod model;
 mod motion;
+mod personal;
 mod pose_file;
 mod render;
 mod skeleton;

@@ -118,8 +118,45 @@ impl IdentityParams {
                 palm_pad,
                 back_pad,
                 flatness,
+                bumps: Vec::new(),
             },
         }
+    }
+
+    /// The identity pushed `amount` (0: unchanged, 1: about one more range's width) beyond the
+    /// training distribution, for measuring what a model cannot learn from it: each finger
+    /// thicker or thinner and longer or shorter past the sampled ranges (bone lengths no longer
+    /// clamped to the real ones), fuller pads, a thicker palm, and `4·⌈amount⌉` bumps and
+    /// creases of 3-6 mm radius and 0.6-1.5 mm (× `amount`) height on the template's surface
+    /// (`surface`: its vertices in the rest pose).
+    pub fn beyond(mut self, amount: f32, surface: &[Vec3], rng: &mut impl Rng) -> IdentityParams {
+        if amount <= 0.0 || surface.is_empty() {
+            return self;
+        }
+        let sign = |rng: &mut dyn rand::RngCore| if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        for f in Finger::ALL {
+            let thick = 1.0 + 0.12 * amount * sign(rng);
+            let long = 1.0 + 0.08 * amount * sign(rng);
+            for level in 0..3 {
+                let b = finger_bone(f, level);
+                self.length_factors[b] *= long;
+                self.shape.girth[b - 4] *= thick;
+            }
+            self.shape.pad[f.index()] *= 1.0 + amount;
+            self.shape.flatness[f.index()] *= 1.0 + amount;
+        }
+        self.shape.girth[0] *= 1.0 + 0.1 * amount;
+        self.shape.palm_pad += 1.5e-3 * amount;
+        self.shape.back_pad += 0.5e-3 * amount;
+        for _ in 0..4 * amount.ceil() as usize {
+            let centre = surface[rng.random_range(0..surface.len())].to_array();
+            self.shape.bumps.push(super::surface::Bump {
+                centre,
+                radius: rng.random_range(3e-3..6e-3),
+                height: rng.random_range(0.6e-3..1.5e-3) * amount * sign(rng),
+            });
+        }
+        self
     }
 
     /// The same shape factors with the overall scale folded into the girth (skinning scales

@@ -45,6 +45,9 @@ pub struct SynthConfig {
     pub holes: usize,
     /// Move each scan by a random rigid motion (as real scans are placed arbitrarily).
     pub random_placement: bool,
+    /// How far beyond the training distribution the identities are pushed (0: within it;
+    /// see [`IdentityParams::beyond`]): hands a model trained on this generator has not seen.
+    pub beyond: f32,
 }
 
 impl Default for SynthConfig {
@@ -58,6 +61,7 @@ impl Default for SynthConfig {
             noise_mm: 0.0,
             holes: 0,
             random_placement: true,
+            beyond: 0.0,
         }
     }
 }
@@ -120,7 +124,11 @@ impl Synthesizer {
             .into_par_iter()
             .map(|i| {
                 let mut rng = rng_for(config.seed, 1, i as u64);
-                let params = IdentityParams::sample(&mut rng, &template.rest);
+                let params = IdentityParams::sample(&mut rng, &template.rest).beyond(
+                    config.beyond,
+                    &template.geometry.positions,
+                    &mut rng,
+                );
                 build_identity(
                     i,
                     if i < n_train {

@@ -322,6 +322,40 @@ pub struct ShapeFactors {
     /// Cross-section ellipticity per finger (−0.08..0.08): positive makes the finger wider
     /// across and flatter front to back.
     pub flatness: [f32; 5],
+    /// Bumps and creases the template never had (none in the training distribution; see
+    /// [`super::identity::IdentityParams::beyond`]).
+    #[serde(default)]
+    pub bumps: Vec<Bump>,
+}
+
+/// A smooth bump (or, with a negative height, a crease) on the canonical surface: a Gaussian
+/// displacement along the surface normal, placed in the template's rest pose.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Bump {
+    /// Centre (m, template rest space).
+    pub centre: [f32; 3],
+    /// Standard deviation of the Gaussian (m).
+    pub radius: f32,
+    /// Displacement at the centre along the outward normal (m; negative: a dent).
+    pub height: f32,
+}
+
+/// `positions` moved along their `normals` by the sum of `bumps`.
+fn add_bumps(positions: &[Vec3], normals: &[Vec3], bumps: &[Bump]) -> Vec<Vec3> {
+    positions
+        .iter()
+        .zip(normals)
+        .map(|(&v, &n)| {
+            let h: f32 = bumps
+                .iter()
+                .map(|b| {
+                    let d2 = v.distance_squared(Vec3::from(b.centre));
+                    b.height * (-d2 / (2.0 * b.radius * b.radius)).exp()
+                })
+                .sum();
+            v + n * h
+        })
+        .collect()
 }
 
 /// The identity's canonical surface: reshaped in the template's rest pose, then carried onto
@@ -334,9 +368,18 @@ pub fn identity_canonical(
 ) -> Vec<Vec3> {
     let lcs: Vec<_> = (0..NUM_PARTS).map(|p| template_rest.lcs(p)).collect();
     let lengths = template_rest.bone_lengths();
-    let reshaped: Vec<Vec3> = base
-        .mesh
-        .positions
+    let bumped;
+    let positions = if shape.bumps.is_empty() {
+        &base.mesh.positions
+    } else {
+        bumped = add_bumps(
+            &base.mesh.positions,
+            &base.mesh.vertex_normals(),
+            &shape.bumps,
+        );
+        &bumped
+    };
+    let reshaped: Vec<Vec3> = positions
         .iter()
         .zip(&base.weights)
         .map(|(&v, w)| {

@@ -1,0 +1,404 @@
+//! `phrit bench --personal`: personal models made from synthetic hands pushed beyond the
+//! training distribution ([`crate::data::synth::IdentityParams::beyond`]), scored in the
+//! scanned pose and in poses that were not scanned, against the plain fit and against the
+//! model's own error on its training identities; with the time each took.
+
+use serde::Serialize;
+
+use glam::Vec3;
+
+use crate::data::synth::{SynthConfig, Synthesizer};
+use crate::data::{Scan, ScanSource, Split};
+use crate::engine::{Engine, LoadedModel};
+use crate::fit::{Cloud, score};
+use crate::hand::Hand;
+use crate::personal::{self, PersonaliseOptions, ScanInput, Scores};
+use crate::skeleton::Skeleton;
+use crate::template::Template;
+
+/// What the personal-model measurement is run on.
+#[derive(Clone, Debug)]
+pub struct PersonalBenchOptions {
+    /// How far beyond the training distribution the hands are.
+    pub beyond: f32,
+    /// Hands measured.
+    pub hands: usize,
+    /// Seed of their generation (the bundled model's training set is seed 0).
+    pub seed: u64,
+    /// The scanned pose, the unscanned one, and the third pose of the two-scan comparison.
+    pub poses: [String; 3],
+    /// Training identities the model's own error is measured on.
+    pub training_identities: usize,
+    /// Scanner noise of the scans personalised from (mm along the normal); the scores are
+    /// against the clean scans.
+    pub noise_mm: f32,
+    /// Occlusion holes per scan personalised from.
+    pub holes: usize,
+    /// Personalise from one side of each scan only: A seen from the palm, B from the back
+    /// (the points facing a camera half a metre away).
+    pub one_sided: bool,
+    /// The personalisation's settings.
+    pub options: PersonaliseOptions,
+}
+
+impl Default for PersonalBenchOptions {
+    fn default() -> Self {
+        PersonalBenchOptions {
+            beyond: 1.0,
+            hands: 3,
+            seed: 7,
+            poses: ["relaxed".into(), "spread".into(), "pinch".into()],
+            training_identities: 5,
+            noise_mm: 0.0,
+            holes: 0,
+            one_sided: false,
+            options: PersonaliseOptions::default(),
+        }
+    }
+}
+
+/// One hand's measurements (V2S in mm, both ways).
+#[derive(Clone, Debug, Serialize)]
+pub struct PersonalRow {
+    /// The synthetic identity.
+    pub identity: usize,
+    /// Pose A (scanned): the plain fit.
+    pub plain_a: Scores,
+    /// Pose A: the personal model from the scan of A.
+    pub personal_a: Scores,
+    /// Pose A posed to its true keypoints (not the fit's): the base model with the fit's γ.
+    pub plain_a_keypoints: Scores,
+    /// Pose A posed to its true keypoints: the personal model.
+    pub personal_a_keypoints: Scores,
+    /// Pose B (not scanned), posed to its keypoints: the base model with the plain fit's γ.
+    pub plain_b: Scores,
+    /// Pose B: the personal model from A.
+    pub personal_b: Scores,
+    /// Pose C: the base model with the plain fit's γ (from A).
+    pub plain_c: Scores,
+    /// Pose C: the personal model from A.
+    pub one_scan_c: Scores,
+    /// Pose C: the personal model from A and B.
+    pub two_scans_c: Scores,
+    /// Seconds of the one-scan personalisation (fit included).
+    pub one_scan_seconds: f32,
+    /// Seconds of the two-scan one.
+    pub two_scans_seconds: f32,
+}
+
+/// The measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct PersonalBench {
+    /// The machine.
+    pub machine: String,
+    /// Settings: how far beyond, the poses, the scan size, the refinement.
+    pub beyond: f32,
+    /// See `beyond`.
+    pub poses: [String; 3],
+    /// See `beyond`.
+    pub noise_mm: f32,
+    /// See `beyond`.
+    pub holes: usize,
+    /// See `beyond`.
+    pub one_sided: bool,
+    /// See `beyond`.
+    pub scan_points: usize,
+    /// See `beyond`.
+    pub refine: personal::RefineConfig,
+    /// Per hand.
+    pub rows: Vec<PersonalRow>,
+    /// The base model on its own training identities at pose B (their codes, their
+    /// keypoints), the mean over them.
+    pub training_b: Scores,
+    /// Means over the hands.
+    pub mean: PersonalRowMean,
+}
+
+/// Means over the hands, and the goals' ratios.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PersonalRowMean {
+    /// See [`PersonalRow`].
+    pub plain_a: Scores,
+    /// See [`PersonalRow`].
+    pub personal_a: Scores,
+    /// See [`PersonalRow`].
+    pub plain_a_keypoints: Scores,
+    /// See [`PersonalRow`].
+    pub personal_a_keypoints: Scores,
+    /// See [`PersonalRow`].
+    pub plain_b: Scores,
+    /// See [`PersonalRow`].
+    pub personal_b: Scores,
+    /// See [`PersonalRow`].
+    pub plain_c: Scores,
+    /// See [`PersonalRow`].
+    pub one_scan_c: Scores,
+    /// See [`PersonalRow`].
+    pub two_scans_c: Scores,
+    /// Personal at B over the training identities at B (mean of both ways).
+    pub personal_b_over_training_b: f32,
+    /// See [`PersonalRow`].
+    pub one_scan_seconds: f32,
+    /// See [`PersonalRow`].
+    pub two_scans_seconds: f32,
+}
+
+fn both(s: &Scores) -> f32 {
+    0.5 * (s.v2s_fit_to_scan_mm + s.v2s_scan_to_fit_mm)
+}
+
+fn mean_scores(v: &[Scores]) -> Scores {
+    let n = v.len().max(1) as f32;
+    Scores {
+        v2s_fit_to_scan_mm: v.iter().map(|s| s.v2s_fit_to_scan_mm).sum::<f32>() / n,
+        v2s_scan_to_fit_mm: v.iter().map(|s| s.v2s_scan_to_fit_mm).sum::<f32>() / n,
+        inliers: v.iter().map(|s| s.inliers).sum::<f32>() / n,
+    }
+}
+
+fn cloud_of(scan: &Scan) -> Result<Cloud, String> {
+    Cloud::from_points(
+        &scan.meta.id,
+        scan.points.clone(),
+        Some(scan.normals.clone()),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// `model` with shape code `gamma` posed to `scan`'s keypoints at `resolution`, scored
+/// against the scan.
+fn posed_at(
+    model: &LoadedModel,
+    template: &Template,
+    resolution: usize,
+    gamma: &[f32],
+    scan: &Scan,
+) -> Result<Scores, String> {
+    let canonical = model
+        .canonical(template, resolution)
+        .map_err(|e| e.to_string())?;
+    let engine =
+        Engine::new(model.weights.clone(), &template.rest, canonical).map_err(|e| e.to_string())?;
+    let skel = Skeleton::new(scan.keypoints, Hand::Right).map_err(|e| e.to_string())?;
+    let mesh = engine.pose_mesh(&skel, gamma).map_err(|e| e.to_string())?;
+    Ok(score(&mesh, &cloud_of(scan)?).into())
+}
+
+/// [`posed_at`] in the pose `keypoints` (a fit's) rather than the scan's own.
+fn posed_at_fit(
+    model: &LoadedModel,
+    template: &Template,
+    resolution: usize,
+    keypoints: &[[f32; 3]],
+    gamma: &[f32],
+    scan: &Scan,
+) -> Result<Scores, String> {
+    let mut posed = scan.clone();
+    for (k, p) in posed.keypoints.iter_mut().zip(keypoints) {
+        *k = glam::Vec3::from(*p);
+    }
+    posed_at(model, template, resolution, gamma, &posed)
+}
+
+/// `scan` seen from its palm side (`palm`) or its back: the points facing a camera half a
+/// metre away, and where that camera is.
+fn one_side(scan: &Scan, palm: bool) -> Result<(Scan, Vec3), String> {
+    let skel = Skeleton::new(scan.keypoints, Hand::Right).map_err(|e| e.to_string())?;
+    let centre = scan.keypoints.iter().copied().sum::<Vec3>() / scan.keypoints.len() as f32;
+    // The palm frame's y axis points out of the back of the hand.
+    let back = skel.palm_rotation().y_axis;
+    let eye = centre + if palm { -back } else { back } * 0.5;
+    let mut seen = scan.clone();
+    let keep: Vec<bool> = scan
+        .points
+        .iter()
+        .zip(&scan.normals)
+        .map(|(p, n)| n.dot(eye - *p) > 0.0)
+        .collect();
+    let pick = |v: &[Vec3]| -> Vec<Vec3> {
+        v.iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| *x)
+            .collect()
+    };
+    seen.points = pick(&scan.points);
+    seen.normals = pick(&scan.normals);
+    seen.labels = scan
+        .labels
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(l, _)| *l)
+        .collect();
+    Ok((seen, eye))
+}
+
+/// The scan of `identity` in pose `name`.
+fn scan_at(synth: &Synthesizer, identity: usize, name: &str) -> Result<Scan, String> {
+    let i = synth
+        .metas()
+        .iter()
+        .position(|m| m.identity == identity && m.pose_name == name)
+        .ok_or_else(|| format!("identity {identity} has no scan in pose {name}"))?;
+    synth.load(i).map_err(|e| e.to_string())
+}
+
+/// A personal model of the scans, in a temporary folder, with the seconds it took.
+fn personal_of(
+    model: &LoadedModel,
+    scans: &[(&Scan, Option<Vec3>)],
+    options: &PersonaliseOptions,
+) -> Result<(LoadedModel, personal::PersonalReport, tempfile::TempDir), String> {
+    let inputs = scans
+        .iter()
+        .map(|(s, eye)| {
+            Ok(ScanInput {
+                name: s.meta.id.clone(),
+                cloud: cloud_of(s)?,
+                keypoints: Some(s.keypoints),
+                hand: Hand::Right,
+                seen_from: *eye,
+            })
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let work = dir.path().join("hand");
+    let report = personal::personalise(model, &inputs, options, &work, &mut |_, _| true)
+        .map_err(|e| e.to_string())?;
+    let personal = LoadedModel::from_dir(&work).map_err(|e| e.to_string())?;
+    Ok((personal, report, dir))
+}
+
+/// Runs the measurement with `model`, calling `progress` with a line per step.
+pub fn run(
+    model: &LoadedModel,
+    opts: &PersonalBenchOptions,
+    progress: &mut dyn FnMut(&str),
+) -> Result<PersonalBench, String> {
+    let template = Template::bundled().map_err(|e| e.to_string())?;
+    let res = opts.options.resolution;
+    let [a, b, c] = &opts.poses;
+    // The base model on its training identities at B.
+    progress("the model on its training identities");
+    let training = Synthesizer::new(
+        SynthConfig {
+            identities: 40,
+            poses: 12,
+            ..SynthConfig::default()
+        },
+        template.clone(),
+    )
+    .map_err(|e| e.to_string())?;
+    let mut training_b = Vec::new();
+    for id in training
+        .identities
+        .iter()
+        .filter(|i| i.split == Split::Train)
+        .take(opts.training_identities)
+    {
+        let scan = scan_at(&training, id.index, b)?;
+        let gamma = model.gamma(Some(id.index)).map_err(|e| e.to_string())?;
+        training_b.push(posed_at(model, &template, res, &gamma, &scan)?);
+    }
+    let config = SynthConfig {
+        identities: 2 * opts.hands.max(1),
+        poses: 12,
+        seed: opts.seed,
+        beyond: opts.beyond,
+        ..SynthConfig::default()
+    };
+    // The scans scored against, and the (noisy, holed) ones personalised from: the same
+    // hands, poses and placements.
+    let synth = Synthesizer::new(config.clone(), template.clone()).map_err(|e| e.to_string())?;
+    let scanned = Synthesizer::new(
+        SynthConfig {
+            noise_mm: opts.noise_mm,
+            holes: opts.holes,
+            ..config
+        },
+        template.clone(),
+    )
+    .map_err(|e| e.to_string())?;
+    let mut rows = Vec::new();
+    for id in synth
+        .identities
+        .iter()
+        .filter(|i| i.split == Split::Train)
+        .take(opts.hands)
+    {
+        progress(&format!("hand {}: one scan", id.index));
+        let (sa, sb, sc) = (
+            scan_at(&synth, id.index, a)?,
+            scan_at(&synth, id.index, b)?,
+            scan_at(&synth, id.index, c)?,
+        );
+        let (mut ia, mut ib) = (
+            scan_at(&scanned, id.index, a)?,
+            scan_at(&scanned, id.index, b)?,
+        );
+        let (ea, eb) = if opts.one_sided {
+            let (a, ea) = one_side(&ia, true)?;
+            let (b, eb) = one_side(&ib, false)?;
+            (ia, ib) = (a, b);
+            (Some(ea), Some(eb))
+        } else {
+            (None, None)
+        };
+        let (one, one_report, _keep_one) = personal_of(model, &[(&ia, ea)], &opts.options)?;
+        let fit_a = &one_report.scans[0];
+        let plain_gamma = fit_a.gamma.clone();
+        let own = one.gamma(None).map_err(|e| e.to_string())?;
+        progress(&format!("hand {}: two scans", id.index));
+        let (two, two_report, _keep_two) =
+            personal_of(model, &[(&ia, ea), (&ib, eb)], &opts.options)?;
+        let two_gamma = two.gamma(None).map_err(|e| e.to_string())?;
+        rows.push(PersonalRow {
+            identity: id.index,
+            plain_a: posed_at_fit(model, &template, res, &fit_a.keypoints, &plain_gamma, &sa)?,
+            personal_a: posed_at_fit(&one, &template, res, &fit_a.carried, &own, &sa)?,
+            plain_a_keypoints: posed_at(model, &template, res, &plain_gamma, &sa)?,
+            personal_a_keypoints: posed_at(&one, &template, res, &own, &sa)?,
+            plain_b: posed_at(model, &template, res, &plain_gamma, &sb)?,
+            personal_b: posed_at(&one, &template, res, &own, &sb)?,
+            plain_c: posed_at(model, &template, res, &plain_gamma, &sc)?,
+            one_scan_c: posed_at(&one, &template, res, &own, &sc)?,
+            two_scans_c: posed_at(&two, &template, res, &two_gamma, &sc)?,
+            one_scan_seconds: one_report.seconds,
+            two_scans_seconds: two_report.seconds,
+        });
+    }
+    let pick = |f: &dyn Fn(&PersonalRow) -> Scores| -> Scores {
+        mean_scores(&rows.iter().map(f).collect::<Vec<_>>())
+    };
+    let training_b = mean_scores(&training_b);
+    let n = rows.len().max(1) as f32;
+    let mut mean = PersonalRowMean {
+        plain_a: pick(&|r| r.plain_a),
+        personal_a: pick(&|r| r.personal_a),
+        plain_a_keypoints: pick(&|r| r.plain_a_keypoints),
+        personal_a_keypoints: pick(&|r| r.personal_a_keypoints),
+        plain_b: pick(&|r| r.plain_b),
+        personal_b: pick(&|r| r.personal_b),
+        plain_c: pick(&|r| r.plain_c),
+        one_scan_c: pick(&|r| r.one_scan_c),
+        two_scans_c: pick(&|r| r.two_scans_c),
+        one_scan_seconds: rows.iter().map(|r| r.one_scan_seconds).sum::<f32>() / n,
+        two_scans_seconds: rows.iter().map(|r| r.two_scans_seconds).sum::<f32>() / n,
+        ..PersonalRowMean::default()
+    };
+    mean.personal_b_over_training_b = both(&mean.personal_b) / both(&training_b).max(1e-6);
+    Ok(PersonalBench {
+        machine: super::machine_line(),
+        beyond: opts.beyond,
+        poses: opts.poses.clone(),
+        noise_mm: opts.noise_mm,
+        holes: opts.holes,
+        one_sided: opts.one_sided,
+        scan_points: SynthConfig::default().points,
+        refine: opts.options.refine,
+        rows,
+        training_b,
+        mean,
+    })
+}

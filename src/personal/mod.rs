@@ -1,0 +1,838 @@
+//! A personal model from scans of one hand (`phrit personalise`): each scan fitted as usual
+//! (pose and γ), the scans carried into canonical space through the fitted poses and the
+//! InvDeformNets ([`pullback`]), and RefNet refined for this hand alone under the paper's
+//! losses ([`refine`]); the DeformNets stay as trained, so the pose-dependent deformation is
+//! still the model's. The result is an ordinary model folder whose one shape code is this
+//! hand's, so `--model MYHAND` works wherever a model does.
+//!
+//! The work folder `OUT.partial/` holds the fits and the refinement's checkpoints, so a run
+//! that is killed resumes where it stopped; the finished folder is renamed into place.
+
+pub mod pullback;
+pub mod refine;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use burn::module::{Module, Param};
+use burn::tensor::{Device, Tensor};
+use glam::Vec3;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{Engine, LoadedModel, Weights, extract_canonical};
+use crate::fit::{Cloud, FitOptions, FitScores, Fitter, score_from};
+use crate::hand::Hand;
+use crate::skeleton::{NUM_BONES, NUM_KEYPOINTS, Skeleton};
+use crate::template::Template;
+use crate::train::{TrainConfig, TrainState};
+pub use pullback::{CanonicalPoints, pull_back};
+pub use refine::{Domain, RefineConfig, RefineLosses, Refinement};
+
+/// The name of the file that marks a folder as a personal model, with its report.
+pub const PERSONAL_FILE: &str = "personal.json";
+
+/// Two scans whose fitted bone lengths differ by more than this on average (|ln ratio| over
+/// the 20 bones) are taken for two hands.
+pub const SAME_HAND_LOG_RATIO: f32 = 0.06;
+
+/// A fit whose scan points lie farther than this from it on average (mm), or of which fewer
+/// than [`MIN_INLIERS`] are within 5 mm, did not find a hand.
+pub const MAX_FIT_V2S_MM: f32 = 3.0;
+
+/// See [`MAX_FIT_V2S_MM`].
+pub const MIN_INLIERS: f32 = 0.85;
+
+/// Why a personal model could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PersonalError {
+    /// A scan could not be read or fitted.
+    #[error(transparent)]
+    Fit(#[from] crate::fit::FitError),
+    /// The model could not be used.
+    #[error(transparent)]
+    Engine(#[from] crate::engine::EngineError),
+    /// The model's training files could not be read, or the result written.
+    #[error(transparent)]
+    Train(#[from] crate::train::TrainError),
+    /// A scan does not look like a hand of the side it was given as.
+    #[error("{scan}: {problem}")]
+    Scan {
+        /// The scan.
+        scan: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The scans are of different hands.
+    #[error(
+        "{first} and {second} are not the same hand: their fitted bone lengths differ by {percent:.0}% on average (at most {limit:.0}% is one hand); make a personal model from one hand's scans"
+    )]
+    DifferentHands {
+        /// One scan.
+        first: String,
+        /// Another.
+        second: String,
+        /// Their mean bone-length difference (%).
+        percent: f32,
+        /// The limit (%).
+        limit: f32,
+    },
+    /// A file or folder could not be used.
+    #[error("{path}: {problem}")]
+    Folder {
+        /// The path.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// Fitted keypoints are not a valid hand.
+    #[error(transparent)]
+    Skeleton(#[from] crate::skeleton::SkeletonError),
+    /// The caller cancelled.
+    #[error("cancelled")]
+    Cancelled,
+}
+
+fn folder_err(path: &Path, e: impl std::fmt::Display) -> PersonalError {
+    PersonalError::Folder {
+        path: path.to_path_buf(),
+        problem: e.to_string(),
+    }
+}
+
+/// One scan of the hand.
+pub struct ScanInput {
+    /// Its name (the file), for messages and the report.
+    pub name: String,
+    /// Its points.
+    pub cloud: Cloud,
+    /// Its keypoints (world, mediapipe order), when known.
+    pub keypoints: Option<[Vec3; NUM_KEYPOINTS]>,
+    /// Which hand it is.
+    pub hand: Hand,
+    /// Where a scan showing one side of the hand was seen from (world; a depth camera's
+    /// centre): its fit leaves the unseen side free, and the personal surface keeps the
+    /// model's there.
+    pub seen_from: Option<Vec3>,
+}
+
+impl ScanInput {
+    /// Where it was seen from, in right-hand space.
+    fn seen_from_right(&self) -> Option<Vec3> {
+        self.seen_from.map(|e| self.hand.mirror_point(e))
+    }
+}
+
+/// Settings of [`personalise`].
+#[derive(Clone, Debug)]
+pub struct PersonaliseOptions {
+    /// Canonical-mesh resolution the fits deform.
+    pub fit_resolution: usize,
+    /// Canonical-mesh resolution of the before-and-after scores.
+    pub resolution: usize,
+    /// Time limit of each scan's fit.
+    pub fit_time_limit: Duration,
+    /// Scan points carried into canonical space, per scan (a random subset of larger scans).
+    pub points_per_scan: usize,
+    /// The refinement.
+    pub refine: RefineConfig,
+    /// Refinement steps between checkpoints in the work folder.
+    pub checkpoint_every: usize,
+    /// Carry a scan with given keypoints through those keypoints (not the fit's, which move
+    /// to make up for the shape the plain model cannot reach); off for keypoints only known
+    /// roughly (a detector's).
+    pub keep_keypoints: bool,
+    /// Newton steps moving the carried points so that the model's forward posing takes them
+    /// back onto the scan ([`pullback::correct_cycle`]).
+    pub cycle_steps: usize,
+}
+
+impl Default for PersonaliseOptions {
+    fn default() -> Self {
+        PersonaliseOptions {
+            fit_resolution: 64,
+            resolution: 96,
+            fit_time_limit: Duration::from_secs(20),
+            points_per_scan: 40_000,
+            refine: RefineConfig::default(),
+            checkpoint_every: 50,
+            keep_keypoints: true,
+            cycle_steps: 2,
+        }
+    }
+}
+
+/// What is happening, for a progress bar.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Stage {
+    /// Fitting scan `k` of `n`.
+    Fit {
+        /// The scan.
+        k: usize,
+        /// How many.
+        n: usize,
+    },
+    /// Carrying the scans into canonical space.
+    PullBack,
+    /// Refining RefNet: step `step` of `steps`.
+    Refine {
+        /// Done.
+        step: usize,
+        /// In all.
+        steps: usize,
+    },
+    /// Scoring the result.
+    Score,
+}
+
+/// One scan's fit and its scores before and after.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ScanFit {
+    /// The scan.
+    pub name: String,
+    /// The hand.
+    pub hand: String,
+    /// Its fitted keypoints (world, the scan's own hand).
+    pub keypoints: Vec<[f32; 3]>,
+    /// The keypoints it was carried into canonical space through: the given ones (see
+    /// [`PersonaliseOptions::keep_keypoints`]) or the fit's.
+    #[serde(default)]
+    pub carried: Vec<[f32; 3]>,
+    /// The fit's shape code.
+    pub gamma: Vec<f32>,
+    /// Seconds the fit took.
+    pub fit_seconds: f32,
+    /// The plain fit's scores (in its fitted pose).
+    pub before: Scores,
+    /// The personal model's, posed to the carried keypoints.
+    pub after: Option<Scores>,
+    /// How far the model's forward posing puts the carried points from the scan points
+    /// they came from (mm, mean), before and after [`pullback::correct_cycle`].
+    #[serde(default)]
+    pub cycle_mm: Option<[f32; 2]>,
+}
+
+/// Distances between a surface and a scan (mm), both ways.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct Scores {
+    /// Surface → scan.
+    pub v2s_fit_to_scan_mm: f32,
+    /// Scan → surface.
+    pub v2s_scan_to_fit_mm: f32,
+    /// Fraction of scan points within 5 mm.
+    pub inliers: f32,
+}
+
+impl From<FitScores> for Scores {
+    fn from(s: FitScores) -> Scores {
+        Scores {
+            v2s_fit_to_scan_mm: s.v2s_fit_to_scan_mm,
+            v2s_scan_to_fit_mm: s.v2s_scan_to_fit_mm,
+            inliers: s.inliers,
+        }
+    }
+}
+
+/// The report written as `personal.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PersonalReport {
+    /// The model it was made from.
+    pub base_model: String,
+    /// The scans, their fits and scores.
+    pub scans: Vec<ScanFit>,
+    /// The hand's bone lengths (m, the mean of the fits'), bone order.
+    pub bone_lengths: Vec<f32>,
+    /// Scan points carried into canonical space.
+    pub canonical_points: usize,
+    /// The refinement's settings.
+    pub refine: RefineConfig,
+    /// Its last losses.
+    pub losses: Option<RefineLosses>,
+    /// Seconds in all, and in the fits and the refinement.
+    pub seconds: f32,
+    /// See `seconds`.
+    pub fit_seconds: f32,
+    /// See `seconds`.
+    pub refine_seconds: f32,
+}
+
+/// The work folder of a run writing `out`: `out.partial`.
+pub fn work_folder(out: &Path) -> PathBuf {
+    let mut name = out.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    out.with_file_name(name)
+}
+
+/// Whether `dir` is a model folder phrit can read (its config and weights are there).
+pub fn is_model_folder(dir: &Path) -> bool {
+    dir.join("config.json").is_file() && dir.join("model.safetensors").is_file()
+}
+
+/// Checks that `out` can be written: absent, or an earlier personal model (replaced).
+pub fn check_out(out: &Path) -> Result<(), PersonalError> {
+    if !out.exists() {
+        return Ok(());
+    }
+    if !out.is_dir() {
+        return Err(folder_err(out, "exists and is not a folder"));
+    }
+    let empty = std::fs::read_dir(out)
+        .map_err(|e| folder_err(out, e))?
+        .next()
+        .is_none();
+    if empty || out.join(PERSONAL_FILE).is_file() {
+        Ok(())
+    } else {
+        Err(folder_err(
+            out,
+            "exists and is not a personal model (no personal.json); choose another folder",
+        ))
+    }
+}
+
+/// The fits as saved in the work folder, with what they were made from.
+#[derive(Serialize, Deserialize)]
+struct SavedFits {
+    key: String,
+    fits: Vec<ScanFit>,
+}
+
+/// A key of the inputs: the scans' names and sizes and the model, so that a work folder of
+/// another run is not resumed.
+fn inputs_key(model: &LoadedModel, scans: &[ScanInput]) -> String {
+    let mut k = format!("{:016x}", model.hash);
+    for s in scans {
+        k.push_str(&format!(
+            "|{}:{}:{}:{}",
+            s.name,
+            s.cloud.points.len(),
+            s.hand.name(),
+            s.keypoints.is_some()
+        ));
+    }
+    k
+}
+
+/// `cloud` as a right hand.
+fn as_right(cloud: &Cloud, hand: Hand) -> Result<Option<Cloud>, PersonalError> {
+    Ok(match hand {
+        Hand::Right => None,
+        Hand::Left => Some(cloud.mirrored()?),
+    })
+}
+
+/// Mean |ln ratio| of two bone-length sets.
+fn length_difference(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x.max(1e-6) / y.max(1e-6)).ln().abs())
+        .sum::<f32>()
+        / a.len().max(1) as f32
+}
+
+/// Poses `weights` (canonical mesh `canonical`) on `skel` with `gamma` and scores it against
+/// the right-hand `cloud` (seen from `seen_from` only, when given).
+fn score_posed(
+    weights: &Weights,
+    template: &Template,
+    canonical: &crate::model::infer::Canonical,
+    skel: &Skeleton,
+    gamma: &[f32],
+    cloud: &Cloud,
+    seen_from: Option<Vec3>,
+) -> Result<(Scores, crate::geometry::TriMesh), PersonalError> {
+    let engine = Engine::new(weights.clone(), &template.rest, canonical.clone())?;
+    let mesh = engine.pose_mesh(skel, gamma)?;
+    Ok((score_from(&mesh, cloud, seen_from).into(), mesh))
+}
+
+/// Fits `scan`'s cloud as a `hand` (its own side, or the other one for the check).
+fn fit_scan(
+    fitter: &Fitter,
+    scan: &ScanInput,
+    keypoints: Option<[Vec3; NUM_KEYPOINTS]>,
+    hand: Hand,
+    opts: &PersonaliseOptions,
+    progress: &mut dyn FnMut(Stage, f32) -> bool,
+    stage: Stage,
+) -> Result<crate::fit::FitResult, PersonalError> {
+    let fit_opts = FitOptions {
+        hand,
+        keypoints,
+        time_limit: opts.fit_time_limit,
+        ..scan
+            .seen_from
+            .map_or_else(FitOptions::default, FitOptions::seen_from)
+    };
+    let cloud = &scan.cloud;
+    let mut report =
+        |p: &crate::fit::Progress| progress(stage, p.step as f32 / p.steps.max(1) as f32);
+    match fitter.fit(cloud, &fit_opts, &mut report) {
+        Ok(r) => Ok(r),
+        Err(crate::fit::FitError::Cancelled) => Err(PersonalError::Cancelled),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Makes a personal model from `scans` of one hand, starting from `model` (a folder or the
+/// bundled one), working in `work` (created; resumed when it holds an earlier run's files for
+/// the same inputs). Returns the finished model's report; the model's files are in `work`,
+/// ready for [`finish`]. `progress` gets the stage and its fraction done; `false` cancels.
+pub fn personalise(
+    model: &LoadedModel,
+    scans: &[ScanInput],
+    opts: &PersonaliseOptions,
+    work: &Path,
+    progress: &mut dyn FnMut(Stage, f32) -> bool,
+) -> Result<PersonalReport, PersonalError> {
+    let start = Instant::now();
+    if scans.is_empty() {
+        return Err(folder_err(work, "no scans given"));
+    }
+    std::fs::create_dir_all(work).map_err(|e| folder_err(work, e))?;
+    let template = Template::bundled().map_err(|e| folder_err(work, e))?;
+    let key = inputs_key(model, scans);
+
+    // 1. The fits (saved, so that a resumed run skips them).
+    let fits_path = work.join("fits.json");
+    let saved: Option<SavedFits> = std::fs::read(&fits_path)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .filter(|s: &SavedFits| s.key == key && s.fits.len() == scans.len());
+    let fitter = Fitter::phrit(model, &template, opts.fit_resolution)?;
+    let canonical_fit = model.canonical(&template, opts.fit_resolution)?;
+    let mut fits = Vec::with_capacity(scans.len());
+    let mut skeletons = Vec::with_capacity(scans.len());
+    let mut fitted = Vec::with_capacity(scans.len());
+    let mut right_clouds = Vec::with_capacity(scans.len());
+    let fit_start = Instant::now();
+    for (k, scan) in scans.iter().enumerate() {
+        let right = as_right(&scan.cloud, scan.hand)?;
+        let cloud = right.as_ref().unwrap_or(&scan.cloud);
+        let fit = match saved.as_ref().map(|s| s.fits[k].clone()) {
+            Some(f) => f,
+            None => {
+                let stage = Stage::Fit { k, n: scans.len() };
+                let r = fit_scan(
+                    &fitter,
+                    scan,
+                    scan.keypoints,
+                    scan.hand,
+                    opts,
+                    progress,
+                    stage,
+                )
+                .map_err(|e| match e {
+                    PersonalError::Cancelled => e,
+                    e => PersonalError::Scan {
+                        scan: scan.name.clone(),
+                        problem: format!(
+                            "this does not look like a hand: no fit of the hand to it could be made ({e})"
+                        ),
+                    },
+                })?;
+                let gamma = r.gamma.clone().unwrap_or_default();
+                let kp = r.keypoints.map(|p| scan.hand.mirror_point(p));
+                let skel = Skeleton::new(kp, Hand::Right)?;
+                let (before, _) = score_posed(
+                    &model.weights,
+                    &template,
+                    &canonical_fit,
+                    &skel,
+                    &gamma,
+                    cloud,
+                    scan.seen_from_right(),
+                )?;
+                check_looks_like_hand(
+                    &fitter,
+                    model,
+                    &template,
+                    &canonical_fit,
+                    scan,
+                    &before,
+                    opts,
+                )?;
+                ScanFit {
+                    name: scan.name.clone(),
+                    hand: scan.hand.name().to_string(),
+                    keypoints: r.keypoints.iter().map(|p| p.to_array()).collect(),
+                    carried: Vec::new(),
+                    gamma,
+                    fit_seconds: r.seconds,
+                    before,
+                    after: None,
+                    cycle_mm: None,
+                }
+            }
+        };
+        // Given keypoints are the scan's skeleton: the personal surface is carried through
+        // them, so that the model posed to another pose's keypoints of the same kind stays
+        // on the hand (the fit moves them to make up for the shape it cannot reach).
+        let mut fit = fit;
+        fit.carried = match scan.keypoints {
+            Some(given) if opts.keep_keypoints => given.iter().map(|p| p.to_array()).collect(),
+            _ => fit.keypoints.clone(),
+        };
+        let right_skeleton = |kp: &[[f32; 3]]| {
+            Skeleton::new(
+                std::array::from_fn(|i| {
+                    scan.hand
+                        .mirror_point(Vec3::from(kp.get(i).copied().unwrap_or_default()))
+                }),
+                Hand::Right,
+            )
+        };
+        fitted.push(right_skeleton(&fit.keypoints)?);
+        skeletons.push(right_skeleton(&fit.carried)?);
+        fits.push(fit);
+        right_clouds.push(right);
+    }
+    let fit_seconds = fit_start.elapsed().as_secs_f32();
+    let text = serde_json::to_vec(&SavedFits {
+        key: key.clone(),
+        fits: fits.clone(),
+    })
+    .map_err(|e| folder_err(&fits_path, e))?;
+    crate::files::write_atomic(&fits_path, &text).map_err(|e| folder_err(&fits_path, e))?;
+
+    // 2. One hand: the bone lengths agree; its γ and lengths are the fits' means.
+    let lengths: Vec<[f32; NUM_BONES]> = skeletons.iter().map(|s| s.bone_lengths()).collect();
+    for i in 0..lengths.len() {
+        for j in i + 1..lengths.len() {
+            let d = length_difference(&lengths[i], &lengths[j]);
+            if d > SAME_HAND_LOG_RATIO {
+                return Err(PersonalError::DifferentHands {
+                    first: scans[i].name.clone(),
+                    second: scans[j].name.clone(),
+                    percent: d * 100.0,
+                    limit: SAME_HAND_LOG_RATIO * 100.0,
+                });
+            }
+        }
+    }
+    let latent = fits[0].gamma.len();
+    let mut gamma = vec![0.0f32; latent];
+    for f in &fits {
+        for (g, x) in gamma.iter_mut().zip(&f.gamma) {
+            *g += x / fits.len() as f32;
+        }
+    }
+    let mean_lengths: [f32; NUM_BONES] =
+        std::array::from_fn(|b| lengths.iter().map(|l| l[b]).sum::<f32>() / lengths.len() as f32);
+
+    // 3. The scans in canonical space.
+    progress(Stage::PullBack, 0.0);
+    let folder = model.folder().map_err(|e| folder_err(work, e))?;
+    let device = Device::flex().autodiff();
+    let (phrit, config, state) = crate::train::load_model(folder.path(), &device)?;
+    let frozen = phrit.valid();
+    let inference = Device::flex();
+    let mut canonical = CanonicalPoints::default();
+    let parts_of: Vec<usize> = canonical_fit
+        .weights
+        .iter()
+        .map(|w| {
+            (0..w.len())
+                .max_by(|&a, &b| w[a].total_cmp(&w[b]))
+                .unwrap_or(0)
+        })
+        .collect();
+    for (k, skel) in skeletons.iter().enumerate() {
+        let cloud = right_clouds[k].as_ref().unwrap_or(&scans[k].cloud);
+        let engine = Engine::new(model.weights.clone(), &template.rest, canonical_fit.clone())?;
+        let posed = engine.pose_mesh(skel, &gamma)?;
+        let normals = posed.vertex_normals();
+        let flat: Vec<[f32; 3]> = posed.positions.iter().map(|p| p.to_array()).collect();
+        let tree = ImmutableKdTree::<f32, 3>::new_from_slice(&flat)
+            .map_err(|e| folder_err(work, format!("cannot index the fitted mesh: {e:?}")))?;
+        let stride = cloud
+            .points
+            .len()
+            .div_ceil(opts.points_per_scan.max(1))
+            .max(1);
+        let (mut pts, mut nrm, mut parts) = (Vec::new(), Vec::new(), Vec::new());
+        for i in (0..cloud.points.len()).step_by(stride) {
+            let p = cloud.points[i];
+            let v = tree
+                .query(&p.to_array())
+                .nearest_one::<SquaredEuclidean<f32>>()
+                .execute()
+                .item as usize;
+            let mut n = cloud.normals[i];
+            if n.dot(normals[v]) < 0.0 {
+                n = -n;
+            }
+            pts.push(p);
+            nrm.push(n);
+            parts.push(parts_of[v]);
+        }
+        let mut pulled = pull_back(
+            &frozen,
+            &template.rest,
+            skel,
+            &gamma,
+            &pts,
+            &nrm,
+            &parts,
+            &inference,
+        );
+        let (before, after) = pullback::correct_cycle(
+            &model.weights,
+            &template,
+            skel,
+            &gamma,
+            &mut pulled,
+            &pts,
+            &parts,
+            opts.cycle_steps,
+        )?;
+        fits[k].cycle_mm = Some([before * 1e3, after * 1e3]);
+        canonical.extend(pulled);
+    }
+    let trained = |pts: &[Vec3]| crate::engine::refnet_sdf(&model.weights, pts);
+    let domain = Domain::sample(
+        &canonical.points,
+        16 * opts.refine.domain.max(256),
+        opts.refine.keep_beyond_m,
+        opts.refine.seed,
+        &trained,
+    );
+
+    // 4. The refinement, checkpointed.
+    let refine_start = Instant::now();
+    let mut refinement = Refinement::new(phrit.refnet.clone());
+    let checkpoint = work.join("refnet.safetensors");
+    let optim_path = work.join("refnet-optimizer.bin");
+    let step_path = work.join("refnet-step.json");
+    if let Some(step) = std::fs::read_to_string(&step_path)
+        .ok()
+        .and_then(|s| s.trim().parse::<usize>().ok())
+        && saved.is_some()
+        && checkpoint.exists()
+        && optim_path.exists()
+    {
+        let mut net = refinement.net.clone();
+        let mut store = burn::store::SafetensorsStore::from_file(&checkpoint);
+        use burn::store::ModuleSnapshot;
+        net.load_from(&mut store)
+            .map_err(|e| folder_err(&checkpoint, e))?;
+        let rec = burn::optim::OptimizerRecord::load(optim_path.clone())
+            .map_err(|e| folder_err(&optim_path, format!("{e:?}")))?;
+        refinement = Refinement {
+            net,
+            optim: refinement.optim.load_record(rec),
+            step,
+        };
+    }
+    let steps = opts.refine.steps;
+    let mut last = None;
+    while refinement.step < steps {
+        let until = (refinement.step + opts.checkpoint_every.max(1)).min(steps);
+        let mut cancelled = false;
+        let mut report = |s: usize, _: &RefineLosses| {
+            cancelled = !progress(Stage::Refine { step: s, steps }, s as f32 / steps as f32);
+            !cancelled
+        };
+        last = refinement
+            .run(
+                &canonical,
+                &domain,
+                &opts.refine,
+                until,
+                &device,
+                &mut report,
+            )
+            .or(last);
+        if cancelled {
+            return Err(PersonalError::Cancelled);
+        }
+        save_refinement(&refinement, &checkpoint, &optim_path, &step_path)?;
+    }
+    let refine_seconds = refine_start.elapsed().as_secs_f32();
+
+    // 5. The personal model: the refined RefNet, this hand's one shape code.
+    let mut personal = phrit.valid();
+    personal.refnet = refinement.inference();
+    let latent_t = Tensor::<1>::from_floats(gamma.as_slice(), &inference).reshape([1, latent]);
+    personal.codes = Param::from_tensor(latent_t);
+    let personal = personal.with_stable_ids();
+    let mut config = config;
+    if let Some(m) = config.model.get_mut("identities") {
+        *m = serde_json::json!(1);
+    }
+    write_model(work, &personal, &config, &state)?;
+
+    // 6. Scores after, in each scan's fitted pose.
+    progress(Stage::Score, 0.0);
+    let weights = Weights::load(work)?;
+    let canonical_after = extract_canonical(&weights, &template, opts.resolution);
+    let canonical_before = model.canonical(&template, opts.resolution)?;
+    for (k, skel) in skeletons.iter().enumerate() {
+        let cloud = right_clouds[k].as_ref().unwrap_or(&scans[k].cloud);
+        let (before, _) = score_posed(
+            &model.weights,
+            &template,
+            &canonical_before,
+            &fitted[k],
+            &fits[k].gamma,
+            cloud,
+            scans[k].seen_from_right(),
+        )?;
+        let eye = scans[k].seen_from_right();
+        let (after, _) = score_posed(
+            &weights,
+            &template,
+            &canonical_after,
+            skel,
+            &gamma,
+            cloud,
+            eye,
+        )?;
+        fits[k].before = before;
+        fits[k].after = Some(after);
+    }
+    let report = PersonalReport {
+        base_model: model.source.clone(),
+        scans: fits,
+        bone_lengths: mean_lengths.to_vec(),
+        canonical_points: canonical.len(),
+        refine: opts.refine,
+        losses: last,
+        seconds: start.elapsed().as_secs_f32(),
+        fit_seconds,
+        refine_seconds,
+    };
+    let path = work.join(PERSONAL_FILE);
+    let text = serde_json::to_vec_pretty(&report).map_err(|e| folder_err(&path, e))?;
+    crate::files::write_atomic(&path, &text).map_err(|e| folder_err(&path, e))?;
+    Ok(report)
+}
+
+/// A fit that ends far from its scan did not find a hand: when the scan fitted as the other
+/// side fits well, it is the other hand.
+fn check_looks_like_hand(
+    fitter: &Fitter,
+    model: &LoadedModel,
+    template: &Template,
+    canonical: &crate::model::infer::Canonical,
+    scan: &ScanInput,
+    scores: &Scores,
+    opts: &PersonaliseOptions,
+) -> Result<(), PersonalError> {
+    let good = |s: &Scores| s.v2s_scan_to_fit_mm <= MAX_FIT_V2S_MM && s.inliers >= MIN_INLIERS;
+    if good(scores) {
+        return Ok(());
+    }
+    let other = scan.hand.opposite();
+    let mut quiet = |_: Stage, _: f32| true;
+    let stage = Stage::Fit { k: 0, n: 1 };
+    let mirrored = match fit_scan(fitter, scan, None, other, opts, &mut quiet, stage) {
+        Ok(r) => {
+            let skel = Skeleton::new(r.keypoints.map(|p| other.mirror_point(p)), Hand::Right)?;
+            let right = as_right(&scan.cloud, other)?;
+            let gamma = r.gamma.unwrap_or_default();
+            let cloud = right.as_ref().unwrap_or(&scan.cloud);
+            let eye = scan.seen_from.map(|e| other.mirror_point(e));
+            Some(
+                score_posed(
+                    &model.weights,
+                    template,
+                    canonical,
+                    &skel,
+                    &gamma,
+                    cloud,
+                    eye,
+                )?
+                .0,
+            )
+        }
+        Err(PersonalError::Cancelled) => return Err(PersonalError::Cancelled),
+        Err(_) => None,
+    };
+    let problem = if let Some(s) = mirrored.filter(good) {
+        format!(
+            "this looks like a {} hand, not a {} one (fitted as a {0} hand its points lie {:.1} mm from the surface, as given {:.1} mm); give its side",
+            other.name(),
+            scan.hand.name(),
+            s.v2s_scan_to_fit_mm,
+            scores.v2s_scan_to_fit_mm
+        )
+    } else {
+        format!(
+            "this does not look like a hand: the best fit leaves its points {:.1} mm from the surface on average and {:.0}% within 5 mm (a hand scan fits to under {MAX_FIT_V2S_MM} mm with {:.0}% or more)",
+            scores.v2s_scan_to_fit_mm,
+            scores.inliers * 100.0,
+            MIN_INLIERS * 100.0
+        )
+    };
+    Err(PersonalError::Scan {
+        scan: scan.name.clone(),
+        problem,
+    })
+}
+
+/// Writes the model's files into `dir` (each atomically): `config.json`,
+/// `model.safetensors`, `state.json`.
+fn write_model(
+    dir: &Path,
+    model: &crate::model::Phrit,
+    config: &TrainConfig,
+    state: &TrainState,
+) -> Result<(), PersonalError> {
+    let md = crate::train::ModelDir(dir.to_path_buf());
+    crate::train::save_weights(model, &md.weights())?;
+    let state = TrainState {
+        step: state.step,
+        last: state.last,
+        identities: vec![0],
+    };
+    for (path, value) in [
+        (md.config(), serde_json::to_vec_pretty(config)),
+        (md.state(), serde_json::to_vec_pretty(&state)),
+    ] {
+        let text = value.map_err(|e| folder_err(&path, e))?;
+        crate::files::write_atomic(&path, &text).map_err(|e| folder_err(&path, e))?;
+    }
+    Ok(())
+}
+
+/// Saves the refinement's network, optimiser state and step (the step last: the commit).
+fn save_refinement(
+    r: &Refinement,
+    net: &Path,
+    optim: &Path,
+    step: &Path,
+) -> Result<(), PersonalError> {
+    use burn::store::{ModuleSnapshot, SafetensorsStore};
+    let tmp = net.with_extension("safetensors.tmp");
+    let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
+    r.inference()
+        .save_into(&mut store)
+        .map_err(|e| folder_err(&tmp, e))?;
+    std::fs::rename(&tmp, net).map_err(|e| folder_err(net, e))?;
+    let bytes = r
+        .optim
+        .to_record()
+        .into_bytes()
+        .map_err(|e| folder_err(optim, format!("{e:?}")))?;
+    crate::files::write_atomic(optim, &bytes).map_err(|e| folder_err(optim, e))?;
+    crate::files::write_atomic(step, r.step.to_string().as_bytes()).map_err(|e| folder_err(step, e))
+}
+
+/// Moves the finished model from the work folder `work` to `out` (replacing an earlier
+/// personal model there), leaving out the work files.
+pub fn finish(work: &Path, out: &Path) -> Result<(), PersonalError> {
+    check_out(out)?;
+    for name in [
+        "fits.json",
+        "refnet.safetensors",
+        "refnet-optimizer.bin",
+        "refnet-step.json",
+    ] {
+        let _ = std::fs::remove_file(work.join(name));
+    }
+    if out.exists() {
+        std::fs::remove_dir_all(out).map_err(|e| folder_err(out, e))?;
+    }
+    std::fs::rename(work, out).map_err(|e| folder_err(out, e))
+}

@@ -1,0 +1,296 @@
+//! Personal models (`phrit personalise`): a scan of a hand beyond the training distribution
+//! fitted closer than the plain fit, the folder usable as a model, a killed run resumed, and
+//! bad input refused with nothing written.
+
+use std::path::Path;
+use std::sync::OnceLock;
+use std::time::Duration;
+
+use phrit::KeypointOrder;
+use phrit::data::synth::{SynthConfig, Synthesizer};
+use phrit::data::{Scan, ScanSource};
+use phrit::engine::LoadedModel;
+use phrit::fit::Cloud;
+use phrit::personal::{self, PersonalError, PersonaliseOptions, RefineConfig, ScanInput, Stage};
+use phrit::pose_file::Units;
+use phrit::{Hand, Template};
+
+use crate::common::phrit;
+
+/// Small settings: the same code paths, a fraction of the work.
+fn options() -> PersonaliseOptions {
+    PersonaliseOptions {
+        fit_resolution: 40,
+        resolution: 48,
+        fit_time_limit: Duration::from_secs(30),
+        points_per_scan: 6000,
+        refine: RefineConfig {
+            steps: 40,
+            points: 1024,
+            domain: 512,
+            ..RefineConfig::default()
+        },
+        checkpoint_every: 10,
+        ..PersonaliseOptions::default()
+    }
+}
+
+/// Hands beyond the training set (seed 7, `beyond` 1), 20k points a scan.
+fn synth() -> &'static Synthesizer {
+    static S: OnceLock<Synthesizer> = OnceLock::new();
+    S.get_or_init(|| {
+        let config = SynthConfig {
+            identities: 3,
+            poses: 12,
+            seed: 7,
+            points: 20_000,
+            levels: 2,
+            beyond: 1.0,
+            ..SynthConfig::default()
+        };
+        Synthesizer::new(config, Template::bundled().unwrap()).unwrap()
+    })
+}
+
+fn scan(identity: usize, pose: &str) -> Scan {
+    let s = synth();
+    let i = s
+        .metas()
+        .iter()
+        .position(|m| m.identity == identity && m.pose_name == pose)
+        .unwrap();
+    s.load(i).unwrap()
+}
+
+fn input(scan: &Scan) -> ScanInput {
+    ScanInput {
+        name: scan.meta.id.clone(),
+        cloud: Cloud::from_points(
+            &scan.meta.id,
+            scan.points.clone(),
+            Some(scan.normals.clone()),
+        )
+        .unwrap(),
+        keypoints: Some(scan.keypoints),
+        hand: Hand::Right,
+        seen_from: None,
+    }
+}
+
+/// The personal model of identity 0's relaxed scan, made once (its folder kept for the
+/// tests that use it).
+fn made() -> &'static (tempfile::TempDir, personal::PersonalReport) {
+    static M: OnceLock<(tempfile::TempDir, personal::PersonalReport)> = OnceLock::new();
+    M.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("myhand");
+        let work = personal::work_folder(&out);
+        let model = LoadedModel::bundled().unwrap();
+        let report = personal::personalise(
+            &model,
+            &[input(&scan(0, "relaxed"))],
+            &options(),
+            &work,
+            &mut |_, _| true,
+        )
+        .unwrap();
+        personal::finish(&work, &out).unwrap();
+        (dir, report)
+    })
+}
+
+#[test]
+fn a_personal_model_fits_its_scan_closer_and_is_a_model_everywhere() {
+    let (dir, report) = made();
+    let out = dir.path().join("myhand");
+    let s = &report.scans[0];
+    let after = s.after.unwrap();
+    assert!(
+        after.v2s_scan_to_fit_mm < 0.9 * s.before.v2s_scan_to_fit_mm
+            && after.v2s_fit_to_scan_mm < 0.9 * s.before.v2s_fit_to_scan_mm,
+        "before {:?}, after {after:?}",
+        s.before
+    );
+    // An ordinary model folder with one shape code, this hand's.
+    assert!(!personal::work_folder(&out).exists());
+    assert!(out.join(personal::PERSONAL_FILE).is_file());
+    let m = LoadedModel::from_dir(&out).unwrap();
+    assert_eq!(m.weights.codes.len(), 1);
+    let g = m.gamma(None).unwrap();
+    assert!(g.iter().zip(&s.gamma).all(|(a, b)| (a - b).abs() < 1e-6));
+    // Its canonical surface is closed, and it poses in a pose it was not scanned in.
+    let canonical = m.canonical(&Template::bundled().unwrap(), 40).unwrap();
+    assert!(canonical.mesh.is_watertight());
+    let o = phrit(
+        &[
+            "pose",
+            "--model",
+            out.to_str().unwrap(),
+            "--preset",
+            "fist",
+            "--resolution",
+            "40",
+            "--out",
+            "fist.obj",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.path().join("fist.obj").is_file());
+}
+
+#[test]
+fn a_killed_run_resumes_from_its_last_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let work = personal::work_folder(&dir.path().join("hand"));
+    let model = LoadedModel::bundled().unwrap();
+    let scans = [input(&scan(0, "relaxed"))];
+    let mut opts = options();
+    opts.refine.steps = 30;
+    let stop = personal::personalise(&model, &scans, &opts, &work, &mut |stage, _| {
+        !matches!(stage, Stage::Refine { step: 25, .. })
+    });
+    assert!(matches!(stop, Err(PersonalError::Cancelled)), "{stop:?}");
+    assert_eq!(
+        std::fs::read_to_string(work.join("refnet-step.json")).unwrap(),
+        "20"
+    );
+    // The rerun fits nothing and refines from step 20.
+    let mut stages = Vec::new();
+    let report = personal::personalise(&model, &scans, &opts, &work, &mut |stage, _| {
+        stages.push(stage);
+        true
+    })
+    .unwrap();
+    assert!(!stages.iter().any(|s| matches!(s, Stage::Fit { .. })));
+    let first = stages.iter().find_map(|s| match s {
+        Stage::Refine { step, .. } => Some(*step),
+        _ => None,
+    });
+    assert_eq!(first, Some(21));
+    assert!(report.scans[0].after.is_some());
+}
+
+#[test]
+fn scans_of_two_hands_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let work = personal::work_folder(&dir.path().join("hand"));
+    let model = LoadedModel::bundled().unwrap();
+    let scans = [input(&scan(0, "relaxed")), input(&scan(1, "relaxed"))];
+    let e = personal::personalise(&model, &scans, &options(), &work, &mut |_, _| true).unwrap_err();
+    assert!(matches!(e, PersonalError::DifferentHands { .. }), "{e}");
+    assert!(e.to_string().contains("not the same hand"), "{e}");
+}
+
+fn write_ply(path: &Path, points: &[glam::Vec3]) {
+    std::fs::write(path, phrit::data::ply::ascii_points(points)).unwrap();
+}
+
+#[test]
+fn bad_input_is_refused_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let s = scan(0, "relaxed");
+    write_ply(&d.join("hand.ply"), &s.points[..2000]);
+    let kp = phrit::pose_file::to_json(
+        &s.keypoints,
+        Hand::Right,
+        KeypointOrder::Mediapipe,
+        Units::M,
+    );
+    std::fs::write(d.join("hand.pose.json"), kp).unwrap();
+    let run = |args: &[&str]| {
+        let o = phrit(args, d);
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    // A folder that is not a model.
+    std::fs::create_dir(d.join("photos")).unwrap();
+    std::fs::write(d.join("photos/a.png"), b"x").unwrap();
+    let e = run(&["personalise", "--points", "hand.ply", "--out", "photos"]);
+    assert!(
+        e.contains("photos") && e.contains("not a personal model"),
+        "{e}"
+    );
+    assert!(!d.join("photos.partial").exists());
+    // Keypoints for some scans only.
+    let e = run(&[
+        "personalise",
+        "--points",
+        "hand.ply",
+        "--points",
+        "hand.ply",
+        "--keypoints",
+        "hand.pose.json",
+        "--out",
+        "a",
+    ]);
+    assert!(e.contains("--keypoints"), "{e}");
+    // NaN points.
+    let mut bad = s.points[..2000].to_vec();
+    bad[7].y = f32::NAN;
+    write_ply(&d.join("nan.ply"), &bad);
+    let e = run(&["personalise", "--points", "nan.ply", "--out", "b"]);
+    assert!(e.contains("nan.ply"), "{e}");
+    // Not a hand: a ball of the hand's size.
+    let ball: Vec<glam::Vec3> = (0..3000)
+        .map(|i| {
+            let (t, p) = (
+                i as f32 * 2.399,
+                (1.0 - 2.0 * (i as f32 + 0.5) / 3000.0).acos(),
+            );
+            glam::Vec3::new(p.sin() * t.cos(), p.sin() * t.sin(), p.cos()) * 0.05
+        })
+        .collect();
+    write_ply(&d.join("ball.ply"), &ball);
+    let e = run(&[
+        "personalise",
+        "--points",
+        "ball.ply",
+        "--out",
+        "c",
+        "--fit-time-limit",
+        "8",
+    ]);
+    assert!(
+        e.contains("ball.ply") && e.contains("does not look like a hand"),
+        "{e}"
+    );
+    for out in ["a", "b", "c", "a.partial", "b.partial", "c.partial"] {
+        assert!(!d.join(out).exists(), "{out} was written");
+    }
+}
+
+#[test]
+fn the_studio_job_makes_the_hand_and_a_poser_on_it() {
+    use phrit::studio::personaljob::{PersonalJob, PersonalMessage, PersonalRequest};
+    let dir = tempfile::tempdir().unwrap();
+    let s = scan(0, "relaxed");
+    let mut opts = options();
+    opts.refine.steps = 10;
+    let request = PersonalRequest {
+        scan: std::sync::Arc::new(input(&s).cloud),
+        name: "scan.ply".into(),
+        hand: Hand::Right,
+        keypoints: Some(s.keypoints),
+        seen_from: None,
+        model: LoadedModel::bundled().unwrap(),
+        out: dir.path().join("hand"),
+        options: opts,
+    };
+    let job = PersonalJob::start(request, Box::new(|| {}));
+    let mut stages = 0;
+    let hand = loop {
+        match job.wait().expect("the job ends with Done") {
+            PersonalMessage::Progress(..) => stages += 1,
+            PersonalMessage::Done(r) => break (*r).unwrap(),
+        }
+    };
+    assert!(stages > 10);
+    assert_eq!(hand.dir, dir.path().join("hand"));
+    let m = hand.poser.model.as_ref().unwrap();
+    assert_eq!(m.weights.codes.len(), 1);
+    assert_eq!(hand.gamma, m.gamma(None).unwrap());
+    // The hand is on its scan: the keypoints it was carried through.
+    assert!(hand.keypoints.iter().zip(&s.keypoints).all(|(a, b)| a.distance(*b) < 1e-6));
+}
