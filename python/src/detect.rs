@@ -1,8 +1,6 @@
 //! `detect`: the hands in an image (NumPy, `(H, W, 3)` uint8 RGB), through the crate's
 //! detector (MediaPipe's palm and landmark models on tract), networks loaded once per process.
 
-use std::sync::OnceLock;
-
 use glam::Vec2;
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLikeDyn};
@@ -15,11 +13,7 @@ use crate::errors::{Res, input, other};
 
 /// The bundled networks, loaded on first use.
 pub fn detector() -> Res<&'static Detector> {
-    static DETECTOR: OnceLock<Result<Detector, String>> = OnceLock::new();
-    DETECTOR
-        .get_or_init(|| Detector::new(DetectorOptions::default()).map_err(|e| e.to_string()))
-        .as_ref()
-        .map_err(other)
+    Detector::shared().map_err(other)
 }
 
 /// An `(H, W, 3)` array of 0..255 as an RGB image.

@@ -11,6 +11,7 @@ use crate::data::synth::{SynthConfig, Synthesizer};
 use crate::data::{Scan, ScanSource, Split};
 use crate::engine::{Engine, LoadedModel};
 use crate::fit::{Cloud, score};
+use crate::geometry::TriMesh;
 use crate::hand::Hand;
 use crate::personal::{self, PersonaliseOptions, ScanInput, Scores};
 use crate::skeleton::Skeleton;
@@ -37,6 +38,8 @@ pub struct PersonalBenchOptions {
     /// Personalise from one side of each scan only: A seen from the palm, B from the back
     /// (the points facing a camera half a metre away).
     pub one_sided: bool,
+    /// Render the figure of the first hand at this panel size (pixels).
+    pub figure_size: Option<u32>,
     /// The personalisation's settings.
     pub options: PersonaliseOptions,
 }
@@ -52,6 +55,7 @@ impl Default for PersonalBenchOptions {
             noise_mm: 0.0,
             holes: 0,
             one_sided: false,
+            figure_size: None,
             options: PersonaliseOptions::default(),
         }
     }
@@ -112,6 +116,9 @@ pub struct PersonalBench {
     pub training_b: Scores,
     /// Means over the hands.
     pub mean: PersonalRowMean,
+    /// The figure ([`PersonalBenchOptions::figure_size`]).
+    #[serde(skip)]
+    pub figure: Option<image::RgbImage>,
 }
 
 /// Means over the hands, and the goals' ratios.
@@ -174,6 +181,17 @@ fn posed_at(
     gamma: &[f32],
     scan: &Scan,
 ) -> Result<Scores, String> {
+    Ok(posed_mesh(model, template, resolution, gamma, scan)?.0)
+}
+
+/// [`posed_at`]'s scores, with the posed mesh and each vertex's distance to the scan (m).
+fn posed_mesh(
+    model: &LoadedModel,
+    template: &Template,
+    resolution: usize,
+    gamma: &[f32],
+    scan: &Scan,
+) -> Result<(Scores, TriMesh, Vec<f32>), String> {
     let canonical = model
         .canonical(template, resolution)
         .map_err(|e| e.to_string())?;
@@ -181,7 +199,59 @@ fn posed_at(
         Engine::new(model.weights.clone(), &template.rest, canonical).map_err(|e| e.to_string())?;
     let skel = Skeleton::new(scan.keypoints, Hand::Right).map_err(|e| e.to_string())?;
     let mesh = engine.pose_mesh(&skel, gamma).map_err(|e| e.to_string())?;
-    Ok(score(&mesh, &cloud_of(scan)?).into())
+    let cloud = cloud_of(scan)?;
+    let distances = mesh
+        .positions
+        .iter()
+        .map(|p| cloud.nearest(*p).1.sqrt())
+        .collect();
+    Ok((score(&mesh, &cloud).into(), mesh, distances))
+}
+
+/// Distance (m) shown as the figure's hottest colour.
+pub const FIGURE_HEAT_MAX_M: f32 = 0.002;
+
+/// The figure: the plain fit and the personal model in the scanned pose A, then both in the
+/// unscanned pose B (posed to its keypoints), coloured by each vertex's distance to the scan
+/// (blue 0 … red ≥ [`FIGURE_HEAT_MAX_M`]); the back of the hand above, the palm below.
+#[allow(clippy::too_many_arguments)]
+fn figure(
+    model: &LoadedModel,
+    personal: &LoadedModel,
+    template: &Template,
+    resolution: usize,
+    (plain_gamma, own): (&[f32], &[f32]),
+    (sa, sb): (&Scan, &Scan),
+    fitted_a: &Scan,
+    size: u32,
+) -> Result<image::RgbImage, String> {
+    use crate::render::{Paint, View, grid, render};
+    let panels = [
+        posed_mesh(model, template, resolution, plain_gamma, fitted_a)?,
+        posed_mesh(personal, template, resolution, own, sa)?,
+        posed_mesh(model, template, resolution, plain_gamma, sb)?,
+        posed_mesh(personal, template, resolution, own, sb)?,
+    ];
+    let rows: Vec<Vec<image::RgbImage>> = [false, true]
+        .iter()
+        .map(|&palm| {
+            panels
+                .iter()
+                .enumerate()
+                .map(|(k, (_, mesh, d))| {
+                    let scan = if k < 2 { sa } else { sb };
+                    let skel = Skeleton::new(scan.keypoints, Hand::Right).ok();
+                    let r = skel.map_or(glam::Mat3::IDENTITY, |s| s.palm_rotation());
+                    let view = View {
+                        forward: if palm { r.y_axis } else { -r.y_axis },
+                        up: r.z_axis,
+                    };
+                    render(mesh, Paint::Heat(d, FIGURE_HEAT_MAX_M), view, size, None)
+                })
+                .collect()
+        })
+        .collect();
+    Ok(grid(&rows))
 }
 
 /// [`posed_at`] in the pose `keypoints` (a fit's) rather than the scan's own.
@@ -321,6 +391,7 @@ pub fn run(
     )
     .map_err(|e| e.to_string())?;
     let mut rows = Vec::new();
+    let mut picture = None;
     for id in synth
         .identities
         .iter()
@@ -353,6 +424,22 @@ pub fn run(
         let (two, two_report, _keep_two) =
             personal_of(model, &[(&ia, ea), (&ib, eb)], &opts.options)?;
         let two_gamma = two.gamma(None).map_err(|e| e.to_string())?;
+        if let (Some(size), None) = (opts.figure_size, &picture) {
+            let mut fitted = sa.clone();
+            for (k, p) in fitted.keypoints.iter_mut().zip(&fit_a.keypoints) {
+                *k = Vec3::from(*p);
+            }
+            picture = Some(figure(
+                model,
+                &one,
+                &template,
+                res,
+                (&plain_gamma, &own),
+                (&sa, &sb),
+                &fitted,
+                size,
+            )?);
+        }
         rows.push(PersonalRow {
             identity: id.index,
             plain_a: posed_at_fit(model, &template, res, &fit_a.keypoints, &plain_gamma, &sa)?,
@@ -400,5 +487,6 @@ pub fn run(
         rows,
         training_b,
         mean,
+        figure: picture,
     })
 }

@@ -74,6 +74,10 @@ pub struct BenchArgs {
     /// With --personal: occlusion holes per scan personalised from.
     #[arg(long, default_value_t = 0, value_name = "N", requires = "personal")]
     pub holes: usize,
+    /// With --personal: also render the first hand (plain fit and personal model in the
+    /// scanned pose and in a new one, coloured by distance to the scan) to this PNG.
+    #[arg(long, value_name = "PNG", requires = "personal")]
+    pub figure: Option<PathBuf>,
     /// With --personal: personalise from one side of each scan (the scanned pose seen from
     /// the palm, the second scan's from the back).
     #[arg(long, requires = "personal")]
@@ -283,6 +287,7 @@ fn run_personal(a: &BenchArgs) -> Result<()> {
         noise_mm: a.noise_mm,
         holes: a.holes,
         one_sided: a.one_sided,
+        figure_size: a.figure.as_ref().map(|_| 320),
         ..Default::default()
     };
     let quiet = a.json;
@@ -292,6 +297,15 @@ fn run_personal(a: &BenchArgs) -> Result<()> {
         }
     })
     .map_err(anyhow::Error::msg)?;
+    if let (Some(path), Some(img)) = (&a.figure, &report.figure) {
+        let mut bytes = Vec::new();
+        img.write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )?;
+        export::write_atomic(path, &bytes)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
     if emit(a, &report)? {
         return Ok(());
     }

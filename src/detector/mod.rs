@@ -112,6 +112,16 @@ pub struct Detector {
 const SAME_HAND_IOU: f32 = 0.5;
 
 impl Detector {
+    /// The bundled networks with the default options, loaded on first use and shared by the
+    /// whole process (the studio's jobs, Python); the error as text, as it is kept.
+    pub fn shared() -> Result<&'static Detector, String> {
+        static SHARED: std::sync::OnceLock<Result<Detector, String>> = std::sync::OnceLock::new();
+        SHARED
+            .get_or_init(|| Detector::new(DetectorOptions::default()).map_err(|e| e.to_string()))
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
     /// Loads the bundled networks (a fraction of a second).
     pub fn new(options: DetectorOptions) -> Result<Detector, DetectError> {
         Ok(Detector {

@@ -127,11 +127,10 @@ impl DetectPhotoJob {
                     Some(f) => format!("{name}: frame {f}"),
                     None => name.clone(),
                 };
-                let detector = crate::detector::Detector::new(Default::default())
-                    .map_err(|e| e.to_string())?;
+                let detector = crate::detector::Detector::shared()?;
                 let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
                 let hands = crate::fit::fit_photo(
-                    &detector,
+                    detector,
                     &photo,
                     &camera,
                     &rest,

@@ -76,11 +76,10 @@ impl VideoJob {
             let result = (|| -> Result<TrackedVideo, String> {
                 let (w, h) = reader.size;
                 let camera = Camera::default_for(w, h).map_err(|e| format!("{name}: {e}"))?;
-                let detector = crate::detector::Detector::new(Default::default())
-                    .map_err(|e| e.to_string())?;
+                let detector = crate::detector::Detector::shared()?;
                 let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
                 let mut fitter =
-                    VideoFitter::new(&detector, camera, &rest, prior, VideoFitOptions::default());
+                    VideoFitter::new(detector, camera, &rest, prior, VideoFitOptions::default());
                 let mut frames = Vec::new();
                 let mut bytes = 0;
                 while let Some((frame, time)) = reader.next_frame().map_err(|e| e.to_string())? {

@@ -25,8 +25,11 @@ struct Fixture {
 }
 
 fn fixture() -> Fixture {
+    fixture_of(&LoadedModel::bundled().unwrap())
+}
+
+fn fixture_of(model: &LoadedModel) -> Fixture {
     let t = Template::bundled().unwrap();
-    let model = LoadedModel::bundled().unwrap();
     let engine = Engine::new(
         model.weights.clone(),
         &t.rest,
@@ -68,13 +71,21 @@ fn sweep(
     what: &str,
     make: impl Fn(&Fixture, &mut ChaCha8Rng) -> ([Vec3; NUM_KEYPOINTS], Hand) + Sync,
 ) -> u64 {
-    let f = fixture();
-    (0..CASES)
+    sweep_on(&fixture(), CASES, what, make)
+}
+
+fn sweep_on(
+    f: &Fixture,
+    cases: u64,
+    what: &str,
+    make: impl Fn(&Fixture, &mut ChaCha8Rng) -> ([Vec3; NUM_KEYPOINTS], Hand) + Sync,
+) -> u64 {
+    (0..cases)
         .into_par_iter()
         .map(|seed| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let (kp, hand) = make(&f, &mut rng);
-            check(&f, kp, hand, what, seed) as u64
+            let (kp, hand) = make(f, &mut rng);
+            check(f, kp, hand, what, seed) as u64
         })
         .sum()
 }
@@ -197,6 +208,37 @@ fn fingers_bent_beyond_their_limits_give_finite_meshes() {
 #[test]
 fn random_keypoint_clouds_end_in_errors_or_finite_meshes() {
     sweep("random", |_, rng| {
+        let kp = std::array::from_fn(|_| {
+            Vec3::new(rng.random(), rng.random(), rng.random()) * 0.2 - 0.1
+        });
+        (kp, Hand::Right)
+    });
+}
+
+#[test]
+fn a_personal_model_passes_the_sweeps_too() {
+    // The model `phrit personalise` made of a hand beyond the training set: its own shape
+    // code through the same DeformNets, its own canonical surface.
+    let (dir, _) = crate::personal::made();
+    let f = fixture_of(&LoadedModel::from_dir(&dir.path().join("myhand")).unwrap());
+    for p in phrit::skeleton::kinematics::NamedPose::ALL {
+        let kp = forward(
+            &f.t.rest,
+            &p.articulation(&Articulation::of(&f.t.rest)),
+            None,
+        );
+        assert!(
+            check(&f, kp, Hand::Right, p.name(), 0),
+            "{} refused",
+            p.name()
+        );
+    }
+    let bent = sweep_on(&f, CASES / 10, "personal, beyond limits", |f, rng| {
+        let art = random_articulation(rng, std::f32::consts::PI);
+        (forward(&f.t.rest, &art, None), Hand::Right)
+    });
+    assert!(bent > CASES / 20, "only {bent} bent hands accepted");
+    sweep_on(&f, CASES / 10, "personal, random", |_, rng| {
         let kp = std::array::from_fn(|_| {
             Vec3::new(rng.random(), rng.random(), rng.random()) * 0.2 - 0.1
         });

@@ -79,7 +79,7 @@ fn input(scan: &Scan) -> ScanInput {
 
 /// The personal model of identity 0's relaxed scan, made once (its folder kept for the
 /// tests that use it).
-fn made() -> &'static (tempfile::TempDir, personal::PersonalReport) {
+pub(crate) fn made() -> &'static (tempfile::TempDir, personal::PersonalReport) {
     static M: OnceLock<(tempfile::TempDir, personal::PersonalReport)> = OnceLock::new();
     M.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
@@ -292,5 +292,10 @@ fn the_studio_job_makes_the_hand_and_a_poser_on_it() {
     assert_eq!(m.weights.codes.len(), 1);
     assert_eq!(hand.gamma, m.gamma(None).unwrap());
     // The hand is on its scan: the keypoints it was carried through.
-    assert!(hand.keypoints.iter().zip(&s.keypoints).all(|(a, b)| a.distance(*b) < 1e-6));
+    assert!(
+        hand.keypoints
+            .iter()
+            .zip(&s.keypoints)
+            .all(|(a, b)| a.distance(*b) < 1e-6)
+    );
 }

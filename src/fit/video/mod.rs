@@ -9,7 +9,7 @@
 //! Frames are pushed one at a time ([`VideoFitter::push`]), so a caller decodes, shows
 //! progress and cancels as it likes.
 
-use glam::{Vec2, Vec3};
+use glam::Vec2;
 use image::RgbImage;
 
 use crate::camera::pinhole::Camera;
@@ -245,9 +245,6 @@ impl VideoFitter {
                 .collect();
             // Every keypoint of a fitted frame is finite, so each has a valid frame.
             if fill_gaps(&mut track.frames, &valid, Some(&times)).is_err() {
-                continue;
-            }
-            if track.frames.iter().flatten().any(|p: &Vec3| !p.is_finite()) {
                 continue;
             }
             track.image = Some(ImageTrack {
