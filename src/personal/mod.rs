@@ -26,7 +26,7 @@ use crate::hand::Hand;
 use crate::skeleton::{NUM_BONES, NUM_KEYPOINTS, Skeleton};
 use crate::template::Template;
 use crate::train::{TrainConfig, TrainState};
-pub use pullback::{CanonicalPoints, pull_back};
+pub use pullback::{CanonicalPoints, ScanPoints, pull_back};
 pub use refine::{Domain, RefineConfig, RefineLosses, Refinement};
 
 /// The name of the file that marks a folder as a personal model, with its report.
@@ -42,6 +42,14 @@ pub const MAX_FIT_V2S_MM: f32 = 3.0;
 
 /// See [`MAX_FIT_V2S_MM`].
 pub const MIN_INLIERS: f32 = 0.85;
+
+/// A fit leaving the scan's points farther than this from it on average (mm) is also tried as
+/// the other hand (a hand fitted as its mirror image ends about 2 mm off).
+pub const SIDE_CHECK_MM: f32 = 1.2;
+
+/// The other hand fitting to less than this fraction of the given side's distance means the
+/// scan is of the other hand.
+pub const OTHER_SIDE_RATIO: f32 = 0.6;
 
 /// Why a personal model could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -566,24 +574,19 @@ pub fn personalise(
             nrm.push(n);
             parts.push(parts_of[v]);
         }
-        let mut pulled = pull_back(
-            &frozen,
-            &template.rest,
-            skel,
-            &gamma,
-            &pts,
-            &nrm,
-            &parts,
-            &inference,
-        );
+        let carried = pullback::ScanPoints {
+            points: &pts,
+            normals: &nrm,
+            parts: &parts,
+        };
+        let mut pulled = pull_back(&frozen, &template.rest, skel, &gamma, carried, &inference);
         let (before, after) = pullback::correct_cycle(
             &model.weights,
             &template,
             skel,
             &gamma,
             &mut pulled,
-            &pts,
-            &parts,
+            carried,
             opts.cycle_steps,
         )?;
         fits[k].cycle_mm = Some([before * 1e3, after * 1e3]);
@@ -708,8 +711,9 @@ pub fn personalise(
     Ok(report)
 }
 
-/// A fit that ends far from its scan did not find a hand: when the scan fitted as the other
-/// side fits well, it is the other hand.
+/// A fit that ends far from its scan ([`SIDE_CHECK_MM`]) is tried as the other hand: when
+/// that fits much better ([`OTHER_SIDE_RATIO`]), the scan is of the other hand; a fit that
+/// ends very far ([`MAX_FIT_V2S_MM`], [`MIN_INLIERS`]) either way did not find a hand.
 fn check_looks_like_hand(
     fitter: &Fitter,
     model: &LoadedModel,
@@ -720,7 +724,7 @@ fn check_looks_like_hand(
     opts: &PersonaliseOptions,
 ) -> Result<(), PersonalError> {
     let good = |s: &Scores| s.v2s_scan_to_fit_mm <= MAX_FIT_V2S_MM && s.inliers >= MIN_INLIERS;
-    if good(scores) {
+    if scores.v2s_scan_to_fit_mm <= SIDE_CHECK_MM && good(scores) {
         return Ok(());
     }
     let other = scan.hand.opposite();
@@ -749,7 +753,12 @@ fn check_looks_like_hand(
         Err(PersonalError::Cancelled) => return Err(PersonalError::Cancelled),
         Err(_) => None,
     };
-    let problem = if let Some(s) = mirrored.filter(good) {
+    let better =
+        |s: &Scores| good(s) && s.v2s_scan_to_fit_mm < OTHER_SIDE_RATIO * scores.v2s_scan_to_fit_mm;
+    if good(scores) && !mirrored.as_ref().is_some_and(better) {
+        return Ok(());
+    }
+    let problem = if let Some(s) = mirrored.filter(better) {
         format!(
             "this looks like a {} hand, not a {} one (fitted as a {0} hand its points lie {:.1} mm from the surface, as given {:.1} mm); give its side",
             other.name(),

@@ -41,6 +41,18 @@ impl CanonicalPoints {
     }
 }
 
+/// A scan's points to carry into canonical space: positions (hand space, right hand), unit
+/// normals, and each point's part (below [`NUM_PARTS`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ScanPoints<'a> {
+    /// Positions.
+    pub points: &'a [Vec3],
+    /// Unit normals, one per point.
+    pub normals: &'a [Vec3],
+    /// Parts, one per point.
+    pub parts: &'a [usize],
+}
+
 fn floats(values: &[f32], rows: usize, cols: usize, device: &Device) -> Tensor<2> {
     Tensor::<1>::from_floats(values, device).reshape([rows, cols])
 }
@@ -49,22 +61,24 @@ fn to_vec(t: Tensor<2>) -> Vec<f32> {
     t.into_data().try_to_vec::<f32>().unwrap_or_default()
 }
 
-/// Carries `points` (hand space, right hand) with their unit `normals` and `parts` (each
-/// point's part, below [`NUM_PARTS`]) into canonical space, in their order, through `model`'s InvDeformNets, for the hand posed as
+/// Carries `scan`'s points into canonical space, in their order, through `model`'s InvDeformNets, for the hand posed as
 /// `target` with shape code `gamma`. `rest` is the template's rest skeleton.
 ///
 /// # Shapes
-/// - `points`, `normals`, `parts`: n each; `gamma`: the model's latent width
+/// - `scan`: n points; `gamma`: the model's latent width → n points
 pub fn pull_back(
     model: &Phrit,
     rest: &Skeleton,
     target: &Skeleton,
     gamma: &[f32],
-    points: &[Vec3],
-    normals: &[Vec3],
-    parts: &[usize],
+    scan: ScanPoints,
     device: &Device,
 ) -> CanonicalPoints {
+    let ScanPoints {
+        points,
+        normals,
+        parts,
+    } = scan;
     let theta: Vec<Tensor<2>> = (0..NUM_PARTS)
         .map(|p| {
             let t = target.theta(p);
@@ -124,18 +138,17 @@ pub fn pull_back(
 /// mean distance |g(p) − x| (m) before the first step and after the last.
 ///
 /// # Shapes
-/// - `canonical`: n points pulled back from `points` (n) with `parts` (n)
-#[allow(clippy::too_many_arguments)]
+/// - `canonical`: n points pulled back from `scan` (n)
 pub fn correct_cycle(
     weights: &crate::engine::Weights,
     template: &crate::template::Template,
     target: &Skeleton,
     gamma: &[f32],
     canonical: &mut CanonicalPoints,
-    points: &[Vec3],
-    parts: &[usize],
+    scan: ScanPoints,
     steps: usize,
 ) -> Result<(f32, f32), crate::engine::EngineError> {
+    let (points, parts) = (scan.points, scan.parts);
     let forward = |c: &CanonicalPoints| -> Result<Vec<Vec3>, crate::engine::EngineError> {
         let mesh = crate::geometry::TriMesh {
             positions: c.points.clone(),

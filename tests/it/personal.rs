@@ -299,3 +299,31 @@ fn the_studio_job_makes_the_hand_and_a_poser_on_it() {
             .all(|(a, b)| a.distance(*b) < 1e-6)
     );
 }
+
+#[test]
+fn a_left_hand_given_as_a_right_one_is_named() {
+    let s = scan(0, "relaxed");
+    let mirror = |v: &glam::Vec3| glam::Vec3::new(-v.x, v.y, v.z);
+    let left = ScanInput {
+        name: "left.ply".into(),
+        cloud: Cloud::from_points(
+            "left.ply",
+            s.points.iter().map(mirror).collect(),
+            Some(s.normals.iter().map(mirror).collect()),
+        )
+        .unwrap(),
+        keypoints: None,
+        hand: Hand::Right,
+        seen_from: None,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let work = personal::work_folder(&dir.path().join("hand"));
+    let mut opts = options();
+    opts.fit_time_limit = Duration::from_secs(15);
+    let model = LoadedModel::bundled().unwrap();
+    let e = personal::personalise(&model, &[left], &opts, &work, &mut |_, _| true).unwrap_err();
+    assert!(
+        e.to_string().contains("left.ply") && e.to_string().contains("looks like a left hand"),
+        "{e}"
+    );
+}
