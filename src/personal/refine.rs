@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use super::pullback::CanonicalPoints;
 use crate::model::RefNet;
 use crate::model::losses::{distances, loss_igr, loss_off_surface};
+use crate::train::step::scalar;
 
 /// Settings of the refinement.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -115,26 +116,7 @@ impl Domain {
         trained_sdf: &dyn Fn(&[Vec3]) -> Vec<f32>,
     ) -> Domain {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xD0_3A1);
-        let lo = scan.iter().fold(Vec3::INFINITY, |a, &p| a.min(p)) - 0.02;
-        let hi = scan.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p)) + 0.02;
-        let points: Vec<Vec3> = (0..n)
-            .map(|k| {
-                if k % 2 == 0 && !scan.is_empty() {
-                    scan[rng.random_range(0..scan.len())]
-                        + Vec3::new(
-                            rng.random_range(-0.008..0.008),
-                            rng.random_range(-0.008..0.008),
-                            rng.random_range(-0.008..0.008),
-                        )
-                } else {
-                    Vec3::new(
-                        rng.random_range(lo.x..hi.x),
-                        rng.random_range(lo.y..hi.y),
-                        rng.random_range(lo.z..hi.z),
-                    )
-                }
-            })
-            .collect();
+        let points = crate::train::batch::domain_points(scan, n, &mut rng);
         let flat: Vec<[f32; 3]> = scan.iter().map(|p| p.to_array()).collect();
         let tree = ImmutableKdTree::<f32, 3>::new_from_slice(&flat).ok();
         let far = points
@@ -161,14 +143,6 @@ impl Domain {
 fn tensor3(rows: &[Vec3], device: &Device) -> Tensor<2> {
     let flat: Vec<f32> = rows.iter().flat_map(|p| p.to_array()).collect();
     Tensor::<1>::from_floats(flat.as_slice(), device).reshape([rows.len(), 3])
-}
-
-fn scalar(t: &Tensor<1>) -> f32 {
-    t.to_data()
-        .try_to_vec::<f32>()
-        .ok()
-        .and_then(|v| v.first().copied())
-        .unwrap_or(f32::NAN)
 }
 
 /// One refinement objective on a draw of scan points and domain samples.

@@ -79,40 +79,49 @@ fn arr(v: Vec3) -> [f32; 3] {
     v.to_array()
 }
 
-/// Canonical samples: half near the template surface (±8 mm), half uniform in its bounding box
-/// grown by 2 cm. Samples more than 4 mm from the template surface count as off-surface.
+/// `n` samples around `around` (a surface's points): every other one within ±8 mm of a random
+/// one of them, the rest uniform in their bounding box grown by 2 cm.
+pub fn domain_points(around: &[Vec3], n: usize, rng: &mut impl Rng) -> Vec<Vec3> {
+    if around.is_empty() {
+        return Vec::new();
+    }
+    let lo = around.iter().fold(Vec3::INFINITY, |a, &p| a.min(p)) - 0.02;
+    let hi = around.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p)) + 0.02;
+    (0..n)
+        .map(|k| {
+            if k % 2 == 0 {
+                around[rng.random_range(0..around.len())]
+                    + Vec3::new(
+                        rng.random_range(-0.008..0.008),
+                        rng.random_range(-0.008..0.008),
+                        rng.random_range(-0.008..0.008),
+                    )
+            } else {
+                Vec3::new(
+                    rng.random_range(lo.x..hi.x),
+                    rng.random_range(lo.y..hi.y),
+                    rng.random_range(lo.z..hi.z),
+                )
+            }
+        })
+        .collect()
+}
+
+/// Canonical samples ([`domain_points`] around the template's vertices). Samples more than
+/// 4 mm from the template surface count as off-surface.
 pub fn domain_samples(
     template: &Template,
     bvh: &Bvh,
     n: usize,
     rng: &mut impl Rng,
 ) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
-    let pos = &template.geometry.positions;
-    let lo = pos.iter().fold(Vec3::INFINITY, |a, &p| a.min(p)) - 0.02;
-    let hi = pos.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p)) + 0.02;
-    let mut all = Vec::with_capacity(n);
-    let mut off = Vec::new();
-    for k in 0..n {
-        let p = if k % 2 == 0 {
-            let v = pos[rng.random_range(0..pos.len())];
-            v + Vec3::new(
-                rng.random_range(-0.008..0.008),
-                rng.random_range(-0.008..0.008),
-                rng.random_range(-0.008..0.008),
-            )
-        } else {
-            Vec3::new(
-                rng.random_range(lo.x..hi.x),
-                rng.random_range(lo.y..hi.y),
-                rng.random_range(lo.z..hi.z),
-            )
-        };
-        if bvh.distance(p) > 0.004 {
-            off.push(arr(p));
-        }
-        all.push(arr(p));
-    }
-    (all, off)
+    let all = domain_points(&template.geometry.positions, n, rng);
+    let off = all
+        .iter()
+        .filter(|p| bvh.distance(**p) > 0.004)
+        .map(|p| arr(*p))
+        .collect();
+    (all.into_iter().map(arr).collect(), off)
 }
 
 /// Builds a batch from scans (`codes[s]` is scan `s`'s shape-code row).

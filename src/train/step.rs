@@ -40,7 +40,8 @@ fn ints(v: &[i32], device: &Device) -> Tensor<1, Int> {
     Tensor::<1, Int>::from_ints(v, device)
 }
 
-fn scalar(t: &Tensor<1>) -> f32 {
+/// The value of a one-element tensor (NaN when it cannot be read).
+pub fn scalar(t: &Tensor<1>) -> f32 {
     t.to_data()
         .try_to_vec::<f32>()
         .ok()

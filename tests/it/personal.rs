@@ -319,7 +319,8 @@ fn a_left_hand_given_as_a_right_one_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let work = personal::work_folder(&dir.path().join("hand"));
     let mut opts = options();
-    opts.fit_time_limit = Duration::from_secs(15);
+    // The fits end on their step counts; the limit only guards a stuck machine.
+    opts.fit_time_limit = Duration::from_secs(120);
     let model = LoadedModel::bundled().unwrap();
     let e = personal::personalise(&model, &[left], &opts, &work, &mut |_, _| true).unwrap_err();
     assert!(
