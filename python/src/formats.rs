@@ -27,6 +27,7 @@ struct ReadArgs {
     min_confidence: f32,
     select: Option<String>,
     fill_gaps: bool,
+    mediapipe_labels: Option<String>,
 }
 
 impl ReadArgs {
@@ -41,6 +42,7 @@ impl ReadArgs {
             "min_confidence",
             "select",
             "fill_gaps",
+            "mediapipe_labels",
         ],
         required: 1,
     };
@@ -57,6 +59,7 @@ impl ReadArgs {
             min_confidence: a.or("min_confidence", 0.0)?,
             select: a.or("select", None)?,
             fill_gaps: a.or("fill_gaps", true)?,
+            mediapipe_labels: a.or("mediapipe_labels", None)?,
         })
     }
 
@@ -76,6 +79,14 @@ impl ReadArgs {
             min_confidence: self.min_confidence,
             fill_gaps: self.fill_gaps,
             select: self.select,
+            mediapipe_labels: self
+                .mediapipe_labels
+                .as_deref()
+                .map(|l| {
+                    l.parse::<phrit::formats::MediapipeLabels>()
+                        .map_err(|e| input(format!("mediapipe_labels: {e}")))
+                })
+                .transpose()?,
             ..ReadOptions::default()
         };
         Ok((self.path, opts))
@@ -89,11 +100,13 @@ impl ReadArgs {
 /// Returns a dict: `format`, `fps` (or None), `times` (`(T,)` or None), `notes` (what the
 /// reader assumed), `hands` (`{side: {"keypoints": (T, 21, 3), "confidence": (T, 21)}}`,
 /// mediapipe order, metres), and, when the file holds one hand (or `hand` picks one), that
-/// track's `hand`, `keypoints` and `confidence` at the top level.
+/// track's `hand`, `keypoints` and `confidence` at the top level. `mediapipe_labels`
+/// (`"subject"` or `"mirrored"`) says how a MediaPipe file's handedness labels are meant
+/// (`--mediapipe-labels`: Tasks results of 0.10.3 and older label as a mirrored view does).
 #[pyfunction]
 #[pyo3(signature = (*args, **kwargs))]
 #[pyo3(
-    text_signature = r#"(path, format="auto", hand=None, units=None, mirrored_image=False, min_confidence=0.0, select=None, fill_gaps=True)"#
+    text_signature = r#"(path, format="auto", hand=None, units=None, mirrored_image=False, min_confidence=0.0, select=None, fill_gaps=True, mediapipe_labels=None)"#
 )]
 pub fn read_keypoints<'py>(
     args: &Bound<'py, PyTuple>,

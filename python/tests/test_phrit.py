@@ -222,6 +222,19 @@ def test_read_other_formats(tmp_path, fist):
     assert r["format"] == "freihand"
 
 
+def test_mediapipe_labels_say_how_handedness_is_meant(tmp_path, fist):
+    # A MediaPipe Tasks result (JS form) with one hand labelled Right.
+    pts = [{"x": float(p[0]), "y": float(p[1]), "z": float(p[2])} for p in fist]
+    doc = {"worldLandmarks": [pts], "handednesses": [[{"score": 0.9, "categoryName": "Right"}]]}
+    (tmp_path / "mp.json").write_text(json.dumps(doc))
+    assert phrit.read_keypoints(tmp_path / "mp.json")["hand"] == "right"
+    assert phrit.read_keypoints(tmp_path / "mp.json", mediapipe_labels="subject")["hand"] == "right"
+    r = phrit.read_keypoints(tmp_path / "mp.json", mediapipe_labels="mirrored")
+    assert r["format"] == "mediapipe" and r["hand"] == "left"
+    with pytest.raises(phrit.InputError, match="mediapipe_labels"):
+        phrit.read_keypoints(tmp_path / "mp.json", mediapipe_labels="sideways")
+
+
 def test_export(tmp_path, model, fist):
     p = model.pose(fist, resolution=RES)
     files = phrit.export(tmp_path / "hand.glb", p.vertices, p.faces, uv=p.uv)
