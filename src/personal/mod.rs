@@ -8,6 +8,8 @@
 //! The work folder `OUT.partial/` holds the fits and the refinement's checkpoints, so a run
 //! that is killed resumes where it stopped; the finished folder is renamed into place.
 
+pub mod checks;
+pub mod folder;
 pub mod pullback;
 pub mod refine;
 
@@ -25,31 +27,15 @@ use crate::fit::{Cloud, FitOptions, FitScores, Fitter, score_from};
 use crate::hand::Hand;
 use crate::skeleton::{NUM_BONES, NUM_KEYPOINTS, Skeleton};
 use crate::template::Template;
-use crate::train::{TrainConfig, TrainState};
+pub use checks::{
+    MAX_FIT_V2S_MM, MIN_INLIERS, OTHER_SIDE_RATIO, SAME_HAND_LOG_RATIO, SIDE_CHECK_MM,
+};
+pub use folder::{check_out, finish, work_folder};
 pub use pullback::{CanonicalPoints, ScanPoints, pull_back};
 pub use refine::{Domain, RefineConfig, RefineLosses, Refinement};
 
 /// The name of the file that marks a folder as a personal model, with its report.
 pub const PERSONAL_FILE: &str = "personal.json";
-
-/// Two scans whose fitted bone lengths differ by more than this on average (|ln ratio| over
-/// the 20 bones) are taken for two hands.
-pub const SAME_HAND_LOG_RATIO: f32 = 0.06;
-
-/// A fit whose scan points lie farther than this from it on average (mm), or of which fewer
-/// than [`MIN_INLIERS`] are within 5 mm, did not find a hand.
-pub const MAX_FIT_V2S_MM: f32 = 3.0;
-
-/// See [`MAX_FIT_V2S_MM`].
-pub const MIN_INLIERS: f32 = 0.85;
-
-/// A fit leaving the scan's points farther than this from it on average (mm) is also tried as
-/// the other hand (a hand fitted as its mirror image ends about 2 mm off).
-pub const SIDE_CHECK_MM: f32 = 1.2;
-
-/// The other hand fitting to less than this fraction of the given side's distance means the
-/// scan is of the other hand.
-pub const OTHER_SIDE_RATIO: f32 = 0.6;
 
 /// Why a personal model could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -101,7 +87,7 @@ pub enum PersonalError {
     Cancelled,
 }
 
-fn folder_err(path: &Path, e: impl std::fmt::Display) -> PersonalError {
+pub(super) fn folder_err(path: &Path, e: impl std::fmt::Display) -> PersonalError {
     PersonalError::Folder {
         path: path.to_path_buf(),
         problem: e.to_string(),
@@ -264,40 +250,6 @@ pub struct PersonalReport {
     pub refine_seconds: f32,
 }
 
-/// The work folder of a run writing `out`: `out.partial`.
-pub fn work_folder(out: &Path) -> PathBuf {
-    let mut name = out.file_name().unwrap_or_default().to_os_string();
-    name.push(".partial");
-    out.with_file_name(name)
-}
-
-/// Whether `dir` is a model folder phrit can read (its config and weights are there).
-pub fn is_model_folder(dir: &Path) -> bool {
-    dir.join("config.json").is_file() && dir.join("model.safetensors").is_file()
-}
-
-/// Checks that `out` can be written: absent, or an earlier personal model (replaced).
-pub fn check_out(out: &Path) -> Result<(), PersonalError> {
-    if !out.exists() {
-        return Ok(());
-    }
-    if !out.is_dir() {
-        return Err(folder_err(out, "exists and is not a folder"));
-    }
-    let empty = std::fs::read_dir(out)
-        .map_err(|e| folder_err(out, e))?
-        .next()
-        .is_none();
-    if empty || out.join(PERSONAL_FILE).is_file() {
-        Ok(())
-    } else {
-        Err(folder_err(
-            out,
-            "exists and is not a personal model (no personal.json); choose another folder",
-        ))
-    }
-}
-
 /// The fits as saved in the work folder, with what they were made from.
 #[derive(Serialize, Deserialize)]
 struct SavedFits {
@@ -322,25 +274,16 @@ fn inputs_key(model: &LoadedModel, scans: &[ScanInput]) -> String {
 }
 
 /// `cloud` as a right hand.
-fn as_right(cloud: &Cloud, hand: Hand) -> Result<Option<Cloud>, PersonalError> {
+pub(super) fn as_right(cloud: &Cloud, hand: Hand) -> Result<Option<Cloud>, PersonalError> {
     Ok(match hand {
         Hand::Right => None,
         Hand::Left => Some(cloud.mirrored()?),
     })
 }
 
-/// Mean |ln ratio| of two bone-length sets.
-fn length_difference(a: &[f32], b: &[f32]) -> f32 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x.max(1e-6) / y.max(1e-6)).ln().abs())
-        .sum::<f32>()
-        / a.len().max(1) as f32
-}
-
 /// Poses `weights` (canonical mesh `canonical`) on `skel` with `gamma` and scores it against
 /// the right-hand `cloud` (seen from `seen_from` only, when given).
-fn score_posed(
+pub(super) fn score_posed(
     weights: &Weights,
     template: &Template,
     canonical: &crate::model::infer::Canonical,
@@ -355,7 +298,7 @@ fn score_posed(
 }
 
 /// Fits `scan`'s cloud as a `hand` (its own side, or the other one for the check).
-fn fit_scan(
+pub(super) fn fit_scan(
     fitter: &Fitter,
     scan: &ScanInput,
     keypoints: Option<[Vec3; NUM_KEYPOINTS]>,
@@ -451,7 +394,7 @@ pub fn personalise(
                     cloud,
                     scan.seen_from_right(),
                 )?;
-                check_looks_like_hand(
+                checks::check_looks_like_hand(
                     &fitter,
                     model,
                     &template,
@@ -507,7 +450,7 @@ pub fn personalise(
     let lengths: Vec<[f32; NUM_BONES]> = skeletons.iter().map(|s| s.bone_lengths()).collect();
     for i in 0..lengths.len() {
         for j in i + 1..lengths.len() {
-            let d = length_difference(&lengths[i], &lengths[j]);
+            let d = checks::length_difference(&lengths[i], &lengths[j]);
             if d > SAME_HAND_LOG_RATIO {
                 return Err(PersonalError::DifferentHands {
                     first: scans[i].name.clone(),
@@ -545,9 +488,9 @@ pub fn personalise(
                 .unwrap_or(0)
         })
         .collect();
+    let engine = Engine::new(model.weights.clone(), &template.rest, canonical_fit.clone())?;
     for (k, skel) in skeletons.iter().enumerate() {
         let cloud = right_clouds[k].as_ref().unwrap_or(&scans[k].cloud);
-        let engine = Engine::new(model.weights.clone(), &template.rest, canonical_fit.clone())?;
         let posed = engine.pose_mesh(skel, &gamma)?;
         let normals = posed.vertex_normals();
         let flat: Vec<[f32; 3]> = posed.positions.iter().map(|p| p.to_array()).collect();
@@ -649,7 +592,7 @@ pub fn personalise(
         if cancelled {
             return Err(PersonalError::Cancelled);
         }
-        save_refinement(&refinement, &checkpoint, &optim_path, &step_path)?;
+        folder::save_refinement(&refinement, &checkpoint, &optim_path, &step_path)?;
     }
     let refine_seconds = refine_start.elapsed().as_secs_f32();
 
@@ -663,7 +606,7 @@ pub fn personalise(
     if let Some(m) = config.model.get_mut("identities") {
         *m = serde_json::json!(1);
     }
-    write_model(work, &personal, &config, &state)?;
+    folder::write_model(work, &personal, &config, &state)?;
 
     // 6. Scores after, in each scan's fitted pose.
     progress(Stage::Score, 0.0);
@@ -709,139 +652,4 @@ pub fn personalise(
     let text = serde_json::to_vec_pretty(&report).map_err(|e| folder_err(&path, e))?;
     crate::files::write_atomic(&path, &text).map_err(|e| folder_err(&path, e))?;
     Ok(report)
-}
-
-/// A fit that ends far from its scan ([`SIDE_CHECK_MM`]) is tried as the other hand: when
-/// that fits much better ([`OTHER_SIDE_RATIO`]), the scan is of the other hand; a fit that
-/// ends very far ([`MAX_FIT_V2S_MM`], [`MIN_INLIERS`]) either way did not find a hand.
-fn check_looks_like_hand(
-    fitter: &Fitter,
-    model: &LoadedModel,
-    template: &Template,
-    canonical: &crate::model::infer::Canonical,
-    scan: &ScanInput,
-    scores: &Scores,
-    opts: &PersonaliseOptions,
-) -> Result<(), PersonalError> {
-    let good = |s: &Scores| s.v2s_scan_to_fit_mm <= MAX_FIT_V2S_MM && s.inliers >= MIN_INLIERS;
-    if scores.v2s_scan_to_fit_mm <= SIDE_CHECK_MM && good(scores) {
-        return Ok(());
-    }
-    let other = scan.hand.opposite();
-    let mut quiet = |_: Stage, _: f32| true;
-    let stage = Stage::Fit { k: 0, n: 1 };
-    let mirrored = match fit_scan(fitter, scan, None, other, opts, &mut quiet, stage) {
-        Ok(r) => {
-            let skel = Skeleton::new(r.keypoints.map(|p| other.mirror_point(p)), Hand::Right)?;
-            let right = as_right(&scan.cloud, other)?;
-            let gamma = r.gamma.unwrap_or_default();
-            let cloud = right.as_ref().unwrap_or(&scan.cloud);
-            let eye = scan.seen_from.map(|e| other.mirror_point(e));
-            Some(
-                score_posed(
-                    &model.weights,
-                    template,
-                    canonical,
-                    &skel,
-                    &gamma,
-                    cloud,
-                    eye,
-                )?
-                .0,
-            )
-        }
-        Err(PersonalError::Cancelled) => return Err(PersonalError::Cancelled),
-        Err(_) => None,
-    };
-    let better =
-        |s: &Scores| good(s) && s.v2s_scan_to_fit_mm < OTHER_SIDE_RATIO * scores.v2s_scan_to_fit_mm;
-    if good(scores) && !mirrored.as_ref().is_some_and(better) {
-        return Ok(());
-    }
-    let problem = if let Some(s) = mirrored.filter(better) {
-        format!(
-            "this looks like a {} hand, not a {} one (fitted as a {0} hand its points lie {:.1} mm from the surface, as given {:.1} mm); give its side",
-            other.name(),
-            scan.hand.name(),
-            s.v2s_scan_to_fit_mm,
-            scores.v2s_scan_to_fit_mm
-        )
-    } else {
-        format!(
-            "this does not look like a hand: the best fit leaves its points {:.1} mm from the surface on average and {:.0}% within 5 mm (a hand scan fits to under {MAX_FIT_V2S_MM} mm with {:.0}% or more)",
-            scores.v2s_scan_to_fit_mm,
-            scores.inliers * 100.0,
-            MIN_INLIERS * 100.0
-        )
-    };
-    Err(PersonalError::Scan {
-        scan: scan.name.clone(),
-        problem,
-    })
-}
-
-/// Writes the model's files into `dir` (each atomically): `config.json`,
-/// `model.safetensors`, `state.json`.
-fn write_model(
-    dir: &Path,
-    model: &crate::model::Phrit,
-    config: &TrainConfig,
-    state: &TrainState,
-) -> Result<(), PersonalError> {
-    let md = crate::train::ModelDir(dir.to_path_buf());
-    crate::train::save_weights(model, &md.weights())?;
-    let state = TrainState {
-        step: state.step,
-        last: state.last,
-        identities: vec![0],
-    };
-    for (path, value) in [
-        (md.config(), serde_json::to_vec_pretty(config)),
-        (md.state(), serde_json::to_vec_pretty(&state)),
-    ] {
-        let text = value.map_err(|e| folder_err(&path, e))?;
-        crate::files::write_atomic(&path, &text).map_err(|e| folder_err(&path, e))?;
-    }
-    Ok(())
-}
-
-/// Saves the refinement's network, optimiser state and step (the step last: the commit).
-fn save_refinement(
-    r: &Refinement,
-    net: &Path,
-    optim: &Path,
-    step: &Path,
-) -> Result<(), PersonalError> {
-    use burn::store::{ModuleSnapshot, SafetensorsStore};
-    let tmp = net.with_extension("safetensors.tmp");
-    let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
-    r.inference()
-        .save_into(&mut store)
-        .map_err(|e| folder_err(&tmp, e))?;
-    std::fs::rename(&tmp, net).map_err(|e| folder_err(net, e))?;
-    let bytes = r
-        .optim
-        .to_record()
-        .into_bytes()
-        .map_err(|e| folder_err(optim, format!("{e:?}")))?;
-    crate::files::write_atomic(optim, &bytes).map_err(|e| folder_err(optim, e))?;
-    crate::files::write_atomic(step, r.step.to_string().as_bytes()).map_err(|e| folder_err(step, e))
-}
-
-/// Moves the finished model from the work folder `work` to `out` (replacing an earlier
-/// personal model there), leaving out the work files.
-pub fn finish(work: &Path, out: &Path) -> Result<(), PersonalError> {
-    check_out(out)?;
-    for name in [
-        "fits.json",
-        "refnet.safetensors",
-        "refnet-optimizer.bin",
-        "refnet-step.json",
-    ] {
-        let _ = std::fs::remove_file(work.join(name));
-    }
-    if out.exists() {
-        std::fs::remove_dir_all(out).map_err(|e| folder_err(out, e))?;
-    }
-    std::fs::rename(work, out).map_err(|e| folder_err(out, e))
 }
