@@ -61,11 +61,9 @@ impl Default for PersonalBenchOptions {
     }
 }
 
-/// One hand's measurements (V2S in mm, both ways).
-#[derive(Clone, Debug, Serialize)]
-pub struct PersonalRow {
-    /// The synthetic identity.
-    pub identity: usize,
+/// The scores of one hand, or their means (V2S in mm, both ways).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct PoseScores {
     /// Pose A (scanned): the plain fit.
     pub plain_a: Scores,
     /// Pose A: the personal model from the scan of A.
@@ -84,6 +82,34 @@ pub struct PersonalRow {
     pub one_scan_c: Scores,
     /// Pose C: the personal model from A and B.
     pub two_scans_c: Scores,
+}
+
+impl PoseScores {
+    /// Each score's mean over `all`.
+    fn mean(all: &[PoseScores]) -> PoseScores {
+        let m = |f: fn(&PoseScores) -> Scores| mean_scores(&all.iter().map(f).collect::<Vec<_>>());
+        PoseScores {
+            plain_a: m(|s| s.plain_a),
+            personal_a: m(|s| s.personal_a),
+            plain_a_keypoints: m(|s| s.plain_a_keypoints),
+            personal_a_keypoints: m(|s| s.personal_a_keypoints),
+            plain_b: m(|s| s.plain_b),
+            personal_b: m(|s| s.personal_b),
+            plain_c: m(|s| s.plain_c),
+            one_scan_c: m(|s| s.one_scan_c),
+            two_scans_c: m(|s| s.two_scans_c),
+        }
+    }
+}
+
+/// One hand's measurements.
+#[derive(Clone, Debug, Serialize)]
+pub struct PersonalRow {
+    /// The synthetic identity.
+    pub identity: usize,
+    /// Its scores.
+    #[serde(flatten)]
+    pub scores: PoseScores,
     /// Seconds of the one-scan personalisation (fit included).
     pub one_scan_seconds: f32,
     /// Seconds of the two-scan one.
@@ -124,24 +150,9 @@ pub struct PersonalBench {
 /// Means over the hands, and the goals' ratios.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct PersonalRowMean {
-    /// See [`PersonalRow`].
-    pub plain_a: Scores,
-    /// See [`PersonalRow`].
-    pub personal_a: Scores,
-    /// See [`PersonalRow`].
-    pub plain_a_keypoints: Scores,
-    /// See [`PersonalRow`].
-    pub personal_a_keypoints: Scores,
-    /// See [`PersonalRow`].
-    pub plain_b: Scores,
-    /// See [`PersonalRow`].
-    pub personal_b: Scores,
-    /// See [`PersonalRow`].
-    pub plain_c: Scores,
-    /// See [`PersonalRow`].
-    pub one_scan_c: Scores,
-    /// See [`PersonalRow`].
-    pub two_scans_c: Scores,
+    /// The scores' means.
+    #[serde(flatten)]
+    pub scores: PoseScores,
     /// Personal at B over the training identities at B (mean of both ways).
     pub personal_b_over_training_b: f32,
     /// See [`PersonalRow`].
@@ -214,18 +225,27 @@ pub const FIGURE_HEAT_MAX_M: f32 = 0.002;
 /// The figure: the plain fit and the personal model in the scanned pose A, then both in the
 /// unscanned pose B (posed to its keypoints), coloured by each vertex's distance to the scan
 /// (blue 0 … red ≥ [`FIGURE_HEAT_MAX_M`]); the back of the hand above, the palm below.
-#[allow(clippy::too_many_arguments)]
+/// What [`figure`] draws.
+struct Figure<'a> {
+    /// The base model and the plain fit's γ.
+    plain: (&'a LoadedModel, &'a [f32]),
+    /// The personal model and its γ.
+    personal: (&'a LoadedModel, &'a [f32]),
+    /// The scans of poses A and B.
+    scans: (&'a Scan, &'a Scan),
+    /// Scan A with the plain fit's keypoints (the pose the plain fit found).
+    fitted_a: &'a Scan,
+}
+
 fn figure(
-    model: &LoadedModel,
-    personal: &LoadedModel,
+    f: &Figure,
     template: &Template,
     resolution: usize,
-    (plain_gamma, own): (&[f32], &[f32]),
-    (sa, sb): (&Scan, &Scan),
-    fitted_a: &Scan,
     size: u32,
 ) -> Result<image::RgbImage, String> {
     use crate::render::{Paint, View, grid, render};
+    let ((model, plain_gamma), (personal, own)) = (f.plain, f.personal);
+    let ((sa, sb), fitted_a) = (f.scans, f.fitted_a);
     let panels = [
         posed_mesh(model, template, resolution, plain_gamma, fitted_a)?,
         posed_mesh(personal, template, resolution, own, sa)?,
@@ -429,19 +449,15 @@ pub fn run(
             for (k, p) in fitted.keypoints.iter_mut().zip(&fit_a.keypoints) {
                 *k = Vec3::from(*p);
             }
-            picture = Some(figure(
-                model,
-                &one,
-                &template,
-                res,
-                (&plain_gamma, &own),
-                (&sa, &sb),
-                &fitted,
-                size,
-            )?);
+            let drawn = Figure {
+                plain: (model, &plain_gamma),
+                personal: (&one, &own),
+                scans: (&sa, &sb),
+                fitted_a: &fitted,
+            };
+            picture = Some(figure(&drawn, &template, res, size)?);
         }
-        rows.push(PersonalRow {
-            identity: id.index,
+        let scores = PoseScores {
             plain_a: posed_at_fit(model, &template, res, &fit_a.keypoints, &plain_gamma, &sa)?,
             personal_a: posed_at_fit(&one, &template, res, &fit_a.carried, &own, &sa)?,
             plain_a_keypoints: posed_at(model, &template, res, &plain_gamma, &sa)?,
@@ -451,30 +467,23 @@ pub fn run(
             plain_c: posed_at(model, &template, res, &plain_gamma, &sc)?,
             one_scan_c: posed_at(&one, &template, res, &own, &sc)?,
             two_scans_c: posed_at(&two, &template, res, &two_gamma, &sc)?,
+        };
+        rows.push(PersonalRow {
+            identity: id.index,
+            scores,
             one_scan_seconds: one_report.seconds,
             two_scans_seconds: two_report.seconds,
         });
     }
-    let pick = |f: &dyn Fn(&PersonalRow) -> Scores| -> Scores {
-        mean_scores(&rows.iter().map(f).collect::<Vec<_>>())
-    };
     let training_b = mean_scores(&training_b);
     let n = rows.len().max(1) as f32;
-    let mut mean = PersonalRowMean {
-        plain_a: pick(&|r| r.plain_a),
-        personal_a: pick(&|r| r.personal_a),
-        plain_a_keypoints: pick(&|r| r.plain_a_keypoints),
-        personal_a_keypoints: pick(&|r| r.personal_a_keypoints),
-        plain_b: pick(&|r| r.plain_b),
-        personal_b: pick(&|r| r.personal_b),
-        plain_c: pick(&|r| r.plain_c),
-        one_scan_c: pick(&|r| r.one_scan_c),
-        two_scans_c: pick(&|r| r.two_scans_c),
+    let scores = PoseScores::mean(&rows.iter().map(|r| r.scores).collect::<Vec<_>>());
+    let mean = PersonalRowMean {
+        personal_b_over_training_b: both(&scores.personal_b) / both(&training_b).max(1e-6),
+        scores,
         one_scan_seconds: rows.iter().map(|r| r.one_scan_seconds).sum::<f32>() / n,
         two_scans_seconds: rows.iter().map(|r| r.two_scans_seconds).sum::<f32>() / n,
-        ..PersonalRowMean::default()
     };
-    mean.personal_b_over_training_b = both(&mean.personal_b) / both(&training_b).max(1e-6);
     Ok(PersonalBench {
         machine: super::machine_line(),
         beyond: opts.beyond,

@@ -333,13 +333,13 @@ fn run_personal(a: &BenchArgs) -> Result<()> {
         println!(
             "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1}, {:.1} |",
             r.identity,
-            cell(&r.plain_a),
-            cell(&r.personal_a),
-            cell(&r.plain_b),
-            cell(&r.personal_b),
-            cell(&r.plain_c),
-            cell(&r.one_scan_c),
-            cell(&r.two_scans_c),
+            cell(&r.scores.plain_a),
+            cell(&r.scores.personal_a),
+            cell(&r.scores.plain_b),
+            cell(&r.scores.personal_b),
+            cell(&r.scores.plain_c),
+            cell(&r.scores.one_scan_c),
+            cell(&r.scores.two_scans_c),
             r.one_scan_seconds,
             r.two_scans_seconds
         );
@@ -347,13 +347,13 @@ fn run_personal(a: &BenchArgs) -> Result<()> {
     let m = &report.mean;
     println!(
         "| mean | {} | {} | {} | {} | {} | {} | {} | {:.1}, {:.1} |",
-        cell(&m.plain_a),
-        cell(&m.personal_a),
-        cell(&m.plain_b),
-        cell(&m.personal_b),
-        cell(&m.plain_c),
-        cell(&m.one_scan_c),
-        cell(&m.two_scans_c),
+        cell(&m.scores.plain_a),
+        cell(&m.scores.personal_a),
+        cell(&m.scores.plain_b),
+        cell(&m.scores.personal_b),
+        cell(&m.scores.plain_c),
+        cell(&m.scores.one_scan_c),
+        cell(&m.scores.two_scans_c),
         m.one_scan_seconds,
         m.two_scans_seconds
     );
