@@ -33,6 +33,7 @@
 //!     [`train`]: the trainer (§3.2), resumable.
 //! 13. [`eval`]: held-out reconstruction scores (§4, Table 2); [`fit`]: fitting the model to
 //!     a point cloud or scan (Table 3), a photo's 2D keypoints or a depth image.
+//!     [`retarget`]: a clip retargeted onto a character's own rigged hand (glTF, VRM; BVH).
 //! 14. [`personal`]: a personal model from scans of one hand (fits, the scans carried into
 //!     canonical space, RefNet refined for the hand).
 //! 15. [`studio`]: the studio's GUI-free core.
@@ -70,6 +71,7 @@ pub mod personal;
 pub mod pose_file;
 pub mod posing;
 pub mod render;
+pub mod retarget;
 pub mod skeleton;
 pub mod studio;
 pub mod template;

@@ -97,11 +97,12 @@ fn read_shape_code(f: &Path, latent: usize) -> Result<Vec<f32>> {
 /// unless `--format` says; the hand, and for one pose the frame, to use.
 #[derive(Debug, Args, Clone, Default)]
 pub struct ReadArgs {
-    /// The hand: picks one of a two-hand file (left out, commands that can take both hands
-    /// do), or the side of a file that does not say; a file declaring the other side is taken
-    /// as this hand, with a warning (convert and sequence info keep the side as read).
-    #[arg(long, value_name = "left|right")]
-    pub hand: Option<Hand>,
+    /// The hand: picks one of a two-hand file (`both`, or left out: commands that can take
+    /// both hands do), or the side of a file that does not say; a file declaring the other
+    /// side is taken as this hand, with a warning (convert and sequence info keep the side as
+    /// read). `phrit retarget`: the character's hands to drive.
+    #[arg(long, value_name = "left|right|both")]
+    pub hand: Option<HandArg>,
     /// The keypoint file's format (default: detected from its content; see `phrit formats`).
     #[arg(long, value_name = "NAME")]
     pub format: Option<Format>,
@@ -132,13 +133,50 @@ pub struct ReadArgs {
     pub frame: Option<usize>,
 }
 
+/// `--hand`: one hand, or both.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HandArg {
+    /// One hand.
+    One(Hand),
+    /// Both hands.
+    Both,
+}
+
+impl std::str::FromStr for HandArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<HandArg, String> {
+        if s == "both" {
+            return Ok(HandArg::Both);
+        }
+        s.parse::<Hand>()
+            .map(HandArg::One)
+            .map_err(|_| format!("unknown hand {s:?} (expected left, right or both)"))
+    }
+}
+
 impl ReadArgs {
+    /// A reader's arguments that take `hand`.
+    pub(super) fn for_hand(hand: Hand) -> ReadArgs {
+        ReadArgs {
+            hand: Some(HandArg::One(hand)),
+            ..ReadArgs::default()
+        }
+    }
+
+    /// The one hand `--hand` names (`None` for `both` or left out).
+    pub(super) fn hand(&self) -> Option<Hand> {
+        match self.hand {
+            Some(HandArg::One(h)) => Some(h),
+            _ => None,
+        }
+    }
+
     /// The reader's options (`--hand` as the side for files that do not say).
     pub(super) fn options(&self) -> ReadOptions {
         ReadOptions {
             format: self.format,
             units: self.units,
-            hand: self.hand,
+            hand: self.hand(),
             mirrored_image: self.mirrored_image,
             mediapipe_labels: self.mediapipe_labels,
             min_confidence: self.min_confidence,

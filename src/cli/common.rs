@@ -115,7 +115,7 @@ pub(super) fn read_skeleton(path: &Path, args: &ReadArgs) -> Result<Skeleton> {
 /// hands of a two-hand file when `both` and no `--hand` (the right hand first), else of the
 /// one hand [`pick_track`] picks.
 pub(super) fn read_skeletons(path: &Path, args: &ReadArgs, both: bool) -> Result<Vec<Skeleton>> {
-    let hand = args.hand;
+    let hand = args.hand();
     let rec = read_recording(path, &args.options())?;
     let name = path.display();
     let tracks: Vec<(&Track, Hand)> = if both && hand.is_none() && rec.hands.len() > 1 {

@@ -55,7 +55,7 @@ impl std::str::FromStr for ConvertTo {
 
 /// Runs `phrit convert`: one frame (`--frame`) or the whole clip, one hand (`--hand`) or all.
 pub(super) fn run(a: &ConvertArgs) -> Result<()> {
-    let (input, out, to, hand) = (a.input.as_path(), a.out.as_path(), a.to, a.read.hand);
+    let (input, out, to, hand) = (a.input.as_path(), a.out.as_path(), a.to, a.read.hand());
     if let ConvertTo::Keypoints(f) = to
         && !f.info().writable
     {

@@ -277,11 +277,9 @@ pub(super) fn given_keypoints(a: &FitArgs, hand: Hand) -> Result<Option<[Vec3; 2
     let Some(k) = &a.keypoints else {
         return Ok(None);
     };
-    let read = ReadArgs {
-        hand: Some(hand),
-        ..ReadArgs::default()
-    };
-    Ok(Some(*read_skeleton(k, &read)?.keypoints()))
+    Ok(Some(
+        *read_skeleton(k, &ReadArgs::for_hand(hand))?.keypoints(),
+    ))
 }
 
 /// The fitted hand as it is written: PHRIT with its fitted shape code (`model` and `gamma`)

@@ -22,6 +22,7 @@ mod personalise;
 mod pose;
 mod render;
 mod render_out;
+mod retarget;
 mod sequence;
 mod skeleton;
 mod studio;
@@ -110,6 +111,10 @@ pub enum Command {
     /// Animate a keypoint clip: a skinned or morph-target glTF, BVH, or a PC2 point cache (see
     /// docs/motion.md).
     Animate(animate::AnimateArgs),
+    /// Retarget a keypoint clip (or one pose) onto a character's own rigged hand (Mixamo,
+    /// Unreal, Rigify, VRM, WebXR names, or by hierarchy): the character's glTF/VRM with the
+    /// animation added, and BVH with its bone names (see docs/retarget.md).
+    Retarget(retarget::RetargetArgs),
     /// Keypoint sequences: inspect, clean up (one skeleton per clip, smoothing), and the
     /// synthetic test clip (see docs/motion.md).
     Sequence {
@@ -138,6 +143,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Formats(a) => formats::run(&a),
         Command::Convert(a) => convert::run(&a),
+        Command::Retarget(a) => retarget::run(&a),
         Command::Train(a) => train::run(&a),
         Command::Eval(a) => eval::run(&a),
         Command::Detect(a) => detect::run(&a),

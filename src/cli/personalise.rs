@@ -105,13 +105,7 @@ pub fn run(a: &PersonaliseArgs) -> Result<()> {
     for (k, path) in a.points.iter().enumerate() {
         let cloud = Cloud::load(path, to_metres)?;
         let keypoints = match a.keypoints.get(k) {
-            Some(kp) => {
-                let read = ReadArgs {
-                    hand: Some(a.hand),
-                    ..ReadArgs::default()
-                };
-                Some(*read_skeleton(kp, &read)?.keypoints())
-            }
+            Some(kp) => Some(*read_skeleton(kp, &ReadArgs::for_hand(a.hand))?.keypoints()),
             None => None,
         };
         scans.push(ScanInput {

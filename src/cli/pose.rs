@@ -56,7 +56,7 @@ pub(super) fn run(a: &PoseArgs) -> Result<()> {
     let t = load_template(&a.template)?;
     let skels = match (&a.keypoints, &a.preset) {
         (Some(k), _) => read_skeletons(k, &a.read, true)?,
-        (None, Some(name)) => vec![preset_hand(&t, name, a.read.hand)?],
+        (None, Some(name)) => vec![preset_hand(&t, name, a.read.hand())?],
         (None, None) => bail!("give --keypoints FILE or --preset NAME"),
     };
     let texture = a.texture.as_deref().map(Texture::from_file).transpose()?;

@@ -181,7 +181,11 @@ fn load_clip(a: &RenderArgs) -> Result<Clip> {
             source: k.display().to_string(),
         },
         (None, None, Some(name)) => Clip {
-            frames: vec![vec![preset_hand(&Template::bundled()?, name, a.read.hand)?]],
+            frames: vec![vec![preset_hand(
+                &Template::bundled()?,
+                name,
+                a.read.hand(),
+            )?]],
             fps: None,
             source: format!("preset {name}"),
         },

@@ -99,24 +99,33 @@ pub fn channel_rows(bind: &Skeleton, frames: &[Skeleton]) -> Vec<Vec<f32>> {
         .collect()
 }
 
-/// The BVH text of `frames`, with `bind` as the rest pose and `frame_time` seconds a frame.
-pub fn encode(bind: &Skeleton, frames: &[Skeleton], frame_time: f32) -> String {
-    let rest = bind.keypoints();
+/// A joint of a BVH hierarchy, for [`encode_hierarchy`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct BvhJoint {
+    /// The joint's name.
+    pub name: String,
+    /// Its parent's index in the joint list (`None` for the root, which must come first).
+    pub parent: Option<usize>,
+    /// Its rest offset from the parent (the root's: its rest position).
+    pub offset: Vec3,
+    /// Whether it carries `Xposition Yposition Zposition` before its rotations.
+    pub positions: bool,
+    /// The offset of its `End Site`, for a joint without children.
+    pub end_site: Option<Vec3>,
+}
+
+/// The BVH text of a hierarchy: `joints` in depth-first file order (each parent before its
+/// children), `rows` the channel values of each frame in that order (positions first where
+/// a joint has them, then `Zrotation Xrotation Yrotation` in degrees).
+pub fn encode_hierarchy(joints: &[BvhJoint], rows: &[Vec<f32>], frame_time: f32) -> String {
     let mut out = String::from("HIERARCHY\n");
-    fn joint(out: &mut String, j: usize, depth: usize, rest: &[Vec3; NUM_KEYPOINTS]) {
+    fn joint(out: &mut String, joints: &[BvhJoint], j: usize, depth: usize) {
         let pad = "\t".repeat(depth);
-        let kind = if j == 0 { "ROOT" } else { "JOINT" };
-        let offset = match parent(j) {
-            Some(q) => rest[j] - rest[q],
-            None => rest[j],
-        };
-        let _ = writeln!(out, "{pad}{kind} {}\n{pad}{{", KEYPOINT_NAMES[j]);
-        let _ = writeln!(
-            out,
-            "{pad}\tOFFSET {:.6} {:.6} {:.6}",
-            offset.x, offset.y, offset.z
-        );
-        if has_position(j) {
+        let kind = if depth == 0 { "ROOT" } else { "JOINT" };
+        let o = joints[j].offset;
+        let _ = writeln!(out, "{pad}{kind} {}\n{pad}{{", joints[j].name);
+        let _ = writeln!(out, "{pad}\tOFFSET {:.6} {:.6} {:.6}", o.x, o.y, o.z);
+        if joints[j].positions {
             let _ = writeln!(
                 out,
                 "{pad}\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
@@ -124,35 +133,74 @@ pub fn encode(bind: &Skeleton, frames: &[Skeleton], frame_time: f32) -> String {
         } else {
             let _ = writeln!(out, "{pad}\tCHANNELS 3 Zrotation Xrotation Yrotation");
         }
-        let children: Vec<usize> = (0..NUM_KEYPOINTS)
-            .filter(|&c| parent(c) == Some(j))
+        let children: Vec<usize> = (0..joints.len())
+            .filter(|&c| joints[c].parent == Some(j))
             .collect();
         for &c in &children {
-            joint(out, c, depth + 1, rest);
+            joint(out, joints, c, depth + 1);
         }
-        if children.is_empty() {
-            let tail = offset * 0.25;
+        if children.is_empty()
+            && let Some(t) = joints[j].end_site
+        {
             let _ = writeln!(
                 out,
                 "{pad}\tEnd Site\n{pad}\t{{\n{pad}\t\tOFFSET {:.6} {:.6} {:.6}\n{pad}\t}}",
-                tail.x, tail.y, tail.z
+                t.x, t.y, t.z
             );
         }
         let _ = writeln!(out, "{pad}}}");
     }
-    joint(&mut out, 0, 0, rest);
+    if !joints.is_empty() {
+        joint(&mut out, joints, 0, 0);
+    }
     let _ = writeln!(
         out,
         "MOTION\nFrames: {}\nFrame Time: {:.7}",
-        frames.len(),
+        rows.len(),
         frame_time
     );
-    for row in channel_rows(bind, frames) {
+    for row in rows {
         let line: Vec<String> = row.iter().map(|v| format!("{v:.6}")).collect();
         out.push_str(&line.join(" "));
         out.push('\n');
     }
     out
+}
+
+/// The BVH text of `frames`, with `bind` as the rest pose and `frame_time` seconds a frame.
+pub fn encode(bind: &Skeleton, frames: &[Skeleton], frame_time: f32) -> String {
+    let rest = bind.keypoints();
+    let order = file_order();
+    let index_of = |j: usize| order.iter().position(|&k| k == j);
+    let joints: Vec<BvhJoint> = order
+        .iter()
+        .map(|&j| {
+            let offset = match parent(j) {
+                Some(q) => rest[j] - rest[q],
+                None => rest[j],
+            };
+            let leaf = (0..NUM_KEYPOINTS).all(|c| parent(c) != Some(j));
+            BvhJoint {
+                name: KEYPOINT_NAMES[j].to_string(),
+                parent: parent(j).and_then(index_of),
+                offset,
+                positions: has_position(j),
+                end_site: leaf.then_some(offset * 0.25),
+            }
+        })
+        .collect();
+    encode_hierarchy(&joints, &channel_rows(bind, frames), frame_time)
+}
+
+/// Writes BVH `text` to `path` atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<(), ExportError> {
+    let io = |source| ExportError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut file = AtomicFile::create(path).map_err(io)?;
+    file.write_all(text.as_bytes()).map_err(io)?;
+    file.commit().map_err(io)
 }
 
 /// Writes [`encode`]'s text to `path` atomically.
@@ -170,14 +218,7 @@ pub fn write(
             "the frame time must be positive, not {frame_time}"
         )));
     }
-    let io = |source| ExportError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut file = AtomicFile::create(path).map_err(io)?;
-    file.write_all(encode(bind, frames, frame_time).as_bytes())
-        .map_err(io)?;
-    file.commit().map_err(io)
+    write_text(path, &encode(bind, frames, frame_time))
 }
 
 #[cfg(test)]
