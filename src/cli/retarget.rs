@@ -47,9 +47,13 @@ pub struct RetargetArgs {
     /// frame).
     #[arg(long)]
     pub no_wrist: bool,
-    /// Clamp the clip's joint angles into their typical ranges first.
+    /// Clamp the joint angles into their typical ranges first.
     #[arg(long)]
     pub limits: bool,
+    /// Follow the clip's bone directions only: do not move the thumb to keep a pinch's
+    /// contact on the rig's proportions.
+    #[arg(long)]
+    pub no_contacts: bool,
     /// Frame rate (default: the file's, else 30); replaces the file's timestamps.
     #[arg(long, value_name = "N")]
     pub fps: Option<f32>,
@@ -114,6 +118,7 @@ pub(super) fn run(a: &RetargetArgs) -> Result<()> {
         solve: SolveOptions {
             wrist: !a.no_wrist,
             limits: a.limits,
+            contacts: !a.no_contacts,
         },
     };
     let result = retarget::retarget(&rig, &map, &clips, &opts)?;

@@ -22,7 +22,6 @@ use super::RetargetError;
 use super::rig::{Rig, VrmVersion};
 use crate::hand::Hand;
 use crate::skeleton::Finger;
-use crate::skeleton::frames::palm_frame;
 use crate::template::names::{self, JointRole};
 
 /// One hand's bones in a rig.
@@ -383,28 +382,34 @@ fn common_ancestor(rig: &Rig, nodes: &[usize]) -> Option<usize> {
     depth.checked_sub(1).map(|d| first[d])
 }
 
-/// Which hand the bones' rest positions form: the thumb on the palm frame's +x side is a
-/// right hand. `None` when the palm is degenerate.
+/// Which hand the bones' rest positions form: the fingers' rest curl says which side is the
+/// palm, and a right hand's thumb is on the side `finger direction × palm-ward` points to.
+/// `None` when the fingers are straight or the palm degenerate.
 pub fn chirality(rig: &Rig, h: &HandBones) -> Option<Hand> {
     let world = rig.rest_world();
     let at = |n: usize| world[n].transform_point3(Vec3::ZERO);
     let w = at(h.wrist);
-    let frame = palm_frame(at(h.fingers[1][0]) - w, at(h.fingers[2][0]) - w)?;
+    let along = (at(h.fingers[2][0]) - w).try_normalize()?;
+    // Palm-ward: where the fingers bend to, from the first bone to the second.
+    let mut palmward = Vec3::ZERO;
+    for chain in &h.fingers[1..] {
+        let (a, b, c) = (at(chain[0]), at(chain[1]), at(chain[2]));
+        let (d1, d2) = ((b - a).normalize_or_zero(), (c - b).normalize_or_zero());
+        palmward += d2 - d1 * d1.dot(d2);
+    }
+    let palmward = (palmward - along * along.dot(palmward)).try_normalize()?;
     let thumb = at(h.fingers[0][1]) - at(h.fingers[2][0]);
-    Some(if frame.x_axis.dot(thumb) >= 0.0 {
-        Hand::Right
-    } else {
-        Hand::Left
-    })
+    let side = along.cross(palmward).dot(thumb);
+    (side.abs() > 1e-9).then_some(if side > 0.0 { Hand::Right } else { Hand::Left })
 }
 
-/// The chain of single children from `n` down (n first), at most `max` long.
-fn chain(rig: &Rig, n: usize, max: usize) -> Vec<usize> {
+/// The chain of single children from `n` down (n first), to a leaf or a branching node.
+fn chain(rig: &Rig, n: usize) -> Vec<usize> {
     let mut out = vec![n];
     let mut at = n;
-    while out.len() < max {
+    loop {
         let c = rig.children(at);
-        if c.len() != 1 {
+        if c.len() != 1 || out.len() > 8 {
             break;
         }
         at = c[0];
@@ -413,22 +418,43 @@ fn chain(rig: &Rig, n: usize, max: usize) -> Vec<usize> {
     out
 }
 
+/// Fingers by hierarchy: a node with exactly five chains of three or more single-child nodes
+/// starting at its children or grandchildren. A chain of four or more whose first node sits by
+/// the wrist (closer than 35 % of the chain's length) starts with a metacarpal, which is
+/// skipped; a fourth node after the three bones is the fingertip.
 fn from_hierarchy(rig: &Rig) -> Option<BoneMap> {
     let world = rig.rest_world();
     let at = |n: usize| world[n].transform_point3(Vec3::ZERO);
     let mut hands = Vec::new();
     for w in 0..rig.nodes.len() {
-        let chains: Vec<Vec<usize>> = rig
-            .children(w)
-            .into_iter()
-            .map(|c| chain(rig, c, 4))
-            .filter(|c| c.len() >= 3)
-            .collect();
-        if chains.len() != 5 {
+        let mut starts = Vec::new();
+        for c in rig.children(w) {
+            if chain(rig, c).len() >= 3 {
+                starts.push(c);
+            } else if rig.children(c).len() > 1 {
+                starts.extend(
+                    rig.children(c)
+                        .into_iter()
+                        .filter(|&g| chain(rig, g).len() >= 3),
+                );
+            }
+        }
+        if starts.len() != 5 {
             continue;
         }
-        // The thumb's first bone points furthest from the others' mean direction.
         let wp = at(w);
+        let chains: Vec<Vec<usize>> = starts
+            .iter()
+            .map(|&c| {
+                let mut ch = chain(rig, c);
+                let length: f32 = ch.windows(2).map(|p| (at(p[1]) - at(p[0])).length()).sum();
+                if ch.len() >= 4 && (at(ch[0]) - wp).length() < 0.35 * length {
+                    ch.remove(0);
+                }
+                ch
+            })
+            .collect();
+        // The thumb's first bone points furthest from the others' mean direction.
         let dirs: Vec<Vec3> = chains
             .iter()
             .map(|c| (at(c[1]) - wp).normalize_or_zero())
@@ -443,6 +469,9 @@ fn from_hierarchy(rig: &Rig) -> Option<BoneMap> {
                 .total_cmp(&(at(chains[b][0]) - thumb_at).length())
         });
         let order = [thumb, rest[0], rest[1], rest[2], rest[3]];
+        if order.iter().any(|&k| chains[k].len() < 3) {
+            continue;
+        }
         let fingers = order.map(|k| [chains[k][0], chains[k][1], chains[k][2]]);
         let tips = order.map(|k| chains[k].get(3).copied());
         let mut h = HandBones {

@@ -104,6 +104,7 @@ impl Default for RetargetOptions {
             solve: SolveOptions {
                 wrist: true,
                 limits: false,
+                contacts: true,
             },
         }
     }

@@ -178,9 +178,79 @@ impl RigHand {
 pub struct SolveOptions {
     /// Turn the rig's wrist as the clip's palm turns (relative to the clip's first frame).
     pub wrist: bool,
-    /// Clamp the clip's joint angles into their typical ranges (and the 5° slack) first
+    /// Clamp the joint angles into their typical ranges (and the 5° slack) first
     /// ([`limits::clamp`]).
     pub limits: bool,
+    /// Keep contacts: where the clip's thumb tip nearly touches a fingertip (a pinch), move the
+    /// rig's thumb tip to the same place relative to that fingertip, in palm lengths.
+    pub contacts: bool,
+}
+
+/// A thumb tip closer than this to a fingertip (in palm lengths) is in contact, fully at 0
+/// and fading out towards this gap.
+pub const CONTACT_GAP: f32 = 0.35;
+
+/// The clip's pose on the rig's proportions, in the rig's rest palm (hand space): the rig's
+/// palm and bone lengths, each finger bone along the clip's direction carried into the rig's
+/// palm frame; then, as asked, the thumb moved to keep a pinch ([`SolveOptions::contacts`])
+/// and the angles clamped ([`SolveOptions::limits`]). Also returns how many angles were out of
+/// range.
+pub fn rig_pose(hand: &RigHand, clip: &Skeleton, opts: SolveOptions) -> (Skeleton, usize) {
+    let rest = &hand.rest;
+    let carry = rest.palm_rotation() * clip.palm_rotation().transpose();
+    let lengths = rest.bone_lengths();
+    let q = clip.hand_points();
+    let mut kp = *rest.hand_points();
+    for f in Finger::ALL {
+        for level in 0..3 {
+            let (a, b) = (f.keypoint(level), f.keypoint(level + 1));
+            let d = carry * (q[b] - q[a]).normalize_or_zero();
+            kp[b] = kp[a] + d * lengths[finger_bone(f, level)];
+        }
+    }
+    if opts.contacts {
+        let palm = |p: &[Vec3; 21]| (p[Finger::Middle.keypoint(0)] - p[0]).length().max(1e-9);
+        let (clip_palm, rig_palm) = (palm(q), palm(&kp));
+        let thumb = Finger::Thumb.keypoint(3);
+        let nearest = Finger::ALL[1..]
+            .iter()
+            .map(|f| {
+                (
+                    f.keypoint(3),
+                    (q[thumb] - q[f.keypoint(3)]).length() / clip_palm,
+                )
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((tip, gap)) = nearest
+            && gap < CONTACT_GAP
+        {
+            let offset = carry * (q[thumb] - q[tip]) * (rig_palm / clip_palm);
+            // Full contact up to half the gap, fading out to none at CONTACT_GAP.
+            let w = (2.0 - 2.0 * gap / CONTACT_GAP).clamp(0.0, 1.0);
+            let drag = |kp: &[Vec3; 21], k: usize, goal: Vec3| {
+                crate::skeleton::ik::drag_within_limits(kp, k, goal, Hand::Right)
+                    .unwrap_or_else(|| crate::skeleton::ik::drag(kp, k, goal))
+            };
+            // The thumb goes to the fingertip, the fingertip meets it where the thumb falls
+            // short, and the thumb closes what is left.
+            kp = drag(&kp, thumb, kp[thumb].lerp(kp[tip] + offset, w));
+            kp = drag(&kp, tip, kp[tip].lerp(kp[thumb] - offset, w));
+            kp = drag(&kp, thumb, kp[thumb].lerp(kp[tip] + offset, w));
+        }
+    }
+    let Ok(mut pose) = Skeleton::new(kp, Hand::Right) else {
+        return (rest.clone(), 0);
+    };
+    let mut clamped = 0;
+    if opts.limits {
+        clamped = limits::violations(&pose).len();
+        if let Some(s) = limits::clamp(pose.keypoints(), Hand::Right)
+            .and_then(|k| Skeleton::new(k, Hand::Right).ok())
+        {
+            pose = s;
+        }
+    }
+    (pose, clamped)
 }
 
 /// The local rotations of `hand`'s nodes (the wrist first, when it turns, then the fingers)
@@ -222,21 +292,14 @@ pub fn solve(
     let p_clip0 = clip.frames[0].palm_rotation();
     let mut clamped = 0;
     for s in &clip.frames {
-        let s = if opts.limits {
-            clamped += limits::violations(s).len();
-            limits::clamp(s.keypoints(), s.hand())
-                .and_then(|k| Skeleton::new(k, s.hand()).ok())
-                .unwrap_or_else(|| s.clone())
-        } else {
-            s.clone()
-        };
+        let (pose, n) = rig_pose(hand, s, opts);
+        clamped += n;
         let p_clip = s.palm_rotation();
         let p_rig_t = if opts.wrist {
             p_rig * p_clip0.transpose() * p_clip
         } else {
             p_rig
         };
-        let carry = p_rig_t * p_clip.transpose();
         // Target world rotations (and their change from rest) of the driven nodes.
         let wrist_delta = to_scene(p_rig_t * p_rig.transpose());
         let mut target: Vec<(usize, Quat)> = Vec::with_capacity(16);
@@ -247,7 +310,12 @@ pub fn solve(
         for f in Finger::ALL {
             for level in 0..3 {
                 let b = finger_bone(f, level);
-                let d = to_scene(carry * s.bone_frame(b) * hand.rest.bone_frame(b).transpose());
+                let d = to_scene(
+                    p_rig_t
+                        * p_rig.transpose()
+                        * pose.bone_frame(b)
+                        * hand.rest.bone_frame(b).transpose(),
+                );
                 delta[f.index()][level] = d;
                 let node = h.fingers[f.index()][level];
                 target.push((node, d * rest_world[node]));

@@ -24,6 +24,7 @@ mod motion;
 mod personal;
 mod pose_file;
 mod render;
+mod retarget;
 mod skeleton;
 mod studio;
 mod studio_photo;
