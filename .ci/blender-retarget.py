@@ -23,7 +23,7 @@ bpy.ops.wm.read_factory_settings(use_empty=True)
 bpy.ops.import_scene.gltf(filepath=out)
 clip = json.load(open(clip_path))
 bone_map = json.load(open(map_path))
-frames = clip["frames"]
+frames = clip["frames"] if "frames" in clip else next(iter(clip["hands"].values()))
 fps = clip.get("fps", 30)
 scene = bpy.context.scene
 

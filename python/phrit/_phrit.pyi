@@ -138,6 +138,21 @@ def read_keypoints(
     mediapipe_labels: Optional[str] = None,
 ) -> Dict[str, Any]: ...
 def read_scan(path: _Path, to_metres: float = 1.0) -> Dict[str, Any]: ...
+def retarget(
+    keypoints: _Array,
+    rig: _Path,
+    out: Optional[_Path] = None,
+    bvh: Optional[_Path] = None,
+    hand: str = "right",
+    fps: float = 30.0,
+    rig_hands: str = "auto",
+    bone_map: Optional[_Path] = None,
+    wrist: bool = True,
+    limits: bool = False,
+    contacts: bool = True,
+    order: str = "mediapipe",
+    units: str = "m",
+) -> Dict[str, Any]: ...
 def read_image(path: _Path) -> Any: ...
 def detect(
     image: _Array, max_hands: int = 2, min_detection: float = 0.5, min_presence: float = 0.5

@@ -5,9 +5,10 @@
 //!
 //! One module per concept: `model` (`Model`: posing, shape codes), `posed` (`Posed`),
 //! `export` (writing meshes and clips), `vjp` (`Model.pose_vjp`), `fitting`
-//! (`Model.fit`, `read_scan`), `detect` (hands in images), `formats` (keypoint files), `skeleton` (the skeleton and
-//! presets), `bench` (speed), `errors` (exceptions), `convert` (arguments and arrays)
-//! and `signature` (calls with many parameters).
+//! (`Model.fit`, `read_scan`), `detect` (hands in images), `formats` (keypoint files),
+//! `skeleton` (the skeleton and presets), `retarget` (onto a character's rig), `bench`
+//! (speed), `errors` (exceptions), `convert` (arguments and arrays) and `signature` (calls
+//! with many parameters).
 
 mod bench;
 mod convert;
@@ -18,6 +19,7 @@ mod fitting;
 mod formats;
 mod model;
 mod posed;
+mod retarget;
 mod signature;
 mod skeleton;
 mod track;
@@ -46,6 +48,7 @@ fn _phrit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(detect::detect, m)?)?;
     m.add_function(wrap_pyfunction!(detect::read_image, m)?)?;
     m.add_function(wrap_pyfunction!(track::track, m)?)?;
+    m.add_function(wrap_pyfunction!(retarget::retarget, m)?)?;
     m.add_function(wrap_pyfunction!(bench::threads, m)?)?;
     m.add_function(wrap_pyfunction!(skeleton::preset, m)?)?;
     m.add_function(wrap_pyfunction!(skeleton::presets, m)?)?;

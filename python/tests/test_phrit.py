@@ -567,3 +567,35 @@ def test_a_personal_model_is_a_model(cli, tmp_path):
     # The CLI poses it the same way.
     cli("pose", "--model", out, "--preset", "fist", "--resolution", RES, "--out", tmp_path / "fist.glb")
     assert np.abs(read_glb(tmp_path / "fist.glb")["vertices"] - p.vertices).max() <= 1e-6
+
+
+RIGS = Path(__file__).resolve().parents[2] / "tests" / "data" / "rigs"
+
+
+def test_retarget_matches_the_cli(cli, tmp_path):
+    seq = tmp_path / "clip.json"
+    cli("sequence", "demo", "--out", seq, "--frames", "10")
+    kp = phrit.read_keypoints(seq)["keypoints"]
+    rig = RIGS / "rigify_human_metarig.glb"
+    c = json.loads(cli("retarget", "--sequence", seq, "--rig", rig, "--out", tmp_path / "cli.glb", "--json"))
+    r = phrit.retarget(kp, rig, out=tmp_path / "py.glb", bvh=tmp_path / "py.bvh")
+    # The CLI cleans the clip up first (one skeleton per clip, smoothing); Python takes the
+    # keypoints as given: the same rig, bones and report, each following its own keypoints.
+    assert r["found_by"] == c["found_by"] == "names (Rigify)" and r["frames"] == c["frames"] == 10
+    assert r["map"] == c["map"]
+    assert [p.name for p in map(Path, r["files"])] == ["py.glb", "py.bvh"]
+    glb = (tmp_path / "py.glb").read_bytes()
+    assert glb[:4] == b"glTF" and len(glb) > (rig.stat().st_size)
+    assert r["map"]["right"]["index"] == ["f_index.01.R", "f_index.02.R", "f_index.03.R"]
+    assert r["hands"][0]["hand"] == "right" and r["hands"][0]["median_deg"] < 1.0
+    assert "f_index.01.R" in (tmp_path / "py.bvh").read_text()
+    both = phrit.retarget(kp[0], rig, rig_hands="both", contacts=False)
+    assert [h["hand"] for h in both["hands"]] == ["right", "left"]
+    assert all(h["worst_deg"] < 0.5 for h in both["hands"])
+    with pytest.raises(phrit.InputError, match="no finger bones"):
+        phrit.retarget(kp, RIGS / "VRMC_vrm_expressions_isBinary_Overridden.vrm", out=tmp_path / "x.vrm")
+    with pytest.raises(phrit.MissingFileError):
+        phrit.retarget(kp, tmp_path / "missing.glb")
+    with pytest.raises(phrit.InputError, match="rig_hands"):
+        phrit.retarget(kp, rig, rig_hands="three")
+    assert not (tmp_path / "x.vrm").exists()
