@@ -1,5 +1,5 @@
 //! The menu bar: File (poses, sequences, fitting to scans, photos and depth images, closing
-//! the photo, export, animation, render, texture, quit), Edit (undo, redo, mirror; add,
+//! the photo, export, animation, retargeting onto a character, render, texture, quit), Edit (undo, redo, mirror; add,
 //! switch and remove hands) and View (framing, the photo view, standard views, display
 //! toggles). Each item only asks for a file where needed and calls the studio's action; the
 //! actions live with their concern.
@@ -230,6 +230,16 @@ impl Studio {
         {
             ui.close();
             self.export_animation_dialog();
+        }
+        if ui.button("Retarget onto a character…").clicked() {
+            ui.close();
+            self.retarget.open = true;
+            if self.retarget.character.is_none()
+                && let Some(p) =
+                    super::photo_window::pick("rigged character", &["glb", "vrm", "gltf"])
+            {
+                self.retarget.open_character(&p);
+            }
         }
         if ui.button("Export mesh…").clicked() {
             ui.close();

@@ -43,6 +43,7 @@ mod jobs;
 mod personal;
 mod photo;
 mod posing;
+mod retarget;
 mod seeing;
 mod shortcuts;
 mod startup;
@@ -203,6 +204,8 @@ pub struct Studio {
     photo_window: PhotoWindow,
     /// The Fit to depth window.
     depth_window: DepthWindow,
+    /// The Retarget onto a character window.
+    retarget: retarget::RetargetWindow,
 
     // --- Around the UI
     /// The scripted steps (start-up fit, screenshot) and the probe file.
@@ -234,6 +237,7 @@ impl eframe::App for Studio {
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.central(ui));
         self.photo_windows(&ctx);
+        self.retarget_window(&ctx);
         self.key_edits();
         self.automate(&ctx);
         self.autosave.tick(

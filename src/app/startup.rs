@@ -137,6 +137,7 @@ impl Studio {
             backdrop_uploaded: true,
             photo_window: Default::default(),
             depth_window: Default::default(),
+            retarget: Default::default(),
             automation: Automation::new(
                 opts.screenshot,
                 opts.exit_after_screenshot,

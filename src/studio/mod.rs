@@ -2,8 +2,9 @@
 //! or two hands) and its history, the shape space over the learned codes, textures, the
 //! keyframed clip (timeline), the photo view's picture (backdrop), the background fits (to a
 //! scan or depth image, to a photo), a photo's and a video's hands found and fitted
-//! (*Open photo…*, *Open video…*), a personal model made from the loaded scan, and the poser that turns the session into a mesh. The window
-//! itself is `crate::app` (feature `gui`).
+//! (*Open photo…*, *Open video…*), a personal model made from the loaded scan, a character to
+//! retarget the clip onto, and the poser that turns the session into a mesh. The window itself
+//! is `crate::app` (feature `gui`).
 
 pub mod backdrop;
 
@@ -12,6 +13,7 @@ pub mod hands;
 pub mod personaljob;
 pub mod photojob;
 pub mod poser;
+pub mod retarget;
 pub mod state;
 pub mod timeline;
 pub mod videojob;

@@ -619,3 +619,45 @@ fn a_two_hand_clip_plays_both_hands() {
     assert_eq!(back.hands.len(), 2);
     assert!(max_distance(&back.track(phrit::Hand::Left).unwrap().frames[4], &left[4]) < 1e-5);
 }
+
+#[test]
+fn the_clip_is_retargeted_onto_a_character_from_its_window() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("clip.json");
+    let rec = phrit::motion::synthetic_clip(5, 12).unwrap();
+    phrit::formats::write(&seq, &rec, phrit::formats::Format::Phrit).unwrap();
+    let mut h = studio(StudioOptions {
+        sequence: Some(seq),
+        lbs: true,
+        ..Default::default()
+    });
+    let rigs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/rigs");
+    h.state_mut()
+        .open_character(&rigs.join("VRMC_vrm_expressions_isBinary_Overridden.vrm"));
+    h.run();
+    // A character without finger bones: the window says so, and nothing can be written.
+    h.get_by_label_contains("no finger bones found");
+    h.state_mut()
+        .open_character(&rigs.join("rigify_human_metarig.glb"));
+    h.run();
+    // The bone map as found, per hand: the wrist and each finger's bones.
+    h.get_by_label("Bones found by names (Rigify):");
+    h.get_by_label("f_index.01.R, f_index.02.R, f_index.03.R");
+    h.get_by_label("thumb.01.L, thumb.02.L, thumb.03.L");
+    let out = dir.path().join("character.glb");
+    h.state_mut().retarget_to(&out);
+    h.run();
+    let status = h.state().status().expect("a status line");
+    assert!(
+        !status.1 && status.0.contains("retargeted 12 frame(s)"),
+        "{status:?}"
+    );
+    let rig = phrit::retarget::Rig::open(&out).expect("the written character");
+    assert_eq!(rig.json["animations"].as_array().map(Vec::len), Some(1));
+    // A binary character is not written as JSON glTF: an error, no file.
+    h.state_mut()
+        .retarget_to(&dir.path().join("character.gltf"));
+    h.run();
+    assert_eq!(h.state().status().map(|s| s.1), Some(true));
+    assert!(!dir.path().join("character.gltf").exists());
+}
