@@ -2,7 +2,7 @@
 //! by the conventions people name them with ([`map`]), each finger bone's local rotation per
 //! frame so that the rig's bone directions follow the clip's, honouring the rig's bind pose,
 //! bone axes and lengths ([`solve`]), and the character's file written back with the
-//! animation added, or BVH with its bone names ([`write`]). See docs/retarget.md.
+//! animation added, or BVH with its bone names ([`mod@write`]). See docs/retarget.md.
 
 pub mod map;
 pub mod rig;

@@ -38,7 +38,7 @@ const AXIS_AGREEMENT: f32 = 0.1745;
 pub struct RigHand {
     /// Its bones.
     pub bones: HandBones,
-    /// Its rest skeleton (scaled to a palm of [`REST_PALM_M`]; only its frames are used).
+    /// Its rest skeleton (scaled to an 8 cm palm; only its frames are used).
     pub rest: Skeleton,
     /// Per finger, the fingertip in the distal bone's node space (the rig's own tip node,
     /// else an estimate along the bone).
@@ -308,17 +308,16 @@ pub fn solve(
         }
         let mut delta = [[Quat::IDENTITY; 3]; 5];
         for f in Finger::ALL {
-            for level in 0..3 {
+            for (level, d) in delta[f.index()].iter_mut().enumerate() {
                 let b = finger_bone(f, level);
-                let d = to_scene(
+                *d = to_scene(
                     p_rig_t
                         * p_rig.transpose()
                         * pose.bone_frame(b)
                         * hand.rest.bone_frame(b).transpose(),
                 );
-                delta[f.index()][level] = d;
                 let node = h.fingers[f.index()][level];
-                target.push((node, d * rest_world[node]));
+                target.push((node, *d * rest_world[node]));
             }
             if let Some(t) = hand.loose_tips[f.index()] {
                 target.push((t, delta[f.index()][2] * rest_world[t]));

@@ -48,7 +48,7 @@ pub fn with_animation(
     let mut data: Vec<u8> = Vec::new();
     let mut ranges: Vec<(usize, usize)> = Vec::new();
     let mut add = |values: &[f32], data: &mut Vec<u8>| {
-        while data.len() % 4 != 0 {
+        while !data.len().is_multiple_of(4) {
             data.push(0);
         }
         let start = data.len();
@@ -79,7 +79,7 @@ pub fn with_animation(
             .is_none_or(|b| b.first().is_some_and(|b| b.get("uri").is_none()));
     let (buffer, base) = if glb_buffer {
         let chunk = bin.get_or_insert_with(Vec::new);
-        while chunk.len() % 4 != 0 {
+        while !chunk.len().is_multiple_of(4) {
             chunk.push(0);
         }
         let base = chunk.len();

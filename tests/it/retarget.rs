@@ -214,17 +214,18 @@ fn read_back(bytes: &[u8]) -> (usize, Vec<Vec<Mat4>>) {
             .iter()
             .map(|(t, r, s)| Mat4::from_scale_rotation_translation(*s, *r, *t))
             .collect();
-        let mut world = vec![Mat4::IDENTITY; nodes.len()];
-        for i in 0..nodes.len() {
-            let mut chain = vec![i];
-            while let Some(p) = parent[*chain.last().expect("chain")] {
-                chain.push(p);
-            }
-            world[i] = chain
-                .iter()
-                .rev()
-                .fold(Mat4::IDENTITY, |m, &n| m * local[n]);
-        }
+        let world: Vec<Mat4> = (0..nodes.len())
+            .map(|i| {
+                let mut chain = vec![i];
+                while let Some(p) = parent[*chain.last().expect("chain")] {
+                    chain.push(p);
+                }
+                chain
+                    .iter()
+                    .rev()
+                    .fold(Mat4::IDENTITY, |m, &n| m * local[n])
+            })
+            .collect();
         out.push(world);
     }
     (doc.animations().count(), out)
