@@ -153,6 +153,8 @@ pub enum Target {
     Bvh,
     /// A PC2 point cache, with an OBJ of the first frame beside it.
     Pc2,
+    /// A USD point cache (`.usda`, `.usdz`): every frame's surface as time-sampled points.
+    UsdPoints,
 }
 
 impl Target {
@@ -164,6 +166,9 @@ impl Target {
             ("gltf", false) => Target::Skin { binary: false },
             ("glb", true) => Target::Morph { binary: true },
             ("gltf", true) => Target::Morph { binary: false },
+            // USD: UsdSkel (the skin path, routed by the extension) or a point cache.
+            ("usda" | "usdz", false) => Target::Skin { binary: true },
+            ("usda" | "usdz", true) => Target::UsdPoints,
             ("bvh", _) => Target::Bvh,
             ("pc2", _) => Target::Pc2,
             _ => return None,
@@ -234,6 +239,27 @@ pub fn export(
             stream(clip, posing, gamma, 1, progress, |mesh| writer.push(mesh))?;
             writer.finish()?;
             vec![path.to_path_buf()]
+        }
+        Target::UsdPoints => {
+            let first = frame_mesh(posing, gamma, &clip.frames[0], 0)?;
+            vertices = first.positions.len();
+            let mut cache = export::usd::PointCache {
+                times: clip.times.clone(),
+                positions: vec![first.positions.clone()],
+                normals: vec![first.normals.clone()],
+            };
+            progress(1);
+            stream(clip, posing, gamma, 1, progress, |mesh| {
+                cache.positions.push(mesh.positions.clone());
+                cache.normals.push(mesh.normals.clone());
+                Ok(())
+            })?;
+            let e = ExportMesh {
+                mesh: &first,
+                skin: None,
+                texture: None,
+            };
+            export::usd::write(path, &e, export::usd::Motion::Points(&cache), clip.fps())?
         }
         Target::Pc2 => {
             let first = frame_mesh(posing, gamma, &clip.frames[0], 0)?;

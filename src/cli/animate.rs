@@ -20,8 +20,9 @@ pub struct AnimateArgs {
     /// The clip: a keypoint sequence in any format `phrit formats` lists.
     #[arg(long, value_name = "SEQ")]
     pub sequence: PathBuf,
-    /// Output: .glb or .gltf (skinned, or morph targets with --mode morph), .bvh, or .pc2
-    /// (with an .obj of the first frame beside it). Both hands of a two-hand file (without
+    /// Output: .glb or .gltf (skinned, or morph targets with --mode morph), .usda or .usdz
+    /// (UsdSkel, or a point cache with --mode morph), .bvh, or .pc2 (with an .obj of the first
+    /// frame beside it). Both hands of a two-hand file (without
     /// --hand) go into one skinned glTF, or for morph, BVH and PC2 into one file per hand,
     /// `NAME-right.EXT` and `NAME-left.EXT`.
     #[arg(long, value_name = "FILE")]
@@ -56,7 +57,7 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
     let morph = a.mode == "morph";
     let target = Target::from_path(&a.out, morph).with_context(|| {
         format!(
-            "{}: unknown animation format (use .glb, .gltf, .bvh or .pc2)",
+            "{}: unknown animation format (use .glb, .gltf, .usda, .usdz, .bvh or .pc2)",
             a.out.display()
         )
     })?;
@@ -101,6 +102,7 @@ pub(super) fn run(a: &AnimateArgs) -> Result<()> {
         Target::Morph { .. } => "morph",
         Target::Bvh => "bvh",
         Target::Pc2 => "pc2",
+        Target::UsdPoints => "usd-points",
     };
     if a.json {
         let files: Vec<String> = summary

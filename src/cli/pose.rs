@@ -20,7 +20,8 @@ pub struct PoseArgs {
     /// A named preset pose on the template's skeleton instead of a pose file.
     #[arg(long, value_name = "NAME", conflicts_with = "keypoints")]
     pub preset: Option<String>,
-    /// Output mesh: .glb, .gltf or .obj (with .mtl).
+    /// Output mesh: .glb, .gltf, .obj (with .mtl), or USD (.usda, .usdz; with --skinned a
+    /// UsdSkel skeleton and binding).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// The model and its shape code.
@@ -47,9 +48,9 @@ pub struct PoseArgs {
 
 /// Runs `phrit pose`.
 pub(super) fn run(a: &PoseArgs) -> Result<()> {
-    if export::Format::from_path(&a.out).is_none() {
+    if !export::usd::is_usd(&a.out)? && export::Format::from_path(&a.out).is_none() {
         bail!(
-            "{}: unknown output format (use .glb, .gltf or .obj)",
+            "{}: unknown output format (use .glb, .gltf, .obj, .usda or .usdz)",
             a.out.display()
         );
     }

@@ -13,6 +13,7 @@ pub mod morph;
 mod obj;
 pub mod pc2;
 mod skin;
+pub mod usd;
 
 pub use crate::files::{AtomicFile, write_all_atomic, write_atomic};
 pub use anim::JointAnimation;
@@ -30,7 +31,7 @@ use crate::template::RenderMesh;
 #[derive(Debug, Error)]
 pub enum ExportError {
     /// The destination's extension is not one we write.
-    #[error("{path}: unknown output format (use .glb, .gltf or .obj)")]
+    #[error("{path}: unknown output format (use .glb, .gltf, .obj, .usda or .usdz)")]
     UnknownFormat {
         /// The destination.
         path: PathBuf,
@@ -160,6 +161,10 @@ impl Format {
 
 /// Writes `export` to `path` in the format its extension names. Returns the files written.
 pub fn export(path: &Path, export: &ExportMesh) -> Result<Vec<PathBuf>, ExportError> {
+    if usd::is_usd(path)? {
+        check_mesh(export)?;
+        return usd::write(path, export, usd::Motion::Still, 30.0);
+    }
     let format = Format::from_path(path).ok_or_else(|| ExportError::UnknownFormat {
         path: path.to_path_buf(),
     })?;
@@ -178,6 +183,17 @@ pub fn export(path: &Path, export: &ExportMesh) -> Result<Vec<PathBuf>, ExportEr
     }
 }
 
+/// USD files hold one hand: a scene of two is refused (write one file per hand with `--hand`).
+fn usd_one_hand(path: &Path) -> Result<(), ExportError> {
+    if usd::is_usd(path)? {
+        return Err(ExportError::BadMesh(format!(
+            "{}: a USD file holds one hand here; pick one with --hand (or write glTF)",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Writes several hands (a scene: usually a left and a right one) into one file: a glTF with a
 /// mesh, material and (when given) skin per hand, or one OBJ with an object and group per
 /// hand. `hands` pairs each export with its name (`"left hand"`, `"right hand"`).
@@ -185,6 +201,7 @@ pub fn export_scene(
     path: &Path,
     hands: &[(ExportMesh, &str)],
 ) -> Result<Vec<PathBuf>, ExportError> {
+    usd_one_hand(path)?;
     let format = Format::from_path(path).ok_or_else(|| ExportError::UnknownFormat {
         path: path.to_path_buf(),
     })?;
@@ -220,6 +237,17 @@ pub fn export_animated(
     export: &ExportMesh,
     animation: &JointAnimation,
 ) -> Result<Vec<PathBuf>, ExportError> {
+    if usd::is_usd(path)? {
+        check_mesh(export)?;
+        if export.skin.is_none() {
+            return Err(ExportError::BadMesh("an animation needs a skin".into()));
+        }
+        let fps = match animation.times.as_slice() {
+            [a, .., b] if b > a => (animation.times.len() - 1) as f32 / (b - a),
+            _ => 30.0,
+        };
+        return usd::write(path, export, usd::Motion::Joints(animation), fps);
+    }
     let format = Format::from_path(path).filter(|f| *f != Format::Obj);
     let Some(format) = format else {
         return Err(ExportError::UnknownFormat {
@@ -264,6 +292,7 @@ pub fn export_animated_scene(
     path: &Path,
     hands: &[(ExportMesh, &JointAnimation, crate::hand::Hand)],
 ) -> Result<Vec<PathBuf>, ExportError> {
+    usd_one_hand(path)?;
     let format = Format::from_path(path).filter(|f| *f != Format::Obj);
     let Some(format) = format else {
         return Err(ExportError::UnknownFormat {

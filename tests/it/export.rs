@@ -278,3 +278,125 @@ fn failed_exports_leave_nothing_behind() {
             .contains("not supported")
     );
 }
+
+/// The numbers of a `.usda` array attribute's first value list after `key`.
+fn usda_count(text: &str, key: &str) -> usize {
+    let at = text
+        .find(key)
+        .unwrap_or_else(|| panic!("{key} in the layer"));
+    let rest = &text[at..];
+    let open = rest.find("= [").expect("= [") + 3;
+    let close = open + rest[open..].find(']').expect("]");
+    rest[open..close]
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .count()
+}
+
+#[test]
+fn usd_skinned_animated_point_cache_and_packaged() {
+    let (t, s, m) = fist();
+    let dir = tempfile::tempdir().unwrap();
+    let skin = export::skin_for(&t, &t.rest);
+    let rest_mesh = lbs::pose(&t, &t.rest);
+    let texture = Texture::from_bytes(png()).unwrap();
+    let e = ExportMesh {
+        mesh: &rest_mesh,
+        skin: Some(&skin),
+        texture: Some(&texture),
+    };
+    // A UsdSkel clip: the skeleton, the binding, and two frames of joint motion.
+    let animation = export::JointAnimation {
+        times: vec![0.0, 0.5],
+        world_from_joint: vec![
+            export::joint_transforms(&t.rest),
+            export::joint_transforms(&s),
+        ],
+    };
+    let path = dir.path().join("clip.usda");
+    let files = export::export_animated(&path, &e, &animation).unwrap();
+    assert_eq!(files, vec![path.clone(), dir.path().join("clip.png")]);
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.starts_with("#usda 1.0\n"));
+    for needle in [
+        "def SkelRoot \"Hand\"",
+        "def Skeleton \"Skeleton\"",
+        "def SkelAnimation \"Motion\"",
+        "rel skel:skeleton = </Hand/Skeleton>",
+        "timeCodesPerSecond = 2",
+        "asset inputs:file = @clip.png@",
+        "upAxis = \"Y\"",
+    ] {
+        assert!(text.contains(needle), "{needle}");
+    }
+    assert_eq!(
+        usda_count(&text, "uniform token[] joints"),
+        skin.names.len()
+    );
+    assert_eq!(
+        usda_count(&text, "int[] faceVertexIndices"),
+        3 * rest_mesh.triangles.len()
+    );
+    assert_eq!(
+        usda_count(&text, "int[] primvars:skel:jointIndices"),
+        4 * rest_mesh.positions.len()
+    );
+    assert_eq!(
+        text.matches("                0: [").count(),
+        2,
+        "frame 0: translations, rotations"
+    );
+    assert_eq!(
+        text.matches("                1: [").count(),
+        2,
+        "frame 1 at time code 1"
+    );
+    // A point cache: every frame's points.
+    let cache = export::usd::PointCache {
+        times: vec![0.0, 1.0 / 30.0],
+        positions: vec![rest_mesh.positions.clone(), m.positions.clone()],
+        normals: vec![rest_mesh.normals.clone(), m.normals.clone()],
+    };
+    let plain = ExportMesh {
+        mesh: &rest_mesh,
+        skin: None,
+        texture: None,
+    };
+    let p = dir.path().join("cache.usda");
+    export::usd::write(&p, &plain, export::usd::Motion::Points(&cache), 30.0).unwrap();
+    let text = std::fs::read_to_string(&p).unwrap();
+    assert!(text.contains("def Xform \"Hand\"") && text.contains("point3f[] points.timeSamples"));
+    assert!(!text.contains("Skeleton"));
+    // A short cache is refused, and leaves nothing.
+    let short = export::usd::PointCache {
+        positions: vec![rest_mesh.positions.clone()],
+        ..cache.clone()
+    };
+    let bad = dir.path().join("bad.usda");
+    assert!(export::usd::write(&bad, &plain, export::usd::Motion::Points(&short), 30.0).is_err());
+    assert!(!bad.exists());
+    // USDZ: an uncompressed zip, the layer first, every file's data 64-byte aligned.
+    let z = dir.path().join("pose.usdz");
+    export::export(&z, &e).unwrap();
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(&z).unwrap()).unwrap();
+    assert_eq!(archive.len(), 2);
+    for i in 0..archive.len() {
+        let f = archive.by_index(i).unwrap();
+        assert_eq!(f.compression(), zip::CompressionMethod::Stored);
+        let name = f.name().unwrap().to_string();
+        assert_eq!(f.data_start().unwrap() % 64, 0, "{name} is aligned");
+        if i == 0 {
+            assert_eq!(name, "pose.usda");
+        }
+    }
+    // Binary USD is not written, with the way to get it; a USD scene holds one hand.
+    let e2 = export::export(&dir.path().join("x.usdc"), &e).unwrap_err();
+    assert!(e2.to_string().contains("usdcat"), "{e2}");
+    let scene = export::export_scene(
+        &dir.path().join("two.usda"),
+        &[(e.clone(), "right hand"), (e.clone(), "left hand")],
+    )
+    .unwrap_err();
+    assert!(scene.to_string().contains("holds one hand"), "{scene}");
+    assert!(!dir.path().join("x.usdc").exists() && !dir.path().join("two.usda").exists());
+}

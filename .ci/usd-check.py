@@ -1,0 +1,81 @@
+# Checks phrit's USD files with Pixar's own library (usd-core from PyPI): the stage opens with
+# phrit's stage metadata, every validator `usdchecker` runs passes (usd-core 25.x and later: the
+# UsdValidation registry's validators; older: UsdUtils.ComplianceChecker), and the motion is
+# what phrit meant:
+#   skin FILE CLIP.json FRAME  - UsdSkel's joint world positions at FRAME are the clip's keypoints
+#   points FILE FRAME.obj FRAME - the point cache's points at FRAME are the OBJ's vertices
+#   still FILE                 - opens and passes the checks (a pose)
+# Prints "usd OK ..." and exits 0, or exits non-zero saying what is wrong.
+import json
+import sys
+
+from pxr import Usd, UsdGeom, UsdSkel, UsdUtils
+
+try:
+    from pxr import UsdValidation
+except ImportError:
+    UsdValidation = None
+
+mode, path = sys.argv[1], sys.argv[2]
+stage = Usd.Stage.Open(path)
+if stage is None:
+    sys.exit(f"FAIL {path}: usd-core cannot open it")
+assert stage.GetDefaultPrim().GetPath() == "/Hand", "defaultPrim is not /Hand"
+assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y, "upAxis is not Y"
+assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0, "metersPerUnit is not 1"
+if UsdValidation is not None:
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    errors = UsdValidation.ValidationContext(validators).Validate(stage)
+    problems = [f"{e.GetName()}: {e.GetMessage()}" for e in errors]
+    checks = f"{len(validators)} validators"
+else:
+    checker = UsdUtils.ComplianceChecker(arkit=path.endswith(".usdz"), skipARKitRootLayerCheck=False,
+                                         rootPackageOnly=False, skipVariants=False, verbose=False)
+    checker.CheckCompliance(path)
+    problems = list(checker.GetErrors()) + list(checker.GetFailedChecks())
+    checks = "the compliance checker"
+if problems:
+    sys.exit(f"FAIL {path}: usdchecker: " + "; ".join(problems))
+
+FINGERS = ["thumb", "index", "middle", "ring", "pinky"]
+
+
+def keypoint(joint_path):
+    name = joint_path.split("/")[-1]
+    if name == "wrist":
+        return 0
+    return 1 + 4 * FINGERS.index(name[:-1]) + int(name[-1]) - 1
+
+
+if mode == "skin":
+    clip, frame = json.load(open(sys.argv[3])), int(sys.argv[4])
+    fps = stage.GetTimeCodesPerSecond()
+    kp = clip["frames"][frame]["keypoints"]
+    root = UsdSkel.Root(stage.GetPrimAtPath("/Hand"))
+    cache = UsdSkel.Cache()
+    cache.Populate(root, Usd.PrimDefaultPredicate)
+    query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath("/Hand/Skeleton")))
+    time = Usd.TimeCode(frame * fps / clip.get("fps", 30))
+    world = query.ComputeJointWorldTransforms(UsdGeom.XformCache(time))
+    worst = 0.0
+    for j, m in zip(query.GetJointOrder(), world):
+        p, q = m.ExtractTranslation(), kp[keypoint(str(j))]
+        worst = max(worst, max(abs(p[i] - q[i]) for i in range(3)))
+    if worst > 1e-4:
+        sys.exit(f"FAIL {path}: UsdSkel's joints at frame {frame} are {worst * 1000:.3f} mm off the clip's keypoints")
+    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Hand/Mesh"))
+    assert binding.GetSkeletonRel().GetTargets(), "the mesh is not bound to the skeleton"
+    print(f"usd OK {path}: {len(world)} joints at frame {frame} within {worst * 1000:.4f} mm of the clip; {checks} pass (usd-core {Usd.GetVersion()})")
+elif mode == "points":
+    obj, frame = sys.argv[3], int(sys.argv[4])
+    verts = [list(map(float, l.split()[1:4])) for l in open(obj) if l.startswith("v ")]
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Hand/Mesh"))
+    pts = mesh.GetPointsAttr().Get(Usd.TimeCode(frame))
+    if len(pts) != len(verts):
+        sys.exit(f"FAIL {path}: {len(pts)} points, the OBJ has {len(verts)} vertices")
+    worst = max(max(abs(p[i] - v[i]) for i in range(3)) for p, v in zip(pts, verts))
+    if worst > 1e-4:
+        sys.exit(f"FAIL {path}: the points at frame {frame} are {worst * 1000:.3f} mm off the OBJ's")
+    print(f"usd OK {path}: {len(pts)} points at frame {frame} within {worst * 1000:.4f} mm of the OBJ; {checks} pass (usd-core {Usd.GetVersion()})")
+else:
+    print(f"usd OK {path}: opens and passes {checks} (usd-core {Usd.GetVersion()})")
