@@ -131,6 +131,11 @@ pub struct ReadArgs {
     /// command that takes the whole clip refuses it.
     #[arg(long, value_name = "N")]
     pub frame: Option<usize>,
+    /// Refuse a hand whose skeleton does not look like a hand (bone lengths against the palm,
+    /// the palm's size, the knuckles' order: a wrong joint order or units) instead of reading
+    /// it with a warning.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// `--hand`: one hand, or both.
@@ -181,6 +186,7 @@ impl ReadArgs {
             mediapipe_labels: self.mediapipe_labels,
             min_confidence: self.min_confidence,
             select: self.select.clone(),
+            strict: self.strict,
             ..ReadOptions::default()
         }
     }

@@ -49,6 +49,18 @@ pub enum FormatError {
         /// Extra advice (may be empty).
         hint: String,
     },
+    /// A hand's skeleton does not look like a hand (with `--strict`).
+    #[error(
+        "{path}: the {hand} hand does not look like a hand: {problems} (a wrong joint order or units? --format, --units)"
+    )]
+    Implausible {
+        /// The file.
+        path: String,
+        /// The hand.
+        hand: crate::hand::Hand,
+        /// What is wrong, joints named, `; `-separated.
+        problems: String,
+    },
     /// The recording cannot be written in the requested format.
     #[error("{path}: cannot write {format}: {problem}")]
     Unwritable {

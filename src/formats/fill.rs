@@ -117,9 +117,33 @@ pub(crate) fn finish(
     {
         return Err(bad(format!("{} timestamps for {n} frames", times.len())));
     }
-    if !opts.fill_gaps {
-        return Ok(rec);
+    if opts.fill_gaps {
+        fill_tracks(&mut rec, path)?;
     }
+    for t in &rec.hands {
+        let problems = super::plausible::problems(t, true);
+        if problems.is_empty() {
+            continue;
+        }
+        if opts.strict {
+            return Err(FormatError::Implausible {
+                path: path.to_string(),
+                hand: t.hand,
+                problems: problems.join("; "),
+            });
+        }
+        rec.notes.push(format!(
+            "the {} hand does not look like a hand: {} (a wrong joint order or units? --strict refuses such files)",
+            t.hand,
+            problems.join("; ")
+        ));
+    }
+    Ok(rec)
+}
+
+/// Fills every track's missing joints in time (a one-frame track must have them all).
+fn fill_tracks(rec: &mut Recording, path: &str) -> Result<(), FormatError> {
+    let n = rec.frame_count();
     let times = rec.times.clone();
     for t in &mut rec.hands {
         let valid: Vec<[bool; NUM_KEYPOINTS]> =
@@ -156,5 +180,5 @@ pub(crate) fn finish(
             }
         }
     }
-    Ok(rec)
+    Ok(())
 }

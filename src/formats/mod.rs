@@ -32,6 +32,7 @@ pub mod npz;
 mod openpose;
 mod phrit;
 pub mod pickle;
+pub mod plausible;
 mod recording;
 mod units;
 mod write;
@@ -80,6 +81,9 @@ pub struct ReadOptions {
     /// MediaPipe: how the file's handedness labels are meant; `None`: by its API (the Tasks
     /// API's are the subject's, the legacy Solutions API's are a mirrored view's).
     pub mediapipe_labels: Option<mediapipe::Labels>,
+    /// Refuse a hand whose skeleton does not look like a hand ([`plausible::problems`])
+    /// instead of reading it with a note.
+    pub strict: bool,
 }
 
 impl Default for ReadOptions {
@@ -94,6 +98,7 @@ impl Default for ReadOptions {
             select: None,
             image_size: None,
             mediapipe_labels: None,
+            strict: false,
         }
     }
 }

@@ -959,3 +959,66 @@ fn a_real_interhand_file_with_boolean_flags_reads_as_plausible_hands() {
         }
     }
 }
+
+#[test]
+fn a_hand_read_in_the_wrong_joint_order_or_units_is_flagged_or_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let pose = |order: &str, units: &str, s: f32| {
+        format!(
+            r#"{{"order": "{order}", "units": "{units}", "hand": "right", "keypoints": {}}}"#,
+            rows(&right(), s)
+        )
+    };
+    // As written: no note.
+    let ok = read_text(
+        dir.path(),
+        "ok.json",
+        &pose("mediapipe", "m", 1.0),
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(
+        !ok.notes
+            .iter()
+            .any(|n| n.contains("does not look like a hand")),
+        "{:?}",
+        ok.notes
+    );
+    // MediaPipe-ordered joints declared in MANO's order: a scrambled hand, named joint by joint.
+    let scrambled = pose("mano", "m", 1.0);
+    let rec = read_text(dir.path(), "mano.json", &scrambled, &Default::default()).unwrap();
+    let note = rec
+        .notes
+        .iter()
+        .find(|n| n.contains("does not look like a hand"))
+        .unwrap_or_else(|| panic!("no plausibility note: {:?}", rec.notes));
+    assert!(
+        note.contains("palm lengths") || note.contains("knuckles"),
+        "{note}"
+    );
+    let strict = ReadOptions {
+        strict: true,
+        ..Default::default()
+    };
+    let e = read_text(dir.path(), "mano.json", &scrambled, &strict).unwrap_err();
+    assert!(matches!(e, FormatError::Implausible { .. }), "{e}");
+    assert!(
+        e.to_string()
+            .contains("mano.json: the right hand does not look like a hand"),
+        "{e}"
+    );
+    // Millimetres declared as metres: an 85 m palm.
+    let e = read_text(
+        dir.path(),
+        "mm.json",
+        &pose("mediapipe", "m", 1000.0),
+        &strict,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("wrong units?"), "{e}");
+    // The real files of other tools read without a note (InterHand2.6M's, as released).
+    let real = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/formats/interhand2.6m_joint_3d.json");
+    let rec = formats::read(&real, &strict).unwrap_or_else(|e| panic!("{e}"));
+    assert!(!rec.hands.is_empty());
+}
