@@ -136,6 +136,7 @@ def read_keypoints(
     select: Optional[str] = None,
     fill_gaps: bool = True,
     mediapipe_labels: Optional[str] = None,
+    strict: bool = False,
 ) -> Dict[str, Any]: ...
 def read_scan(path: _Path, to_metres: float = 1.0) -> Dict[str, Any]: ...
 def retarget(

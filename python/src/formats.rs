@@ -28,6 +28,7 @@ struct ReadArgs {
     select: Option<String>,
     fill_gaps: bool,
     mediapipe_labels: Option<String>,
+    strict: bool,
 }
 
 impl ReadArgs {
@@ -43,6 +44,7 @@ impl ReadArgs {
             "select",
             "fill_gaps",
             "mediapipe_labels",
+            "strict",
         ],
         required: 1,
     };
@@ -60,6 +62,7 @@ impl ReadArgs {
             select: a.or("select", None)?,
             fill_gaps: a.or("fill_gaps", true)?,
             mediapipe_labels: a.or("mediapipe_labels", None)?,
+            strict: a.or("strict", false)?,
         })
     }
 
@@ -87,6 +90,7 @@ impl ReadArgs {
                         .map_err(|e| input(format!("mediapipe_labels: {e}")))
                 })
                 .transpose()?,
+            strict: self.strict,
             ..ReadOptions::default()
         };
         Ok((self.path, opts))
@@ -103,10 +107,12 @@ impl ReadArgs {
 /// track's `hand`, `keypoints` and `confidence` at the top level. `mediapipe_labels`
 /// (`"subject"` or `"mirrored"`) says how a MediaPipe file's handedness labels are meant
 /// (`--mediapipe-labels`: Tasks results of 0.10.3 and older label as a mirrored view does).
+/// `strict` refuses a hand whose skeleton does not look like a hand (a wrong joint order or
+/// units) instead of reading it with a note (`--strict`).
 #[pyfunction]
 #[pyo3(signature = (*args, **kwargs))]
 #[pyo3(
-    text_signature = r#"(path, format="auto", hand=None, units=None, mirrored_image=False, min_confidence=0.0, select=None, fill_gaps=True, mediapipe_labels=None)"#
+    text_signature = r#"(path, format="auto", hand=None, units=None, mirrored_image=False, min_confidence=0.0, select=None, fill_gaps=True, mediapipe_labels=None, strict=False)"#
 )]
 pub fn read_keypoints<'py>(
     args: &Bound<'py, PyTuple>,

@@ -235,6 +235,19 @@ def test_mediapipe_labels_say_how_handedness_is_meant(tmp_path, fist):
         phrit.read_keypoints(tmp_path / "mp.json", mediapipe_labels="sideways")
 
 
+def test_strict_refuses_a_hand_read_in_the_wrong_order(tmp_path):
+    kp = phrit.preset("rest")
+    pose = {"order": "mano", "units": "m", "hand": "right", "keypoints": kp.tolist()}
+    (tmp_path / "mano.json").write_text(json.dumps(pose))
+    r = phrit.read_keypoints(tmp_path / "mano.json")
+    assert any("does not look like a hand" in n for n in r["notes"])
+    with pytest.raises(phrit.InputError, match="does not look like a hand"):
+        phrit.read_keypoints(tmp_path / "mano.json", strict=True)
+    pose["order"] = "mediapipe"
+    (tmp_path / "ok.json").write_text(json.dumps(pose))
+    assert phrit.read_keypoints(tmp_path / "ok.json", strict=True)["hand"] == "right"
+
+
 def test_export(tmp_path, model, fist):
     p = model.pose(fist, resolution=RES)
     files = phrit.export(tmp_path / "hand.glb", p.vertices, p.faces, uv=p.uv)

@@ -63,6 +63,10 @@ pub fn problems(track: &Track, metric: bool) -> Vec<String> {
         out.push("the wrist and the middle knuckle are at one point".into());
         return out;
     }
+    // A bone of no length is the skeleton's to refuse, with its own message.
+    if lengths.iter().any(|&l| l < 1e-3 * palm) {
+        return out;
+    }
     if metric && !(PALM_M.0..=PALM_M.1).contains(&palm) {
         out.push(format!(
             "wrist to middle knuckle {:.1} cm (hands: {:.0}-{:.0} cm; wrong units?)",
