@@ -59,7 +59,7 @@ pub fn problems(track: &Track, metric: bool) -> Vec<String> {
         .unwrap_or(0);
     let palm = lengths[palm_bone];
     let mut out = Vec::new();
-    if !(palm > 0.0) {
+    if !palm.is_finite() || palm <= 0.0 {
         out.push("the wrist and the middle knuckle are at one point".into());
         return out;
     }
