@@ -571,3 +571,47 @@ fn the_cli_retargets_and_its_bvh_moves_the_rig_bones() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no finger bones found"));
     assert!(!d.join("y.vrm").exists());
 }
+
+#[test]
+fn a_json_gltf_rig_is_written_back_as_json_with_its_data_inline() {
+    // The Rigify GLB as JSON glTF, its binary chunk in a data URI (as exporters write
+    // "glTF Embedded").
+    use base64::Engine as _;
+    let glb = Rig::open(&rigs_dir().join(RIGIFY)).expect("Rigify");
+    let mut json = glb.json.clone();
+    let bin = glb.bin.clone().expect("a binary chunk");
+    json["buffers"][0]["uri"] = serde_json::json!(format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bin)
+    ));
+    let text = serde_json::to_vec(&json).expect("json");
+    let rig = Rig::from_bytes(&text, "rigify.gltf").expect("JSON rig");
+    let m = map::find(&rig).expect("map");
+    let c = clip(6);
+    let r =
+        retarget::retarget(&rig, &m, std::slice::from_ref(&c), &no_contacts()).expect("retarget");
+    let out = write::with_animation(&rig, &r.tracks, &r.times).expect("write");
+    assert_eq!(out[0], b'{', "JSON glTF stays JSON");
+    let back: serde_json::Value = serde_json::from_slice(&out).expect("JSON");
+    assert_eq!(
+        back["buffers"].as_array().map(Vec::len),
+        Some(2),
+        "a second, inline buffer"
+    );
+    let (_, worlds) = read_back(&out);
+    let errors = direction_errors(&|k| worlds[k].clone(), &r.hands[0].rig, &c);
+    assert!(
+        errors.iter().all(|&e| e < 0.5),
+        "{:?}",
+        errors.iter().copied().fold(0.0f32, f32::max)
+    );
+    // Written elsewhere, a JSON rig that refers to files beside it is refused.
+    let mut external = glb.json.clone();
+    external["buffers"][0]["uri"] = serde_json::json!("rigify.bin");
+    let ext =
+        Rig::from_bytes(&serde_json::to_vec(&external).expect("json"), "r.gltf").expect("rig");
+    let dir = tempfile::tempdir().expect("tmp");
+    let e = write::check_destination(&ext, &rigs_dir().join("r.gltf"), &dir.path().join("o.gltf"))
+        .expect_err("elsewhere");
+    assert!(e.to_string().contains("same folder"), "{e}");
+}
