@@ -15,7 +15,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 runs=${RUNS:-1000000}
-targets=${TARGETS:-pose_json obj gltf ply safetensors dataset keypoint_json numpy pickle keypoints2d camera depth image}
+targets=${TARGETS:-pose_json obj gltf ply safetensors dataset keypoint_json numpy pickle keypoints2d camera depth image rig}
 host=$(rustc -vV | sed -n 's/^host: //p')
 libfuzzer_args=(-runs="$runs" -timeout=1 -rss_limit_mb=2048 -malloc_limit_mb=2048 -print_final_stats=1)
 mkdir -p logs

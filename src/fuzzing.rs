@@ -14,7 +14,7 @@ use crate::skeleton::Skeleton;
 use crate::template::{ImportOptions, import_gltf_slice};
 
 /// The fuzz targets, by name (each has a folder of seeds and one of regressions in `fuzz/`).
-pub const TARGETS: [&str; 13] = [
+pub const TARGETS: [&str; 14] = [
     "pose_json",
     "obj",
     "gltf",
@@ -28,6 +28,7 @@ pub const TARGETS: [&str; 13] = [
     "camera",
     "depth",
     "image",
+    "rig",
 ];
 
 /// Runs target `name` on `data`: `Some(true)` when the input was accepted, `Some(false)` when
@@ -47,8 +48,35 @@ pub fn run(name: &str, data: &[u8]) -> Option<bool> {
         "camera" => camera(data),
         "depth" => depth(data),
         "image" => image(data),
+        "rig" => rig(data),
         _ => return None,
     })
+}
+
+/// A character's rig (GLB/VRM or JSON glTF): its hand bones found, a fist retargeted onto it and
+/// the file written back with the animation.
+pub fn rig(data: &[u8]) -> bool {
+    use crate::retarget::{self, Rig};
+    let Ok(rig) = Rig::from_bytes(data, "fuzz.glb") else {
+        return false;
+    };
+    let Ok(map) = retarget::map::find(&rig) else {
+        return false;
+    };
+    let Ok(t) = crate::Template::bundled() else {
+        return false;
+    };
+    let Ok(fist) = crate::skeleton::kinematics::NamedPose::Fist.skeleton(&t.rest) else {
+        return false;
+    };
+    let Ok(clip) = crate::animate::Clip::new(crate::Hand::Right, &[*fist.keypoints()], &[0.0])
+    else {
+        return false;
+    };
+    match retarget::retarget(&rig, &map, &[clip], &Default::default()) {
+        Ok(r) => retarget::write::with_animation(&rig, &r.tracks, &r.times).is_ok(),
+        Err(_) => false,
+    }
 }
 
 /// A pose file, then the skeleton it describes (so degenerate hands are exercised too).
