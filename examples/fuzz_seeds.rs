@@ -230,6 +230,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "phone-1080p-extra-fields.json",
         format!("{extra}\n").as_bytes(),
     )?;
+    // Rigs: the real characters of tests/data/rigs and the bundled WebXR hand.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (from, name) in [
+        (
+            "tests/data/rigs/rigify_human_metarig.glb",
+            "rigify_human_metarig.glb",
+        ),
+        (
+            "tests/data/rigs/VRMC_materials_mtoon_UV_Animation_Test.vrm",
+            "VRMC_materials_mtoon_UV_Animation_Test.vrm",
+        ),
+        ("assets/template/generic-hand-right.glb", "webxr-hand.glb"),
+    ] {
+        write("rig", name, &std::fs::read(root.join(from))?)?;
+    }
     println!("wrote fuzz/corpus/*");
     Ok(())
 }
