@@ -49,14 +49,15 @@ impl JointAnimation {
 
 /// The local (parent-relative) rotation and translation of joint `k` in every frame, with
 /// the quaternions' signs made continuous so that interpolation takes the short way.
-fn local_tracks(skin: &ExportSkin, anim: &JointAnimation, k: usize) -> (Vec<Vec3>, Vec<Quat>) {
+pub(super) fn local_tracks(
+    skin: &ExportSkin,
+    anim: &JointAnimation,
+    k: usize,
+) -> (Vec<Vec3>, Vec<Quat>) {
     let mut translations = Vec::with_capacity(anim.times.len());
     let mut rotations: Vec<Quat> = Vec::with_capacity(anim.times.len());
     for pose in &anim.world_from_joint {
-        let local = match skin.parents[k] {
-            Some(p) => pose[p].inverse() * pose[k],
-            None => pose[k],
-        };
+        let local = super::skin::parent_from_joint(pose, &skin.parents, k);
         let (_, mut q, t) = local.to_scale_rotation_translation();
         q = q.normalize();
         if let Some(prev) = rotations.last()

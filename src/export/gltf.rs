@@ -322,10 +322,7 @@ fn add_joints(
     // Joint nodes first, so that joint k is node `first + k`.
     let first = root.nodes.len() as u32;
     for (k, name) in skin.names.iter().enumerate() {
-        let local = match skin.parents[k] {
-            Some(p) => skin.world_from_joint[p].inverse() * skin.world_from_joint[k],
-            None => skin.world_from_joint[k],
-        };
+        let local = super::skin::parent_from_joint(&skin.world_from_joint, &skin.parents, k);
         let mut node = json::Node {
             name: Some(name.clone()),
             ..Default::default()

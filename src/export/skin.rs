@@ -78,6 +78,15 @@ pub fn joint_hierarchy() -> (Vec<String>, Vec<Option<usize>>) {
     (names, parents)
 }
 
+/// Joint `k`'s transform in its parent's space (`parent_from_joint`), from every joint's
+/// `world_from_joint`; the root's is its world transform.
+pub fn parent_from_joint(world: &[Affine3A], parents: &[Option<usize>], k: usize) -> Affine3A {
+    match parents[k] {
+        Some(p) => world[p].inverse() * world[k],
+        None => world[k],
+    }
+}
+
 /// `world_from_joint` of the 21 export joints of `skeleton`: each part's LCS rotation at its
 /// proximal keypoint (the wrist for the palm), then each distal part's rotation at its tip.
 pub fn joint_transforms(skeleton: &Skeleton) -> Vec<Affine3A> {

@@ -24,8 +24,9 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
 
-use glam::{Affine3A, Mat4, Vec3};
+use glam::{Mat4, Vec3};
 
+use super::skin::parent_from_joint;
 use super::{AtomicFile, ExportError, ExportMesh, Texture};
 use crate::template::RenderMesh;
 
@@ -132,17 +133,6 @@ fn joint_paths(names: &[String], parents: &[Option<usize>]) -> Vec<String> {
         .collect()
 }
 
-fn locals(world: &[Affine3A], parents: &[Option<usize>]) -> Vec<Mat4> {
-    world
-        .iter()
-        .zip(parents)
-        .map(|(w, p)| match p {
-            Some(p) => Mat4::from(world[*p].inverse() * *w),
-            None => Mat4::from(*w),
-        })
-        .collect()
-}
-
 /// The `.usda` text of `export` with `motion`; `texture` is the texture's file name as the
 /// layer refers to it (beside it, or inside the `.usdz`).
 pub fn encode_usda(
@@ -210,7 +200,9 @@ pub fn encode_usda(
             .iter()
             .map(|w| Mat4::from(*w))
             .collect();
-        let rest = locals(&skin.world_from_joint, &skin.parents);
+        let rest: Vec<Mat4> = (0..skin.names.len())
+            .map(|k| Mat4::from(parent_from_joint(&skin.world_from_joint, &skin.parents, k)))
+            .collect();
         let _ = writeln!(
             o,
             "    def Skeleton \"Skeleton\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
@@ -230,18 +222,19 @@ pub fn encode_usda(
             let mut translations =
                 String::from("            float3[] translations.timeSamples = {\n");
             let mut rotations = String::from("            quatf[] rotations.timeSamples = {\n");
-            for (t, world) in a.times.iter().zip(&a.world_from_joint) {
-                let (mut tr, mut ro) = (Vec::new(), Vec::new());
-                for m in locals(world, &skin.parents) {
-                    let (_, r, p) = m.to_scale_rotation_translation();
-                    tr.push(p);
-                    ro.push(r.normalize());
-                }
+            // Per joint, its local translations and rotations over the frames (the glTF
+            // animation's tracks), written frame by frame.
+            let tracks: Vec<(Vec<Vec3>, Vec<glam::Quat>)> = (0..skin.names.len())
+                .map(|k| super::anim::local_tracks(skin, a, k))
+                .collect();
+            for (f, t) in a.times.iter().enumerate() {
+                let tr: Vec<Vec3> = tracks.iter().map(|(t, _)| t[f]).collect();
                 let _ = write!(translations, "                {}: ", code(*t));
                 vec3s(&mut translations, &tr);
                 translations.push_str(",\n");
-                let q: Vec<String> = ro
+                let q: Vec<String> = tracks
                     .iter()
+                    .map(|(_, r)| r[f])
                     .map(|q| format!("({}, {}, {}, {})", q.w, q.x, q.y, q.z))
                     .collect();
                 let _ = writeln!(
