@@ -147,21 +147,17 @@ pub fn retarget<'py>(
             None => rt::map::find(&rig)?,
         };
         let result = rt::retarget(&rig, &map, std::slice::from_ref(&clip), &opts)?;
-        let mut files = Vec::new();
-        let io = |p: &PathBuf, e: std::io::Error| Fail {
-            kind: Kind::File,
-            msg: format!("{}: {e}", p.display()),
-        };
-        if let Some(p) = &out {
-            let bytes = rt::write::with_animation(&rig, &result.tracks, &result.times)?;
-            phrit::files::write_atomic(p, &bytes).map_err(|e| io(p, e))?;
-            files.push(p.display().to_string());
-        }
-        if let Some(p) = &bvh {
-            let text = rt::write::bvh(&rig, &map, &result.tracks, 1.0 / fps);
-            phrit::export::bvh::write_text(p, &text)?;
-            files.push(p.display().to_string());
-        }
+        let files: Vec<String> = rt::write::save(
+            &rig,
+            &map,
+            &result,
+            out.as_deref(),
+            bvh.as_deref(),
+            1.0 / fps,
+        )?
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
         let hands: Vec<serde_json::Value> = result
             .hands
             .iter()

@@ -125,21 +125,21 @@ pub(super) fn run(a: &RetargetArgs) -> Result<()> {
     for n in &result.notes {
         eprintln!("note: {n}");
     }
-    let mut files = Vec::new();
-    if let Some(out) = &a.out {
-        let bytes = retarget::write::with_animation(&rig, &result.tracks, &result.times)?;
-        phrit::files::write_atomic(out, &bytes).with_context(|| out.display().to_string())?;
-        files.push(out.display().to_string());
-    }
-    if let Some(path) = &a.bvh {
-        let frame_time = match result.times.as_slice() {
-            [a, b, ..] => b - a,
-            _ => 1.0 / a.fps.unwrap_or(phrit::motion::DEFAULT_FPS),
-        };
-        let text = retarget::write::bvh(&rig, &map, &result.tracks, frame_time);
-        phrit::export::bvh::write_text(path, &text)?;
-        files.push(path.display().to_string());
-    }
+    let frame_time = match result.times.as_slice() {
+        [a, b, ..] => b - a,
+        _ => 1.0 / a.fps.unwrap_or(phrit::motion::DEFAULT_FPS),
+    };
+    let files: Vec<String> = retarget::write::save(
+        &rig,
+        &map,
+        &result,
+        a.out.as_deref(),
+        a.bvh.as_deref(),
+        frame_time,
+    )?
+    .iter()
+    .map(|p| p.display().to_string())
+    .collect();
     let seconds = start.elapsed().as_secs_f64();
     if a.json {
         let hands: Vec<_> = result

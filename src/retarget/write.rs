@@ -168,6 +168,35 @@ pub fn with_animation(
     }
 }
 
+/// Writes a retargeted clip: to `out` the character's file with the animation added, to
+/// `bvh` BVH with its bone names (`frame_time` seconds a frame), each atomically. Returns the
+/// files written.
+pub fn save(
+    rig: &Rig,
+    map: &BoneMap,
+    result: &super::Retargeted,
+    out: Option<&Path>,
+    bvh_path: Option<&Path>,
+    frame_time: f32,
+) -> Result<Vec<std::path::PathBuf>, RetargetError> {
+    let io = |p: &Path| {
+        let path = p.display().to_string();
+        move |source| RetargetError::Io { path, source }
+    };
+    let mut files = Vec::new();
+    if let Some(p) = out {
+        let bytes = with_animation(rig, &result.tracks, &result.times)?;
+        crate::files::write_atomic(p, &bytes).map_err(io(p))?;
+        files.push(p.to_path_buf());
+    }
+    if let Some(p) = bvh_path {
+        let text = bvh(rig, map, &result.tracks, frame_time);
+        crate::files::write_atomic(p, text.as_bytes()).map_err(io(p))?;
+        files.push(p.to_path_buf());
+    }
+    Ok(files)
+}
+
 /// Checks that `out` can hold `rig` with its external files still found: a JSON glTF that
 /// refers to files beside it must be written into the same folder.
 pub fn check_destination(rig: &Rig, rig_path: &Path, out: &Path) -> Result<(), RetargetError> {

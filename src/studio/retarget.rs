@@ -79,17 +79,12 @@ impl Character {
         let clip =
             Clip::new(hand, frames, &times).map_err(|e| RetargetError::Clip(e.to_string()))?;
         let result = retarget::retarget(&self.rig, &self.map, &[clip], opts)?;
-        let io = |source| RetargetError::Io {
-            path: out.display().to_string(),
-            source,
-        };
-        if bvh {
-            let text = retarget::write::bvh(&self.rig, &self.map, &result.tracks, 1.0 / fps);
-            crate::files::write_atomic(out, text.as_bytes()).map_err(io)?;
+        let (glb, bvh_out) = if bvh {
+            (None, Some(out))
         } else {
-            let bytes = retarget::write::with_animation(&self.rig, &result.tracks, &result.times)?;
-            crate::files::write_atomic(out, &bytes).map_err(io)?;
-        }
+            (Some(out), None)
+        };
+        retarget::write::save(&self.rig, &self.map, &result, glb, bvh_out, 1.0 / fps)?;
         let hands: Vec<String> = result
             .hands
             .iter()
