@@ -328,8 +328,12 @@ pub fn solve(
         let mut order = target.clone();
         order.sort_by_key(|(n, _)| rig.path_to(*n).len());
         for (node, world) in order {
-            let posed = world_rotations(rig, |i| local[i]);
-            let parent = rig.nodes[node].parent.map_or(Quat::IDENTITY, |p| posed[p]);
+            // The parent's posed world rotation: its path's local rotations, root first.
+            let parent = rig.nodes[node].parent.map_or(Quat::IDENTITY, |p| {
+                rig.path_to(p)
+                    .iter()
+                    .fold(Quat::IDENTITY, |q, &i| (q * local[i]).normalize())
+            });
             local[node] = (parent.inverse() * world).normalize();
         }
         // Where the tree does not carry a bone, its head is placed: the wrist's, then each
@@ -352,11 +356,12 @@ pub fn solve(
         let mut translation: Vec<Vec3> = rig.nodes.iter().map(|n| n.translation).collect();
         moved.sort_by_key(|(n, _)| rig.path_to(*n).len());
         for (n, head) in moved {
-            let world = rig.world(|i| {
-                let r = &rig.nodes[i];
-                Mat4::from_scale_rotation_translation(r.scale, local[i], translation[i])
+            let parent = rig.nodes[n].parent.map_or(Mat4::IDENTITY, |p| {
+                rig.path_to(p).iter().fold(Mat4::IDENTITY, |m, &i| {
+                    let r = &rig.nodes[i];
+                    m * Mat4::from_scale_rotation_translation(r.scale, local[i], translation[i])
+                })
             });
-            let parent = rig.nodes[n].parent.map_or(Mat4::IDENTITY, |p| world[p]);
             translation[n] = parent.inverse().transform_point3(head);
         }
         for t in &mut tracks {
