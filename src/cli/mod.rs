@@ -13,6 +13,7 @@ mod eval;
 mod eval_fit;
 mod eval_fit2d;
 mod eval_fit_depth;
+mod eval_photos;
 mod fit;
 mod fit2d;
 mod fit_depth;
@@ -92,6 +93,10 @@ pub enum Command {
     /// Fit 2D keypoints of synthetic photos (known camera, pixel noise) and score the 3D hands
     /// recovered: PA-MPJPE, root-relative error, reprojection, depth (docs/fitting.md).
     EvalFit2d(eval_fit2d::EvalFit2dArgs),
+    /// Detect and fit the hands of real photos with 3D truth (a folder's truth.json) and
+    /// score every way of recovering them: the detector's world landmarks, the fit from the
+    /// pixels, the fit from the true 2D keypoints (docs/seeing.md).
+    EvalPhotos(eval_photos::EvalPhotosArgs),
     /// Fit PHRIT and the LBS template to depth images rendered from held-out synthetic scans
     /// and score both on the visible surface and the keypoints (docs/fitting.md).
     EvalFitDepth(eval_fit_depth::EvalFitDepthArgs),
@@ -156,6 +161,7 @@ pub fn run(cli: Cli) -> Result<()> {
             (None, None, None) => fit::run(&a),
         },
         Command::EvalFit2d(a) => eval_fit2d::run(&a),
+        Command::EvalPhotos(a) => eval_photos::run(&a),
         Command::EvalFitDepth(a) => eval_fit_depth::run(&a),
         Command::EvalFit(a) => eval_fit::run(&a),
         Command::Bench(a) => bench::run(&a),

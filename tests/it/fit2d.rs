@@ -453,3 +453,46 @@ fn mediapipe_results_of_a_mirrored_image_fit_the_other_hand() {
         "{summary}"
     );
 }
+
+#[test]
+fn real_photos_with_3d_truth_are_lifted_from_their_true_2d_keypoints_within_8_mm() {
+    // InterHand2.6M's four photos (tests/data/photos3d): six hands, two of them pairs of
+    // interlocked hands, in a lab the detector finds few of; the 2D fit from their true 2D
+    // keypoints and cameras is the goal (PA-MPJPE ≤ 8 mm mean).
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d");
+    let r = phrit_json(
+        &[
+            "eval-photos",
+            dir.to_str().unwrap(),
+            "--views",
+            "1",
+            "--json",
+        ],
+        &dir,
+    );
+    let photos = &r["photos"];
+    assert_eq!(photos["hands"], 6);
+    let method = |name: &str| {
+        photos["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["method"] == name)
+            .unwrap_or_else(|| panic!("{name}"))
+            .clone()
+    };
+    let true_2d = method("true 2D keypoints");
+    assert_eq!(true_2d["hands"], 6);
+    let pa = true_2d["pa_mpjpe_mm"].as_f64().unwrap();
+    assert!(pa <= 8.0, "PA-MPJPE {pa:.2} mm");
+    let depth = true_2d["wrist_depth_error"].as_f64().unwrap();
+    assert!(
+        depth <= 0.1,
+        "wrist depth off by {:.1}% on average",
+        depth * 100.0
+    );
+    // Every hand the detector found is scored, by the detector's world landmarks too.
+    let detected = photos["detected"].as_u64().unwrap();
+    assert_eq!(method("detector's world landmarks")["hands"], detected);
+    assert_eq!(r["views"]["keypoints_2d_only"]["views"], 6);
+}

@@ -12,6 +12,8 @@
 //!   exactly under perspective, so it is this prior that gives the depth without 3D help;
 //! - [`pose_residuals`]: the joint-limit walls, hinge joints (no sideways bend of PIP, DIP
 //!   and the thumb's MCP and IP), DIP-PIP coupling, and a weak pull towards the rest pose;
+//! - [`synergy_residuals`]: neighbouring fingers flex together (without it a curled finger
+//!   seen end-on and a straight one pointing at the camera look alike);
 //! - [`given_residuals`]: with 3D keypoints (MediaPipe's world landmarks, or a known
 //!   skeleton) in any frame, their bone lengths, palm shape and joint angles, tightly.
 //!
@@ -101,6 +103,9 @@ pub struct ImageFitOptions {
     pub directions: usize,
     /// Start poses of the hypotheses (without given 3D keypoints).
     pub start_poses: Vec<NamedPose>,
+    /// Standard deviation (rad) of the finger-synergy prior ([`synergy_residuals`]): how far
+    /// neighbouring fingers' flexions at one level may differ; `None` turns it off.
+    pub synergy_sigma: Option<f32>,
 }
 
 impl Default for ImageFitOptions {
@@ -118,6 +123,7 @@ impl Default for ImageFitOptions {
                 NamedPose::Point,
                 NamedPose::Pinch,
             ],
+            synergy_sigma: Some(DEFAULT_SYNERGY_SIGMA),
         }
     }
 }
@@ -296,6 +302,28 @@ pub fn pose_residuals(q: &Params, rest: &Params, out: &mut Vec<f32>) {
     }
 }
 
+/// The finger-synergy prior's default standard deviation (rad), measured on real hands'
+/// poses (docs/seeing.md).
+pub const DEFAULT_SYNERGY_SIGMA: f32 = 0.6;
+
+/// The finger-synergy prior's residuals: real fingers flex together (one muscle drives the
+/// four fingers' flexion, and the tendons of neighbours are linked), so at each level (MCP,
+/// PIP, DIP) the difference of neighbouring fingers' flexion from the rest, index-middle,
+/// middle-ring and ring-little, divided by `sigma`. Without it, a curled finger seen end-on
+/// and a straight finger pointing at the camera project alike, and the fit picks either.
+pub fn synergy_residuals(q: &Params, rest: &Params, sigma: f32, out: &mut Vec<f32>) {
+    let fingers = [Finger::Index, Finger::Middle, Finger::Ring, Finger::Pinky];
+    for level in 0..3 {
+        for pair in fingers.windows(2) {
+            let flex = |f: Finger| {
+                let i = angle_index(f.index(), level);
+                q[i] - rest[i]
+            };
+            out.push((flex(pair[0]) - flex(pair[1])) / sigma);
+        }
+    }
+}
+
 /// With given 3D keypoints (parameters `given`, their shape within
 /// [`GIVEN_SHAPE_LIMIT_SIGMAS`] of the prior's): shape parameters about theirs (/ 0.01) and
 /// joint angles about theirs (/ 0.15 rad).
@@ -351,6 +379,9 @@ impl Problem<'_> {
         );
         shape_residuals(q, self.prior, &mut r);
         pose_residuals(q, &self.rest_q, &mut r);
+        if let Some(sigma) = self.opts.synergy_sigma.filter(|s| *s > 0.0) {
+            synergy_residuals(q, &self.rest_q, sigma, &mut r);
+        }
         if let Some(g) = &self.given {
             given_residuals(q, g, &mut r);
         }
@@ -740,6 +771,32 @@ mod tests {
         assert!((small.x - 0.01).abs() < 1e-5);
         let big = pseudo_huber(Vec2::new(300.0, 0.0), 3.0).length_squared();
         assert!((big - 2.0 * 3.0 * 300.0).abs() / big < 0.02, "{big}");
+    }
+
+    #[test]
+    fn the_synergy_prior_costs_only_fingers_flexing_apart() {
+        let rest = crate::Template::bundled().unwrap().rest;
+        let rest_q = Parameterisation::new(&rest).rest_params();
+        let cost = |q: &Params| {
+            let mut r = Vec::new();
+            synergy_residuals(q, &rest_q, 0.5, &mut r);
+            assert_eq!(r.len(), 9);
+            r.iter().map(|x| x * x).sum::<f32>()
+        };
+        assert_eq!(cost(&rest_q), 0.0);
+        // All four fingers curled alike: free; the thumb is not part of it.
+        let mut together = rest_q;
+        for f in [Finger::Index, Finger::Middle, Finger::Ring, Finger::Pinky] {
+            for level in 0..3 {
+                together[angle_index(f.index(), level)] += 1.0;
+            }
+        }
+        together[angle_index(Finger::Thumb.index(), 1)] += 1.0;
+        assert!(cost(&together) < 1e-9);
+        // One finger curled alone (a point): (1 / 0.5)² for each of its two neighbours' pairs.
+        let mut apart = rest_q;
+        apart[angle_index(Finger::Middle.index(), 1)] += 1.0;
+        assert!((cost(&apart) - 8.0).abs() < 1e-4, "{}", cost(&apart));
     }
 
     #[test]

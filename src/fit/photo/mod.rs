@@ -1,7 +1,8 @@
-//! Fitting a photo: its 2D keypoint files, the 2D fit, its synthetic benchmark, and a photo's
-//! hands from the detector to fits.
+//! Fitting a photo: its 2D keypoint files, the 2D fit, its synthetic benchmark, a photo's
+//! hands from the detector to fits, and the evaluation on real photos with 3D truth.
 
 pub mod detected;
 pub mod image;
 pub mod image_eval;
 pub mod keypoints2d;
+pub mod photo_eval;

@@ -1,0 +1,158 @@
+//! `phrit eval-photos DIR`: every way of recovering a hand from one real photo, scored against
+//! the photo set's 3D truth ([`phrit::fit::photo::photo_eval`]).
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+use phrit::Template;
+use phrit::detector::{Detector, DetectorOptions};
+use phrit::fit::inputs::PRIOR_SAMPLES;
+use phrit::fit::photo::image::{
+    DEFAULT_MIN_CONFIDENCE, DEFAULT_SYNERGY_SIGMA, ImageFitOptions, ShapePrior,
+};
+use phrit::fit::photo::image_eval::{EvalSummary, evaluate};
+use phrit::fit::photo::photo_eval::{
+    PhotoEvalReport, evaluate_photos, read_photo_set, real_pose_views,
+};
+use serde_json::json;
+
+/// Options of `phrit eval-photos`.
+#[derive(Debug, Args)]
+pub struct EvalPhotosArgs {
+    /// The photo set: a folder with `truth.json` (each image's camera and its hands' 21
+    /// keypoints in camera coordinates, metres) and the images it names.
+    #[arg(value_name = "DIR")]
+    pub dir: PathBuf,
+    /// Also fit each real hand seen again from N random views (640×480, f = 600 px) with
+    /// pixel noise: real poses and proportions, many views (0: none).
+    #[arg(long, default_value_t = 8, value_name = "N")]
+    pub views: usize,
+    /// Pixel noise of those views (standard deviation per coordinate, px).
+    #[arg(long, default_value_t = 2.0, value_name = "PX")]
+    pub noise_px: f32,
+    /// Random seed of those views.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The finger-synergy prior's standard deviation (rad; 0 turns it off), to measure what
+    /// it does.
+    #[arg(long, default_value_t = DEFAULT_SYNERGY_SIGMA, value_name = "RAD")]
+    pub synergy_sigma: f32,
+    /// Print the report as JSON (with every hand's scores).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `phrit eval-photos`.
+pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
+    let photos = read_photo_set(&a.dir)?;
+    if photos.iter().all(|p| p.hands.is_empty()) {
+        bail!(
+            "{}: no hand with 3D truth",
+            a.dir.join("truth.json").display()
+        );
+    }
+    let detector = Detector::new(DetectorOptions::default())?;
+    let t = Template::bundled()?;
+    let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
+    if !(a.noise_px >= 0.0 && a.noise_px.is_finite()) {
+        bail!("--noise-px must be a non-negative number");
+    }
+    if !(a.synergy_sigma >= 0.0 && a.synergy_sigma.is_finite()) {
+        bail!("--synergy-sigma must be a non-negative number");
+    }
+    let opts = ImageFitOptions {
+        synergy_sigma: (a.synergy_sigma > 0.0).then_some(a.synergy_sigma),
+        ..ImageFitOptions::default()
+    };
+    let report = evaluate_photos(
+        &detector,
+        &photos,
+        &t.rest,
+        &prior,
+        &opts,
+        DEFAULT_MIN_CONFIDENCE,
+    )?;
+    let views = real_pose_views(&photos, a.views, a.noise_px, a.seed);
+    let seen_again = match views.is_empty() {
+        true => None,
+        false => Some((
+            evaluate(&t.rest, &views, &prior, &opts, false)?,
+            evaluate(&t.rest, &views, &prior, &opts, true)?,
+        )),
+    };
+    if a.json {
+        let doc = json!({
+            "photos": report,
+            "synergy_sigma": a.synergy_sigma,
+            "views": seen_again.as_ref().map(|(plain, given)| json!({
+                "per_hand": a.views, "noise_px": a.noise_px, "seed": a.seed,
+                "keypoints_2d_only": plain, "bone_lengths_given": given,
+            })),
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        print_report(&report);
+        if let Some((plain, given)) = &seen_again {
+            println!(
+                "the same {} hands seen again from {} random views each (640×480, f = 600 px, {} px noise, seed {}):",
+                report.hands, a.views, a.noise_px, a.seed
+            );
+            print_views("true 2D keypoints", plain);
+            print_views("true 2D + true bone lengths", given);
+        }
+    }
+    Ok(())
+}
+
+/// One row of the seen-again report.
+fn print_views(label: &str, s: &EvalSummary) {
+    println!(
+        "  {label:<44} {:>5} {:>9.2} {:>7.2} {:>9.1} {:>7.1}% {:>6.1}%",
+        s.views,
+        s.pa_mpjpe_mm,
+        s.worst_pa_mpjpe_mm,
+        s.root_relative_mm,
+        s.depth_error * 100.0,
+        s.worst_depth_error * 100.0
+    );
+}
+
+/// The text report: the hands, then one row per method.
+fn print_report(r: &PhotoEvalReport) {
+    println!(
+        "{} photos, {} hands with 3D truth; the detector found {} of them ({} with the right side) in {} detections",
+        r.photos, r.hands, r.detected, r.right_side, r.detections
+    );
+    for h in &r.per_hand {
+        println!(
+            "  {:<18} {:<6} {}",
+            h.image,
+            h.hand,
+            match (&h.detected_as, h.detection_px) {
+                (Some(side), Some(px)) =>
+                    format!("detected as {side}, landmarks {px:.1} px from the truth (median)"),
+                _ => "missed".to_string(),
+            }
+        );
+    }
+    println!(
+        "  {:<44} {:>5} {:>9} {:>7} {:>9} {:>8} {:>7}",
+        "method", "hands", "PA-MPJPE", "worst", "root-rel", "wrist z", "worst"
+    );
+    let opt = |v: Option<f32>, scale: f32, unit: &str| {
+        v.map_or("-".to_string(), |v| format!("{:.1}{unit}", v * scale))
+    };
+    for m in &r.methods {
+        println!(
+            "  {:<44} {:>5} {:>9.2} {:>7.2} {:>9} {:>8} {:>7}",
+            m.method,
+            m.hands,
+            m.pa_mpjpe_mm,
+            m.worst_pa_mpjpe_mm,
+            opt(m.root_relative_mm, 1.0, ""),
+            opt(m.wrist_depth_error, 100.0, "%"),
+            opt(m.worst_wrist_depth_error, 100.0, "%"),
+        );
+    }
+}
