@@ -318,3 +318,27 @@ impl DetectorArgs {
         })
     }
 }
+
+/// The 2D fit's priors that the evaluations (`eval-fit2d`, `eval-photos`) can change, to
+/// measure what each does.
+#[derive(Debug, Args, Clone)]
+pub struct PhotoPriorArgs {
+    /// The finger-synergy prior's standard deviation (rad; 0 turns it off), to measure what
+    /// it does.
+    #[arg(long, default_value_t = phrit::fit::photo::image::DEFAULT_SYNERGY_SIGMA, value_name = "RAD")]
+    pub synergy_sigma: f32,
+}
+
+impl PhotoPriorArgs {
+    /// The 2D fit's options with these priors.
+    pub fn options(&self) -> Result<phrit::fit::photo::image::ImageFitOptions> {
+        let s = self.synergy_sigma;
+        if !(s >= 0.0 && s.is_finite()) {
+            bail!("--synergy-sigma must be a non-negative number");
+        }
+        Ok(phrit::fit::photo::image::ImageFitOptions {
+            synergy_sigma: (s > 0.0).then_some(s),
+            ..Default::default()
+        })
+    }
+}

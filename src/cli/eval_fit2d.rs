@@ -5,9 +5,11 @@ use anyhow::{Result, bail};
 use clap::Args;
 use phrit::Template;
 use phrit::fit::inputs::PRIOR_SAMPLES;
-use phrit::fit::photo::image::{DEFAULT_SYNERGY_SIGMA, ImageFitOptions, ShapePrior};
+use phrit::fit::photo::image::ShapePrior;
 use phrit::fit::photo::image_eval::{EvalSummary, evaluate, synthetic_views};
 use serde_json::json;
+
+use super::args::PhotoPriorArgs;
 
 /// Options of `phrit eval-fit2d`.
 #[derive(Debug, Args)]
@@ -21,10 +23,9 @@ pub struct EvalFit2dArgs {
     /// Random seed of the views.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The finger-synergy prior's standard deviation (rad; 0 turns it off), to measure what
-    /// it does.
-    #[arg(long, default_value_t = DEFAULT_SYNERGY_SIGMA, value_name = "RAD")]
-    pub synergy_sigma: f32,
+    /// The 2D fit's priors.
+    #[command(flatten)]
+    pub prior: PhotoPriorArgs,
     /// Print the report as JSON (with every view's scores).
     #[arg(long)]
     pub json: bool,
@@ -56,13 +57,7 @@ pub(super) fn run(a: &EvalFit2dArgs) -> Result<()> {
     let t = Template::bundled()?;
     let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
     let set = synthetic_views(&t.rest, views, noise_px, seed)?;
-    if !(a.synergy_sigma >= 0.0 && a.synergy_sigma.is_finite()) {
-        bail!("--synergy-sigma must be a non-negative number");
-    }
-    let opts = ImageFitOptions {
-        synergy_sigma: (a.synergy_sigma > 0.0).then_some(a.synergy_sigma),
-        ..ImageFitOptions::default()
-    };
+    let opts = a.prior.options()?;
     let plain = evaluate(&t.rest, &set, &prior, &opts, false)?;
     let given = evaluate(&t.rest, &set, &prior, &opts, true)?;
     if json {
@@ -70,7 +65,7 @@ pub(super) fn run(a: &EvalFit2dArgs) -> Result<()> {
             "views": set.len(),
             "noise_px": noise_px,
             "seed": seed,
-            "synergy_sigma": a.synergy_sigma,
+            "synergy_sigma": a.prior.synergy_sigma,
             "keypoints_2d_only": plain,
             "bone_lengths_given": given,
         });

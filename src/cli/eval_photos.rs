@@ -8,14 +8,14 @@ use clap::Args;
 use phrit::Template;
 use phrit::detector::{Detector, DetectorOptions};
 use phrit::fit::inputs::PRIOR_SAMPLES;
-use phrit::fit::photo::image::{
-    DEFAULT_MIN_CONFIDENCE, DEFAULT_SYNERGY_SIGMA, ImageFitOptions, ShapePrior,
-};
+use phrit::fit::photo::image::{DEFAULT_MIN_CONFIDENCE, ShapePrior};
 use phrit::fit::photo::image_eval::{EvalSummary, evaluate};
 use phrit::fit::photo::photo_eval::{
     PhotoEvalReport, evaluate_photos, read_photo_set, real_pose_views,
 };
 use serde_json::json;
+
+use super::args::PhotoPriorArgs;
 
 /// Options of `phrit eval-photos`.
 #[derive(Debug, Args)]
@@ -34,10 +34,9 @@ pub struct EvalPhotosArgs {
     /// Random seed of those views.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The finger-synergy prior's standard deviation (rad; 0 turns it off), to measure what
-    /// it does.
-    #[arg(long, default_value_t = DEFAULT_SYNERGY_SIGMA, value_name = "RAD")]
-    pub synergy_sigma: f32,
+    /// The 2D fit's priors.
+    #[command(flatten)]
+    pub prior: PhotoPriorArgs,
     /// Print the report as JSON (with every hand's scores).
     #[arg(long)]
     pub json: bool,
@@ -58,13 +57,7 @@ pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
     if !(a.noise_px >= 0.0 && a.noise_px.is_finite()) {
         bail!("--noise-px must be a non-negative number");
     }
-    if !(a.synergy_sigma >= 0.0 && a.synergy_sigma.is_finite()) {
-        bail!("--synergy-sigma must be a non-negative number");
-    }
-    let opts = ImageFitOptions {
-        synergy_sigma: (a.synergy_sigma > 0.0).then_some(a.synergy_sigma),
-        ..ImageFitOptions::default()
-    };
+    let opts = a.prior.options()?;
     let report = evaluate_photos(
         &detector,
         &photos,
@@ -84,7 +77,7 @@ pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
     if a.json {
         let doc = json!({
             "photos": report,
-            "synergy_sigma": a.synergy_sigma,
+            "synergy_sigma": a.prior.synergy_sigma,
             "views": seen_again.as_ref().map(|(plain, given)| json!({
                 "per_hand": a.views, "noise_px": a.noise_px, "seed": a.seed,
                 "keypoints_2d_only": plain, "bone_lengths_given": given,
