@@ -6,3 +6,4 @@ pub mod image;
 pub mod image_eval;
 pub mod keypoints2d;
 pub mod photo_eval;
+pub mod prior;
