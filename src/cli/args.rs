@@ -327,6 +327,9 @@ pub struct PhotoPriorArgs {
     /// it does.
     #[arg(long, default_value_t = phrit::fit::photo::image::DEFAULT_SYNERGY_SIGMA, value_name = "RAD")]
     pub synergy_sigma: f32,
+    /// The thumb prior's standard deviation (rad; 0 turns it off), to measure what it does.
+    #[arg(long, default_value_t = phrit::fit::photo::image::DEFAULT_THUMB_SIGMA, value_name = "RAD")]
+    pub thumb_sigma: f32,
 }
 
 impl PhotoPriorArgs {
@@ -336,8 +339,12 @@ impl PhotoPriorArgs {
         if !(s >= 0.0 && s.is_finite()) {
             bail!("--synergy-sigma must be a non-negative number");
         }
+        if !(self.thumb_sigma >= 0.0 && self.thumb_sigma.is_finite()) {
+            bail!("--thumb-sigma must be a non-negative number");
+        }
         Ok(phrit::fit::photo::image::ImageFitOptions {
             synergy_sigma: (s > 0.0).then_some(s),
+            thumb_sigma: (self.thumb_sigma > 0.0).then_some(self.thumb_sigma),
             ..Default::default()
         })
     }

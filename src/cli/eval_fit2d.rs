@@ -66,6 +66,7 @@ pub(super) fn run(a: &EvalFit2dArgs) -> Result<()> {
             "noise_px": noise_px,
             "seed": seed,
             "synergy_sigma": a.prior.synergy_sigma,
+            "thumb_sigma": a.prior.thumb_sigma,
             "keypoints_2d_only": plain,
             "bone_lengths_given": given,
         });

@@ -78,6 +78,7 @@ pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
         let doc = json!({
             "photos": report,
             "synergy_sigma": a.prior.synergy_sigma,
+            "thumb_sigma": a.prior.thumb_sigma,
             "views": seen_again.as_ref().map(|(plain, given)| json!({
                 "per_hand": a.views, "noise_px": a.noise_px, "seed": a.seed,
                 "keypoints_2d_only": plain, "bone_lengths_given": given,

@@ -14,6 +14,7 @@
 //!   and the thumb's MCP and IP), DIP-PIP coupling, and a weak pull towards the rest pose;
 //! - [`synergy_residuals`]: neighbouring fingers flex together (without it a curled finger
 //!   seen end-on and a straight one pointing at the camera look alike);
+//! - [`thumb_residuals`]: the thumb's base and MCP near the rest (its CMC has no limits);
 //! - [`given_residuals`]: with 3D keypoints (MediaPipe's world landmarks, or a known
 //!   skeleton) in any frame, their bone lengths, palm shape and joint angles, tightly.
 //!
@@ -43,8 +44,8 @@ use crate::skeleton::kinematics::{Articulation, NamedPose};
 use crate::skeleton::{NUM_BONES, NUM_KEYPOINTS, Skeleton};
 
 pub use super::prior::{
-    DEFAULT_SYNERGY_SIGMA, GIVEN_SHAPE_LIMIT_SIGMAS, SHAPE_DIM, ShapePrior, given_residuals,
-    pose_residuals, shape_residuals, synergy_residuals,
+    DEFAULT_SYNERGY_SIGMA, DEFAULT_THUMB_SIGMA, GIVEN_SHAPE_LIMIT_SIGMAS, SHAPE_DIM, ShapePrior,
+    given_residuals, pose_residuals, shape_residuals, synergy_residuals, thumb_residuals,
 };
 
 /// Identities sampled for a photo fit's shape prior ([`ShapePrior::synthetic`]): the
@@ -103,6 +104,8 @@ pub struct ImageFitOptions {
     /// Standard deviation (rad) of the finger-synergy prior ([`synergy_residuals`]): how far
     /// neighbouring fingers' flexions at one level may differ; `None` turns it off.
     pub synergy_sigma: Option<f32>,
+    /// Standard deviation (rad) of the thumb prior ([`thumb_residuals`]); `None` turns it off.
+    pub thumb_sigma: Option<f32>,
 }
 
 impl Default for ImageFitOptions {
@@ -121,6 +124,7 @@ impl Default for ImageFitOptions {
                 NamedPose::Pinch,
             ],
             synergy_sigma: Some(DEFAULT_SYNERGY_SIGMA),
+            thumb_sigma: Some(DEFAULT_THUMB_SIGMA),
         }
     }
 }
@@ -220,6 +224,9 @@ impl Problem<'_> {
         pose_residuals(q, &self.rest_q, &mut r);
         if let Some(sigma) = self.opts.synergy_sigma.filter(|s| *s > 0.0) {
             synergy_residuals(q, &self.rest_q, sigma, &mut r);
+        }
+        if let Some(sigma) = self.opts.thumb_sigma.filter(|s| *s > 0.0) {
+            thumb_residuals(q, &self.rest_q, sigma, &mut r);
         }
         if let Some(g) = &self.given {
             given_residuals(q, g, &mut r);

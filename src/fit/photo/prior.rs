@@ -1,7 +1,8 @@
 //! The 2D fit's priors, each in one function, every term in units of its standard deviation:
 //! the shape prior ([`ShapePrior`], [`shape_residuals`]), the pose prior
 //! ([`pose_residuals`]: joint-limit walls, hinge joints, DIP-PIP coupling, a weak pull to the
-//! rest), the finger-synergy prior ([`synergy_residuals`]) and, with given 3D keypoints, the
+//! rest), the finger-synergy prior ([`synergy_residuals`]), the thumb prior
+//! ([`thumb_residuals`]) and, with given 3D keypoints, the
 //! pull towards their shape and angles ([`given_residuals`]). [`super::image`] adds them to
 //! the reprojection error.
 
@@ -148,6 +149,22 @@ pub fn synergy_residuals(q: &Params, rest: &Params, sigma: f32, out: &mut Vec<f3
     }
 }
 
+/// The thumb prior's default standard deviation (rad), measured on real hands' poses
+/// (docs/seeing.md).
+pub const DEFAULT_THUMB_SIGMA: f32 = 0.3;
+
+/// The thumb prior's residuals: the thumb's CMC (which has no joint limits) and MCP angles,
+/// flexion and abduction, about the rest pose, divided by `sigma` (rad). Seen from one view a
+/// thumb bent sharply at its base and one held out straight can project alike.
+pub fn thumb_residuals(q: &Params, rest: &Params, sigma: f32, out: &mut Vec<f32>) {
+    for level in 0..2 {
+        for k in 0..2 {
+            let i = angle_index(Finger::Thumb.index(), level) + k;
+            out.push((q[i] - rest[i]) / sigma);
+        }
+    }
+}
+
 /// With given 3D keypoints (parameters `given`, their shape within
 /// [`GIVEN_SHAPE_LIMIT_SIGMAS`] of the prior's): shape parameters about theirs (/ 0.01) and
 /// joint angles about theirs (/ 0.15 rad).
@@ -205,6 +222,25 @@ mod tests {
         let mut apart = rest_q;
         apart[angle_index(Finger::Middle.index(), 1)] += 1.0;
         assert!((cost(&apart) - 8.0).abs() < 1e-4, "{}", cost(&apart));
+    }
+
+    #[test]
+    fn the_thumb_prior_pulls_only_the_thumbs_base_and_mcp() {
+        let rest = crate::Template::bundled().unwrap().rest;
+        let rest_q = Parameterisation::new(&rest).rest_params();
+        let cost = |q: &Params| {
+            let mut r = Vec::new();
+            thumb_residuals(q, &rest_q, 0.25, &mut r);
+            assert_eq!(r.len(), 4);
+            r.iter().map(|x| x * x).sum::<f32>()
+        };
+        let mut q = rest_q;
+        q[angle_index(Finger::Thumb.index(), 2)] += 1.0; // the IP: free
+        q[angle_index(Finger::Index.index(), 0)] += 1.0; // another finger: free
+        assert_eq!(cost(&q), 0.0);
+        q[angle_index(Finger::Thumb.index(), 1)] += 0.5; // the MCP's flexion: (0.5 / 0.25)²
+        q[angle_index(Finger::Thumb.index(), 0) + 1] -= 0.25; // the CMC's abduction: 1
+        assert!((cost(&q) - 5.0).abs() < 1e-4, "{}", cost(&q));
     }
 
     #[test]
