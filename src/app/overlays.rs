@@ -9,9 +9,10 @@ use glam::{Vec2, Vec3};
 
 use super::interact::Tool;
 use super::overlays_panel::Overlays;
+use crate::camera::OrbitCamera;
 use crate::skeleton::topology::{BONES, KEYPOINT_NAMES};
 use crate::skeleton::{NUM_PARTS, Skeleton, limits};
-use crate::studio::{OrbitCamera, Session};
+use crate::studio::Session;
 
 /// Window position of world point `p` in a viewport drawn in `rect` (`None` behind the
 /// camera).

@@ -7,10 +7,11 @@ use super::autosave::{self, Autosave, Autosaver};
 use super::loss_window::{LossWindow, parse_losses};
 use super::viewport::Viewport;
 use super::{Studio, StudioOptions, hands};
+use crate::camera::OrbitCamera;
 use crate::hand::Hand;
 use crate::skeleton::kinematics::NamedPose;
 use crate::studio::state::RecentFiles;
-use crate::studio::{History, Mode, OrbitCamera, Poser, RenderMode, Session, ShapeSpace};
+use crate::studio::{History, Mode, Poser, RenderMode, Session, ShapeSpace};
 
 impl Studio {
     /// Builds the studio: template, model (falls back to LBS with a message), first pose.

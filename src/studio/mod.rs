@@ -18,7 +18,6 @@ pub mod state;
 pub mod timeline;
 pub mod videojob;
 
-pub use crate::camera::OrbitCamera;
 pub use backdrop::{Backdrop, BackdropKind};
 pub use hands::SceneHand;
 pub use poser::{PosedHand, Poser};
