@@ -329,34 +329,28 @@ fn run_personal(a: &BenchArgs) -> Result<()> {
         "| hand | {pa}: plain fit | {pa}: personal | {pb}: plain γ | {pb}: personal | {pc}: plain γ | {pc}: one scan | {pc}: two scans | seconds (1 scan, 2 scans) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
-    for r in &report.rows {
+    let row = |label: &str, s: &phrit::bench::personal::PoseScores, one: f32, two: f32| {
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1}, {:.1} |",
-            r.identity,
-            cell(&r.scores.plain_a),
-            cell(&r.scores.personal_a),
-            cell(&r.scores.plain_b),
-            cell(&r.scores.personal_b),
-            cell(&r.scores.plain_c),
-            cell(&r.scores.one_scan_c),
-            cell(&r.scores.two_scans_c),
+            "| {label} | {} | {} | {} | {} | {} | {} | {} | {one:.1}, {two:.1} |",
+            cell(&s.plain_a),
+            cell(&s.personal_a),
+            cell(&s.plain_b),
+            cell(&s.personal_b),
+            cell(&s.plain_c),
+            cell(&s.one_scan_c),
+            cell(&s.two_scans_c),
+        );
+    };
+    for r in &report.rows {
+        row(
+            &r.identity.to_string(),
+            &r.scores,
             r.one_scan_seconds,
-            r.two_scans_seconds
+            r.two_scans_seconds,
         );
     }
     let m = &report.mean;
-    println!(
-        "| mean | {} | {} | {} | {} | {} | {} | {} | {:.1}, {:.1} |",
-        cell(&m.scores.plain_a),
-        cell(&m.scores.personal_a),
-        cell(&m.scores.plain_b),
-        cell(&m.scores.personal_b),
-        cell(&m.scores.plain_c),
-        cell(&m.scores.one_scan_c),
-        cell(&m.scores.two_scans_c),
-        m.one_scan_seconds,
-        m.two_scans_seconds
-    );
+    row("mean", &m.scores, m.one_scan_seconds, m.two_scans_seconds);
     println!(
         "the model on its own training identities at {pb}: {}; personal at {pb} / that: {:.2}×",
         cell(&report.training_b),
