@@ -68,24 +68,14 @@ pub fn synthetic_views(
         let hand = if i % 3 == 2 { Hand::Left } else { Hand::Right };
         let local = forward(&id_rest, &art, None).map(|p| hand.mirror_point(p));
         let camera = if i % 2 == 0 {
-            Camera::new(600.0, 600.0, 320.0, 240.0, 640, 480)
+            vga_camera()
         } else {
             Camera::default_for(1280, 720)
-        }
-        .unwrap_or_else(|_| unreachable!("both cameras are valid"));
-        // Place it until every keypoint is inside the image.
-        let range = ViewRange {
-            depth: 0.35..0.9,
-            across: 0.3..0.7,
+                .unwrap_or_else(|_| unreachable!("the default camera is valid"))
         };
-        let Some(placement) = camera.place_in_view(&local, &range, &mut rng) else {
+        let Some((keypoints, observed)) = photograph(&camera, &local, &noise, &mut rng) else {
             continue;
         };
-        let keypoints = local.map(|p| placement.apply(p));
-        let observed = keypoints.map(|p| {
-            camera.project(p).unwrap_or(Vec2::ZERO)
-                + Vec2::new(noise.sample(&mut rng), noise.sample(&mut rng))
-        });
         let world_rot = random_rotation(&mut rng);
         let world = keypoints.map(|p| world_rot * p + Vec3::new(0.3, -1.0, 2.0));
         out.push(SyntheticView {
@@ -98,6 +88,35 @@ pub fn synthetic_views(
         });
     }
     Ok(out)
+}
+
+/// The benchmark cameras' 640×480 pinhole camera (f = 600 px, centred).
+pub fn vga_camera() -> Camera {
+    Camera::new(600.0, 600.0, 320.0, 240.0, 640, 480)
+        .unwrap_or_else(|_| unreachable!("the camera is valid"))
+}
+
+/// Keypoints `local` placed at random in `camera`'s view (turned at random, their centre
+/// 0.35-0.9 m deep, within the middle 30-70 % of the image, every keypoint inside it) and
+/// projected with `noise` added to each pixel coordinate: the camera-space keypoints and the
+/// observed pixels, or `None` where no placement fitted. Draws the placement, then the noise
+/// of each keypoint's x and y, from `rng`.
+pub fn photograph(
+    camera: &Camera,
+    local: &[Vec3; NUM_KEYPOINTS],
+    noise: &Normal<f32>,
+    rng: &mut impl rand::Rng,
+) -> Option<([Vec3; NUM_KEYPOINTS], [Vec2; NUM_KEYPOINTS])> {
+    let range = ViewRange {
+        depth: 0.35..0.9,
+        across: 0.3..0.7,
+    };
+    let placement = camera.place_in_view(local, &range, rng)?;
+    let keypoints = local.map(|p| placement.apply(p));
+    let observed = keypoints.map(|p| {
+        camera.project(p).unwrap_or(Vec2::ZERO) + Vec2::new(noise.sample(rng), noise.sample(rng))
+    });
+    Some((keypoints, observed))
 }
 
 /// The largest-eigenvalue unit eigenvector of a symmetric 4×4 matrix

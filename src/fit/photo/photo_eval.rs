@@ -13,15 +13,16 @@ use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
 use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::Normal;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::pinhole::Camera;
-use crate::camera::placement::ViewRange;
 use crate::detector::{DetectedHand, Detector};
 use crate::files::FileError;
 use crate::fit::photo::image::{ImageFitOptions, ImageObservation, ShapePrior, fit_image};
-use crate::fit::photo::image_eval::{SyntheticView, pa_mpjpe, root_relative_mpjpe};
+use crate::fit::photo::image_eval::{
+    SyntheticView, pa_mpjpe, photograph, root_relative_mpjpe, vga_camera,
+};
 use crate::hand::Hand;
 use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
 
@@ -234,19 +235,14 @@ fn mean_worst(values: impl Iterator<Item = f32> + Clone) -> (f32, f32, usize) {
 fn summarise(method: &str, per_hand: Vec<Option<HandScores>>) -> MethodScores {
     let present = || per_hand.iter().flatten();
     let (pa, worst_pa, n) = mean_worst(present().map(|s| s.pa_mpjpe_mm));
-    let rr = present()
-        .filter_map(|s| s.root_relative_mm)
-        .collect::<Vec<_>>();
-    let depth = present()
-        .filter_map(|s| s.wrist_depth_error)
-        .collect::<Vec<_>>();
-    let (d_mean, d_worst, dn) = mean_worst(depth.iter().copied());
+    let (rr_mean, _, rn) = mean_worst(present().filter_map(|s| s.root_relative_mm));
+    let (d_mean, d_worst, dn) = mean_worst(present().filter_map(|s| s.wrist_depth_error));
     MethodScores {
         method: method.to_string(),
         hands: n,
         pa_mpjpe_mm: pa,
         worst_pa_mpjpe_mm: worst_pa,
-        root_relative_mm: (!rr.is_empty()).then(|| rr.iter().sum::<f32>() / rr.len() as f32),
+        root_relative_mm: (rn > 0).then_some(rr_mean),
         wrist_depth_error: (dn > 0).then_some(d_mean),
         worst_wrist_depth_error: (dn > 0).then_some(d_worst),
         per_hand,
@@ -416,12 +412,7 @@ pub fn real_pose_views(
 ) -> Vec<SyntheticView> {
     let noise = Normal::new(0.0f32, noise_px.max(0.0))
         .unwrap_or_else(|_| unreachable!("a non-negative σ is valid"));
-    let camera = Camera::new(600.0, 600.0, 320.0, 240.0, 640, 480)
-        .unwrap_or_else(|_| unreachable!("the camera is valid"));
-    let range = ViewRange {
-        depth: 0.35..0.9,
-        across: 0.3..0.7,
-    };
+    let camera = vga_camera();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
     for photo in photos {
@@ -432,14 +423,11 @@ pub fn real_pose_views(
             .unwrap_or_default();
         for h in &photo.hands {
             for v in 0..per_hand {
-                let Some(placement) = camera.place_in_view(&h.keypoints, &range, &mut rng) else {
+                let Some((keypoints, observed)) =
+                    photograph(&camera, &h.keypoints, &noise, &mut rng)
+                else {
                     continue;
                 };
-                let keypoints = h.keypoints.map(|p| placement.apply(p));
-                let observed = keypoints.map(|p| {
-                    camera.project(p).unwrap_or(Vec2::ZERO)
-                        + Vec2::new(noise.sample(&mut rng), noise.sample(&mut rng))
-                });
                 out.push(SyntheticView {
                     name: format!("{stem}-{}-{v}", h.hand),
                     camera,
