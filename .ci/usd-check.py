@@ -3,6 +3,8 @@
 # UsdValidation registry's validators; older: UsdUtils.ComplianceChecker), and the motion is
 # what phrit meant:
 #   skin FILE CLIP.json FRAME  - UsdSkel's joint world positions at FRAME are the clip's keypoints
+#                                (a two-hand layer, /Hands/RightHand and /Hands/LeftHand, against
+#                                a two-hand clip's "hands": {"right": [...], "left": [...]})
 #   points FILE FRAME.obj FRAME - the point cache's points at FRAME are the OBJ's vertices
 #   still FILE                 - opens and passes the checks (a pose)
 # Prints "usd OK ..." and exits 0, or exits non-zero saying what is wrong.
@@ -20,7 +22,13 @@ mode, path = sys.argv[1], sys.argv[2]
 stage = Usd.Stage.Open(path)
 if stage is None:
     sys.exit(f"FAIL {path}: usd-core cannot open it")
-assert stage.GetDefaultPrim().GetPath() == "/Hand", "defaultPrim is not /Hand"
+top = str(stage.GetDefaultPrim().GetPath())
+assert top in ("/Hand", "/Hands"), f"defaultPrim is {top}, not /Hand or /Hands"
+if top == "/Hand":
+    hands = [("/Hand", None)]
+else:
+    hands = [(str(p.GetPath()), p.GetName()[:-len("Hand")].lower()) for p in stage.GetDefaultPrim().GetChildren()]
+    assert sorted(side for _, side in hands) == ["left", "right"], f"the hands under /Hands: {hands}"
 assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y, "upAxis is not Y"
 assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0, "metersPerUnit is not 1"
 if UsdValidation is not None:
@@ -50,22 +58,25 @@ def keypoint(joint_path):
 if mode == "skin":
     clip, frame = json.load(open(sys.argv[3])), int(sys.argv[4])
     fps = stage.GetTimeCodesPerSecond()
-    kp = clip["frames"][frame]["keypoints"]
-    root = UsdSkel.Root(stage.GetPrimAtPath("/Hand"))
-    cache = UsdSkel.Cache()
-    cache.Populate(root, Usd.PrimDefaultPredicate)
-    query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath("/Hand/Skeleton")))
     time = Usd.TimeCode(frame * fps / clip.get("fps", 30))
-    world = query.ComputeJointWorldTransforms(UsdGeom.XformCache(time))
-    worst = 0.0
-    for j, m in zip(query.GetJointOrder(), world):
-        p, q = m.ExtractTranslation(), kp[keypoint(str(j))]
-        worst = max(worst, max(abs(p[i] - q[i]) for i in range(3)))
+    worst, joints = 0.0, 0
+    for prim, side in hands:
+        frames = clip["frames"] if side is None else clip["hands"][side]
+        kp = frames[frame]["keypoints"]
+        root = UsdSkel.Root(stage.GetPrimAtPath(prim))
+        cache = UsdSkel.Cache()
+        cache.Populate(root, Usd.PrimDefaultPredicate)
+        query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath(prim + "/Skeleton")))
+        world = query.ComputeJointWorldTransforms(UsdGeom.XformCache(time))
+        for j, m in zip(query.GetJointOrder(), world):
+            p, q = m.ExtractTranslation(), kp[keypoint(str(j))]
+            worst = max(worst, max(abs(p[i] - q[i]) for i in range(3)))
+        joints += len(world)
+        binding = UsdSkel.BindingAPI(stage.GetPrimAtPath(prim + "/Mesh"))
+        assert binding.GetSkeletonRel().GetTargets(), f"{prim}: the mesh is not bound to the skeleton"
     if worst > 1e-4:
         sys.exit(f"FAIL {path}: UsdSkel's joints at frame {frame} are {worst * 1000:.3f} mm off the clip's keypoints")
-    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Hand/Mesh"))
-    assert binding.GetSkeletonRel().GetTargets(), "the mesh is not bound to the skeleton"
-    print(f"usd OK {path}: {len(world)} joints at frame {frame} within {worst * 1000:.4f} mm of the clip; {checks} pass (usd-core {Usd.GetVersion()})")
+    print(f"usd OK {path}: {len(hands)} hand(s), {joints} joints at frame {frame} within {worst * 1000:.4f} mm of the clip; {checks} pass (usd-core {Usd.GetVersion()})")
 elif mode == "points":
     obj, frame = sys.argv[3], int(sys.argv[4])
     verts = [list(map(float, l.split()[1:4])) for l in open(obj) if l.startswith("v ")]
@@ -78,4 +89,4 @@ elif mode == "points":
         sys.exit(f"FAIL {path}: the points at frame {frame} are {worst * 1000:.3f} mm off the OBJ's")
     print(f"usd OK {path}: {len(pts)} points at frame {frame} within {worst * 1000:.4f} mm of the OBJ; {checks} pass (usd-core {Usd.GetVersion()})")
 else:
-    print(f"usd OK {path}: opens and passes {checks} (usd-core {Usd.GetVersion()})")
+    print(f"usd OK {path}: {len(hands)} hand(s), opens and passes {checks} (usd-core {Usd.GetVersion()})")

@@ -120,6 +120,16 @@ impl From<Fail> for PyErr {
     }
 }
 
+/// The kind of a file error: `Missing` for a file that is not there, `File` for one that
+/// could not be read or written, else `invalid` (for unusable content).
+fn file_kind(f: &phrit::files::FileError, invalid: Kind) -> Kind {
+    match f.io_kind() {
+        Some(std::io::ErrorKind::NotFound) => Kind::Missing,
+        Some(_) => Kind::File,
+        None => invalid,
+    }
+}
+
 /// `Missing` when `path` does not exist, else `otherwise`.
 pub fn missing_or(path: &Path, otherwise: Kind) -> Kind {
     if path.exists() {
@@ -132,7 +142,7 @@ pub fn missing_or(path: &Path, otherwise: Kind) -> Kind {
 impl From<EngineError> for Fail {
     fn from(e: EngineError) -> Fail {
         let kind = match &e {
-            EngineError::File { path, .. } => missing_or(path, Kind::File),
+            EngineError::File(f) => file_kind(f, Kind::File),
             EngineError::Input(_) => Kind::Input,
         };
         Fail {
@@ -160,14 +170,7 @@ impl From<SkeletonError> for Fail {
 impl From<FormatError> for Fail {
     fn from(e: FormatError) -> Fail {
         let kind = match &e {
-            FormatError::File(phrit::files::FileError::Io { source, .. })
-                if source.kind() == std::io::ErrorKind::NotFound =>
-            {
-                Kind::Missing
-            }
-            FormatError::File(phrit::files::FileError::Io { .. }) | FormatError::Write { .. } => {
-                Kind::File
-            }
+            FormatError::File(f) => file_kind(f, Kind::Input),
             _ => Kind::Input,
         };
         Fail {
@@ -180,11 +183,7 @@ impl From<FormatError> for Fail {
 impl From<ExportError> for Fail {
     fn from(e: ExportError) -> Fail {
         let kind = match &e {
-            ExportError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
-                Kind::Missing
-            }
-            ExportError::Io { .. } => Kind::File,
-            ExportError::BadTexture { path, .. } => missing_or(path, Kind::Input),
+            ExportError::File(f) => file_kind(f, Kind::Input),
             _ => Kind::Input,
         };
         Fail {

@@ -18,7 +18,10 @@ use crate::signature::Signature;
 impl From<RetargetError> for Fail {
     fn from(e: RetargetError) -> Fail {
         let kind = match &e {
-            RetargetError::Io { path, .. } => missing_or(std::path::Path::new(path), Kind::File),
+            RetargetError::File(f) => match f.io_kind() {
+                Some(_) => missing_or(std::path::Path::new(f.path()), Kind::File),
+                None => Kind::Input,
+            },
             _ => Kind::Input,
         };
         Fail {

@@ -3,6 +3,8 @@
 //! eframe's winit errors about the display mapped to the same line, so that a newcomer on a
 //! headless machine does not get a raw winit error with a source path.
 
+use super::StudioError;
+
 /// The error when no display can be reached (`phrit` prints it after `error: `).
 pub(super) const NO_DISPLAY: &str = "PHRIT Studio needs a display (no X11 or Wayland session \
     found): run it from a desktop session, under xvfb-run (xvfb-run -a phrit studio), or use the \
@@ -19,15 +21,16 @@ pub(super) fn missing() -> bool {
     }
 }
 
-/// eframe's error as one line: a winit failure to reach the display is [`NO_DISPLAY`], any
-/// other error its own text.
-pub(super) fn explain(e: eframe::Error) -> String {
-    let text = e.to_string();
+/// eframe's error as the studio's: a winit failure to reach the display is
+/// [`StudioError::NoDisplay`], any other error eframe's own.
+pub(super) fn explain(e: eframe::Error) -> StudioError {
     match e {
-        eframe::Error::Winit(_) | eframe::Error::WinitEventLoop(_) if is_display_failure(&text) => {
-            NO_DISPLAY.to_string()
+        eframe::Error::Winit(_) | eframe::Error::WinitEventLoop(_)
+            if is_display_failure(&e.to_string()) =>
+        {
+            StudioError::NoDisplay
         }
-        _ => text,
+        other => StudioError::Window(other),
     }
 }
 

@@ -92,6 +92,19 @@ impl Studio {
 
     /// The File menu's items.
     fn file_menu(&mut self, ui: &mut egui::Ui) {
+        self.open_items(ui);
+        if self.scan.is_some() {
+            self.scan_items(ui);
+        }
+        self.save_items(ui);
+        ui.separator();
+        if ui.button("Quit").clicked() {
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+
+    /// The File menu's items that open a pose, clip, scan, photo, video or depth image.
+    fn open_items(&mut self, ui: &mut egui::Ui) {
         if ui.button("Open pose…").clicked() {
             ui.close();
             // Any format `phrit formats` lists; detected from the content.
@@ -174,37 +187,43 @@ impl Studio {
             ui.close();
             self.close_photo();
         }
-        if self.scan.is_some() {
-            if ui.button("Fit again").clicked() {
-                ui.close();
-                let ctx = ui.ctx().clone();
-                self.start_fit(&ctx);
-            }
-            if ui
-                .add_enabled(
-                    !self.fitting() && self.poser.model.is_some(),
-                    egui::Button::new("Make a personal hand from this scan…"),
-                )
-                .on_hover_text(
-                    "refine the model's surface to this scan's hand (about a minute) and write it as a model folder",
-                )
-                .clicked()
+    }
+
+    /// The File menu's items for the open scan.
+    fn scan_items(&mut self, ui: &mut egui::Ui) {
+        if ui.button("Fit again").clicked() {
+            ui.close();
+            let ctx = ui.ctx().clone();
+            self.start_fit(&ctx);
+        }
+        if ui
+            .add_enabled(
+                !self.fitting() && self.poser.model.is_some(),
+                egui::Button::new("Make a personal hand from this scan…"),
+            )
+            .on_hover_text(
+                "refine the model's surface to this scan's hand (about a minute) and write it as a model folder",
+            )
+            .clicked()
+        {
+            ui.close();
+            if let Some(p) = rfd::FileDialog::new()
+                .set_title("Folder for the personal hand")
+                .set_file_name("myhand")
+                .save_file()
             {
-                ui.close();
-                if let Some(p) = rfd::FileDialog::new()
-                    .set_title("Folder for the personal hand")
-                    .set_file_name("myhand")
-                    .save_file()
-                {
-                    let ctx = ui.ctx().clone();
-                    self.make_personal_hand(&p, &ctx);
-                }
-            }
-            if ui.button("Close scan").clicked() {
-                ui.close();
-                self.close_scan();
+                let ctx = ui.ctx().clone();
+                self.make_personal_hand(&p, &ctx);
             }
         }
+        if ui.button("Close scan").clicked() {
+            ui.close();
+            self.close_scan();
+        }
+    }
+
+    /// The File menu's items that save or export.
+    fn save_items(&mut self, ui: &mut egui::Ui) {
         if ui.button("Save pose…").clicked() {
             ui.close();
             if let Some(p) = rfd::FileDialog::new()
@@ -263,10 +282,6 @@ impl Studio {
             {
                 self.load_texture(&p);
             }
-        }
-        ui.separator();
-        if ui.button("Quit").clicked() {
-            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
         }
     }
 }

@@ -104,11 +104,22 @@ pub struct StudioOptions {
     pub fit_depth: Option<DepthFiles>,
 }
 
+/// Why the studio could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum StudioError {
+    /// No display server can be reached; the message says what to do instead.
+    #[error("{}", display::NO_DISPLAY)]
+    NoDisplay,
+    /// The window, its renderer or the studio itself could not be started.
+    #[error(transparent)]
+    Window(#[from] eframe::Error),
+}
+
 /// Opens the studio window and runs until it is closed. Without a display (no X11 or Wayland
 /// session) it fails at once with one line saying what to do instead.
-pub fn run(opts: StudioOptions) -> Result<(), String> {
+pub fn run(opts: StudioOptions) -> Result<(), StudioError> {
     if display::missing() {
-        return Err(display::NO_DISPLAY.to_string());
+        return Err(StudioError::NoDisplay);
     }
     let native = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()

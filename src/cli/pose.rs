@@ -21,7 +21,7 @@ pub struct PoseArgs {
     #[arg(long, value_name = "NAME", conflicts_with = "keypoints")]
     pub preset: Option<String>,
     /// Output mesh: .glb, .gltf, .obj (with .mtl), or USD (.usda, .usdz; with --skinned a
-    /// UsdSkel skeleton and binding).
+    /// UsdSkel skeleton and binding). Both hands of a two-hand pose file go into one file.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// The model and its shape code.

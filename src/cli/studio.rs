@@ -115,8 +115,7 @@ pub(super) fn run(a: StudioArgs) -> Result<()> {
                 camera,
                 ..Default::default()
             }),
-    })
-    .map_err(anyhow::Error::msg)?;
+    })?;
     if let Some(p) = screenshot
         && a.exit_after_screenshot
         && !p.exists()

@@ -2,27 +2,15 @@
 
 use thiserror::Error;
 
+use crate::files::FileError;
+
 /// Why a dataset, scan or scan file cannot be used. Every variant names the file.
 #[derive(Debug, Error)]
 pub enum DataError {
-    /// The file could not be read or written.
-    #[error("{path}: {action}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// "cannot read" or "cannot write".
-        action: &'static str,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// The file is not in the expected format; `message` says where and why.
-    #[error("{path}: {message}")]
-    Format {
-        /// The file.
-        path: String,
-        /// What is wrong.
-        message: String,
-    },
+    /// The file could not be read or written, or is not in the expected format (the
+    /// problem says where and why).
+    #[error(transparent)]
+    File(#[from] FileError),
     /// The file is larger than the reader accepts.
     #[error("{path}: too large ({bytes} bytes; the limit is {limit} bytes)")]
     TooLarge {
@@ -46,27 +34,16 @@ pub enum DataError {
 impl DataError {
     /// A format error for `path`.
     pub fn format(path: impl std::fmt::Display, message: impl Into<String>) -> DataError {
-        DataError::Format {
-            path: path.to_string(),
-            message: message.into(),
-        }
+        DataError::File(FileError::invalid(path, message))
     }
 
     /// A read error for `path`.
     pub fn read(path: impl std::fmt::Display, source: std::io::Error) -> DataError {
-        DataError::Io {
-            path: path.to_string(),
-            action: "cannot read",
-            source,
-        }
+        DataError::File(FileError::io(path, source))
     }
 
     /// A write error for `path`.
     pub fn write(path: impl std::fmt::Display, source: std::io::Error) -> DataError {
-        DataError::Io {
-            path: path.to_string(),
-            action: "cannot write",
-            source,
-        }
+        DataError::File(FileError::write(path, source))
     }
 }

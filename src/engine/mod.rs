@@ -18,7 +18,6 @@ pub mod view;
 pub mod weights;
 
 use std::cell::RefCell;
-use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use glam::{Mat3, Vec3};
@@ -43,14 +42,9 @@ pub const DRAG_RESOLUTION: usize = 64;
 /// Errors of the engine.
 #[derive(Debug, thiserror::Error)]
 pub enum EngineError {
-    /// A weights or config file could not be used.
-    #[error("{}: {message}", path.display())]
-    File {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong with it.
-        message: String,
-    },
+    /// A weights or config file could not be read or used.
+    #[error(transparent)]
+    File(#[from] crate::files::FileError),
     /// An input had the wrong size or non-finite values.
     #[error("{0}")]
     Input(String),

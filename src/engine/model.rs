@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use super::{EngineError, Weights, extract_canonical};
+use crate::files::FileError;
 use crate::geometry::TriMesh;
 use crate::model::infer::{Canonical, upsample_weights};
 use crate::template::Template;
@@ -56,15 +57,10 @@ impl LoadedModel {
     /// A folder written by `phrit train`.
     pub fn from_dir(dir: &Path) -> Result<LoadedModel, EngineError> {
         let config_path = dir.join("config.json");
-        let config = std::fs::read(&config_path).map_err(|e| EngineError::File {
-            path: config_path.clone(),
-            message: e.to_string(),
-        })?;
+        let config =
+            std::fs::read(&config_path).map_err(|e| FileError::io(config_path.display(), e))?;
         let path = dir.join("model.safetensors");
-        let bytes = std::fs::read(&path).map_err(|e| EngineError::File {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        let bytes = std::fs::read(&path).map_err(|e| FileError::io(path.display(), e))?;
         Ok(LoadedModel {
             weights: Weights::from_bytes(&config, &config_path, &bytes, &path)?,
             source: dir.display().to_string(),

@@ -3,7 +3,7 @@
 //! for the kernels (output layers transposed, first-layer point rows pre-divided by the length
 //! scale).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use safetensors::{Dtype, SafeTensors};
 
@@ -345,8 +345,8 @@ fn mlp_from_burn(m: &TangentMlp) -> Mlp {
 }
 
 fn file_err(path: &Path, e: impl std::fmt::Display) -> EngineError {
-    EngineError::File {
-        path: PathBuf::from(path),
-        message: e.to_string(),
-    }
+    EngineError::File(crate::files::FileError::invalid(
+        path.display(),
+        e.to_string(),
+    ))
 }

@@ -194,13 +194,10 @@ pub fn encode(bind: &Skeleton, frames: &[Skeleton], frame_time: f32) -> String {
 
 /// Writes BVH `text` to `path` atomically.
 pub fn write_text(path: &Path, text: &str) -> Result<(), ExportError> {
-    let io = |source| ExportError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut file = AtomicFile::create(path).map_err(io)?;
-    file.write_all(text.as_bytes()).map_err(io)?;
-    file.commit().map_err(io)
+    let io = super::cannot_write(path);
+    let mut file = AtomicFile::create(path).map_err(&io)?;
+    file.write_all(text.as_bytes()).map_err(&io)?;
+    file.commit().map_err(&io)
 }
 
 /// Writes [`encode`]'s text to `path` atomically.

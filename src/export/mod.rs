@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
+use crate::files::FileError;
 use crate::template::RenderMesh;
 
 /// Why an export failed. Nothing is left at the destination when it does.
@@ -36,25 +37,19 @@ pub enum ExportError {
         /// The destination.
         path: PathBuf,
     },
-    /// Writing failed.
-    #[error("{path}: cannot write: {source}")]
-    Io {
-        /// The destination.
-        path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// The texture file is unusable.
-    #[error("{path}: not a PNG or JPEG texture: {message}")]
-    BadTexture {
-        /// The texture file.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
+    /// Writing the destination or reading the texture failed, or the texture file is not a
+    /// usable PNG or JPEG.
+    #[error(transparent)]
+    File(#[from] FileError),
     /// The mesh is unusable (empty, non-finite, or inconsistent with its skin).
     #[error("cannot export: {0}")]
     BadMesh(String),
+}
+
+/// The error of a failed write of `path`, as a closure for `map_err`.
+pub(crate) fn cannot_write(path: &Path) -> impl Fn(std::io::Error) -> ExportError + use<> {
+    let name = path.display().to_string();
+    move |source| ExportError::File(FileError::write(&name, source))
 }
 
 /// Why encoded bytes are not a usable texture.
@@ -82,13 +77,10 @@ pub struct Texture {
 impl Texture {
     /// Reads and checks a PNG or JPEG file.
     pub fn from_file(path: &Path) -> Result<Texture, ExportError> {
-        let bytes = std::fs::read(path).map_err(|source| ExportError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Texture::from_bytes(bytes).map_err(|e| ExportError::BadTexture {
-            path: path.to_path_buf(),
-            message: e.to_string(),
+        let name = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| FileError::io(&name, e))?;
+        Texture::from_bytes(bytes).map_err(|e| {
+            FileError::invalid(&name, format!("not a PNG or JPEG texture: {e}")).into()
         })
     }
 
@@ -169,10 +161,7 @@ pub fn export(path: &Path, export: &ExportMesh) -> Result<Vec<PathBuf>, ExportEr
         path: path.to_path_buf(),
     })?;
     check_mesh(export)?;
-    let io = |source| ExportError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
+    let io = cannot_write(path);
     match format {
         Format::Glb | Format::Gltf => {
             let bytes = gltf::encode(export, format == Format::Glb)?;
@@ -183,25 +172,19 @@ pub fn export(path: &Path, export: &ExportMesh) -> Result<Vec<PathBuf>, ExportEr
     }
 }
 
-/// USD files hold one hand: a scene of two is refused (write one file per hand with `--hand`).
-fn usd_one_hand(path: &Path) -> Result<(), ExportError> {
-    if usd::is_usd(path)? {
-        return Err(ExportError::BadMesh(format!(
-            "{}: a USD file holds one hand here; pick one with --hand (or write glTF)",
-            path.display()
-        )));
-    }
-    Ok(())
-}
-
 /// Writes several hands (a scene: usually a left and a right one) into one file: a glTF with a
-/// mesh, material and (when given) skin per hand, or one OBJ with an object and group per
-/// hand. `hands` pairs each export with its name (`"left hand"`, `"right hand"`).
+/// mesh, material and (when given) skin per hand, one OBJ with an object and group per hand,
+/// or a USD layer with a prim per hand (`/Hands/RightHand`, ...). `hands` pairs each export
+/// with its name (`"left hand"`, `"right hand"`).
 pub fn export_scene(
     path: &Path,
     hands: &[(ExportMesh, &str)],
 ) -> Result<Vec<PathBuf>, ExportError> {
-    usd_one_hand(path)?;
+    if usd::is_usd(path)? {
+        let names: Vec<String> = hands.iter().map(|(_, n)| usd::prim_name(n)).collect();
+        let items = usd_hands(hands.iter().map(|(e, _)| (e, usd::Motion::Still)), &names)?;
+        return usd::write_scene(path, &items, 30.0);
+    }
     let format = Format::from_path(path).ok_or_else(|| ExportError::UnknownFormat {
         path: path.to_path_buf(),
     })?;
@@ -211,10 +194,7 @@ pub fn export_scene(
     for (e, _) in hands {
         check_mesh(e)?;
     }
-    let io = |source| ExportError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
+    let io = cannot_write(path);
     match format {
         Format::Glb | Format::Gltf => {
             let items: Vec<(&ExportMesh, Option<&JointAnimation>, &str)> =
@@ -230,6 +210,36 @@ pub fn export_scene(
     }
 }
 
+/// The hands of a USD scene, each checked, named `names` in order.
+fn usd_hands<'a>(
+    hands: impl Iterator<Item = (&'a ExportMesh<'a>, usd::Motion<'a>)>,
+    names: &'a [String],
+) -> Result<Vec<usd::UsdHand<'a>>, ExportError> {
+    let items: Vec<usd::UsdHand> = hands
+        .zip(names)
+        .map(|((export, motion), name)| usd::UsdHand {
+            export,
+            motion,
+            name,
+        })
+        .collect();
+    if items.is_empty() {
+        return Err(ExportError::BadMesh("the scene has no hands".into()));
+    }
+    for h in &items {
+        check_mesh(h.export)?;
+    }
+    Ok(items)
+}
+
+/// The frame rate of a clip's frame times (30 for a single frame).
+fn clip_fps(times: &[f32]) -> f32 {
+    match times {
+        [a, .., b] if b > a => (times.len() - 1) as f32 / (b - a),
+        _ => 30.0,
+    }
+}
+
 /// Writes a skinned glTF (`.glb` or `.gltf`) whose animation moves the skin's joints through
 /// `animation`'s frames. The skin's own `world_from_joint` is the bind pose.
 pub fn export_animated(
@@ -242,10 +252,7 @@ pub fn export_animated(
         if export.skin.is_none() {
             return Err(ExportError::BadMesh("an animation needs a skin".into()));
         }
-        let fps = match animation.times.as_slice() {
-            [a, .., b] if b > a => (animation.times.len() - 1) as f32 / (b - a),
-            _ => 30.0,
-        };
+        let fps = clip_fps(&animation.times);
         return usd::write(path, export, usd::Motion::Joints(animation), fps);
     }
     let format = Format::from_path(path).filter(|f| *f != Format::Obj);
@@ -259,10 +266,7 @@ pub fn export_animated(
         return Err(ExportError::BadMesh("an animation needs a skin".into()));
     }
     let bytes = gltf::encode_animated(export, Some(animation), format == Format::Glb)?;
-    write_atomic(path, &bytes).map_err(|source| ExportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    write_atomic(path, &bytes).map_err(cannot_write(path))?;
     Ok(vec![path.to_path_buf()])
 }
 
@@ -292,7 +296,21 @@ pub fn export_animated_scene(
     path: &Path,
     hands: &[(ExportMesh, &JointAnimation, crate::hand::Hand)],
 ) -> Result<Vec<PathBuf>, ExportError> {
-    usd_one_hand(path)?;
+    if usd::is_usd(path)? {
+        let names: Vec<String> = hands
+            .iter()
+            .map(|(_, _, h)| usd::prim_name(&format!("{h} hand")))
+            .collect();
+        let motions = hands.iter().map(|(e, a, _)| (e, usd::Motion::Joints(a)));
+        for (e, _, _) in hands {
+            if e.skin.is_none() {
+                return Err(ExportError::BadMesh("an animation needs a skin".into()));
+            }
+        }
+        let items = usd_hands(motions, &names)?;
+        let fps = hands.first().map_or(30.0, |(_, a, _)| clip_fps(&a.times));
+        return usd::write_scene(path, &items, fps);
+    }
     let format = Format::from_path(path).filter(|f| *f != Format::Obj);
     let Some(format) = format else {
         return Err(ExportError::UnknownFormat {
@@ -312,10 +330,7 @@ pub fn export_animated_scene(
         .map(|((e, a, _), n)| (e, Some(*a), n.as_str()))
         .collect();
     let bytes = gltf::encode_scene(&items, format == Format::Glb)?;
-    write_atomic(path, &bytes).map_err(|source| ExportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    write_atomic(path, &bytes).map_err(cannot_write(path))?;
     Ok(vec![path.to_path_buf()])
 }
 

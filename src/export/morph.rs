@@ -40,13 +40,6 @@ pub struct MorphWriter {
     bounds: Vec<(Vec3, Vec3)>,
 }
 
-fn io_error(path: &Path) -> impl Fn(std::io::Error) -> ExportError + '_ {
-    move |source| ExportError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
 fn unit_normals(normals: &[Vec3]) -> Vec<Vec3> {
     normals
         .iter()
@@ -80,7 +73,7 @@ impl MorphWriter {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),
         };
-        let io = io_error(path);
+        let io = super::cannot_write(path);
         let mut scratch =
             BufWriter::with_capacity(1 << 20, tempfile::tempfile_in(dir).map_err(&io)?);
         let base = RenderMesh {
@@ -168,7 +161,7 @@ impl MorphWriter {
             .collect();
         let lo = dp.iter().fold(Vec3::INFINITY, |a, &p| a.min(p));
         let hi = dp.iter().fold(Vec3::NEG_INFINITY, |a, &p| a.max(p));
-        let io = io_error(&self.path);
+        let io = super::cannot_write(&self.path);
         self.scratch
             .write_all(bytemuck::cast_slice(&dp))
             .map_err(&io)?;
@@ -189,11 +182,11 @@ impl MorphWriter {
                 self.times.len()
             )));
         }
-        let io = io_error(&self.path);
-        let mut scratch = self.scratch.into_inner().map_err(|e| ExportError::Io {
-            path: self.path.clone(),
-            source: e.into_error(),
-        })?;
+        let io = super::cannot_write(&self.path);
+        let mut scratch = self
+            .scratch
+            .into_inner()
+            .map_err(|e| super::cannot_write(&self.path)(e.into_error()))?;
         let bin_len = scratch.stream_position().map_err(&io)?;
         let (root, marker) = gltf_root(&self.base, &self.times, &self.bounds, bin_len, self.binary);
         scratch.seek(SeekFrom::Start(0)).map_err(&io)?;

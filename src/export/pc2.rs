@@ -30,10 +30,7 @@ impl Pc2Writer {
         frames: usize,
         start_frame: f32,
     ) -> Result<Pc2Writer, ExportError> {
-        let io = |source| ExportError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
+        let io = super::cannot_write(path);
         let (Ok(v), Ok(f)) = (i32::try_from(vertices), i32::try_from(frames)) else {
             return Err(ExportError::BadMesh(
                 "too many vertices or frames for PC2".into(),
@@ -44,7 +41,7 @@ impl Pc2Writer {
                 "a point cache needs vertices and frames".into(),
             ));
         }
-        let mut file = AtomicFile::create(path).map_err(io)?;
+        let mut file = AtomicFile::create(path).map_err(&io)?;
         let mut head = Vec::with_capacity(HEADER_BYTES);
         head.extend_from_slice(b"POINTCACHE2\0");
         head.extend_from_slice(&1i32.to_le_bytes());
@@ -52,7 +49,7 @@ impl Pc2Writer {
         head.extend_from_slice(&start_frame.to_le_bytes());
         head.extend_from_slice(&1.0f32.to_le_bytes());
         head.extend_from_slice(&f.to_le_bytes());
-        file.write_all(&head).map_err(io)?;
+        file.write_all(&head).map_err(&io)?;
         Ok(Pc2Writer {
             path: path.to_path_buf(),
             file,
@@ -94,10 +91,7 @@ impl Pc2Writer {
         } else {
             self.file.write_all(bytes)
         }
-        .map_err(|source| ExportError::Io {
-            path: self.path.clone(),
-            source,
-        })?;
+        .map_err(super::cannot_write(&self.path))?;
         self.written += 1;
         Ok(())
     }
@@ -110,10 +104,7 @@ impl Pc2Writer {
                 self.written, self.frames
             )));
         }
-        self.file.commit().map_err(|source| ExportError::Io {
-            path: self.path.clone(),
-            source,
-        })
+        self.file.commit().map_err(super::cannot_write(&self.path))
     }
 }
 

@@ -27,7 +27,7 @@ use std::path::Path;
 use glam::{Mat4, Vec3};
 
 use super::skin::parent_from_joint;
-use super::{AtomicFile, ExportError, ExportMesh, Texture};
+use super::{AtomicFile, ExportError, ExportMesh, ExportSkin, Texture};
 use crate::template::RenderMesh;
 
 /// The surface of every frame, for a point cache.
@@ -133,6 +133,17 @@ fn joint_paths(names: &[String], parents: &[Option<usize>]) -> Vec<String> {
         .collect()
 }
 
+/// One hand of a USD layer: its mesh, skin and texture, its motion and its prim's name.
+#[derive(Clone, Copy)]
+pub struct UsdHand<'a> {
+    /// The mesh, skin and texture.
+    pub export: &'a ExportMesh<'a>,
+    /// Its motion over the layer's frames.
+    pub motion: Motion<'a>,
+    /// The prim's name (`RightHand`, `LeftHand`; the one hand of a layer is `Hand`).
+    pub name: &'a str,
+}
+
 /// The `.usda` text of `export` with `motion`; `texture` is the texture's file name as the
 /// layer refers to it (beside it, or inside the `.usdz`).
 pub fn encode_usda(
@@ -141,18 +152,92 @@ pub fn encode_usda(
     texture: Option<&str>,
     fps: f32,
 ) -> Result<String, ExportError> {
-    let mesh: &RenderMesh = export.mesh;
-    let skin = export.skin;
-    let times: &[f32] = match motion {
-        Motion::Still => &[],
-        Motion::Joints(a) => &a.times,
-        Motion::Points(c) => &c.times,
+    let hand = UsdHand {
+        export,
+        motion,
+        name: "Hand",
     };
-    if let Motion::Joints(a) = motion {
+    encode_usda_scene(&[(hand, texture)], fps)
+}
+
+/// The `.usda` text of several hands, each with the file name of its texture. One hand is the
+/// layer's `/Hand`; two or more are `/Hands/NAME` under an assembly `Xform`, `/Hands` the
+/// default prim.
+pub fn encode_usda_scene(
+    hands: &[(UsdHand, Option<&str>)],
+    fps: f32,
+) -> Result<String, ExportError> {
+    if hands.is_empty() {
+        return Err(ExportError::BadMesh("the scene has no hands".into()));
+    }
+    for (h, _) in hands {
+        check_motion(h)?;
+    }
+    let times = hands.iter().flat_map(|(h, _)| match h.motion {
+        Motion::Still => &[][..],
+        Motion::Joints(a) => &a.times[..],
+        Motion::Points(c) => &c.times[..],
+    });
+    let span = times.fold(None, |span: Option<(f32, f32)>, &t| {
+        Some(span.map_or((t, t), |(a, b)| (a.min(t), b.max(t))))
+    });
+    let vertices: usize = hands
+        .iter()
+        .map(|(h, _)| h.export.mesh.positions.len())
+        .sum();
+    let mut o = String::with_capacity(64 * vertices);
+    let top = if hands.len() == 1 { "Hand" } else { "Hands" };
+    let _ = writeln!(o, "#usda 1.0\n(");
+    let _ = writeln!(
+        o,
+        "    defaultPrim = \"{top}\"\n    metersPerUnit = 1\n    upAxis = \"Y\""
+    );
+    if let Some((first, last)) = span {
+        let _ = writeln!(
+            o,
+            "    startTimeCode = {}\n    endTimeCode = {}\n    timeCodesPerSecond = {fps}\n    framesPerSecond = {fps}",
+            time_code(first, fps),
+            time_code(last, fps)
+        );
+    }
+    let _ = writeln!(o, "    doc = \"PHRIT hand, written by phrit\"\n)\n");
+    if let [(hand, texture)] = hands {
+        hand_prim(&mut o, "/Hand", hand, *texture, fps);
+        return Ok(o);
+    }
+    let _ = writeln!(o, "def Xform \"Hands\" (\n    kind = \"assembly\"\n)\n{{");
+    for (i, (hand, texture)) in hands.iter().enumerate() {
+        let mut prim = String::with_capacity(64 * hand.export.mesh.positions.len());
+        hand_prim(
+            &mut prim,
+            &format!("/Hands/{}", hand.name),
+            hand,
+            *texture,
+            fps,
+        );
+        if i > 0 {
+            o.push('\n');
+        }
+        for line in prim.lines() {
+            if !line.is_empty() {
+                o.push_str("    ");
+            }
+            o.push_str(line);
+            o.push('\n');
+        }
+    }
+    o.push_str("}\n");
+    Ok(o)
+}
+
+/// Checks that `hand`'s motion fits its mesh and skin.
+fn check_motion(hand: &UsdHand) -> Result<(), ExportError> {
+    let (mesh, skin) = (hand.export.mesh, hand.export.skin);
+    if let Motion::Joints(a) = hand.motion {
         let skin = skin.ok_or_else(|| ExportError::BadMesh("an animation needs a skin".into()))?;
         a.check(skin.names.len())?;
     }
-    if let Motion::Points(c) = motion {
+    if let Motion::Points(c) = hand.motion {
         let n = mesh.positions.len();
         if c.positions.len() != c.times.len()
             || c.normals.len() != c.times.len()
@@ -164,96 +249,110 @@ pub fn encode_usda(
             )));
         }
     }
-    // A frame's time code; times that are whole frames give whole codes.
-    let code = |t: f32| {
-        let c = f64::from(t) * f64::from(fps);
-        if (c - c.round()).abs() < 1e-3 {
-            c.round()
-        } else {
-            c
-        }
-    };
-    let mut o = String::with_capacity(64 * mesh.positions.len());
-    let _ = writeln!(o, "#usda 1.0\n(");
+    Ok(())
+}
+
+/// The prim of one hand at `path` (`/Hand`, `/Hands/RightHand`): a `SkelRoot` with its
+/// skeleton (or an `Xform` without one), its mesh and its material.
+fn hand_prim(o: &mut String, path: &str, hand: &UsdHand, texture: Option<&str>, fps: f32) {
+    let (mesh, skin, motion) = (hand.export.mesh, hand.export.skin, hand.motion);
+    let kind = if skin.is_some() { "SkelRoot" } else { "Xform" };
+    let name = path.rsplit('/').next().unwrap_or("Hand");
     let _ = writeln!(
         o,
-        "    defaultPrim = \"Hand\"\n    metersPerUnit = 1\n    upAxis = \"Y\""
+        "def {kind} \"{name}\" (\n    kind = \"component\"\n)\n{{"
     );
-    if let (Some(first), Some(last)) = (times.first(), times.last()) {
-        let _ = writeln!(
-            o,
-            "    startTimeCode = {}\n    endTimeCode = {}\n    timeCodesPerSecond = {fps}\n    framesPerSecond = {fps}",
-            code(*first),
-            code(*last)
-        );
-    }
-    let _ = writeln!(o, "    doc = \"PHRIT hand, written by phrit\"\n)\n");
-    let root = if skin.is_some() { "SkelRoot" } else { "Xform" };
-    let _ = writeln!(o, "def {root} \"Hand\" (\n    kind = \"component\"\n)\n{{");
-    // The skeleton and its animation.
     if let Some(skin) = skin {
-        let paths = joint_paths(&skin.names, &skin.parents);
-        let tokens: Vec<String> = paths.iter().map(|p| format!("\"{p}\"")).collect();
-        let joints = tokens.join(", ");
-        let bind: Vec<Mat4> = skin
-            .world_from_joint
-            .iter()
-            .map(|w| Mat4::from(*w))
-            .collect();
-        let rest: Vec<Mat4> = (0..skin.names.len())
-            .map(|k| Mat4::from(parent_from_joint(&skin.world_from_joint, &skin.parents, k)))
-            .collect();
+        skeleton_prim(o, path, skin, motion, fps);
+    }
+    mesh_prim(o, path, mesh, skin, motion, fps);
+    material(o, path, texture);
+    o.push_str("}\n");
+}
+
+/// A frame's time code at `fps`; times that are whole frames give whole codes.
+fn time_code(t: f32, fps: f32) -> f64 {
+    let c = f64::from(t) * f64::from(fps);
+    if (c - c.round()).abs() < 1e-3 {
+        c.round()
+    } else {
+        c
+    }
+}
+
+/// The `Skeleton` prim of `skin`, with its `SkelAnimation` when `motion` moves the joints.
+fn skeleton_prim(o: &mut String, path: &str, skin: &ExportSkin, motion: Motion, fps: f32) {
+    let paths = joint_paths(&skin.names, &skin.parents);
+    let tokens: Vec<String> = paths.iter().map(|p| format!("\"{p}\"")).collect();
+    let joints = tokens.join(", ");
+    let bind: Vec<Mat4> = skin
+        .world_from_joint
+        .iter()
+        .map(|w| Mat4::from(*w))
+        .collect();
+    let rest: Vec<Mat4> = (0..skin.names.len())
+        .map(|k| Mat4::from(parent_from_joint(&skin.world_from_joint, &skin.parents, k)))
+        .collect();
+    let _ = writeln!(
+        o,
+        "    def Skeleton \"Skeleton\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
+    );
+    let _ = writeln!(o, "        uniform token[] joints = [{joints}]");
+    o.push_str("        uniform matrix4d[] bindTransforms = ");
+    matrices(o, &bind);
+    o.push_str("\n        uniform matrix4d[] restTransforms = ");
+    matrices(o, &rest);
+    o.push('\n');
+    if let Motion::Joints(a) = motion {
         let _ = writeln!(
             o,
-            "    def Skeleton \"Skeleton\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
+            "        rel skel:animationSource = <{path}/Skeleton/Motion>\n\n        def SkelAnimation \"Motion\"\n        {{"
         );
-        let _ = writeln!(o, "        uniform token[] joints = [{joints}]");
-        o.push_str("        uniform matrix4d[] bindTransforms = ");
-        matrices(&mut o, &bind);
-        o.push_str("\n        uniform matrix4d[] restTransforms = ");
-        matrices(&mut o, &rest);
-        o.push('\n');
-        if let Motion::Joints(a) = motion {
-            let _ = writeln!(
-                o,
-                "        rel skel:animationSource = </Hand/Skeleton/Motion>\n\n        def SkelAnimation \"Motion\"\n        {{"
-            );
-            let _ = writeln!(o, "            uniform token[] joints = [{joints}]");
-            let mut translations =
-                String::from("            float3[] translations.timeSamples = {\n");
-            let mut rotations = String::from("            quatf[] rotations.timeSamples = {\n");
-            // Per joint, its local translations and rotations over the frames (the glTF
-            // animation's tracks), written frame by frame.
-            let tracks: Vec<(Vec<Vec3>, Vec<glam::Quat>)> = (0..skin.names.len())
-                .map(|k| super::anim::local_tracks(skin, a, k))
+        let _ = writeln!(o, "            uniform token[] joints = [{joints}]");
+        let mut translations = String::from("            float3[] translations.timeSamples = {\n");
+        let mut rotations = String::from("            quatf[] rotations.timeSamples = {\n");
+        // Per joint, its local translations and rotations over the frames (the glTF
+        // animation's tracks), written frame by frame.
+        let tracks: Vec<(Vec<Vec3>, Vec<glam::Quat>)> = (0..skin.names.len())
+            .map(|k| super::anim::local_tracks(skin, a, k))
+            .collect();
+        for (f, t) in a.times.iter().enumerate() {
+            let tr: Vec<Vec3> = tracks.iter().map(|(t, _)| t[f]).collect();
+            let _ = write!(translations, "                {}: ", time_code(*t, fps));
+            vec3s(&mut translations, &tr);
+            translations.push_str(",\n");
+            let q: Vec<String> = tracks
+                .iter()
+                .map(|(_, r)| r[f])
+                .map(|q| format!("({}, {}, {}, {})", q.w, q.x, q.y, q.z))
                 .collect();
-            for (f, t) in a.times.iter().enumerate() {
-                let tr: Vec<Vec3> = tracks.iter().map(|(t, _)| t[f]).collect();
-                let _ = write!(translations, "                {}: ", code(*t));
-                vec3s(&mut translations, &tr);
-                translations.push_str(",\n");
-                let q: Vec<String> = tracks
-                    .iter()
-                    .map(|(_, r)| r[f])
-                    .map(|q| format!("({}, {}, {}, {})", q.w, q.x, q.y, q.z))
-                    .collect();
-                let _ = writeln!(
-                    rotations,
-                    "                {}: [{}],",
-                    code(*t),
-                    q.join(", ")
-                );
-            }
-            translations.push_str("            }\n");
-            rotations.push_str("            }\n");
-            o.push_str(&translations);
-            o.push_str(&rotations);
-            let ones = vec!["(1, 1, 1)"; paths.len()].join(", ");
-            let _ = writeln!(o, "            half3[] scales = [{ones}]\n        }}");
+            let _ = writeln!(
+                rotations,
+                "                {}: [{}],",
+                time_code(*t, fps),
+                q.join(", ")
+            );
         }
-        let _ = writeln!(o, "    }}\n");
+        translations.push_str("            }\n");
+        rotations.push_str("            }\n");
+        o.push_str(&translations);
+        o.push_str(&rotations);
+        let ones = vec!["(1, 1, 1)"; paths.len()].join(", ");
+        let _ = writeln!(o, "            half3[] scales = [{ones}]\n        }}");
     }
-    // The mesh.
+    let _ = writeln!(o, "    }}\n");
+}
+
+/// The `Mesh` prim of `mesh`: its points (or their cache over the frames), normals, UVs and,
+/// with a skin, its joint indices and weights.
+fn mesh_prim(
+    o: &mut String,
+    path: &str,
+    mesh: &RenderMesh,
+    skin: Option<&ExportSkin>,
+    motion: Motion,
+    fps: f32,
+) {
     let schemas = if skin.is_some() {
         "\"SkelBindingAPI\", \"MaterialBindingAPI\""
     } else {
@@ -294,14 +393,14 @@ pub fn encode_usda(
             );
             o.push_str("        point3f[] points.timeSamples = {\n");
             for (t, p) in c.times.iter().zip(&c.positions) {
-                let _ = write!(o, "            {}: ", code(*t));
-                vec3s(&mut o, p);
+                let _ = write!(o, "            {}: ", time_code(*t, fps));
+                vec3s(o, p);
                 o.push_str(",\n");
             }
             o.push_str("        }\n        normal3f[] normals.timeSamples = {\n");
             for (t, n) in c.times.iter().zip(&c.normals) {
-                let _ = write!(o, "            {}: ", code(*t));
-                vec3s(&mut o, n);
+                let _ = write!(o, "            {}: ", time_code(*t, fps));
+                vec3s(o, n);
                 o.push_str(",\n");
             }
             o.push_str("        }\n");
@@ -313,9 +412,9 @@ pub fn encode_usda(
                 lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
             );
             o.push_str("        point3f[] points = ");
-            vec3s(&mut o, &mesh.positions);
+            vec3s(o, &mesh.positions);
             o.push_str("\n        normal3f[] normals = ");
-            vec3s(&mut o, &mesh.normals);
+            vec3s(o, &mesh.normals);
             o.push('\n');
         }
     }
@@ -349,22 +448,20 @@ pub fn encode_usda(
             jw.join(", ")
         );
         o.push_str("        matrix4d primvars:skel:geomBindTransform = ");
-        matrix(&mut o, Mat4::IDENTITY);
-        let _ = writeln!(o, "\n        rel skel:skeleton = </Hand/Skeleton>");
+        matrix(o, Mat4::IDENTITY);
+        let _ = writeln!(o, "\n        rel skel:skeleton = <{path}/Skeleton>");
     }
     let _ = writeln!(
         o,
-        "        uniform token subdivisionScheme = \"none\"\n        rel material:binding = </Hand/Materials/Skin>\n    }}\n"
+        "        uniform token subdivisionScheme = \"none\"\n        rel material:binding = <{path}/Materials/Skin>\n    }}\n"
     );
-    material(&mut o, texture);
-    o.push_str("}\n");
-    Ok(o)
 }
 
-fn material(o: &mut String, texture: Option<&str>) {
+/// The hand's `Materials` scope: a UsdPreviewSurface, with its texture when given.
+fn material(o: &mut String, path: &str, texture: Option<&str>) {
     let _ = writeln!(
         o,
-        "    def Scope \"Materials\"\n    {{\n        def Material \"Skin\"\n        {{\n            token outputs:surface.connect = </Hand/Materials/Skin/Surface.outputs:surface>\n"
+        "    def Scope \"Materials\"\n    {{\n        def Material \"Skin\"\n        {{\n            token outputs:surface.connect = <{path}/Materials/Skin/Surface.outputs:surface>\n"
     );
     let _ = writeln!(
         o,
@@ -374,7 +471,7 @@ fn material(o: &mut String, texture: Option<&str>) {
         Some(_) => {
             let _ = writeln!(
                 o,
-                "                color3f inputs:diffuseColor.connect = </Hand/Materials/Skin/Texture.outputs:rgb>"
+                "                color3f inputs:diffuseColor.connect = <{path}/Materials/Skin/Texture.outputs:rgb>"
             );
         }
         None => {
@@ -392,7 +489,7 @@ fn material(o: &mut String, texture: Option<&str>) {
         );
         let _ = writeln!(
             o,
-            "            def Shader \"Texture\"\n            {{\n                uniform token info:id = \"UsdUVTexture\"\n                asset inputs:file = @{file}@\n                token inputs:sourceColorSpace = \"sRGB\"\n                token inputs:wrapS = \"repeat\"\n                token inputs:wrapT = \"repeat\"\n                float2 inputs:st.connect = </Hand/Materials/Skin/St.outputs:result>\n                float3 outputs:rgb\n            }}"
+            "            def Shader \"Texture\"\n            {{\n                uniform token info:id = \"UsdUVTexture\"\n                asset inputs:file = @{file}@\n                token inputs:sourceColorSpace = \"sRGB\"\n                token inputs:wrapS = \"repeat\"\n                token inputs:wrapT = \"repeat\"\n                float2 inputs:st.connect = <{path}/Materials/Skin/St.outputs:result>\n                float3 outputs:rgb\n            }}"
         );
     }
     let _ = writeln!(o, "        }}\n    }}");
@@ -407,25 +504,48 @@ pub fn write(
     motion: Motion,
     fps: f32,
 ) -> Result<Vec<std::path::PathBuf>, ExportError> {
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| ExportError::Io { path: p, source }
+    let hand = UsdHand {
+        export,
+        motion,
+        name: "Hand",
     };
+    write_scene(path, &[hand], fps)
+}
+
+/// Writes several hands into one layer at `path`, as [`encode_usda_scene`] lays them out
+/// (one hand as [`write`] does), with each hand's texture beside the `.usda` as
+/// `NAME-HAND.png`/`.jpg` (or inside the `.usdz`), atomically. Returns the files written.
+pub fn write_scene(
+    path: &Path,
+    hands: &[UsdHand],
+    fps: f32,
+) -> Result<Vec<std::path::PathBuf>, ExportError> {
+    let io = super::cannot_write;
     let zip = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("usdz"));
     let stem = path
         .file_stem()
         .map_or_else(|| "hand".to_string(), |s| s.to_string_lossy().into_owned());
-    let texture: Option<(&Texture, String)> = export
-        .texture
-        .map(|t| (t, format!("{stem}.{}", t.extension())));
-    let layer = encode_usda(
-        export,
-        motion,
-        texture.as_ref().map(|(_, n)| n.as_str()),
-        fps,
-    )?;
+    let textures: Vec<Option<(&Texture, String)>> = hands
+        .iter()
+        .map(|h| {
+            h.export.texture.map(|t| {
+                let name = match hands {
+                    [_] => format!("{stem}.{}", t.extension()),
+                    _ => format!("{stem}-{}.{}", h.name.to_ascii_lowercase(), t.extension()),
+                };
+                (t, name)
+            })
+        })
+        .collect();
+    let items: Vec<(UsdHand, Option<&str>)> = hands
+        .iter()
+        .zip(&textures)
+        .map(|(h, t)| (*h, t.as_ref().map(|(_, n)| n.as_str())))
+        .collect();
+    let layer = encode_usda_scene(&items, fps)?;
+    let textures: Vec<&(&Texture, String)> = textures.iter().flatten().collect();
     if zip {
         let mut file = AtomicFile::create(path).map_err(io(path))?;
         {
@@ -436,7 +556,7 @@ pub fn write(
             let zerr = |e: zip::result::ZipError| ExportError::BadMesh(format!("usdz: {e}"));
             z.start_file(format!("{stem}.usda"), opts).map_err(zerr)?;
             z.write_all(layer.as_bytes()).map_err(io(path))?;
-            if let Some((t, name)) = &texture {
+            for (t, name) in &textures {
                 z.start_file(name.as_str(), opts).map_err(zerr)?;
                 z.write_all(&t.bytes).map_err(io(path))?;
             }
@@ -448,7 +568,7 @@ pub fn write(
     }
     let mut files: Vec<(std::path::PathBuf, Vec<u8>)> =
         vec![(path.to_path_buf(), layer.into_bytes())];
-    if let Some((t, name)) = texture {
+    for (t, name) in textures {
         files.push((path.with_file_name(name), t.bytes.clone()));
     }
     let refs: Vec<(&Path, &[u8])> = files
@@ -457,4 +577,19 @@ pub fn write(
         .collect();
     super::write_all_atomic(&refs).map_err(io(path))?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
+}
+
+/// A hand's prim name from its display name: `right hand` → `RightHand`.
+pub fn prim_name(name: &str) -> String {
+    let words = name.split(|c: char| !c.is_ascii_alphanumeric());
+    let camel: String = words
+        .filter(|w| !w.is_empty())
+        .map(|w| {
+            let mut c = w.chars();
+            c.next()
+                .map(|f| f.to_ascii_uppercase().to_string() + c.as_str())
+                .unwrap_or_default()
+        })
+        .collect();
+    identifier(&camel)
 }

@@ -8,8 +8,8 @@ use crate::files::FileError;
 /// A keypoint file that could not be read or written.
 #[derive(Debug, Error)]
 pub enum FormatError {
-    /// The file or folder could not be opened or read, or its content is malformed or holds
-    /// no usable keypoints.
+    /// The file or folder could not be opened, read or written, or its content is malformed
+    /// or holds no usable keypoints.
     #[error(transparent)]
     File(#[from] FileError),
     /// The file (or a folder's contents) is over the size limit.
@@ -70,15 +70,6 @@ pub enum FormatError {
         format: &'static str,
         /// Why not.
         problem: String,
-    },
-    /// Writing failed.
-    #[error("{path}: cannot write: {source}")]
-    Write {
-        /// The destination.
-        path: String,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
     },
 }
 

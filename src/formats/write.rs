@@ -21,10 +21,7 @@ pub fn write(path: &Path, rec: &Recording, to: Format) -> Result<Vec<PathBuf>, F
     if rec.hands.is_empty() || rec.frame_count() == 0 {
         return Err(unwritable("the recording has no frames"));
     }
-    let werr = |source| FormatError::Write {
-        path: name.clone(),
-        source,
-    };
+    let werr = |source| FormatError::File(crate::files::FileError::write(&name, source));
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -342,264 +342,40 @@ pub fn personalise(
     }
     std::fs::create_dir_all(work).map_err(|e| folder_err(work, e))?;
     let template = Template::bundled().map_err(|e| folder_err(work, e))?;
-    let key = inputs_key(model, scans);
+    let job = Job {
+        model,
+        scans,
+        opts,
+        work,
+        canonical_fit: model.canonical(&template, opts.fit_resolution)?,
+        template,
+    };
 
     // 1. The fits (saved, so that a resumed run skips them).
-    let fits_path = work.join("fits.json");
-    let saved: Option<SavedFits> = std::fs::read(&fits_path)
-        .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok())
-        .filter(|s: &SavedFits| s.key == key && s.fits.len() == scans.len());
-    let fitter = Fitter::phrit(model, &template, opts.fit_resolution)?;
-    let canonical_fit = model.canonical(&template, opts.fit_resolution)?;
-    let mut fits = Vec::with_capacity(scans.len());
-    let mut skeletons = Vec::with_capacity(scans.len());
-    let mut fitted = Vec::with_capacity(scans.len());
-    let mut right_clouds = Vec::with_capacity(scans.len());
     let fit_start = Instant::now();
-    for (k, scan) in scans.iter().enumerate() {
-        let right = as_right(&scan.cloud, scan.hand)?;
-        let cloud = right.as_ref().unwrap_or(&scan.cloud);
-        let fit = match saved.as_ref().map(|s| s.fits[k].clone()) {
-            Some(f) => f,
-            None => {
-                let stage = Stage::Fit { k, n: scans.len() };
-                let r = fit_scan(
-                    &fitter,
-                    scan,
-                    scan.keypoints,
-                    scan.hand,
-                    opts,
-                    progress,
-                    stage,
-                )
-                .map_err(|e| match e {
-                    PersonalError::Cancelled => e,
-                    e => PersonalError::Scan {
-                        scan: scan.name.clone(),
-                        problem: format!(
-                            "this does not look like a hand: no fit of the hand to it could be made ({e})"
-                        ),
-                    },
-                })?;
-                let gamma = r.gamma.clone().unwrap_or_default();
-                let kp = r.keypoints.map(|p| scan.hand.mirror_point(p));
-                let skel = Skeleton::new(kp, Hand::Right)?;
-                let (before, _) = score_posed(
-                    &model.weights,
-                    &template,
-                    &canonical_fit,
-                    &skel,
-                    &gamma,
-                    cloud,
-                    scan.seen_from_right(),
-                )?;
-                checks::check_looks_like_hand(
-                    &fitter,
-                    model,
-                    &template,
-                    &canonical_fit,
-                    scan,
-                    &before,
-                    opts,
-                )?;
-                ScanFit {
-                    name: scan.name.clone(),
-                    hand: scan.hand.name().to_string(),
-                    keypoints: r.keypoints.iter().map(|p| p.to_array()).collect(),
-                    carried: Vec::new(),
-                    gamma,
-                    fit_seconds: r.seconds,
-                    before,
-                    after: None,
-                    cycle_mm: None,
-                }
-            }
-        };
-        // Given keypoints are the scan's skeleton: the personal surface is carried through
-        // them, so that the model posed to another pose's keypoints of the same kind stays
-        // on the hand (the fit moves them to make up for the shape it cannot reach).
-        let mut fit = fit;
-        fit.carried = match scan.keypoints {
-            Some(given) if opts.keep_keypoints => given.iter().map(|p| p.to_array()).collect(),
-            _ => fit.keypoints.clone(),
-        };
-        let right_skeleton = |kp: &[[f32; 3]]| {
-            Skeleton::new(
-                std::array::from_fn(|i| {
-                    scan.hand
-                        .mirror_point(Vec3::from(kp.get(i).copied().unwrap_or_default()))
-                }),
-                Hand::Right,
-            )
-        };
-        fitted.push(right_skeleton(&fit.keypoints)?);
-        skeletons.push(right_skeleton(&fit.carried)?);
-        fits.push(fit);
-        right_clouds.push(right);
-    }
+    let mut fitted = job.fit_scans(progress)?;
     let fit_seconds = fit_start.elapsed().as_secs_f32();
-    let text = serde_json::to_vec(&SavedFits {
-        key: key.clone(),
-        fits: fits.clone(),
-    })
-    .map_err(|e| folder_err(&fits_path, e))?;
-    crate::files::write_atomic(&fits_path, &text).map_err(|e| folder_err(&fits_path, e))?;
 
     // 2. One hand: the bone lengths agree; its γ and lengths are the fits' means.
-    let lengths: Vec<[f32; NUM_BONES]> = skeletons.iter().map(|s| s.bone_lengths()).collect();
-    for i in 0..lengths.len() {
-        for j in i + 1..lengths.len() {
-            let d = checks::length_difference(&lengths[i], &lengths[j]);
-            if d > SAME_HAND_LOG_RATIO {
-                return Err(PersonalError::DifferentHands {
-                    first: scans[i].name.clone(),
-                    second: scans[j].name.clone(),
-                    percent: d * 100.0,
-                    limit: SAME_HAND_LOG_RATIO * 100.0,
-                });
-            }
-        }
-    }
-    let latent = fits[0].gamma.len();
-    let mut gamma = vec![0.0f32; latent];
-    for f in &fits {
-        for (g, x) in gamma.iter_mut().zip(&f.gamma) {
-            *g += x / fits.len() as f32;
-        }
-    }
-    let mean_lengths: [f32; NUM_BONES] =
-        std::array::from_fn(|b| lengths.iter().map(|l| l[b]).sum::<f32>() / lengths.len() as f32);
+    let (gamma, mean_lengths) = job.one_hand(&fitted)?;
 
     // 3. The scans in canonical space.
     progress(Stage::PullBack, 0.0);
     let folder = model.folder().map_err(|e| folder_err(work, e))?;
     let device = Device::flex().autodiff();
     let (phrit, config, state) = crate::train::load_model(folder.path(), &device)?;
-    let frozen = phrit.valid();
-    let inference = Device::flex();
-    let mut canonical = CanonicalPoints::default();
-    let parts_of: Vec<usize> = canonical_fit
-        .weights
-        .iter()
-        .map(|w| {
-            (0..w.len())
-                .max_by(|&a, &b| w[a].total_cmp(&w[b]))
-                .unwrap_or(0)
-        })
-        .collect();
-    let engine = Engine::new(model.weights.clone(), &template.rest, canonical_fit.clone())?;
-    for (k, skel) in skeletons.iter().enumerate() {
-        let cloud = right_clouds[k].as_ref().unwrap_or(&scans[k].cloud);
-        let posed = engine.pose_mesh(skel, &gamma)?;
-        let normals = posed.vertex_normals();
-        let flat: Vec<[f32; 3]> = posed.positions.iter().map(|p| p.to_array()).collect();
-        let tree = ImmutableKdTree::<f32, 3>::new_from_slice(&flat)
-            .map_err(|e| folder_err(work, format!("cannot index the fitted mesh: {e:?}")))?;
-        let stride = cloud
-            .points
-            .len()
-            .div_ceil(opts.points_per_scan.max(1))
-            .max(1);
-        let (mut pts, mut nrm, mut parts) = (Vec::new(), Vec::new(), Vec::new());
-        for i in (0..cloud.points.len()).step_by(stride) {
-            let p = cloud.points[i];
-            let v = tree
-                .query(&p.to_array())
-                .nearest_one::<SquaredEuclidean<f32>>()
-                .execute()
-                .item as usize;
-            let mut n = cloud.normals[i];
-            if n.dot(normals[v]) < 0.0 {
-                n = -n;
-            }
-            pts.push(p);
-            nrm.push(n);
-            parts.push(parts_of[v]);
-        }
-        let carried = pullback::ScanPoints {
-            points: &pts,
-            normals: &nrm,
-            parts: &parts,
-        };
-        let mut pulled = pull_back(&frozen, &template.rest, skel, &gamma, carried, &inference);
-        let (before, after) = pullback::correct_cycle(
-            &model.weights,
-            &template,
-            skel,
-            &gamma,
-            &mut pulled,
-            carried,
-            opts.cycle_steps,
-        )?;
-        fits[k].cycle_mm = Some([before * 1e3, after * 1e3]);
-        canonical.extend(pulled);
-    }
-    let trained = |pts: &[Vec3]| crate::engine::refnet_sdf(&model.weights, pts);
-    let domain = Domain::sample(
-        &canonical.points,
-        16 * opts.refine.domain.max(256),
-        opts.refine.keep_beyond_m,
-        opts.refine.seed,
-        &trained,
-    );
+    let canonical = job.carry_to_canonical(&phrit.valid(), &gamma, &mut fitted)?;
 
     // 4. The refinement, checkpointed.
     let refine_start = Instant::now();
-    let mut refinement = Refinement::new(phrit.refnet.clone());
-    let checkpoint = work.join("refnet.safetensors");
-    let optim_path = work.join("refnet-optimizer.bin");
-    let step_path = work.join("refnet-step.json");
-    if let Some(step) = std::fs::read_to_string(&step_path)
-        .ok()
-        .and_then(|s| s.trim().parse::<usize>().ok())
-        && saved.is_some()
-        && checkpoint.exists()
-        && optim_path.exists()
-    {
-        let mut net = refinement.net.clone();
-        let mut store = burn::store::SafetensorsStore::from_file(&checkpoint);
-        use burn::store::ModuleSnapshot;
-        net.load_from(&mut store)
-            .map_err(|e| folder_err(&checkpoint, e))?;
-        let rec = burn::optim::OptimizerRecord::load(optim_path.clone())
-            .map_err(|e| folder_err(&optim_path, format!("{e:?}")))?;
-        refinement = Refinement {
-            net,
-            optim: refinement.optim.load_record(rec),
-            step,
-        };
-    }
-    let steps = opts.refine.steps;
-    let mut last = None;
-    while refinement.step < steps {
-        let until = (refinement.step + opts.checkpoint_every.max(1)).min(steps);
-        let mut cancelled = false;
-        let mut report = |s: usize, _: &RefineLosses| {
-            cancelled = !progress(Stage::Refine { step: s, steps }, s as f32 / steps as f32);
-            !cancelled
-        };
-        last = refinement
-            .run(
-                &canonical,
-                &domain,
-                &opts.refine,
-                until,
-                &device,
-                &mut report,
-            )
-            .or(last);
-        if cancelled {
-            return Err(PersonalError::Cancelled);
-        }
-        folder::save_refinement(&refinement, &checkpoint, &optim_path, &step_path)?;
-    }
+    let (refinement, losses) = job.refine(&phrit, &canonical, fitted.resumed, &device, progress)?;
     let refine_seconds = refine_start.elapsed().as_secs_f32();
 
     // 5. The personal model: the refined RefNet, this hand's one shape code.
     let mut personal = phrit.valid();
     personal.refnet = refinement.inference();
-    let latent_t = Tensor::<1>::from_floats(gamma.as_slice(), &inference).reshape([1, latent]);
+    let latent_t =
+        Tensor::<1>::from_floats(gamma.as_slice(), &Device::flex()).reshape([1, gamma.len()]);
     personal.codes = Param::from_tensor(latent_t);
     let personal = personal.with_stable_ids();
     let mut config = config;
@@ -610,40 +386,14 @@ pub fn personalise(
 
     // 6. Scores after, in each scan's fitted pose.
     progress(Stage::Score, 0.0);
-    let weights = Weights::load(work)?;
-    let canonical_after = extract_canonical(&weights, &template, opts.resolution);
-    let canonical_before = model.canonical(&template, opts.resolution)?;
-    for (k, skel) in skeletons.iter().enumerate() {
-        let cloud = right_clouds[k].as_ref().unwrap_or(&scans[k].cloud);
-        let (before, _) = score_posed(
-            &model.weights,
-            &template,
-            &canonical_before,
-            &fitted[k],
-            &fits[k].gamma,
-            cloud,
-            scans[k].seen_from_right(),
-        )?;
-        let eye = scans[k].seen_from_right();
-        let (after, _) = score_posed(
-            &weights,
-            &template,
-            &canonical_after,
-            skel,
-            &gamma,
-            cloud,
-            eye,
-        )?;
-        fits[k].before = before;
-        fits[k].after = Some(after);
-    }
+    job.score_after(&gamma, &mut fitted)?;
     let report = PersonalReport {
         base_model: model.source.clone(),
-        scans: fits,
+        scans: fitted.fits,
         bone_lengths: mean_lengths.to_vec(),
         canonical_points: canonical.len(),
         refine: opts.refine,
-        losses: last,
+        losses,
         seconds: start.elapsed().as_secs_f32(),
         fit_seconds,
         refine_seconds,
@@ -652,4 +402,367 @@ pub fn personalise(
     let text = serde_json::to_vec_pretty(&report).map_err(|e| folder_err(&path, e))?;
     crate::files::write_atomic(&path, &text).map_err(|e| folder_err(&path, e))?;
     Ok(report)
+}
+
+/// One run of [`personalise`]: its inputs, and what every stage reads.
+struct Job<'a> {
+    model: &'a LoadedModel,
+    scans: &'a [ScanInput],
+    opts: &'a PersonaliseOptions,
+    work: &'a Path,
+    template: Template,
+    /// The model's canonical mesh at the fit's resolution.
+    canonical_fit: crate::model::infer::Canonical,
+}
+
+/// The scans' fits, one entry per scan.
+struct Fitted {
+    /// The fits and their scores.
+    fits: Vec<ScanFit>,
+    /// The right-hand skeleton each scan is carried through (given keypoints or the fit's).
+    carried: Vec<Skeleton>,
+    /// The fit's own right-hand skeleton.
+    fitted: Vec<Skeleton>,
+    /// The scan as a right hand, where it had to be mirrored.
+    right_clouds: Vec<Option<Cloud>>,
+    /// Whether the fits came from an earlier run's work folder.
+    resumed: bool,
+}
+
+impl Fitted {
+    /// Scan `k`'s cloud as a right hand.
+    fn right_cloud<'s>(&'s self, scans: &'s [ScanInput], k: usize) -> &'s Cloud {
+        self.right_clouds[k].as_ref().unwrap_or(&scans[k].cloud)
+    }
+}
+
+impl Job<'_> {
+    /// Stage 1: fits every scan (or takes the work folder's fits of the same inputs) and
+    /// checks each looks like a hand; saves the fits.
+    fn fit_scans(
+        &self,
+        progress: &mut dyn FnMut(Stage, f32) -> bool,
+    ) -> Result<Fitted, PersonalError> {
+        let (model, scans, opts, template) = (self.model, self.scans, self.opts, &self.template);
+        let key = inputs_key(model, scans);
+        let fits_path = self.work.join("fits.json");
+        let saved: Option<SavedFits> = std::fs::read(&fits_path)
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok())
+            .filter(|s: &SavedFits| s.key == key && s.fits.len() == scans.len());
+        let fitter = Fitter::phrit(model, template, opts.fit_resolution)?;
+        let mut out = Fitted {
+            fits: Vec::with_capacity(scans.len()),
+            carried: Vec::with_capacity(scans.len()),
+            fitted: Vec::with_capacity(scans.len()),
+            right_clouds: Vec::with_capacity(scans.len()),
+            resumed: saved.is_some(),
+        };
+        for (k, scan) in scans.iter().enumerate() {
+            let right = as_right(&scan.cloud, scan.hand)?;
+            let cloud = right.as_ref().unwrap_or(&scan.cloud);
+            let mut fit = match saved.as_ref().map(|s| s.fits[k].clone()) {
+                Some(f) => f,
+                None => self.fit_one(&fitter, k, cloud, progress)?,
+            };
+            // Given keypoints are the scan's skeleton: the personal surface is carried through
+            // them, so that the model posed to another pose's keypoints of the same kind stays
+            // on the hand (the fit moves them to make up for the shape it cannot reach).
+            fit.carried = match scan.keypoints {
+                Some(given) if opts.keep_keypoints => given.iter().map(|p| p.to_array()).collect(),
+                _ => fit.keypoints.clone(),
+            };
+            let right_skeleton = |kp: &[[f32; 3]]| {
+                Skeleton::new(
+                    std::array::from_fn(|i| {
+                        scan.hand
+                            .mirror_point(Vec3::from(kp.get(i).copied().unwrap_or_default()))
+                    }),
+                    Hand::Right,
+                )
+            };
+            out.fitted.push(right_skeleton(&fit.keypoints)?);
+            out.carried.push(right_skeleton(&fit.carried)?);
+            out.fits.push(fit);
+            out.right_clouds.push(right);
+        }
+        let text = serde_json::to_vec(&SavedFits {
+            key,
+            fits: out.fits.clone(),
+        })
+        .map_err(|e| folder_err(&fits_path, e))?;
+        crate::files::write_atomic(&fits_path, &text).map_err(|e| folder_err(&fits_path, e))?;
+        Ok(out)
+    }
+
+    /// Fits scan `k` (its right-hand cloud `cloud`), scores the fit and checks that it looks
+    /// like a hand of its side.
+    fn fit_one(
+        &self,
+        fitter: &Fitter,
+        k: usize,
+        cloud: &Cloud,
+        progress: &mut dyn FnMut(Stage, f32) -> bool,
+    ) -> Result<ScanFit, PersonalError> {
+        let scan = &self.scans[k];
+        let stage = Stage::Fit {
+            k,
+            n: self.scans.len(),
+        };
+        let r = fit_scan(
+            fitter,
+            scan,
+            scan.keypoints,
+            scan.hand,
+            self.opts,
+            progress,
+            stage,
+        )
+        .map_err(|e| match e {
+            PersonalError::Cancelled => e,
+            e => PersonalError::Scan {
+                scan: scan.name.clone(),
+                problem: format!(
+                    "this does not look like a hand: no fit of the hand to it could be made ({e})"
+                ),
+            },
+        })?;
+        let gamma = r.gamma.clone().unwrap_or_default();
+        let kp = r.keypoints.map(|p| scan.hand.mirror_point(p));
+        let skel = Skeleton::new(kp, Hand::Right)?;
+        let (before, _) = score_posed(
+            &self.model.weights,
+            &self.template,
+            &self.canonical_fit,
+            &skel,
+            &gamma,
+            cloud,
+            scan.seen_from_right(),
+        )?;
+        checks::check_looks_like_hand(
+            fitter,
+            self.model,
+            &self.template,
+            &self.canonical_fit,
+            scan,
+            &before,
+            self.opts,
+        )?;
+        Ok(ScanFit {
+            name: scan.name.clone(),
+            hand: scan.hand.name().to_string(),
+            keypoints: r.keypoints.iter().map(|p| p.to_array()).collect(),
+            carried: Vec::new(),
+            gamma,
+            fit_seconds: r.seconds,
+            before,
+            after: None,
+            cycle_mm: None,
+        })
+    }
+
+    /// Stage 2: checks the scans are of one hand (their bone lengths agree) and returns its
+    /// shape code and bone lengths, the means of the fits'.
+    fn one_hand(&self, fitted: &Fitted) -> Result<(Vec<f32>, [f32; NUM_BONES]), PersonalError> {
+        let scans = self.scans;
+        let lengths: Vec<[f32; NUM_BONES]> =
+            fitted.carried.iter().map(|s| s.bone_lengths()).collect();
+        for i in 0..lengths.len() {
+            for j in i + 1..lengths.len() {
+                let d = checks::length_difference(&lengths[i], &lengths[j]);
+                if d > SAME_HAND_LOG_RATIO {
+                    return Err(PersonalError::DifferentHands {
+                        first: scans[i].name.clone(),
+                        second: scans[j].name.clone(),
+                        percent: d * 100.0,
+                        limit: SAME_HAND_LOG_RATIO * 100.0,
+                    });
+                }
+            }
+        }
+        let fits = &fitted.fits;
+        let mut gamma = vec![0.0f32; fits[0].gamma.len()];
+        for f in fits {
+            for (g, x) in gamma.iter_mut().zip(&f.gamma) {
+                *g += x / fits.len() as f32;
+            }
+        }
+        let mean_lengths: [f32; NUM_BONES] = std::array::from_fn(|b| {
+            lengths.iter().map(|l| l[b]).sum::<f32>() / lengths.len() as f32
+        });
+        Ok((gamma, mean_lengths))
+    }
+
+    /// Stage 3: carries each scan's points (thinned to `points_per_scan`) into canonical
+    /// space through its carried skeleton and the InvDeformNets of `frozen`, with the cycle
+    /// correction; records each scan's cycle error.
+    fn carry_to_canonical(
+        &self,
+        frozen: &crate::model::Phrit,
+        gamma: &[f32],
+        fitted: &mut Fitted,
+    ) -> Result<CanonicalPoints, PersonalError> {
+        let (model, template, work) = (self.model, &self.template, self.work);
+        let inference = Device::flex();
+        let mut canonical = CanonicalPoints::default();
+        let parts_of: Vec<usize> = self
+            .canonical_fit
+            .weights
+            .iter()
+            .map(|w| {
+                (0..w.len())
+                    .max_by(|&a, &b| w[a].total_cmp(&w[b]))
+                    .unwrap_or(0)
+            })
+            .collect();
+        let engine = Engine::new(
+            model.weights.clone(),
+            &template.rest,
+            self.canonical_fit.clone(),
+        )?;
+        for (k, skel) in fitted.carried.iter().enumerate() {
+            let cloud = fitted.right_cloud(self.scans, k);
+            let posed = engine.pose_mesh(skel, gamma)?;
+            let normals = posed.vertex_normals();
+            let flat: Vec<[f32; 3]> = posed.positions.iter().map(|p| p.to_array()).collect();
+            let tree = ImmutableKdTree::<f32, 3>::new_from_slice(&flat)
+                .map_err(|e| folder_err(work, format!("cannot index the fitted mesh: {e:?}")))?;
+            let stride = cloud
+                .points
+                .len()
+                .div_ceil(self.opts.points_per_scan.max(1))
+                .max(1);
+            let (mut pts, mut nrm, mut parts) = (Vec::new(), Vec::new(), Vec::new());
+            for i in (0..cloud.points.len()).step_by(stride) {
+                let p = cloud.points[i];
+                let v = tree
+                    .query(&p.to_array())
+                    .nearest_one::<SquaredEuclidean<f32>>()
+                    .execute()
+                    .item as usize;
+                let mut n = cloud.normals[i];
+                if n.dot(normals[v]) < 0.0 {
+                    n = -n;
+                }
+                pts.push(p);
+                nrm.push(n);
+                parts.push(parts_of[v]);
+            }
+            let carried = pullback::ScanPoints {
+                points: &pts,
+                normals: &nrm,
+                parts: &parts,
+            };
+            let mut pulled = pull_back(frozen, &template.rest, skel, gamma, carried, &inference);
+            let (before, after) = pullback::correct_cycle(
+                &model.weights,
+                template,
+                skel,
+                gamma,
+                &mut pulled,
+                carried,
+                self.opts.cycle_steps,
+            )?;
+            fitted.fits[k].cycle_mm = Some([before * 1e3, after * 1e3]);
+            canonical.extend(pulled);
+        }
+        Ok(canonical)
+    }
+
+    /// Stage 4: refines `phrit`'s RefNet on the canonical points, checkpointed in the work
+    /// folder (resumed from there when the fits were). Returns it with its last losses.
+    fn refine(
+        &self,
+        phrit: &crate::model::Phrit,
+        canonical: &CanonicalPoints,
+        resumed: bool,
+        device: &Device,
+        progress: &mut dyn FnMut(Stage, f32) -> bool,
+    ) -> Result<(Refinement, Option<RefineLosses>), PersonalError> {
+        let (opts, work) = (self.opts, self.work);
+        let trained = |pts: &[Vec3]| crate::engine::refnet_sdf(&self.model.weights, pts);
+        let domain = Domain::sample(
+            &canonical.points,
+            16 * opts.refine.domain.max(256),
+            opts.refine.keep_beyond_m,
+            opts.refine.seed,
+            &trained,
+        );
+        let mut refinement = Refinement::new(phrit.refnet.clone());
+        let checkpoint = work.join("refnet.safetensors");
+        let optim_path = work.join("refnet-optimizer.bin");
+        let step_path = work.join("refnet-step.json");
+        if let Some(step) = std::fs::read_to_string(&step_path)
+            .ok()
+            .and_then(|s| s.trim().parse::<usize>().ok())
+            && resumed
+            && checkpoint.exists()
+            && optim_path.exists()
+        {
+            let mut net = refinement.net.clone();
+            let mut store = burn::store::SafetensorsStore::from_file(&checkpoint);
+            use burn::store::ModuleSnapshot;
+            net.load_from(&mut store)
+                .map_err(|e| folder_err(&checkpoint, e))?;
+            let rec = burn::optim::OptimizerRecord::load(optim_path.clone())
+                .map_err(|e| folder_err(&optim_path, format!("{e:?}")))?;
+            refinement = Refinement {
+                net,
+                optim: refinement.optim.load_record(rec),
+                step,
+            };
+        }
+        let steps = opts.refine.steps;
+        let mut last = None;
+        while refinement.step < steps {
+            let until = (refinement.step + opts.checkpoint_every.max(1)).min(steps);
+            let mut cancelled = false;
+            let mut report = |s: usize, _: &RefineLosses| {
+                cancelled = !progress(Stage::Refine { step: s, steps }, s as f32 / steps as f32);
+                !cancelled
+            };
+            last = refinement
+                .run(canonical, &domain, &opts.refine, until, device, &mut report)
+                .or(last);
+            if cancelled {
+                return Err(PersonalError::Cancelled);
+            }
+            folder::save_refinement(&refinement, &checkpoint, &optim_path, &step_path)?;
+        }
+        Ok((refinement, last))
+    }
+
+    /// Stage 6: scores the plain fit and the personal model (written in the work folder,
+    /// posed to the carried keypoints with `gamma`) against each scan.
+    fn score_after(&self, gamma: &[f32], fitted: &mut Fitted) -> Result<(), PersonalError> {
+        let (model, template, opts) = (self.model, &self.template, self.opts);
+        let weights = Weights::load(self.work)?;
+        let canonical_after = extract_canonical(&weights, template, opts.resolution);
+        let canonical_before = model.canonical(template, opts.resolution)?;
+        for k in 0..self.scans.len() {
+            let cloud = fitted.right_cloud(self.scans, k);
+            let eye = self.scans[k].seen_from_right();
+            let (before, _) = score_posed(
+                &model.weights,
+                template,
+                &canonical_before,
+                &fitted.fitted[k],
+                &fitted.fits[k].gamma,
+                cloud,
+                eye,
+            )?;
+            let (after, _) = score_posed(
+                &weights,
+                template,
+                &canonical_after,
+                &fitted.carried[k],
+                gamma,
+                cloud,
+                eye,
+            )?;
+            fitted.fits[k].before = before;
+            fitted.fits[k].after = Some(after);
+        }
+        Ok(())
+    }
 }

@@ -18,22 +18,9 @@ pub use solve::{Agreement, NodeTrack, RigHand, SolveOptions};
 /// Why retargeting failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RetargetError {
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// A file is not what it should be.
-    #[error("{path}: {problem}")]
-    Invalid {
-        /// The file.
-        path: String,
-        /// What is wrong.
-        problem: String,
-    },
+    /// A file could not be read or written, or is not what it should be.
+    #[error(transparent)]
+    File(#[from] crate::files::FileError),
     /// The rig has no finger bones that could be found.
     #[error("{rig}: no finger bones found: {detail}")]
     NoFingers {
@@ -66,12 +53,9 @@ pub enum RetargetError {
 }
 
 impl RetargetError {
-    /// An [`RetargetError::Invalid`] for `path`.
+    /// Unusable content of the file at `path`.
     pub fn invalid(path: &str, problem: impl Into<String>) -> RetargetError {
-        RetargetError::Invalid {
-            path: path.to_string(),
-            problem: problem.into(),
-        }
+        RetargetError::File(crate::files::FileError::invalid(path, problem))
     }
 }
 

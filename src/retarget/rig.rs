@@ -85,10 +85,7 @@ impl Rig {
     /// Reads a rig from a `.glb`, `.vrm` or `.gltf` file.
     pub fn open(path: &Path) -> Result<Rig, RetargetError> {
         let name = path.display().to_string();
-        let io = |source| RetargetError::Io {
-            path: name.clone(),
-            source,
-        };
+        let io = |source| RetargetError::File(crate::files::FileError::io(&name, source));
         let size = std::fs::metadata(path).map_err(io)?.len();
         if size > MAX_RIG_BYTES {
             return Err(RetargetError::invalid(

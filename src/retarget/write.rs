@@ -181,7 +181,7 @@ pub fn save(
 ) -> Result<Vec<std::path::PathBuf>, RetargetError> {
     let io = |p: &Path| {
         let path = p.display().to_string();
-        move |source| RetargetError::Io { path, source }
+        move |source| RetargetError::File(crate::files::FileError::write(&path, source))
     };
     let mut files = Vec::new();
     if let Some(p) = out {

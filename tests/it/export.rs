@@ -389,14 +389,71 @@ fn usd_skinned_animated_point_cache_and_packaged() {
             assert_eq!(name, "pose.usda");
         }
     }
-    // Binary USD is not written, with the way to get it; a USD scene holds one hand.
+    // Binary USD is not written, with the way to get it.
     let e2 = export::export(&dir.path().join("x.usdc"), &e).unwrap_err();
     assert!(e2.to_string().contains("usdcat"), "{e2}");
-    let scene = export::export_scene(
-        &dir.path().join("two.usda"),
-        &[(e.clone(), "right hand"), (e.clone(), "left hand")],
-    )
-    .unwrap_err();
-    assert!(scene.to_string().contains("holds one hand"), "{scene}");
-    assert!(!dir.path().join("x.usdc").exists() && !dir.path().join("two.usda").exists());
+    assert!(!dir.path().join("x.usdc").exists());
+    // Two hands in one layer: a prim each under /Hands, each with its own skeleton, binding,
+    // material and texture file.
+    let two = dir.path().join("two.usda");
+    let files =
+        export::export_scene(&two, &[(e.clone(), "right hand"), (e.clone(), "left hand")]).unwrap();
+    assert_eq!(
+        files,
+        vec![
+            two.clone(),
+            dir.path().join("two-righthand.png"),
+            dir.path().join("two-lefthand.png")
+        ]
+    );
+    let text = std::fs::read_to_string(&two).unwrap();
+    for needle in [
+        "defaultPrim = \"Hands\"",
+        "def Xform \"Hands\" (\n    kind = \"assembly\"",
+        "    def SkelRoot \"RightHand\"",
+        "    def SkelRoot \"LeftHand\"",
+        "rel skel:skeleton = </Hands/RightHand/Skeleton>",
+        "rel skel:skeleton = </Hands/LeftHand/Skeleton>",
+        "rel material:binding = </Hands/LeftHand/Materials/Skin>",
+        "asset inputs:file = @two-lefthand.png@",
+    ] {
+        assert!(text.contains(needle), "{needle}");
+    }
+    assert!(!text.contains("</Hand/"), "no path of a one-hand layer");
+    assert_eq!(
+        text.matches("uniform token[] joints").count(),
+        2,
+        "a skeleton per hand"
+    );
+    // Animated, both hands move in one layer; a hand without a skin is refused, leaving nothing.
+    let anim = dir.path().join("two-clip.usdz");
+    let items = [
+        (e.clone(), &animation, phrit::hand::Hand::Right),
+        (e.clone(), &animation, phrit::hand::Hand::Left),
+    ];
+    assert_eq!(
+        export::export_animated_scene(&anim, &items).unwrap(),
+        vec![anim.clone()]
+    );
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(&anim).unwrap()).unwrap();
+    assert_eq!(archive.len(), 3, "the layer and a texture per hand");
+    let mut layer = String::new();
+    std::io::Read::read_to_string(&mut archive.by_index(0).unwrap(), &mut layer).unwrap();
+    assert_eq!(
+        layer.matches("def SkelAnimation \"Motion\"").count(),
+        2,
+        "an animation per hand"
+    );
+    assert!(layer.contains("rel skel:animationSource = </Hands/LeftHand/Skeleton/Motion>"));
+    let unskinned = ExportMesh {
+        skin: None,
+        ..e.clone()
+    };
+    let bad = dir.path().join("bad-two.usda");
+    let items = [
+        (e.clone(), &animation, phrit::hand::Hand::Right),
+        (unskinned, &animation, phrit::hand::Hand::Left),
+    ];
+    assert!(export::export_animated_scene(&bad, &items).is_err());
+    assert!(!bad.exists());
 }
