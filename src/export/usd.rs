@@ -513,7 +513,7 @@ pub fn write(
 }
 
 /// Writes several hands into one layer at `path`, as [`encode_usda_scene`] lays them out
-/// (one hand as [`write`] does), with each hand's texture beside the `.usda` as
+/// (one hand as [`write()`] does), with each hand's texture beside the `.usda` as
 /// `NAME-HAND.png`/`.jpg` (or inside the `.usdz`), atomically. Returns the files written.
 pub fn write_scene(
     path: &Path,
