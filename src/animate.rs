@@ -101,11 +101,7 @@ impl Clip {
 
     /// Frames per second: the clip's mean rate (30 for a single frame).
     pub fn fps(&self) -> f32 {
-        let n = self.times.len();
-        if n < 2 {
-            return 30.0;
-        }
-        (n - 1) as f32 / self.times[n - 1]
+        export::clip_fps(&self.times)
     }
 
     /// The clip's bone lengths (per bone, the median over frames).

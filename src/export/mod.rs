@@ -223,17 +223,14 @@ fn usd_hands<'a>(
             name,
         })
         .collect();
-    if items.is_empty() {
-        return Err(ExportError::BadMesh("the scene has no hands".into()));
-    }
     for h in &items {
         check_mesh(h.export)?;
     }
     Ok(items)
 }
 
-/// The frame rate of a clip's frame times (30 for a single frame).
-fn clip_fps(times: &[f32]) -> f32 {
+/// The frame rate of a clip's frame times: their mean rate (30 for a single frame).
+pub fn clip_fps(times: &[f32]) -> f32 {
     match times {
         [a, .., b] if b > a => (times.len() - 1) as f32 / (b - a),
         _ => 30.0,
@@ -249,9 +246,6 @@ pub fn export_animated(
 ) -> Result<Vec<PathBuf>, ExportError> {
     if usd::is_usd(path)? {
         check_mesh(export)?;
-        if export.skin.is_none() {
-            return Err(ExportError::BadMesh("an animation needs a skin".into()));
-        }
         let fps = clip_fps(&animation.times);
         return usd::write(path, export, usd::Motion::Joints(animation), fps);
     }
@@ -302,11 +296,6 @@ pub fn export_animated_scene(
             .map(|(_, _, h)| usd::prim_name(&format!("{h} hand")))
             .collect();
         let motions = hands.iter().map(|(e, a, _)| (e, usd::Motion::Joints(a)));
-        for (e, _, _) in hands {
-            if e.skin.is_none() {
-                return Err(ExportError::BadMesh("an animation needs a skin".into()));
-            }
-        }
         let items = usd_hands(motions, &names)?;
         let fps = hands.first().map_or(30.0, |(_, a, _)| clip_fps(&a.times));
         return usd::write_scene(path, &items, fps);

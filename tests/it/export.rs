@@ -375,6 +375,18 @@ fn usd_skinned_animated_point_cache_and_packaged() {
     let bad = dir.path().join("bad.usda");
     assert!(export::usd::write(&bad, &plain, export::usd::Motion::Points(&short), 30.0).is_err());
     assert!(!bad.exists());
+    // An animation without a skin, and a scene without hands, are refused by name.
+    let e3 = export::export_animated(&bad, &plain, &animation).unwrap_err();
+    assert!(e3.to_string().contains("an animation needs a skin"), "{e3}");
+    let e3 = export::export_animated_scene(
+        &bad,
+        &[(plain.clone(), &animation, phrit::hand::Hand::Right)],
+    )
+    .unwrap_err();
+    assert!(e3.to_string().contains("an animation needs a skin"), "{e3}");
+    let e3 = export::export_scene(&bad, &[]).unwrap_err();
+    assert!(e3.to_string().contains("the scene has no hands"), "{e3}");
+    assert!(!bad.exists());
     // USDZ: an uncompressed zip, the layer first, every file's data 64-byte aligned.
     let z = dir.path().join("pose.usdz");
     export::export(&z, &e).unwrap();
