@@ -1,5 +1,5 @@
 //! Seeing hands: MediaPipe's palm detector and hand-landmark model (Apache-2.0, bundled in
-//! `assets/detector` as ONNX) run by tract, with MediaPipe's pipeline around them, step for
+//! `assets/detector` as float32 TFLite files) run by tract, with MediaPipe's pipeline around them, step for
 //! step as its `HandLandmarkTrackingCpu` graph runs it: the photo letterboxed onto the palm
 //! detector's 192 × 192 input, anchors, box decoding and weighted non-maximum suppression, a
 //! rotated square crop of each palm for the landmark model's 224 × 224 input, and its 21

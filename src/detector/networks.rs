@@ -1,34 +1,35 @@
 //! The two networks, run by tract: MediaPipe's palm detector and full hand-landmark model,
-//! converted once from the `.tflite` files of the `mediapipe` 0.10.21 wheel to ONNX
-//! (`assets/detector/convert.sh`) and bundled in the binary.
+//! rewritten once from the `.tflite` files of the `mediapipe` 0.10.21 wheel into float32
+//! `.tflite` files that tract-tflite reads (`assets/detector/convert.sh`), bundled in the
+//! binary.
 
 use std::sync::Arc;
 
-use tract_onnx::prelude::*;
+use tract_tflite::prelude::*;
 
 use super::error::DetectError;
 use super::landmarks::{LANDMARK_INPUT, RawLandmarks};
 use super::palm::{BOX_VALUES, NUM_ANCHORS, PALM_INPUT};
 use crate::skeleton::NUM_KEYPOINTS;
 
-/// The palm detector (`palm_detection_full.tflite`, as ONNX).
-const PALM_ONNX: &[u8] = include_bytes!("../../assets/detector/palm_detection_full.onnx");
+/// The palm detector (`palm_detection_full.tflite`, float32).
+const PALM_TFLITE: &[u8] = include_bytes!("../../assets/detector/palm_detection_full.tflite");
 
-/// The hand-landmark model (`hand_landmark_full.tflite`, as ONNX).
-const LANDMARK_ONNX: &[u8] = include_bytes!("../../assets/detector/hand_landmark_full.onnx");
+/// The hand-landmark model (`hand_landmark_full.tflite`, float32).
+const LANDMARK_TFLITE: &[u8] = include_bytes!("../../assets/detector/hand_landmark_full.tflite");
 
 /// A network ready to run on tract.
 type Plan = Arc<TypedRunnableModel>;
 
-/// Loads an ONNX network with one `[1, side, side, 3]` float input and optimises it.
+/// Loads a TFLite network with one `[1, side, side, 3]` float input and optimises it.
 fn load(name: &str, bytes: &[u8], side: usize) -> Result<Plan, DetectError> {
     let fail = |e: TractError| DetectError::Network {
         network: name.to_string(),
         problem: format!("{e:#}"),
     };
-    tract_onnx::onnx()
+    tract_tflite::tflite()
         .model_for_read(&mut std::io::Cursor::new(bytes))
-        .and_then(|m| m.with_input_fact(0, f32::fact([1, side, side, 3]).into()))
+        .and_then(|m| m.with_input_fact(0, f32::fact([1, side, side, 3])))
         .and_then(|m| m.into_optimized())
         .and_then(|m| m.into_runnable())
         .map_err(fail)
@@ -73,8 +74,8 @@ impl Networks {
     /// Loads the bundled networks.
     pub fn bundled() -> Result<Networks, DetectError> {
         Ok(Networks {
-            palm: load("palm_detection_full", PALM_ONNX, PALM_INPUT)?,
-            landmark: load("hand_landmark_full", LANDMARK_ONNX, LANDMARK_INPUT)?,
+            palm: load("palm_detection_full", PALM_TFLITE, PALM_INPUT)?,
+            landmark: load("hand_landmark_full", LANDMARK_TFLITE, LANDMARK_INPUT)?,
         })
     }
 
