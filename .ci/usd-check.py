@@ -5,7 +5,9 @@
 #   skin FILE CLIP.json FRAME  - UsdSkel's joint world positions at FRAME are the clip's keypoints
 #                                (a two-hand layer, /Hands/RightHand and /Hands/LeftHand, against
 #                                a two-hand clip's "hands": {"right": [...], "left": [...]})
-#   points FILE FRAME.obj FRAME - the point cache's points at FRAME are the OBJ's vertices
+#   points FILE FRAME.obj FRAME [LEFT.obj] - the point cache's points at FRAME are the OBJ's
+#                                vertices (a two-hand layer: the right hand's against FRAME.obj,
+#                                the left's against LEFT.obj)
 #   still FILE                 - opens and passes the checks (a pose)
 # Prints "usd OK ..." and exits 0, or exits non-zero saying what is wrong.
 import json
@@ -78,15 +80,19 @@ if mode == "skin":
         sys.exit(f"FAIL {path}: UsdSkel's joints at frame {frame} are {worst * 1000:.3f} mm off the clip's keypoints")
     print(f"usd OK {path}: {len(hands)} hand(s), {joints} joints at frame {frame} within {worst * 1000:.4f} mm of the clip; {checks} pass (usd-core {Usd.GetVersion()})")
 elif mode == "points":
-    obj, frame = sys.argv[3], int(sys.argv[4])
-    verts = [list(map(float, l.split()[1:4])) for l in open(obj) if l.startswith("v ")]
-    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Hand/Mesh"))
-    pts = mesh.GetPointsAttr().Get(Usd.TimeCode(frame))
-    if len(pts) != len(verts):
-        sys.exit(f"FAIL {path}: {len(pts)} points, the OBJ has {len(verts)} vertices")
-    worst = max(max(abs(p[i] - v[i]) for i in range(3)) for p, v in zip(pts, verts))
+    frame = int(sys.argv[4])
+    objs = {None: sys.argv[3], "right": sys.argv[3], "left": sys.argv[5] if len(sys.argv) > 5 else None}
+    worst, points = 0.0, 0
+    for prim, side in hands:
+        verts = [list(map(float, l.split()[1:4])) for l in open(objs[side]) if l.startswith("v ")]
+        mesh = UsdGeom.Mesh(stage.GetPrimAtPath(prim + "/Mesh"))
+        pts = mesh.GetPointsAttr().Get(Usd.TimeCode(frame))
+        if len(pts) != len(verts):
+            sys.exit(f"FAIL {path}: {prim} has {len(pts)} points, its OBJ {len(verts)} vertices")
+        worst = max([worst] + [max(abs(p[i] - v[i]) for i in range(3)) for p, v in zip(pts, verts)])
+        points += len(pts)
     if worst > 1e-4:
         sys.exit(f"FAIL {path}: the points at frame {frame} are {worst * 1000:.3f} mm off the OBJ's")
-    print(f"usd OK {path}: {len(pts)} points at frame {frame} within {worst * 1000:.4f} mm of the OBJ; {checks} pass (usd-core {Usd.GetVersion()})")
+    print(f"usd OK {path}: {len(hands)} hand(s), {points} points at frame {frame} within {worst * 1000:.4f} mm of the OBJ; {checks} pass (usd-core {Usd.GetVersion()})")
 else:
     print(f"usd OK {path}: {len(hands)} hand(s), opens and passes {checks} (usd-core {Usd.GetVersion()})")

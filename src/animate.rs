@@ -1,7 +1,7 @@
 //! Animated export of a keypoint clip: per-frame skeletons of one hand (after the motion
 //! clean-up) go out as a skinned glTF with an animation of its joints, a morph-target glTF of
 //! PHRIT's exact surface per frame, BVH, or a PC2 point cache beside an OBJ of the first frame.
-//! Two hands ([`export_hands`]) share one skinned glTF, or write a file per hand.
+//! Two hands ([`export_hands`]) share one skinned glTF or USD layer, or write a file per hand.
 //!
 //! The bind (rest) pose of the skinned glTF and of the BVH is the template's rest pose with the
 //! clip's bone lengths ([`Clip::bind`]); one shape code holds for every frame.
@@ -237,19 +237,8 @@ pub fn export(
             vec![path.to_path_buf()]
         }
         Target::UsdPoints => {
-            let first = frame_mesh(posing, gamma, &clip.frames[0], 0)?;
+            let (first, cache) = point_cache(clip, posing, gamma, progress)?;
             vertices = first.positions.len();
-            let mut cache = export::usd::PointCache {
-                times: clip.times.clone(),
-                positions: vec![first.positions.clone()],
-                normals: vec![first.normals.clone()],
-            };
-            progress(1);
-            stream(clip, posing, gamma, 1, progress, |mesh| {
-                cache.positions.push(mesh.positions.clone());
-                cache.normals.push(mesh.normals.clone());
-                Ok(())
-            })?;
             let e = ExportMesh {
                 mesh: &first,
                 skin: None,
@@ -287,6 +276,28 @@ pub fn export(
         bytes: total_bytes(&files),
         files,
     })
+}
+
+/// The first frame's mesh and every frame's surface of `clip`, for a USD point cache.
+fn point_cache(
+    clip: &Clip,
+    posing: &Posing,
+    gamma: &[f32],
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<(RenderMesh, export::usd::PointCache), AnimateError> {
+    let first = frame_mesh(posing, gamma, &clip.frames[0], 0)?;
+    let mut cache = export::usd::PointCache {
+        times: clip.times.clone(),
+        positions: vec![first.positions.clone()],
+        normals: vec![first.normals.clone()],
+    };
+    progress(1);
+    stream(clip, posing, gamma, 1, progress, |mesh| {
+        cache.positions.push(mesh.positions.clone());
+        cache.normals.push(mesh.normals.clone());
+        Ok(())
+    })?;
+    Ok((first, cache))
 }
 
 /// The size of `files` on disk, in bytes.
@@ -329,8 +340,9 @@ pub fn hand_path(path: &Path, hand: Hand) -> PathBuf {
 
 /// Exports one clip per hand (one or two, the same frames and times): a skinned glTF holds
 /// every hand in one file (a mesh and skin per hand, named `right hand` and `left hand`, one
-/// animation moving them all); the other targets hold one hand per file, so two hands write
-/// one file each at [`hand_path`]. One shape code holds for both hands.
+/// animation moving them all), and so does USD (UsdSkel or a point cache: a prim per hand
+/// under `/Hands`); the other targets hold one hand per file, so two hands write one file each
+/// at [`hand_path`]. One shape code holds for both hands.
 pub fn export_hands(
     path: &Path,
     target: Target,
@@ -378,6 +390,9 @@ pub fn export_hands(
             files,
         });
     }
+    if let Target::UsdPoints = target {
+        return usd_point_caches(path, clips, posing, gamma, progress);
+    }
     let mut total = Summary {
         frames,
         fps: first.fps(),
@@ -402,6 +417,51 @@ pub fn export_hands(
         }
     }
     Ok(total)
+}
+
+/// Two or more hands' point caches in one USD layer (`/Hands/RightHand`, `/Hands/LeftHand`).
+fn usd_point_caches(
+    path: &Path,
+    clips: &[Clip],
+    posing: &Posing,
+    gamma: &[f32],
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Summary, AnimateError> {
+    let caches = clips
+        .iter()
+        .map(|c| point_cache(c, posing, gamma, progress))
+        .collect::<Result<Vec<_>, AnimateError>>()?;
+    let exports: Vec<ExportMesh> = caches
+        .iter()
+        .map(|(mesh, _)| ExportMesh {
+            mesh,
+            skin: None,
+            texture: None,
+        })
+        .collect();
+    let names: Vec<String> = clips
+        .iter()
+        .map(|c| export::usd::prim_name(&format!("{} hand", c.hand)))
+        .collect();
+    let hands: Vec<export::usd::UsdHand> = exports
+        .iter()
+        .zip(&caches)
+        .zip(&names)
+        .map(|((export, (_, cache)), name)| export::usd::UsdHand {
+            export,
+            motion: export::usd::Motion::Points(cache),
+            name,
+        })
+        .collect();
+    let fps = clips[0].fps();
+    let files = export::usd::write_scene(path, &hands, fps)?;
+    Ok(Summary {
+        frames: clips[0].frames.len(),
+        fps,
+        vertices: caches.iter().map(|(m, _)| m.positions.len()).sum(),
+        bytes: total_bytes(&files),
+        files,
+    })
 }
 
 /// Poses frames `start..` in parallel batches and hands each mesh, in order, to `sink`.
@@ -616,6 +676,29 @@ mod tests {
             ]
         );
         assert!(s.files.iter().all(|f| f.exists()) && !bvh.exists());
+        // A USD point cache holds both hands in one layer, each with its own frames.
+        let usd = dir.path().join("both.usda");
+        let s = export_hands(
+            &usd,
+            Target::UsdPoints,
+            &clips,
+            &Posing::lbs(&t),
+            &[],
+            &nothing,
+        )
+        .expect("usd");
+        assert_eq!(s.files, std::slice::from_ref(&usd));
+        let text = std::fs::read_to_string(&usd).expect("usda");
+        for prim in ["def Xform \"RightHand\"", "def Xform \"LeftHand\""] {
+            assert!(text.contains(prim), "{prim}");
+        }
+        let right = text.find("\"RightHand\"").expect("right");
+        let left = text.find("\"LeftHand\"").expect("left");
+        let samples = |t: &str| t.matches("point3f[] points.timeSamples").count();
+        assert_eq!(
+            (samples(&text[right..left]), samples(&text[left..])),
+            (1, 1)
+        );
         // Clips on different clocks are refused, and nothing is written.
         let (_, short) = clip(Hand::Left, 5);
         let clips = [clips[0].clone(), short];

@@ -23,8 +23,8 @@ pub struct AnimateArgs {
     /// Output: .glb or .gltf (skinned, or morph targets with --mode morph), .usda or .usdz
     /// (UsdSkel, or a point cache with --mode morph), .bvh, or .pc2 (with an .obj of the first
     /// frame beside it). Both hands of a two-hand file (without
-    /// --hand) go into one skinned glTF or UsdSkel layer, or for morph, BVH and PC2 into one
-    /// file per hand, `NAME-right.EXT` and `NAME-left.EXT`.
+    /// --hand) go into one skinned glTF or USD layer (UsdSkel or point cache), or for morph
+    /// glTF, BVH and PC2 into one file per hand, `NAME-right.EXT` and `NAME-left.EXT`.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// glTF only: `skin` animates the 16-part skeleton (small, editable); `morph` stores
