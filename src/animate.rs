@@ -431,30 +431,20 @@ fn usd_point_caches(
         .iter()
         .map(|c| point_cache(c, posing, gamma, progress))
         .collect::<Result<Vec<_>, AnimateError>>()?;
-    let exports: Vec<ExportMesh> = caches
+    let hands: Vec<(ExportMesh, &export::usd::PointCache, Hand)> = caches
         .iter()
-        .map(|(mesh, _)| ExportMesh {
-            mesh,
-            skin: None,
-            texture: None,
-        })
-        .collect();
-    let names: Vec<String> = clips
-        .iter()
-        .map(|c| export::usd::prim_name(&format!("{} hand", c.hand)))
-        .collect();
-    let hands: Vec<export::usd::UsdHand> = exports
-        .iter()
-        .zip(&caches)
-        .zip(&names)
-        .map(|((export, (_, cache)), name)| export::usd::UsdHand {
-            export,
-            motion: export::usd::Motion::Points(cache),
-            name,
+        .zip(clips)
+        .map(|((mesh, cache), c)| {
+            let e = ExportMesh {
+                mesh,
+                skin: None,
+                texture: None,
+            };
+            (e, cache, c.hand)
         })
         .collect();
     let fps = clips[0].fps();
-    let files = export::usd::write_scene(path, &hands, fps)?;
+    let files = export::export_point_caches(path, &hands)?;
     Ok(Summary {
         frames: clips[0].frames.len(),
         fps,

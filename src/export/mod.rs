@@ -229,6 +229,26 @@ fn usd_hands<'a>(
     Ok(items)
 }
 
+/// The USD prim names of hands named after their sides (`RightHand`, `LeftHand`).
+fn usd_names(hands: impl Iterator<Item = crate::hand::Hand>) -> Vec<String> {
+    hands
+        .map(|h| usd::prim_name(&format!("{h} hand")))
+        .collect()
+}
+
+/// Writes several hands' point caches into one USD layer (`.usda` or `.usdz`), each a prim
+/// under `/Hands` named after its side, as [`export_animated_scene`] names them.
+pub fn export_point_caches(
+    path: &Path,
+    hands: &[(ExportMesh, &usd::PointCache, crate::hand::Hand)],
+) -> Result<Vec<PathBuf>, ExportError> {
+    let names = usd_names(hands.iter().map(|(_, _, h)| *h));
+    let motions = hands.iter().map(|(e, c, _)| (e, usd::Motion::Points(c)));
+    let items = usd_hands(motions, &names)?;
+    let fps = hands.first().map_or(30.0, |(_, c, _)| clip_fps(&c.times));
+    usd::write_scene(path, &items, fps)
+}
+
 /// The frame rate of a clip's frame times: their mean rate (30 for a single frame).
 pub fn clip_fps(times: &[f32]) -> f32 {
     match times {
@@ -291,10 +311,7 @@ pub fn export_animated_scene(
     hands: &[(ExportMesh, &JointAnimation, crate::hand::Hand)],
 ) -> Result<Vec<PathBuf>, ExportError> {
     if usd::is_usd(path)? {
-        let names: Vec<String> = hands
-            .iter()
-            .map(|(_, _, h)| usd::prim_name(&format!("{h} hand")))
-            .collect();
+        let names = usd_names(hands.iter().map(|(_, _, h)| *h));
         let motions = hands.iter().map(|(e, a, _)| (e, usd::Motion::Joints(a)));
         let items = usd_hands(motions, &names)?;
         let fps = hands.first().map_or(30.0, |(_, a, _)| clip_fps(&a.times));
