@@ -37,7 +37,7 @@ pub enum AnimateError {
     #[error("{0}")]
     Clip(String),
     /// The destination's extension is not one we write.
-    #[error("{}: unknown animation format (use .glb, .gltf, .bvh or .pc2)", path.display())]
+    #[error("{}: unknown animation format (use .glb, .gltf, .usda, .usdc, .usdz, .bvh or .pc2)", path.display())]
     UnknownFormat {
         /// The destination.
         path: PathBuf,
@@ -149,22 +149,27 @@ pub enum Target {
     Bvh,
     /// A PC2 point cache, with an OBJ of the first frame beside it.
     Pc2,
-    /// A USD point cache (`.usda`, `.usdz`): every frame's surface as time-sampled points.
+    /// A USD point cache (`.usda`, `.usdc`, `.usdz`): every frame's surface as time-sampled points.
     UsdPoints,
 }
 
 impl Target {
     /// The target a path's extension names; `morph` picks morph targets over a skin for glTF.
     pub fn from_path(path: &Path, morph: bool) -> Option<Target> {
+        // USD: UsdSkel (the skin path, routed by the extension) or a point cache.
+        if crate::export::usd::is_usd(path) {
+            return Some(if morph {
+                Target::UsdPoints
+            } else {
+                Target::Skin { binary: true }
+            });
+        }
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
         Some(match (ext.as_str(), morph) {
             ("glb", false) => Target::Skin { binary: true },
             ("gltf", false) => Target::Skin { binary: false },
             ("glb", true) => Target::Morph { binary: true },
             ("gltf", true) => Target::Morph { binary: false },
-            // USD: UsdSkel (the skin path, routed by the extension) or a point cache.
-            ("usda" | "usdz", false) => Target::Skin { binary: true },
-            ("usda" | "usdz", true) => Target::UsdPoints,
             ("bvh", _) => Target::Bvh,
             ("pc2", _) => Target::Pc2,
             _ => return None,

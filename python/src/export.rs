@@ -74,9 +74,11 @@ pub fn pose_and_export(model: &Model, a: ExportArgs<'_>) -> PyResult<Vec<PathBuf
     let gamma = model.one_gamma(a.gamma.as_ref())?;
     let (path, texture, skinned) = (a.path, a.texture, a.skinned);
     Ok(py.detach(|| -> Res<Vec<PathBuf>> {
-        if phrit::export::Format::from_path(&path).is_none() {
+        if phrit::export::Format::from_path(&path).is_none() && !phrit::export::usd::is_usd(&path) {
             return Err(ExportError::UnknownFormat { path: path.clone() }.into());
         }
+        // The model's own texture (a personal model's) unless one is given.
+        let texture = texture.or_else(|| model.model.as_ref().and_then(|m| m.texture_file()));
         let texture = texture.as_deref().map(Texture::from_file).transpose()?;
         let posing = model.posing(a.resolution)?;
         let mesh = posing.pose(&skel, gamma.as_deref().unwrap_or_default())?;
@@ -170,10 +172,7 @@ pub fn animate<'py>(model: &Model, a: AnimateArgs<'py>) -> PyResult<Bound<'py, P
         }
     };
     let target = Target::from_path(&path, morph).ok_or_else(|| {
-        input(format!(
-            "{}: unknown animation format (use .glb, .gltf, .bvh or .pc2)",
-            path.display()
-        ))
+        input(phrit::animate::AnimateError::UnknownFormat { path: path.clone() }.to_string())
     })?;
     let (frames, _) = keypoint_frames(&a.keypoints, &a.order, &a.units)?;
     // Every frame must make a skeleton before anything is cleaned or written.

@@ -100,6 +100,16 @@ def test_cli_skinned_export_is_the_same_file(cli, model, tmp_path, file, hand, a
     assert (tmp_path / "py.glb").read_bytes() == (tmp_path / "cli.glb").read_bytes()
 
 
+def test_cli_usd_export_is_the_same_file(cli, model, tmp_path):
+    kp = phrit.read_keypoints(DATA / "fist.json")["keypoints"][0]
+    for name in ["hand.usda", "hand.usdc", "hand.usdz"]:
+        cli("pose", "--keypoints", DATA / "fist.json", "--out", tmp_path / ("cli-" + name), "--skinned")
+        files = model.export(tmp_path / ("py-" + name), kp, skinned=True)
+        assert [Path(f).name for f in files] == ["py-" + name]
+        assert (tmp_path / ("py-" + name)).read_bytes() == (tmp_path / ("cli-" + name)).read_bytes(), name
+    assert (tmp_path / "py-hand.usdc").read_bytes().startswith(b"PXR-USDC")
+
+
 def test_cli_preset_keypoints(cli, tmp_path):
     for name, hand in [("rest", "right"), ("ok", "left")]:
         out = tmp_path / "t.json"
@@ -477,7 +487,7 @@ def test_animate_matches_the_cli(cli, model, tmp_path):
     kp = phrit.read_keypoints(seq)["keypoints"]
     assert kp.shape == (12, 21, 3)
     lbs = phrit.Model.lbs()
-    for name, m, args in [("clip.bvh", lbs, []), ("skin.glb", lbs, ["--lbs"])]:
+    for name, m, args in [("clip.bvh", lbs, []), ("skin.glb", lbs, ["--lbs"]), ("skin.usdc", lbs, ["--lbs"])]:
         cli("animate", "--sequence", seq, "--out", tmp_path / ("cli-" + name), *args)
         s = m.animate(tmp_path / ("py-" + name), kp, fps=30.0)
         assert s["frames"] == 12 and s["fps"] == pytest.approx(30.0)

@@ -153,6 +153,7 @@ impl Studio {
             .add_filter("glTF binary", &["glb"])
             .add_filter("glTF", &["gltf"])
             .add_filter("Wavefront OBJ", &["obj"])
+            .add_filter("USD", &["usda", "usdc", "usdz"])
             .set_file_name("hand.glb")
             .save_file()
         {

@@ -146,6 +146,10 @@ impl Studio {
             ),
             autosave: Autosaver::new(!opts.no_autosave),
         };
+        // A personal model's own texture (baked from coloured scans), shown textured.
+        if let Some(t) = s.poser.model.as_ref().and_then(|m| m.texture_file()) {
+            s.load_texture(&t);
+        }
         if let Some(p) = &opts.sequence {
             s.open_sequence(p);
             s.history = History::default();

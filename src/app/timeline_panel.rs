@@ -540,6 +540,7 @@ impl Studio {
     pub(super) fn export_animation_dialog(&mut self) {
         if let Some(p) = rfd::FileDialog::new()
             .add_filter("glTF", &["glb", "gltf"])
+            .add_filter("USD", &["usda", "usdc", "usdz"])
             .add_filter("BVH", &["bvh"])
             .add_filter("point cache", &["pc2"])
             .set_file_name("clip.glb")
@@ -562,10 +563,10 @@ impl Studio {
                 .as_ref()
                 .ok_or("there is no clip to export")?;
             let target = Target::from_path(path, self.player.morph).ok_or_else(|| {
-                format!(
-                    "{}: unknown animation format (use .glb, .gltf, .bvh or .pc2)",
-                    path.display()
-                )
+                crate::animate::AnimateError::UnknownFormat {
+                    path: path.to_path_buf(),
+                }
+                .to_string()
             })?;
             let frames = t.sample();
             let times: Vec<f32> = (0..frames.len()).map(|f| f as f32 / t.fps).collect();

@@ -349,6 +349,7 @@ fn personal_of(
                 keypoints: Some(s.keypoints),
                 hand: Hand::Right,
                 seen_from: *eye,
+                colours: None,
             })
         })
         .collect::<Result<Vec<_>, String>>()?;

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use phrit::Template;
-use phrit::animate::{self, Clip, Target};
+use phrit::animate::{self, AnimateError, Clip, Target};
 use phrit::posing::Posing;
 use serde_json::json;
 
@@ -20,8 +20,8 @@ pub struct AnimateArgs {
     /// The clip: a keypoint sequence in any format `phrit formats` lists.
     #[arg(long, value_name = "SEQ")]
     pub sequence: PathBuf,
-    /// Output: .glb or .gltf (skinned, or morph targets with --mode morph), .usda or .usdz
-    /// (UsdSkel, or a point cache with --mode morph), .bvh, or .pc2 (with an .obj of the first
+    /// Output: .glb or .gltf (skinned, or morph targets with --mode morph), .usda, .usdc or
+    /// .usdz (UsdSkel, or a point cache with --mode morph), .bvh, or .pc2 (with an .obj of the first
     /// frame beside it). Both hands of a two-hand file (without
     /// --hand) go into one skinned glTF or USD layer (UsdSkel or point cache), or for morph
     /// glTF, BVH and PC2 into one file per hand, `NAME-right.EXT` and `NAME-left.EXT`.
@@ -55,11 +55,8 @@ pub struct AnimateArgs {
 pub(super) fn run(a: &AnimateArgs) -> Result<()> {
     let start = Instant::now();
     let morph = a.mode == "morph";
-    let target = Target::from_path(&a.out, morph).with_context(|| {
-        format!(
-            "{}: unknown animation format (use .glb, .gltf, .usda, .usdz, .bvh or .pc2)",
-            a.out.display()
-        )
+    let target = Target::from_path(&a.out, morph).ok_or_else(|| AnimateError::UnknownFormat {
+        path: a.out.clone(),
     })?;
     if morph && matches!(target, Target::Bvh | Target::Pc2) {
         bail!(

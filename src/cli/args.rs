@@ -33,6 +33,15 @@ impl WhichModel {
         }
         Ok(Some(LoadedModel::open(model_dir(self.model.as_deref()))?))
     }
+
+    /// The named model folder's own texture (`texture.png`, a personal model's), when it
+    /// has one; `None` for `--lbs` and the bundled model.
+    pub(super) fn texture(&self) -> Option<PathBuf> {
+        if self.lbs {
+            return None;
+        }
+        phrit::engine::model::model_texture(model_dir(self.model.as_deref()))
+    }
 }
 
 /// The model and its shape: which model, the shape code, and the canonical mesh's resolution.

@@ -9,6 +9,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use phrit::Hand;
 use phrit::fit::Cloud;
+use phrit::personal::texture::ColouredPoints;
 use phrit::personal::{self, PersonaliseOptions, ScanInput, Stage};
 use phrit::pose_file::Units;
 
@@ -64,6 +65,11 @@ pub struct PersonaliseArgs {
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Width and height of the texture baked from the scans' colours (a PLY's vertex
+    /// colours, an OBJ's vertex colours or its map_Kd image) into MYHAND/texture.png, which
+    /// pose and render then use; 0 for none.
+    #[arg(long, default_value_t = PersonaliseOptions::default().texture_size, value_name = "N")]
+    pub texture_size: u32,
 }
 
 /// `phrit personalise`.
@@ -91,6 +97,9 @@ pub fn run(a: &PersonaliseArgs) -> Result<()> {
     if !(a.lr.is_finite() && a.lr > 0.0) {
         bail!("--lr must be a positive number");
     }
+    if a.texture_size > 8192 {
+        bail!("--texture-size must be at most 8192 texels");
+    }
     if !(a.fit_time_limit.is_finite() && a.fit_time_limit > 0.0) {
         bail!("--fit-time-limit must be a positive number of seconds");
     }
@@ -104,6 +113,10 @@ pub fn run(a: &PersonaliseArgs) -> Result<()> {
     let mut scans = Vec::with_capacity(a.points.len());
     for (k, path) in a.points.iter().enumerate() {
         let cloud = Cloud::load(path, to_metres)?;
+        let colours = match a.texture_size {
+            0 => None,
+            _ => ColouredPoints::read(path, to_metres)?,
+        };
         let keypoints = match a.keypoints.get(k) {
             Some(kp) => Some(*read_skeleton(kp, &ReadArgs::for_hand(a.hand))?.keypoints()),
             None => None,
@@ -114,6 +127,7 @@ pub fn run(a: &PersonaliseArgs) -> Result<()> {
             keypoints,
             hand: a.hand,
             seen_from: a.seen_from.get(k).map(|p| *p * to_metres),
+            colours,
         });
     }
     let defaults = PersonaliseOptions::default();
@@ -127,6 +141,7 @@ pub fn run(a: &PersonaliseArgs) -> Result<()> {
             ..defaults.refine
         },
         keep_keypoints: !a.rough_keypoints,
+        texture_size: a.texture_size,
         ..defaults
     };
     let work = personal::work_folder(&a.out);
@@ -184,6 +199,17 @@ pub fn run(a: &PersonaliseArgs) -> Result<()> {
             after.v2s_fit_to_scan_mm,
             s.before.v2s_scan_to_fit_mm,
             after.v2s_scan_to_fit_mm
+        );
+    }
+    if let Some(t) = &report.texture {
+        println!(
+            "texture {} ({} × {}): {:.0}% of the surface's texels from the scans' colours, \
+             {:.2} mm from them on average; the rest from the nearest of those",
+            t.file,
+            t.size,
+            t.size,
+            100.0 * t.from_scan,
+            t.mean_distance_mm
         );
     }
     println!(

@@ -20,8 +20,8 @@ pub struct PoseArgs {
     /// A named preset pose on the template's skeleton instead of a pose file.
     #[arg(long, value_name = "NAME", conflicts_with = "keypoints")]
     pub preset: Option<String>,
-    /// Output mesh: .glb, .gltf, .obj (with .mtl), or USD (.usda, .usdz; with --skinned a
-    /// UsdSkel skeleton and binding). Both hands of a two-hand pose file go into one file.
+    /// Output mesh: .glb, .gltf, .obj (with .mtl), or USD (.usda text, .usdc binary, .usdz
+    /// packaged; with --skinned a UsdSkel skeleton and binding). Both hands of a two-hand pose file go into one file.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// The model and its shape code.
@@ -35,7 +35,8 @@ pub struct PoseArgs {
     /// weights).
     #[arg(long)]
     pub skinned: bool,
-    /// Base-colour texture (PNG or JPEG) to embed or copy.
+    /// Base-colour texture (PNG or JPEG) to embed or copy (default: the model folder's own
+    /// texture.png, which a personal model baked from coloured scans has).
     #[arg(long, value_name = "FILE")]
     pub texture: Option<PathBuf>,
     /// The template.
@@ -48,9 +49,9 @@ pub struct PoseArgs {
 
 /// Runs `phrit pose`.
 pub(super) fn run(a: &PoseArgs) -> Result<()> {
-    if !export::usd::is_usd(&a.out)? && export::Format::from_path(&a.out).is_none() {
+    if !export::usd::is_usd(&a.out) && export::Format::from_path(&a.out).is_none() {
         bail!(
-            "{}: unknown output format (use .glb, .gltf, .obj, .usda or .usdz)",
+            "{}: unknown output format (use .glb, .gltf, .obj, .usda, .usdc or .usdz)",
             a.out.display()
         );
     }
@@ -60,7 +61,9 @@ pub(super) fn run(a: &PoseArgs) -> Result<()> {
         (None, Some(name)) => vec![preset_hand(&t, name, a.read.hand())?],
         (None, None) => bail!("give --keypoints FILE or --preset NAME"),
     };
-    let texture = a.texture.as_deref().map(Texture::from_file).transpose()?;
+    // The model's own texture (a personal model's) unless one is given.
+    let texture = a.texture.clone().or_else(|| a.model.which.texture());
+    let texture = texture.as_deref().map(Texture::from_file).transpose()?;
     let posed: Vec<PosedMesh> = match a.model.load()? {
         None => skels
             .iter()

@@ -67,7 +67,8 @@ pub struct RenderArgs {
     #[arg(long, default_value = "shaded", value_parser = ["shaded", "parts", "normals"])]
     mode: String,
     /// A base-colour texture (PNG or JPEG) through the template's UVs instead of the skin
-    /// colour (--mode shaded).
+    /// colour (--mode shaded; default: the model folder's own texture.png, which a personal
+    /// model baked from coloured scans has).
     #[arg(long, value_name = "PNG")]
     texture: Option<PathBuf>,
     /// Leave out the studio's ground grid.
@@ -292,7 +293,13 @@ fn check_args(a: &RenderArgs, kind: OutKind) -> Result<()> {
 
 /// `--texture`, decoded to RGB.
 fn load_texture(a: &RenderArgs) -> Result<Option<RgbImage>> {
+    // The model's own texture (a personal model's) unless one is given.
+    let own = (a.mode == "shaded")
+        .then(|| a.model.which.texture())
+        .flatten();
     a.texture
+        .clone()
+        .or(own)
         .as_deref()
         .map(|p| -> Result<RgbImage> {
             let t = phrit::export::Texture::from_file(p)?;

@@ -30,6 +30,10 @@ pub struct PlyData {
     pub normals: Option<Vec<Vec3>>,
     /// Per-vertex part labels, when the file has `part` (or `label`).
     pub labels: Option<Vec<u8>>,
+    /// Per-vertex sRGB colours in 0-1, when the file has `red green blue` (or `r g b`,
+    /// `diffuse_red ...`): bytes and 32-bit integers are read as 0-255, 16-bit integers as
+    /// 0-65535, floats as 0-1.
+    pub colours: Option<Vec<Vec3>>,
     /// Triangles (polygons are fan-triangulated).
     pub triangles: Vec<[u32; 3]>,
 }
@@ -40,10 +44,25 @@ struct Vertex {
     n: [f32; 3],
     has_n: u8,
     label: Option<u8>,
+    c: [f32; 3],
+    has_c: u8,
 }
 
 impl Vertex {
-    fn set(&mut self, name: &str, v: f64) -> PropertyAccessResult {
+    /// Sets property `name` to `v`; `full` is what a full colour channel reads in its type
+    /// (255 for integers, 1 for floats).
+    fn set(&mut self, name: &str, v: f64, full: f64) -> PropertyAccessResult {
+        let channel = match name {
+            "red" | "r" | "diffuse_red" => Some(0),
+            "green" | "g" | "diffuse_green" => Some(1),
+            "blue" | "b" | "diffuse_blue" => Some(2),
+            _ => None,
+        };
+        if let Some(k) = channel {
+            self.c[k] = (v / full) as f32;
+            self.has_c |= 1 << k;
+            return PropertyAccessResult::Set;
+        }
         let v = v as f32;
         match name {
             "x" => self.p[0] = v,
@@ -73,28 +92,28 @@ impl PropertyAccess for Vertex {
         Vertex::default()
     }
     fn set_char(&mut self, n: &str, v: i8) -> PropertyAccessResult {
-        self.set(n, v as f64)
+        self.set(n, v as f64, 255.0)
     }
     fn set_uchar(&mut self, n: &str, v: u8) -> PropertyAccessResult {
-        self.set(n, v as f64)
+        self.set(n, v as f64, 255.0)
     }
     fn set_short(&mut self, n: &str, v: i16) -> PropertyAccessResult {
-        self.set(n, v as f64)
+        self.set(n, v as f64, 65535.0)
     }
     fn set_ushort(&mut self, n: &str, v: u16) -> PropertyAccessResult {
-        self.set(n, v as f64)
+        self.set(n, v as f64, 65535.0)
     }
     fn set_int(&mut self, n: &str, v: i32) -> PropertyAccessResult {
-        self.set(n, v as f64)
+        self.set(n, v as f64, 255.0)
     }
     fn set_uint(&mut self, n: &str, v: u32) -> PropertyAccessResult {
-        self.set(n, v as f64)
+        self.set(n, v as f64, 255.0)
     }
     fn set_float(&mut self, n: &str, v: f32) -> PropertyAccessResult {
-        self.set(n, v as f64)
+        self.set(n, v as f64, 1.0)
     }
     fn set_double(&mut self, n: &str, v: f64) -> PropertyAccessResult {
-        self.set(n, v)
+        self.set(n, v, 1.0)
     }
 }
 
@@ -184,6 +203,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<PlyData, DataError> {
     let mut out = PlyData::default();
     let mut normals_complete = true;
     let mut labels = Vec::new();
+    let mut colours = Vec::new();
     for (ename, def) in header.elements.iter() {
         match ename.as_str() {
             "vertex" => {
@@ -205,6 +225,16 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<PlyData, DataError> {
                         .push(Vec3::from(v.n));
                     if let Some(l) = v.label {
                         labels.push(l);
+                    }
+                    if v.has_c == 7 {
+                        let c = Vec3::from(v.c);
+                        if !c.is_finite() {
+                            return Err(bad(format!(
+                                "vertex {} has a non-finite colour",
+                                out.positions.len() - 1
+                            )));
+                        }
+                        colours.push(c.clamp(Vec3::ZERO, Vec3::ONE));
                     }
                 }
             }
@@ -253,6 +283,12 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<PlyData, DataError> {
             return Err(bad("only some vertices have a part label".into()));
         }
         out.labels = Some(labels);
+    }
+    if !colours.is_empty() {
+        if colours.len() != out.positions.len() {
+            return Err(bad("only some vertices have a colour".into()));
+        }
+        out.colours = Some(colours);
     }
     let n = out.positions.len() as u32;
     if let Some(k) = out.triangles.iter().position(|t| t.iter().any(|&i| i >= n)) {

@@ -17,6 +17,10 @@ const BUNDLED_WEIGHTS: &[u8] = include_bytes!("../../assets/model/model.safetens
 const BUNDLED_STATE: &[u8] = include_bytes!("../../assets/model/state.json");
 const BUNDLED_LOSSES: &[u8] = include_bytes!("../../assets/model/losses.csv");
 
+/// A model folder's own texture (a personal model's, baked from its scans' colours), used
+/// wherever a texture is not given.
+pub const TEXTURE_FILE: &str = "texture.png";
+
 /// A model ready for inference.
 #[derive(Clone, Debug)]
 pub struct LoadedModel {
@@ -28,6 +32,12 @@ pub struct LoadedModel {
     pub dir: Option<PathBuf>,
     /// A content hash of the weights (keys the canonical-mesh cache).
     pub hash: u64,
+}
+
+/// The texture ([`TEXTURE_FILE`]) of the model folder `dir` (`None`: the bundled model, which
+/// has none), when it has one.
+pub fn model_texture(dir: Option<&Path>) -> Option<PathBuf> {
+    dir.map(|d| d.join(TEXTURE_FILE)).filter(|p| p.is_file())
 }
 
 /// FNV-1a over bytes.
@@ -90,6 +100,11 @@ impl LoadedModel {
             crate::files::write_atomic(&dir.join(name), bytes)?;
         }
         Ok(())
+    }
+
+    /// The model folder's own texture ([`TEXTURE_FILE`]), when it has one.
+    pub fn texture_file(&self) -> Option<PathBuf> {
+        model_texture(self.dir.as_deref())
     }
 
     /// The model as a folder on disk, for tools that read one (the training framework's

@@ -32,7 +32,7 @@ use crate::template::RenderMesh;
 #[derive(Debug, Error)]
 pub enum ExportError {
     /// The destination's extension is not one we write.
-    #[error("{path}: unknown output format (use .glb, .gltf, .obj, .usda or .usdz)")]
+    #[error("{path}: unknown output format (use .glb, .gltf, .obj, .usda, .usdc or .usdz)")]
     UnknownFormat {
         /// The destination.
         path: PathBuf,
@@ -153,7 +153,7 @@ impl Format {
 
 /// Writes `export` to `path` in the format its extension names. Returns the files written.
 pub fn export(path: &Path, export: &ExportMesh) -> Result<Vec<PathBuf>, ExportError> {
-    if usd::is_usd(path)? {
+    if usd::is_usd(path) {
         check_mesh(export)?;
         return usd::write(path, export, usd::Motion::Still, 30.0);
     }
@@ -180,7 +180,7 @@ pub fn export_scene(
     path: &Path,
     hands: &[(ExportMesh, &str)],
 ) -> Result<Vec<PathBuf>, ExportError> {
-    if usd::is_usd(path)? {
+    if usd::is_usd(path) {
         let names: Vec<String> = hands.iter().map(|(_, n)| usd::prim_name(n)).collect();
         let items = usd_hands(hands.iter().map(|(e, _)| (e, usd::Motion::Still)), &names)?;
         return usd::write_scene(path, &items, 30.0);
@@ -236,7 +236,7 @@ fn usd_names(hands: impl Iterator<Item = crate::hand::Hand>) -> Vec<String> {
         .collect()
 }
 
-/// Writes several hands' point caches into one USD layer (`.usda` or `.usdz`), each a prim
+/// Writes several hands' point caches into one USD layer (`.usda`, `.usdc` or `.usdz`), each a prim
 /// under `/Hands` named after its side, as [`export_animated_scene`] names them.
 pub fn export_point_caches(
     path: &Path,
@@ -264,7 +264,7 @@ pub fn export_animated(
     export: &ExportMesh,
     animation: &JointAnimation,
 ) -> Result<Vec<PathBuf>, ExportError> {
-    if usd::is_usd(path)? {
+    if usd::is_usd(path) {
         check_mesh(export)?;
         let fps = clip_fps(&animation.times);
         return usd::write(path, export, usd::Motion::Joints(animation), fps);
@@ -310,7 +310,7 @@ pub fn export_animated_scene(
     path: &Path,
     hands: &[(ExportMesh, &JointAnimation, crate::hand::Hand)],
 ) -> Result<Vec<PathBuf>, ExportError> {
-    if usd::is_usd(path)? {
+    if usd::is_usd(path) {
         let names = usd_names(hands.iter().map(|(_, _, h)| *h));
         let motions = hands.iter().map(|(e, a, _)| (e, usd::Motion::Joints(a)));
         let items = usd_hands(motions, &names)?;

@@ -16,9 +16,10 @@
 //!   `SkelAnimation` of the joints' local translations and rotations per frame.
 //! - A point cache: the mesh's `points` (and `normals`) time-sampled per frame, no skeleton.
 //! - Matrices are written as USD stores them: rows are glam's columns (translation last).
-//! - `.usdz`: an uncompressed zip whose first file is the `.usda` layer, then the texture,
-//!   each file's data 64-byte aligned, as the USDZ specification asks. Binary `.usdc` is not
-//!   written (usd-core's `usdcat` converts a `.usda`).
+//! - Encodings: `.usda` is the text; `.usdc` (and `.usd`) the binary crate format, the same
+//!   layer re-encoded by `openusd`'s crate writer (format 0.12.0, which usd-core reads);
+//!   `.usdz` an uncompressed zip whose first file is that crate layer, then the texture, each
+//!   file's data 64-byte aligned, as the USDZ specification asks.
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -52,23 +53,45 @@ pub enum Motion<'a> {
     Points(&'a PointCache),
 }
 
-/// Whether `path` names a USD file phrit writes (`.usda`, `.usdz`); `Err` for `.usdc` and
-/// `.usd`, with the reason.
-pub fn is_usd(path: &Path) -> Result<bool, ExportError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .unwrap_or_default();
-    match ext.as_str() {
-        "usda" | "usdz" => Ok(true),
-        "usdc" | "usd" => Err(ExportError::BadMesh(format!(
-            "{}: binary USD (.usdc) is not written; write .usda (or .usdz) and convert it with \
-             usd-core's `usdcat x.usda -o x.usdc`",
-            path.display()
-        ))),
-        _ => Ok(false),
+/// How a USD file stores its layer, from the file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Encoding {
+    /// `.usda`: text.
+    Text,
+    /// `.usdc` or `.usd`: the binary crate format.
+    Crate,
+    /// `.usdz`: a package holding the crate layer and its texture.
+    Package,
+}
+
+impl Encoding {
+    /// The encoding `path`'s extension names, or `None` when it is not a USD file.
+    pub fn of(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "usda" => Some(Self::Text),
+            "usdc" | "usd" => Some(Self::Crate),
+            "usdz" => Some(Self::Package),
+            _ => None,
+        }
     }
+}
+
+/// Whether `path` names a USD file phrit writes (`.usda`, `.usdc`, `.usd`, `.usdz`).
+pub fn is_usd(path: &Path) -> bool {
+    Encoding::of(path).is_some()
+}
+
+/// The binary crate encoding of a `.usda` layer (as [`encode_usda_scene`] writes it), by
+/// `openusd`'s reader of the text and writer of the crate format.
+pub fn encode_usdc(layer: &str) -> Result<Vec<u8>, ExportError> {
+    fn bad(what: &str, e: impl std::fmt::Display) -> ExportError {
+        ExportError::BadMesh(format!("usdc: cannot {what} the layer: {e:#}"))
+    }
+    let data = openusd::usda::parse(layer).map_err(|e| bad("read", e))?;
+    let mut out = std::io::Cursor::new(Vec::with_capacity(layer.len() / 3));
+    openusd::usdc::CrateWriter::write(&data, &mut out).map_err(|e| bad("encode", e))?;
+    Ok(out.into_inner())
 }
 
 fn vec3s(out: &mut String, v: &[Vec3]) {
@@ -495,7 +518,7 @@ fn material(o: &mut String, path: &str, texture: Option<&str>) {
     let _ = writeln!(o, "        }}\n    }}");
 }
 
-/// Writes `export` with `motion` to `path` (`.usda`, with the texture beside it as
+/// Writes `export` with `motion` to `path` (`.usda` or `.usdc`, with the texture beside it as
 /// `NAME.png`/`.jpg`; or `.usdz` with the texture inside), atomically. Returns the files
 /// written.
 pub fn write(
@@ -514,16 +537,15 @@ pub fn write(
 
 /// Writes several hands into one layer at `path`, as [`encode_usda_scene`] lays them out
 /// (one hand as [`write()`] does), with each hand's texture beside the `.usda` as
-/// `NAME-HAND.png`/`.jpg` (or inside the `.usdz`), atomically. Returns the files written.
+/// `NAME-HAND.png`/`.jpg` (or inside the `.usdz`), atomically, in the encoding the extension
+/// names ([`Encoding`]). Returns the files written.
 pub fn write_scene(
     path: &Path,
     hands: &[UsdHand],
     fps: f32,
 ) -> Result<Vec<std::path::PathBuf>, ExportError> {
     let io = super::cannot_write;
-    let zip = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("usdz"));
+    let encoding = Encoding::of(path).unwrap_or(Encoding::Text);
     let stem = path
         .file_stem()
         .map_or_else(|| "hand".to_string(), |s| s.to_string_lossy().into_owned());
@@ -546,7 +568,11 @@ pub fn write_scene(
         .collect();
     let layer = encode_usda_scene(&items, fps)?;
     let textures: Vec<&(&Texture, String)> = textures.iter().flatten().collect();
-    if zip {
+    let layer = match encoding {
+        Encoding::Text => layer.into_bytes(),
+        Encoding::Crate | Encoding::Package => encode_usdc(&layer)?,
+    };
+    if encoding == Encoding::Package {
         let mut file = AtomicFile::create(path).map_err(io(path))?;
         {
             let mut z = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
@@ -554,8 +580,8 @@ pub fn write_scene(
                 .compression_method(zip::CompressionMethod::Stored)
                 .with_alignment(64);
             let zerr = |e: zip::result::ZipError| ExportError::BadMesh(format!("usdz: {e}"));
-            z.start_file(format!("{stem}.usda"), opts).map_err(zerr)?;
-            z.write_all(layer.as_bytes()).map_err(io(path))?;
+            z.start_file(format!("{stem}.usdc"), opts).map_err(zerr)?;
+            z.write_all(&layer).map_err(io(path))?;
             for (t, name) in &textures {
                 z.start_file(name.as_str(), opts).map_err(zerr)?;
                 z.write_all(&t.bytes).map_err(io(path))?;
@@ -566,8 +592,7 @@ pub fn write_scene(
         file.commit().map_err(io(path))?;
         return Ok(vec![path.to_path_buf()]);
     }
-    let mut files: Vec<(std::path::PathBuf, Vec<u8>)> =
-        vec![(path.to_path_buf(), layer.into_bytes())];
+    let mut files: Vec<(std::path::PathBuf, Vec<u8>)> = vec![(path.to_path_buf(), layer)];
     for (t, name) in textures {
         files.push((path.with_file_name(name), t.bytes.clone()));
     }

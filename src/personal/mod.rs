@@ -12,6 +12,7 @@ pub mod checks;
 pub mod folder;
 pub mod pullback;
 pub mod refine;
+pub mod texture;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -108,6 +109,8 @@ pub struct ScanInput {
     /// centre): its fit leaves the unseen side free, and the personal surface keeps the
     /// model's there.
     pub seen_from: Option<Vec3>,
+    /// Its colours (the scan's own frame), when it has them: baked into the model's texture.
+    pub colours: Option<texture::ColouredPoints>,
 }
 
 impl ScanInput {
@@ -139,6 +142,8 @@ pub struct PersonaliseOptions {
     /// Newton steps moving the carried points so that the model's forward posing takes them
     /// back onto the scan ([`pullback::correct_cycle`]).
     pub cycle_steps: usize,
+    /// Width and height of the texture baked from coloured scans (0: none).
+    pub texture_size: u32,
 }
 
 impl Default for PersonaliseOptions {
@@ -152,6 +157,7 @@ impl Default for PersonaliseOptions {
             checkpoint_every: 50,
             keep_keypoints: true,
             cycle_steps: 2,
+            texture_size: 1024,
         }
     }
 }
@@ -248,6 +254,9 @@ pub struct PersonalReport {
     pub fit_seconds: f32,
     /// See `seconds`.
     pub refine_seconds: f32,
+    /// The texture baked from the scans' colours, when they had any.
+    #[serde(default)]
+    pub texture: Option<texture::TextureReport>,
 }
 
 /// The fits as saved in the work folder, with what they were made from.
@@ -387,6 +396,7 @@ pub fn personalise(
     // 6. Scores after, in each scan's fitted pose.
     progress(Stage::Score, 0.0);
     job.score_after(&gamma, &mut fitted)?;
+    let texture = texture::bake_scans(work, &job.template, scans, &fitted.carried, &gamma, opts)?;
     let report = PersonalReport {
         base_model: model.source.clone(),
         scans: fitted.fits,
@@ -397,6 +407,7 @@ pub fn personalise(
         seconds: start.elapsed().as_secs_f32(),
         fit_seconds,
         refine_seconds,
+        texture,
     };
     let path = work.join(PERSONAL_FILE);
     let text = serde_json::to_vec_pretty(&report).map_err(|e| folder_err(&path, e))?;

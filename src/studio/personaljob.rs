@@ -133,6 +133,7 @@ fn run(
         keypoints: r.keypoints,
         hand: r.hand,
         seen_from: r.seen_from,
+        colours: None,
     };
     let work = personal::work_folder(out);
     let report = personal::personalise(

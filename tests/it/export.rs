@@ -280,6 +280,32 @@ fn failed_exports_leave_nothing_behind() {
 }
 
 /// The numbers of a `.usda` array attribute's first value list after `key`.
+/// Asserts that two USD layers hold the same specs with the same fields and values.
+fn assert_same_layer(a: &dyn openusd::sdf::AbstractData, b: &dyn openusd::sdf::AbstractData) {
+    let sorted = |d: &dyn openusd::sdf::AbstractData| {
+        let mut paths = d.spec_paths();
+        paths.sort_by_key(|p| p.to_string());
+        paths
+    };
+    let paths = sorted(a);
+    assert_eq!(paths, sorted(b));
+    assert!(paths.len() > 20, "{} specs", paths.len());
+    for p in &paths {
+        let mut fields = a.list_fields(p).unwrap_or_default();
+        fields.sort();
+        let mut other = b.list_fields(p).unwrap_or_default();
+        other.sort();
+        assert_eq!(fields, other, "{p}");
+        for f in &fields {
+            assert_eq!(
+                a.get_field(p, f).unwrap(),
+                b.get_field(p, f).unwrap(),
+                "{p} {f}"
+            );
+        }
+    }
+}
+
 fn usda_count(text: &str, key: &str) -> usize {
     let at = text
         .find(key)
@@ -398,13 +424,27 @@ fn usd_skinned_animated_point_cache_and_packaged() {
         let name = f.name().unwrap().to_string();
         assert_eq!(f.data_start().unwrap() % 64, 0, "{name} is aligned");
         if i == 0 {
-            assert_eq!(name, "pose.usda");
+            assert_eq!(name, "pose.usdc");
         }
     }
-    // Binary USD is not written, with the way to get it.
-    let e2 = export::export(&dir.path().join("x.usdc"), &e).unwrap_err();
-    assert!(e2.to_string().contains("usdcat"), "{e2}");
-    assert!(!dir.path().join("x.usdc").exists());
+    // Binary USD: the same clip as .usdc holds the same layer as the text, spec for spec and
+    // field for field (read back by openusd; usd-core checks it in CI).
+    let crate_path = dir.path().join("clip.usdc");
+    export::export_animated(&crate_path, &e, &animation).unwrap();
+    let bytes = std::fs::read(&crate_path).unwrap();
+    assert!(bytes.starts_with(b"PXR-USDC"));
+    assert!(bytes.len() * 2 < std::fs::metadata(&path).unwrap().len() as usize);
+    std::fs::create_dir(dir.path().join("again")).unwrap();
+    let again = dir.path().join("again/clip.usdc");
+    export::export_animated(&again, &e, &animation).unwrap();
+    assert!(
+        std::fs::read(&again).unwrap() == bytes,
+        "the crate layer is reproducible"
+    );
+    assert_same_layer(
+        &openusd::usda::read_file(&path).unwrap(),
+        &*openusd::usdc::read_file(&crate_path).unwrap(),
+    );
     // Two hands in one layer: a prim each under /Hands, each with its own skeleton, binding,
     // material and texture file.
     let two = dir.path().join("two.usda");
@@ -449,8 +489,20 @@ fn usd_skinned_animated_point_cache_and_packaged() {
     );
     let mut archive = zip::ZipArchive::new(std::fs::File::open(&anim).unwrap()).unwrap();
     assert_eq!(archive.len(), 3, "the layer and a texture per hand");
-    let mut layer = String::new();
-    std::io::Read::read_to_string(&mut archive.by_index(0).unwrap(), &mut layer).unwrap();
+    // The package's binary layer is the text layer, re-encoded.
+    let inner = dir.path().join("two-clip-inner.usdc");
+    std::io::copy(
+        &mut archive.by_index(0).unwrap(),
+        &mut std::fs::File::create(&inner).unwrap(),
+    )
+    .unwrap();
+    let text = dir.path().join("two-clip.usda");
+    export::export_animated_scene(&text, &items).unwrap();
+    assert_same_layer(
+        &openusd::usda::read_file(&text).unwrap(),
+        &*openusd::usdc::read_file(&inner).unwrap(),
+    );
+    let layer = std::fs::read_to_string(&text).unwrap();
     assert_eq!(
         layer.matches("def SkelAnimation \"Motion\"").count(),
         2,

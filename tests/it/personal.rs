@@ -11,6 +11,7 @@ use phrit::data::synth::{SynthConfig, Synthesizer};
 use phrit::data::{Scan, ScanSource};
 use phrit::engine::LoadedModel;
 use phrit::fit::Cloud;
+use phrit::personal::texture::{self, ColouredPoints};
 use phrit::personal::{self, PersonalError, PersonaliseOptions, RefineConfig, ScanInput, Stage};
 use phrit::pose_file::Units;
 use phrit::{Hand, Template};
@@ -74,10 +75,20 @@ fn input(scan: &Scan) -> ScanInput {
         keypoints: Some(scan.keypoints),
         hand: Hand::Right,
         seen_from: None,
+        colours: None,
     }
 }
 
-/// The personal model of identity 0's relaxed scan, made once (its folder kept for the
+/// A smooth colour field over the hand (m → sRGB 0-1), a coloured scan's colours.
+fn colour_field(p: glam::Vec3) -> glam::Vec3 {
+    glam::Vec3::new(
+        0.5 + 0.4 * (p.x * 40.0).sin(),
+        0.5 + 0.4 * (p.y * 30.0).cos(),
+        0.5 + 0.4 * (p.z * 50.0).sin(),
+    )
+}
+
+/// The personal model of identity 0's relaxed (coloured) scan, made once (its folder kept for the
 /// tests that use it).
 pub(crate) fn made() -> &'static (tempfile::TempDir, personal::PersonalReport) {
     static M: OnceLock<(tempfile::TempDir, personal::PersonalReport)> = OnceLock::new();
@@ -86,14 +97,23 @@ pub(crate) fn made() -> &'static (tempfile::TempDir, personal::PersonalReport) {
         let out = dir.path().join("myhand");
         let work = personal::work_folder(&out);
         let model = LoadedModel::bundled().unwrap();
-        let report = personal::personalise(
-            &model,
-            &[input(&scan(0, "relaxed"))],
-            &options(),
-            &work,
-            &mut |_, _| true,
-        )
-        .unwrap();
+        // A coloured scan: its texture is baked too.
+        let mut scan_input = input(&scan(0, "relaxed"));
+        scan_input.colours = Some(ColouredPoints {
+            points: scan_input.cloud.points.clone(),
+            colours: scan_input
+                .cloud
+                .points
+                .iter()
+                .map(|p| colour_field(*p))
+                .collect(),
+        });
+        let opts = PersonaliseOptions {
+            texture_size: 256,
+            ..options()
+        };
+        let report =
+            personal::personalise(&model, &[scan_input], &opts, &work, &mut |_, _| true).unwrap();
         personal::finish(&work, &out).unwrap();
         (dir, report)
     })
@@ -137,6 +157,38 @@ fn a_personal_model_fits_its_scan_closer_and_is_a_model_everywhere() {
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(dir.path().join("fist.obj").is_file());
+    // The scan's colours, baked into the model's own texture, which pose uses by default.
+    let t = report.texture.as_ref().unwrap();
+    assert!(t.from_scan > 0.9 && t.mean_distance_mm < 1.5, "{t:?}");
+    let texture = phrit::files::read_image(&out.join(&t.file)).unwrap();
+    assert_eq!(texture.dimensions(), (256, 256));
+    assert!(dir.path().join("fist_albedo.png").is_file());
+    // Posed as scanned, the personal surface read through its texture has the scan's colours.
+    let posing = phrit::posing::Posing::phrit(&m, &Template::bundled().unwrap(), Some(48)).unwrap();
+    let skel = phrit::skeleton::Skeleton::new(scan(0, "relaxed").keypoints, Hand::Right).unwrap();
+    let surface = posing.pose(&skel, &g).unwrap();
+    let err = |flip: bool| {
+        let e: f32 = surface
+            .positions
+            .iter()
+            .zip(&surface.uvs)
+            .map(|(p, uv)| {
+                let uv = if flip {
+                    glam::Vec2::new(uv.x, 1.0 - uv.y)
+                } else {
+                    *uv
+                };
+                let c = texture::sample_bilinear(&texture, uv);
+                (c - colour_field(*p)).abs().max_element()
+            })
+            .sum();
+        e / surface.positions.len() as f32
+    };
+    let (right, flipped) = (err(false), err(true));
+    assert!(
+        right < 0.06 && flipped > 3.0 * right,
+        "{right} (v flipped: {flipped})"
+    );
 }
 
 #[test]
@@ -315,6 +367,7 @@ fn a_left_hand_given_as_a_right_one_is_named() {
         keypoints: None,
         hand: Hand::Right,
         seen_from: None,
+        colours: None,
     };
     let dir = tempfile::tempdir().unwrap();
     let work = personal::work_folder(&dir.path().join("hand"));

@@ -301,25 +301,10 @@ pub fn sample_surface(
     rng: &mut impl Rng,
 ) -> (Vec<Vec3>, Vec<Vec3>, Vec<u8>) {
     let normals = mesh.vertex_normals();
-    let mut cdf = Vec::with_capacity(mesh.triangles.len());
-    let mut total = 0.0f64;
-    for t in 0..mesh.triangles.len() {
-        let [a, b, c] = mesh.corners(t);
-        total += 0.5 * (b - a).cross(c - a).length() as f64;
-        cdf.push(total);
-    }
     let mut pts = Vec::with_capacity(n);
     let mut nrm = Vec::with_capacity(n);
     let mut lab = Vec::with_capacity(n);
-    if total <= 0.0 {
-        return (pts, nrm, lab);
-    }
-    for _ in 0..n {
-        let u = rng.random::<f64>() * total;
-        let t = cdf.partition_point(|&c| c < u).min(cdf.len() - 1);
-        let (r1, r2): (f32, f32) = (rng.random(), rng.random());
-        let s = r1.sqrt();
-        let bary = [1.0 - s, s * (1.0 - r2), s * r2];
+    for (t, bary) in sample_barycentric(mesh, n, rng) {
         let tri = mesh.triangles[t];
         let p: Vec3 = (0..3)
             .map(|k| mesh.positions[tri[k] as usize] * bary[k])
@@ -338,6 +323,30 @@ pub fn sample_surface(
         );
     }
     (pts, nrm, lab)
+}
+
+/// `n` points uniform over `mesh`'s area, each as its triangle and barycentric coordinates
+/// (none for a mesh without area).
+pub fn sample_barycentric(mesh: &TriMesh, n: usize, rng: &mut impl Rng) -> Vec<(usize, [f32; 3])> {
+    let mut cdf = Vec::with_capacity(mesh.triangles.len());
+    let mut total = 0.0f64;
+    for t in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.corners(t);
+        total += 0.5 * (b - a).cross(c - a).length() as f64;
+        cdf.push(total);
+    }
+    if total <= 0.0 {
+        return Vec::new();
+    }
+    (0..n)
+        .map(|_| {
+            let u = rng.random::<f64>() * total;
+            let t = cdf.partition_point(|&c| c < u).min(cdf.len() - 1);
+            let (r1, r2): (f32, f32) = (rng.random(), rng.random());
+            let s = r1.sqrt();
+            (t, [1.0 - s, s * (1.0 - r2), s * r2])
+        })
+        .collect()
 }
 
 /// Adds scanner-like noise along the normals and cuts occlusion holes.
