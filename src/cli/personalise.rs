@@ -203,11 +203,12 @@ pub fn run(a: &PersonaliseArgs) -> Result<()> {
     }
     if let Some(t) = &report.texture {
         println!(
-            "texture {} ({} × {}): {:.0}% of the surface's texels from the scans' colours, \
-             {:.2} mm from them on average; the rest from the nearest of those",
+            "texture {} ({} × {}, {:.1} s): {:.0}% of the surface's texels from the scans' \
+             colours, {:.2} mm from them on average; the rest from the nearest of those",
             t.file,
             t.size,
             t.size,
+            t.seconds,
             100.0 * t.from_scan,
             t.mean_distance_mm
         );

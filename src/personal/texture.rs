@@ -269,6 +269,9 @@ pub struct TextureReport {
     pub from_scan: f32,
     /// Mean distance from those texels' surface points to their nearest scan point (mm).
     pub mean_distance_mm: f32,
+    /// Seconds the bake took (posing the model on each coloured scan included).
+    #[serde(default)]
+    pub seconds: f32,
 }
 
 /// Bakes the coloured ones among `scans` into the personal model in `work` (its texture
@@ -286,6 +289,7 @@ pub(super) fn bake_scans(
     if opts.texture_size == 0 || scans.iter().all(|s| s.colours.is_none()) {
         return Ok(None);
     }
+    let start = std::time::Instant::now();
     let model = crate::engine::LoadedModel::open(Some(work))?;
     let posing = crate::posing::Posing::phrit(&model, template, Some(opts.resolution))?;
     let (mut surfaces, mut colours, mut names) = (Vec::new(), Vec::new(), Vec::new());
@@ -324,6 +328,7 @@ pub(super) fn bake_scans(
         .map_err(|e| folder_err(&path, e))?;
     crate::files::write_atomic(&path, &png).map_err(|e| folder_err(&path, e))?;
     baked.report.file = TEXTURE_FILE.to_string();
+    baked.report.seconds = start.elapsed().as_secs_f32();
     Ok(Some(baked.report))
 }
 
@@ -429,6 +434,7 @@ pub fn bake(views: &[BakeView], size: u32, reach: f32) -> Option<Baked> {
         size,
         from_scan: from_scan.len() as f32 / on_surface.max(1) as f32,
         mean_distance_mm: 1000.0 * from_scan.iter().sum::<f32>() / from_scan.len() as f32,
+        seconds: 0.0,
     };
     Some(Baked { image, report })
 }
