@@ -102,12 +102,15 @@ def test_cli_skinned_export_is_the_same_file(cli, model, tmp_path, file, hand, a
 
 def test_cli_usd_export_is_the_same_file(cli, model, tmp_path):
     kp = phrit.read_keypoints(DATA / "fist.json")["keypoints"][0]
+    # The same file name in two folders: a .usdz holds its layer under the file's own stem.
+    (tmp_path / "cli").mkdir()
+    (tmp_path / "py").mkdir()
     for name in ["hand.usda", "hand.usdc", "hand.usdz"]:
-        cli("pose", "--keypoints", DATA / "fist.json", "--out", tmp_path / ("cli-" + name), "--skinned")
-        files = model.export(tmp_path / ("py-" + name), kp, skinned=True)
-        assert [Path(f).name for f in files] == ["py-" + name]
-        assert (tmp_path / ("py-" + name)).read_bytes() == (tmp_path / ("cli-" + name)).read_bytes(), name
-    assert (tmp_path / "py-hand.usdc").read_bytes().startswith(b"PXR-USDC")
+        cli("pose", "--keypoints", DATA / "fist.json", "--out", tmp_path / "cli" / name, "--skinned")
+        files = model.export(tmp_path / "py" / name, kp, skinned=True)
+        assert [Path(f).name for f in files] == [name]
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+    assert (tmp_path / "py" / "hand.usdc").read_bytes().startswith(b"PXR-USDC")
 
 
 def test_cli_preset_keypoints(cli, tmp_path):

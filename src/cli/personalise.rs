@@ -97,8 +97,8 @@ pub fn run(a: &PersonaliseArgs) -> Result<()> {
     if !(a.lr.is_finite() && a.lr > 0.0) {
         bail!("--lr must be a positive number");
     }
-    if a.texture_size > 8192 {
-        bail!("--texture-size must be at most 8192 texels");
+    if a.texture_size > 4096 {
+        bail!("--texture-size must be at most 4096 texels");
     }
     if !(a.fit_time_limit.is_finite() && a.fit_time_limit > 0.0) {
         bail!("--fit-time-limit must be a positive number of seconds");

@@ -204,7 +204,7 @@ fn read_obj_paint(path: &Path, to_metres: f32) -> Result<Option<(TriMesh, Paint)
         vertex_colours.extend(
             m.vertex_color
                 .chunks_exact(3)
-                .map(|c| Vec3::new(c[0], c[1], c[2]).clamp(Vec3::ZERO, Vec3::ONE)),
+                .map(|c| Vec3::new(c[0], c[1], c[2])),
         );
         uvs.extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])));
         let image = m
@@ -223,6 +223,12 @@ fn read_obj_paint(path: &Path, to_metres: f32) -> Result<Option<(TriMesh, Paint)
     }
     if mesh.triangles.is_empty() || mesh.positions.iter().any(|p| !p.is_finite()) {
         return Ok(None);
+    }
+    if vertex_colours.iter().any(|c: &Vec3| !c.is_finite()) {
+        return Err(folder_err(path, "a vertex colour is not a finite number"));
+    }
+    for c in &mut vertex_colours {
+        *c = c.clamp(Vec3::ZERO, Vec3::ONE);
     }
     let paint = if all_coloured && !vertex_colours.is_empty() {
         Paint::Vertex(vertex_colours)
@@ -606,6 +612,16 @@ mod tests {
                 "{p} {col}"
             );
         }
+        std::fs::write(
+            &obj,
+            "v 0 0 0 nan 0 0\nv 1 0 0 1 0 0\nv 1 1 0 0 1 0\nf 1 2 3\n",
+        )
+        .unwrap();
+        let e = ColouredPoints::read(&obj, 1.0).unwrap_err().to_string();
+        assert!(
+            e.contains("t.obj") && e.contains("not a finite number"),
+            "{e}"
+        );
         // Without colours or a texture: none; a texture that is not there: an error naming it.
         std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n").unwrap();
         assert!(ColouredPoints::read(&obj, 1.0).unwrap().is_none());
