@@ -44,22 +44,44 @@ pub enum Paint<'a> {
 
 /// Bilinear, wrapping texture lookup at `uv` (origin top-left), as linear 0..1 colour.
 fn sample(img: &RgbImage, uv: Vec2) -> Vec3 {
-    bilinear(img, uv, |c| {
+    bilinear(img, uv, Edge::Wrap, |c| {
         Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) / 255.0
     })
 }
 
-/// Bilinear, wrapping lookup of `img` at `uv` (origin top-left), each texel turned into a
-/// colour by `texel` before blending.
-pub(crate) fn bilinear(img: &RgbImage, uv: Vec2, texel: impl Fn([u8; 3]) -> Vec3) -> Vec3 {
+/// What a texture lookup does past the image's edge.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Edge {
+    /// The texture repeats (a tiling texture, the renderers').
+    Wrap,
+    /// The edge texels extend (a texture atlas, a scan's).
+    Clamp,
+}
+
+/// Bilinear lookup of `img` at `uv` (origin top-left, past the edge as `edge` says), each
+/// texel turned into a colour by `texel` before blending.
+pub(crate) fn bilinear(
+    img: &RgbImage,
+    uv: Vec2,
+    edge: Edge,
+    texel: impl Fn([u8; 3]) -> Vec3,
+) -> Vec3 {
     let (w, h) = (img.width().max(1), img.height().max(1));
-    let x = uv.x.rem_euclid(1.0) * w as f32 - 0.5;
-    let y = uv.y.rem_euclid(1.0) * h as f32 - 0.5;
+    let uv = match edge {
+        Edge::Wrap => Vec2::new(uv.x.rem_euclid(1.0), uv.y.rem_euclid(1.0)),
+        Edge::Clamp => uv.clamp(Vec2::ZERO, Vec2::ONE),
+    };
+    let x = uv.x * w as f32 - 0.5;
+    let y = uv.y * h as f32 - 0.5;
     let (x0, y0) = (x.floor(), y.floor());
     let (fx, fy) = (x - x0, y - y0);
+    let index = |i: i64, n: u32| match edge {
+        Edge::Wrap => i.rem_euclid(n as i64) as u32,
+        Edge::Clamp => i.clamp(0, n as i64 - 1) as u32,
+    };
     let at = |dx: f32, dy: f32| {
-        let px = ((x0 + dx) as i64).rem_euclid(w as i64) as u32;
-        let py = ((y0 + dy) as i64).rem_euclid(h as i64) as u32;
+        let px = index((x0 + dx) as i64, w);
+        let py = index((y0 + dy) as i64, h);
         texel(img.get_pixel(px, py).0)
     };
     let top = at(0.0, 0.0).lerp(at(1.0, 0.0), fx);

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{PersonalError, folder_err};
 use crate::geometry::TriMesh;
+use crate::hand::Hand;
 use crate::template::RenderMesh;
 
 pub use crate::engine::model::TEXTURE_FILE;
@@ -72,38 +73,19 @@ impl Paint {
 /// `image` at `uv` (origin top-left, clamped to the edge, as a texture atlas is), bilinear,
 /// in 0-1.
 pub fn sample_bilinear(image: &RgbImage, uv: Vec2) -> Vec3 {
-    let (w, h) = (image.width() as i64, image.height() as i64);
-    if w == 0 || h == 0 {
+    if image.width() == 0 || image.height() == 0 {
         return Vec3::ZERO;
     }
-    let uv = if uv.is_finite() {
-        uv.clamp(Vec2::ZERO, Vec2::ONE)
-    } else {
-        Vec2::ZERO
-    };
-    let x = uv.x * w as f32 - 0.5;
-    let y = uv.y * h as f32 - 0.5;
-    let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = (x - x0, y - y0);
-    let texel = |i: i64, j: i64| {
-        let p = image.get_pixel(i.clamp(0, w - 1) as u32, j.clamp(0, h - 1) as u32);
-        Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) / 255.0
-    };
-    let (i, j) = (x0 as i64, y0 as i64);
-    let top = texel(i, j).lerp(texel(i + 1, j), fx);
-    let bottom = texel(i, j + 1).lerp(texel(i + 1, j + 1), fx);
-    top.lerp(bottom, fy)
+    crate::render::bilinear(image, uv, crate::render::Edge::Clamp, |c| {
+        Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) / 255.0
+    })
 }
 
 impl ColouredPoints {
-    /// Mirrored through x = 0 (a left hand's scan as the right hand's).
-    pub fn mirrored(&self) -> ColouredPoints {
+    /// As the right hand's: a left hand's scan mirrored ([`Hand::mirror_point`]).
+    pub fn as_right(&self, hand: Hand) -> ColouredPoints {
         ColouredPoints {
-            points: self
-                .points
-                .iter()
-                .map(|p| Vec3::new(-p.x, p.y, p.z))
-                .collect(),
+            points: self.points.iter().map(|p| hand.mirror_point(*p)).collect(),
             colours: self.colours.clone(),
         }
     }
@@ -308,10 +290,7 @@ pub(super) fn bake_scans(
                 .pose(skeleton, gamma)
                 .map_err(|e| folder_err(work, e))?,
         );
-        colours.push(match scan.hand {
-            crate::hand::Hand::Right => c.clone(),
-            crate::hand::Hand::Left => c.mirrored(),
-        });
+        colours.push(c.as_right(scan.hand));
         names.push(scan.name.as_str());
     }
     let views: Vec<BakeView> = surfaces
@@ -509,33 +488,28 @@ mod tests {
         let baked = bake(&[view], 512, 0.004).unwrap();
         assert!(baked.report.from_scan > 0.99, "{:?}", baked.report);
         assert!(baked.report.mean_distance_mm < 0.5, "{:?}", baked.report);
-        // The texture read back through the mesh's own UVs is the field at each vertex.
-        let err: Vec<f32> = surface
-            .positions
-            .iter()
-            .zip(&surface.uvs)
-            .map(|(p, uv)| {
-                (sample_bilinear(&baked.image, *uv) - field(*p))
-                    .abs()
-                    .max_element()
-            })
-            .collect();
-        let mean = err.iter().sum::<f32>() / err.len() as f32;
+        // The texture read back through the mesh's own UVs is the field at each vertex; read
+        // with v flipped (the OBJ convention), it is far off: the check can fail.
+        let mean_error = |flip: bool| {
+            let sum: f32 = surface
+                .positions
+                .iter()
+                .zip(&surface.uvs)
+                .map(|(p, uv)| {
+                    let uv = if flip {
+                        Vec2::new(uv.x, 1.0 - uv.y)
+                    } else {
+                        *uv
+                    };
+                    (sample_bilinear(&baked.image, uv) - field(*p))
+                        .abs()
+                        .max_element()
+                })
+                .sum();
+            sum / surface.positions.len() as f32
+        };
+        let (mean, flipped) = (mean_error(false), mean_error(true));
         assert!(mean < 0.03, "mean colour error {mean}");
-        // Read with v flipped (the OBJ convention), the same texture is far off: the check
-        // can fail.
-        let flipped: f32 = surface
-            .positions
-            .iter()
-            .zip(&surface.uvs)
-            .map(|(p, uv)| {
-                let uv = Vec2::new(uv.x, 1.0 - uv.y);
-                (sample_bilinear(&baked.image, uv) - field(*p))
-                    .abs()
-                    .max_element()
-            })
-            .sum::<f32>()
-            / err.len() as f32;
         assert!(flipped > 4.0 * mean, "{flipped} against {mean}");
         // No scan point within reach: nothing to bake.
         let far = ColouredPoints {

@@ -93,7 +93,7 @@ fn srgb_table() -> [f32; 256] {
 
 /// Bilinear, wrapping lookup of an sRGB texture at `uv` (origin top-left), in linear colour.
 fn sample_linear(img: &RgbImage, table: &[f32; 256], uv: Vec2) -> Vec3 {
-    super::bilinear(img, uv, |c| {
+    super::bilinear(img, uv, super::Edge::Wrap, |c| {
         Vec3::new(
             table[c[0] as usize],
             table[c[1] as usize],
