@@ -121,6 +121,7 @@ class Model:
         min_confidence: float = 0.3,
         world: bool = True,
         resolution: int = 160,
+        boxes: Optional[Sequence[Sequence[float]]] = None,
     ) -> List[Dict[str, Any]]: ...
 
 def skeleton(
@@ -156,7 +157,11 @@ def retarget(
 ) -> Dict[str, Any]: ...
 def read_image(path: _Path) -> Any: ...
 def detect(
-    image: _Array, max_hands: int = 2, min_detection: float = 0.5, min_presence: float = 0.5
+    image: _Array,
+    max_hands: int = 2,
+    min_detection: float = 0.5,
+    min_presence: float = 0.5,
+    boxes: Optional[Sequence[Sequence[float]]] = None,
 ) -> List[Dict[str, Any]]: ...
 def track(
     video: _Path,

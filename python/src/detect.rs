@@ -4,7 +4,7 @@
 use glam::Vec2;
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLikeDyn};
-use phrit::detector::{DetectedHand, Detector, DetectorOptions};
+use phrit::detector::{DetectedHand, Detector, DetectorOptions, HandBox};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -47,14 +47,18 @@ pub fn rgb_image(obj: &Bound<'_, PyAny>) -> Res<image::RgbImage> {
 /// that side), `presence`, `palm_score`, `keypoints` `(21, 2)` pixels (MediaPipe order),
 /// `depth` `(21,)` (relative to the wrist, pixels), `confidence` `(21,)` and `world`
 /// `(21, 3)` metres (hand-centred, x right, y down, z away from the camera).
+///
+/// `boxes`, a list of `(x0, y0, x1, y1)` pixel boxes, one hand each: the landmark model then
+/// looks in each box alone (for hands the palm detector misses), one dict per box, in order.
 #[pyfunction]
-#[pyo3(signature = (image, max_hands=2, min_detection=0.5, min_presence=0.5))]
+#[pyo3(signature = (image, max_hands=2, min_detection=0.5, min_presence=0.5, boxes=None))]
 pub fn detect<'py>(
     py: Python<'py>,
     image: &Bound<'py, PyAny>,
     max_hands: usize,
     min_detection: f32,
     min_presence: f32,
+    boxes: Option<Vec<Vec<f32>>>,
 ) -> PyResult<Bound<'py, PyList>> {
     let img = rgb_image(image)?;
     let options = DetectorOptions {
@@ -62,17 +66,42 @@ pub fn detect<'py>(
         min_detection,
         min_presence,
     };
+    let boxes = hand_boxes(boxes)?;
     let hands = py.detach(|| -> Res<_> {
-        detector()?
-            .with_options(options)
-            .detect(&img)
-            .map_err(other)
+        let d = detector()?.with_options(options);
+        if boxes.is_empty() {
+            return d.detect(&img).map_err(other);
+        }
+        let found = d
+            .hands_in_boxes(&img, &boxes)
+            .map_err(|e| input(format!("boxes: {e}")))?;
+        boxes
+            .iter()
+            .zip(found)
+            .map(|(b, h)| h.ok_or_else(|| input(format!("boxes: no hand in the box {b}"))))
+            .collect()
     })?;
     let out = PyList::empty(py);
     for h in &hands {
         out.append(hand_dict(py, h)?)?;
     }
     Ok(out)
+}
+
+/// `boxes=` as hand boxes: each `(x0, y0, x1, y1)` in pixels (none: an empty list).
+pub fn hand_boxes(boxes: Option<Vec<Vec<f32>>>) -> Res<Vec<HandBox>> {
+    boxes
+        .unwrap_or_default()
+        .iter()
+        .map(|b| match b[..] {
+            [x0, y0, x1, y1] => HandBox::new(Vec2::new(x0, y0), Vec2::new(x1, y1))
+                .map_err(|e| input(format!("boxes: {e}"))),
+            _ => Err(input(format!(
+                "boxes: each box is (x0, y0, x1, y1), not {} numbers",
+                b.len()
+            ))),
+        })
+        .collect()
 }
 
 /// One detected hand as `detect` returns it.

@@ -225,6 +225,7 @@ pub struct FitImageArgs<'py> {
     min_confidence: f32,
     world: bool,
     resolution: usize,
+    boxes: Option<Vec<Vec<f32>>>,
 }
 
 impl<'py> FitImageArgs<'py> {
@@ -237,6 +238,7 @@ impl<'py> FitImageArgs<'py> {
             "min_confidence",
             "world",
             "resolution",
+            "boxes",
         ],
         required: 1,
     };
@@ -251,11 +253,13 @@ impl<'py> FitImageArgs<'py> {
             min_confidence: a.or("min_confidence", 0.3)?,
             world: a.or("world", true)?,
             resolution: a.or("resolution", phrit::engine::DEFAULT_RESOLUTION)?,
+            boxes: a.or("boxes", None)?,
         })
     }
 }
 
-/// `Model.fit_image`: every hand of the photo detected and fitted (one of each side), each a
+/// `Model.fit_image`: every hand of the photo detected (or the hand in each of `boxes`, at
+/// most two, as `detect` takes them) and fitted (one of each side), each a
 /// dict of its detection (as `detect` gives it) with `keypoints3d` `(21, 3)` in camera
 /// coordinates (metres, x right, y down, z forward), `bone_lengths` `(20,)`,
 /// `reprojection_px` `(21,)`, `mean_reprojection_px` and `posed` (the model's surface).
@@ -268,7 +272,9 @@ pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py
         min_confidence,
         world,
         resolution,
+        boxes,
     } = a;
+    let boxes = crate::detect::hand_boxes(boxes)?;
     let image = &image;
     let resolution = Some(resolution);
     let hand = hand.as_deref();
@@ -282,6 +288,7 @@ pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py
         let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
         let options = PhotoFitOptions {
             hand,
+            boxes,
             min_confidence,
             world_prior: world,
             ..PhotoFitOptions::default()

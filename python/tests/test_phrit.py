@@ -560,6 +560,30 @@ def test_fit_image_fits_every_hand_like_the_cli(cli, tmp_path):
         model.fit_image(np.zeros((64, 64, 3), np.uint8))  # no hand
 
 
+def test_a_box_finds_the_hand_the_palm_detector_misses(cli, tmp_path):
+    # InterHand2.6M's grey thumb-up close-up: no palm found, but the hand is in its box.
+    photo = PHOTOS.parent / "photos3d" / "image2017.jpg"
+    image = phrit.read_image(photo)
+    assert phrit.detect(image) == []
+    box = (162.0, 43.0, 238.0, 197.0)
+    (hand,) = phrit.detect(image, boxes=[box])
+    assert hand["hand"] == "right" and hand["keypoints"].shape == (21, 2)
+    lo, hi = hand["keypoints"].min(axis=0), hand["keypoints"].max(axis=0)
+    assert (lo > np.array(box[:2]) - 40).all() and (hi < np.array(box[2:]) + 40).all()
+    model = phrit.Model.lbs()
+    (fitted,) = model.fit_image(image, boxes=[box])
+    out = tmp_path / "hand.glb"
+    cli("fit", "--image", photo, "--box", ",".join(map(str, box)), "--out", out, "--lbs")
+    pose = json.loads((tmp_path / "hand.pose.json").read_text())
+    theirs = np.array(pose["hands"]["right"][0]["keypoints"])
+    assert np.abs(fitted["keypoints3d"] - theirs).max() < 1e-4
+    for bad in ([(0, 0, 8, 8)], [(1, 2, 3)], [(0, 0, float("nan"), 9)]):
+        with pytest.raises(phrit.InputError):
+            phrit.detect(image, boxes=bad)
+    with pytest.raises(phrit.InputError):
+        model.fit_image(image, boxes=[box, box])  # two right hands
+
+
 def test_track_gives_the_cli_clip(cli, tmp_path):
     video = PHOTOS / "pan.mp4"
     clip = phrit.track(video, frames=6, out=tmp_path / "py.json")

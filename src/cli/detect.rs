@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use image::RgbImage;
-use phrit::detector::{DetectedHand, Detector, json};
+use phrit::detector::{DetectedHand, Detector, HandBox, json};
 use phrit::files::{VideoReader, is_video, read_image, write_atomic};
 use phrit::skeleton::topology::BONES;
 use serde_json::Value;
@@ -30,6 +30,10 @@ pub struct DetectArgs {
     /// Draw what was found over the photo (a PNG); for a folder or a video, a folder of PNGs.
     #[arg(long, value_name = "PNG|DIR")]
     pub overlay: Option<PathBuf>,
+    /// For one photo: where a hand is, X0,Y0,X1,Y1 in its pixels (once per hand), for a hand
+    /// the palm detector misses; the landmark model then looks in each box alone.
+    #[arg(long = "box", value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true, value_parser = HandBox::parse)]
+    pub boxes: Vec<HandBox>,
     /// The detector's thresholds.
     #[command(flatten)]
     pub detector: DetectorArgs,
@@ -88,13 +92,23 @@ fn name_of(path: &Path) -> String {
 fn detect_photo(
     detector: &Detector,
     path: &Path,
+    boxes: &[HandBox],
     png: Option<PathBuf>,
     overlays: &mut Vec<(PathBuf, Vec<u8>)>,
 ) -> Result<(Value, usize)> {
     let image = read_image(path)?;
-    let hands = detector
-        .detect(&image)
-        .with_context(|| format!("{}", path.display()))?;
+    let context = || format!("{}", path.display());
+    let hands = if boxes.is_empty() {
+        detector.detect(&image).with_context(context)?
+    } else {
+        let found = detector
+            .hands_in_boxes(&image, boxes)
+            .with_context(context)?;
+        if let Some((b, _)) = boxes.iter().zip(&found).find(|(_, h)| h.is_none()) {
+            bail!("{}: no hand in the box {b}", path.display());
+        }
+        found.into_iter().flatten().collect()
+    };
     if let Some(png) = png {
         overlays.push((png, png_bytes(&overlay(&image, &hands))?));
     }
@@ -107,6 +121,12 @@ pub(super) fn run(a: &DetectArgs) -> Result<()> {
     let detector = Detector::new(a.detector.options()?)?;
     let mut overlays: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     let folder = a.input.is_dir();
+    if !a.boxes.is_empty() && (folder || is_video(&a.input)) {
+        bail!(
+            "{}: --box is for one photo, not a folder or a video",
+            a.input.display()
+        );
+    }
     let (items, fps, found): (Vec<Value>, Option<f64>, usize) = if folder {
         let photos = photos_in(&a.input)?;
         let bar = count_bar(photos.len() as u64, "photos");
@@ -117,7 +137,7 @@ pub(super) fn run(a: &DetectArgs) -> Result<()> {
                 .overlay
                 .as_ref()
                 .map(|dir| dir.join(Path::new(&name_of(path)).with_extension("png")));
-            let (item, n) = detect_photo(&detector, path, png, &mut overlays)?;
+            let (item, n) = detect_photo(&detector, path, &[], png, &mut overlays)?;
             found += n;
             items.push(item);
             bar.inc(1);
@@ -154,7 +174,13 @@ pub(super) fn run(a: &DetectArgs) -> Result<()> {
         }
         (items, Some(video.fps), found)
     } else {
-        let (item, n) = detect_photo(&detector, &a.input, a.overlay.clone(), &mut overlays)?;
+        let (item, n) = detect_photo(
+            &detector,
+            &a.input,
+            &a.boxes,
+            a.overlay.clone(),
+            &mut overlays,
+        )?;
         (vec![item], None, n)
     };
     if found == 0 {

@@ -132,6 +132,15 @@ fn print_report(r: &PhotoEvalReport) {
                 _ => "missed".to_string(),
             }
         );
+        println!(
+            "  {:<25} in a box: {}",
+            "",
+            match (&h.boxed_as, h.boxed_px) {
+                (Some(side), Some(px)) =>
+                    format!("seen as {side}, landmarks {px:.1} px from the truth (median)"),
+                _ => "no hand seen".to_string(),
+            }
+        );
     }
     println!(
         "  {:<44} {:>5} {:>9} {:>7} {:>9} {:>8} {:>7}",

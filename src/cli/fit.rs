@@ -62,6 +62,12 @@ pub struct FitArgs {
     /// with --keypoints2d, the photo gives their image's size and the overlay.
     #[arg(long, value_name = "IMAGE", conflicts_with = "depth")]
     pub image: Option<PathBuf>,
+    /// With --image alone: where a hand is, X0,Y0,X1,Y1 in the photo's pixels (once per hand,
+    /// at most two), for a hand the palm detector misses; the landmark model then looks in
+    /// the box alone (--hand names a single box's side; by default the model's).
+    #[arg(long = "box", value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true, requires = "image",
+          conflicts_with = "keypoints2d", value_parser = phrit::detector::HandBox::parse)]
+    pub boxes: Vec<phrit::detector::HandBox>,
     /// With --image or --depth: write the fitted hand drawn over the photo (or the depth
     /// image) here (PNG).
     #[arg(long, value_name = "PNG")]

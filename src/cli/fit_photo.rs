@@ -56,6 +56,7 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
     let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
     let options = PhotoFitOptions {
         hand: a.hand,
+        boxes: a.boxes.clone(),
         min_confidence: a.min_confidence,
         fit: a.image_fit_options()?,
         ..PhotoFitOptions::default()

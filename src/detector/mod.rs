@@ -10,6 +10,7 @@
 //! Handedness is the subject's hand in an unmirrored image (MediaPipe's legacy solution
 //! labels assume a mirrored selfie view; phrit turns them round).
 
+pub mod boxed;
 pub mod error;
 pub mod json;
 pub mod landmarks;
@@ -22,6 +23,7 @@ pub mod tracker;
 use glam::{Vec2, Vec3};
 use image::RgbImage;
 
+pub use boxed::HandBox;
 pub use error::DetectError;
 use landmarks::LANDMARK_INPUT;
 use networks::Networks;
@@ -61,7 +63,8 @@ impl Default for DetectorOptions {
 pub struct DetectedHand {
     /// The subject's hand (for an unmirrored image).
     pub hand: Hand,
-    /// The probability of that side, in [0.5, 1].
+    /// The probability of that side, in [0.5, 1] (below 0.5 where the side was given against
+    /// the landmark model's).
     pub handedness: f32,
     /// The landmark model's probability that a hand is in its crop.
     pub presence: f32,

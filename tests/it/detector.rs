@@ -402,3 +402,131 @@ fn phrit_track_follows_both_hands_into_one_skeleton_clip() {
     assert_fails(&o, "not-a-video.mp4");
     assert!(!dir.path().join("x.json").exists());
 }
+
+#[test]
+fn a_hand_the_palm_detector_misses_is_found_in_its_box() {
+    // InterHand2.6M's thumb-up: a grey close-up that MediaPipe's palm detector (and its own
+    // package) misses; a box around the hand lets the landmark model find it.
+    let set = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d");
+    let photos = phrit::fit::photo::photo_eval::read_photo_set(&set).unwrap();
+    let photo = photos
+        .iter()
+        .find(|p| p.path.ends_with("image2017.jpg"))
+        .unwrap();
+    let truth = &photo.hands[0];
+    let pts = truth.keypoints.map(|p| photo.camera.project(p).unwrap());
+    let (lo, hi) = pts
+        .iter()
+        .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let image = read_image(&photo.path).unwrap();
+    let detector = Detector::new(DetectorOptions::default()).unwrap();
+    assert!(detector.detect(&image).unwrap().is_empty());
+    let b = phrit::detector::HandBox::new(lo, hi).unwrap();
+    let found = detector.hand_in_box(&image, &b).unwrap().unwrap();
+    assert_eq!(found.hand, Hand::Right);
+    let px = median(
+        pts.iter()
+            .zip(found.points())
+            .map(|(p, q)| p.distance(q))
+            .collect(),
+    );
+    assert!(px < 10.0, "{px} px from the truth");
+
+    // The CLI: `fit --image --box` fits it in the photo's camera, `detect --box` writes it.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("K.json"), photo.camera.to_json()).unwrap();
+    let photo_arg = photo.path.to_str().unwrap();
+    let box_arg = b.to_string();
+    let o = phrit(
+        &[
+            "fit", "--image", photo_arg, "--box", &box_arg, "--camera", "K.json", "--out",
+            "hand.glb", "--lbs", "--json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let hands = summary["hands"].as_array().unwrap();
+    assert_eq!(hands.len(), 1);
+    assert_eq!(hands[0]["hand"], "right");
+    let z = hands[0]["wrist_camera_m"][2].as_f64().unwrap() as f32;
+    assert!(
+        (z / truth.keypoints[0].z - 1.0).abs() < 0.15,
+        "wrist at {z} m"
+    );
+    let doc = detect_json(&photo.path, d, "hand.json", &["--box", &box_arg]);
+    assert_eq!(doc["hands"].as_array().unwrap().len(), 1);
+    assert_eq!(doc["hands"][0]["hand"], "right");
+    // `--hand` names a single box's side, whatever the model says.
+    let o = phrit(
+        &[
+            "fit", "--image", photo_arg, "--box", &box_arg, "--hand", "left", "--out", "left.glb",
+            "--lbs", "--json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["hands"][0]["hand"], "left");
+    let before = files(d);
+
+    // Bad boxes: one clear line, nothing written.
+    let empty = "0,0,8,8";
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["detect", photo_arg, "--box", empty],
+            "no hand in the box 0,0,8,8",
+        ),
+        (
+            vec!["detect", photo_arg, "--box", "600,0,700,50"],
+            "outside the 512×334 image",
+        ),
+        (
+            vec!["detect", set.to_str().unwrap(), "--box", &box_arg],
+            "--box is for one photo",
+        ),
+        (vec!["detect", photo_arg, "--box", "1,2,3"], "four numbers"),
+        (
+            vec!["fit", "--image", photo_arg, "--box", empty],
+            "no hand in the box 0,0,8,8",
+        ),
+        (
+            vec![
+                "fit", "--image", photo_arg, "--box", &box_arg, "--box", &box_arg, "--box",
+                &box_arg,
+            ],
+            "at most two hands",
+        ),
+        (
+            vec![
+                "fit", "--image", photo_arg, "--box", &box_arg, "--box", &box_arg,
+            ],
+            "both hold a right hand",
+        ),
+        (
+            vec![
+                "fit",
+                "--image",
+                photo_arg,
+                "--box",
+                &box_arg,
+                "--pixel-sigma",
+                "0",
+            ],
+            "--pixel-sigma must be a positive number",
+        ),
+    ];
+    for (mut args, needle) in cases {
+        args.extend(["--out", "bad.glb"]);
+        if args[0] == "fit" {
+            args.push("--lbs");
+        }
+        let o = phrit(&args, d);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(files(d), before, "{args:?} wrote something");
+    }
+}

@@ -2,8 +2,10 @@
 //! each image's pinhole camera and each hand's 21 keypoints in camera coordinates) and the
 //! field's measures of every way phrit recovers those hands from one view: the detector's own
 //! world landmarks, the fit from the pixels (with and without the world landmarks as its 3D
-//! prior), and the fit from the true 2D keypoints; and the same real hands seen again from
-//! random views ([`real_pose_views`]). `phrit eval-photos` prints them.
+//! prior), the same from a box around each hand (the landmark model alone, as `--box` runs it,
+//! which reaches the hands the palm detector misses), and the fit from the true 2D keypoints;
+//! and the same real hands seen again from random views ([`real_pose_views`]).
+//! `phrit eval-photos` prints them.
 //!
 //! A truth hand is matched to the detection whose landmarks lie nearest its projected
 //! keypoints (each detection used once, and only within a quarter of the hand's image size);
@@ -17,7 +19,7 @@ use rand_distr::Normal;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::pinhole::Camera;
-use crate::detector::{DetectedHand, Detector};
+use crate::detector::{DetectedHand, Detector, HandBox};
 use crate::files::FileError;
 use crate::fit::photo::image::{ImageFitOptions, ImageObservation, Origin, ShapePrior, fit_image};
 use crate::fit::photo::image_eval::{
@@ -195,6 +197,11 @@ pub struct HandEntry {
     pub detected_as: Option<String>,
     /// The median distance of the detector's landmarks from the projected truth (px).
     pub detection_px: Option<f32>,
+    /// The landmark model's side for it in a box around its true keypoints
+    /// ([`Detector::hand_in_box`]; `None`: it saw no hand there).
+    pub boxed_as: Option<String>,
+    /// The median distance of those boxed landmarks from the projected truth (px).
+    pub boxed_px: Option<f32>,
     /// The RMS difference (rad) between the joint angles of the detector's world landmarks and
     /// the truth's (the fit's 2D-fit parameters), which [`crate::fit::photo::image::DetectorNoise::world_angle_sigma`]
     /// stands for.
@@ -239,12 +246,15 @@ pub struct PhotoEvalReport {
 }
 
 /// The methods compared, in the report's order.
-pub const METHODS: [&str; 5] = [
+pub const METHODS: [&str; 8] = [
     "detector's world landmarks",
     "pixels: 2D + world landmarks (fit --image)",
     "pixels: 2D landmarks only",
     "true 2D keypoints",
     "true 2D + detector's world landmarks",
+    "a box given: world landmarks",
+    "a box given: 2D + world (fit --image --box)",
+    "a box given: 2D landmarks only",
 ];
 
 /// Mean and worst of the present values.
@@ -345,13 +355,28 @@ pub fn evaluate_photos(
             })
             .collect();
         let matches = match_detections(&projected, &detected);
+        // The landmark model alone, in a box around each hand's true keypoints (as a
+        // user gives one with `--box` where the palm detector misses the hand).
+        let boxes: Vec<HandBox> = projected
+            .iter()
+            .map(|pts| {
+                let (lo, hi) = pts
+                    .iter()
+                    .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+                HandBox::new(lo, hi).map_err(|e| PhotoEvalError::Input(format!("{name}: {e}")))
+            })
+            .collect::<Result<_, _>>()?;
+        let boxed = detector
+            .hands_in_boxes(&image, &boxes)
+            .map_err(|e| PhotoEvalError::Input(format!("{name}: {e}")))?;
         detections += detected.len();
         let fit = |obs: &ImageObservation| {
             fit_image(template_rest, &photo.camera, obs, prior, opts)
                 .map_err(|e| PhotoEvalError::Fit(format!("{name}: the {} hand: {e}", obs.hand)))
         };
-        for ((truth, pts), m) in photo.hands.iter().zip(&projected).zip(&matches) {
+        for (((truth, pts), m), b) in photo.hands.iter().zip(&projected).zip(&matches).zip(&boxed) {
             let d = m.map(|(i, _)| &detected[i]);
+            let b = b.as_ref();
             entries.push(HandEntry {
                 image: photo
                     .path
@@ -362,13 +387,24 @@ pub fn evaluate_photos(
                 hand: truth.hand.name().to_string(),
                 detected_as: d.map(|d| d.hand.name().to_string()),
                 detection_px: m.map(|(_, px)| px),
+                boxed_as: b.map(|b| b.hand.name().to_string()),
+                boxed_px: b.map(|b| {
+                    median(
+                        pts.iter()
+                            .zip(b.points())
+                            .map(|(p, q)| p.distance(q))
+                            .collect(),
+                    )
+                }),
                 world_angle_rms_rad: d.and_then(|d| {
                     joint_angle_rms(template_rest, truth.hand, &d.world, &truth.keypoints)
                 }),
             });
             let t = &truth.keypoints;
             let world = d.map(|d| HandScores::of(&d.world, t, false));
-            let from_pixels = |with_world: bool| -> Result<Option<HandScores>, PhotoEvalError> {
+            let from_pixels = |d: Option<&DetectedHand>,
+                               with_world: bool|
+             -> Result<Option<HandScores>, PhotoEvalError> {
                 d.map(|d| {
                     let obs = ImageObservation::detected(d, min_confidence, with_world);
                     Ok(HandScores::of(&fit(&obs)?.keypoints, t, true))
@@ -388,10 +424,13 @@ pub fn evaluate_photos(
                 Ok(HandScores::of(&fit(&obs)?.keypoints, t, true))
             };
             scores[0].push(world);
-            scores[1].push(from_pixels(true)?);
-            scores[2].push(from_pixels(false)?);
+            scores[1].push(from_pixels(d, true)?);
+            scores[2].push(from_pixels(d, false)?);
             scores[3].push(Some(true_2d(None)?));
             scores[4].push(d.map(|d| true_2d(Some(d.world))).transpose()?);
+            scores[5].push(b.map(|b| HandScores::of(&b.world, t, false)));
+            scores[6].push(from_pixels(b, true)?);
+            scores[7].push(from_pixels(b, false)?);
         }
     }
     let detected = entries.iter().filter(|e| e.detected_as.is_some()).count();
