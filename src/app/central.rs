@@ -15,14 +15,16 @@ impl Studio {
         let rect = ui.available_rect_before_wrap();
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
         self.view_rect = Some(rect);
-        self.dirty |= self.tool.interact(
-            ui,
-            &response,
-            rect,
-            self.overlays.skeleton,
-            &mut self.session,
-            &mut self.history,
-        );
+        if !self.hand_box_input(ui, &response, rect) {
+            self.dirty |= self.tool.interact(
+                ui,
+                &response,
+                rect,
+                self.overlays.skeleton,
+                &mut self.session,
+                &mut self.history,
+            );
+        }
         if std::mem::take(&mut self.tool.clicked_other) {
             self.switch_hand();
         }
@@ -94,5 +96,6 @@ impl Studio {
             scan,
         );
         self.paint_photo_marks(ui.painter(), rect);
+        self.paint_hand_box(ui.painter());
     }
 }

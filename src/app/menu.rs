@@ -170,6 +170,15 @@ impl Studio {
                 self.open_video(&p, &ctx);
             }
         }
+        if self.backdrop.is_some()
+            && ui
+                .add_enabled(!self.fitting(), egui::Button::new("Find a hand in a box…"))
+                .on_hover_text("drag a box around a hand the detector missed, on the photo")
+                .clicked()
+        {
+            ui.close();
+            self.arm_hand_box();
+        }
         if self.has_video() && ui.button("Re-detect frame").clicked() {
             ui.close();
             let ctx = ui.ctx().clone();

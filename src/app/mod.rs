@@ -37,6 +37,7 @@ mod display;
 mod edit;
 mod files;
 mod framing;
+mod hand_box;
 mod hands;
 mod inspect;
 mod jobs;
@@ -205,6 +206,8 @@ pub struct Studio {
     detect_job: Option<crate::studio::photojob::DetectPhotoJob>,
     /// File › Open video… in progress.
     video_job: Option<crate::studio::videojob::VideoJob>,
+    /// File › Find a hand in a box…: the box being drawn.
+    hand_box: hand_box::BoxTool,
     /// The tracked video's frames behind the clip.
     video: Option<seeing::VideoBackdrop>,
     /// The photo (or depth picture) behind the viewport in the photo view.

@@ -199,9 +199,7 @@ impl Studio {
         let Some(b) = &self.backdrop else { return };
         let text = if self.in_photo_view() {
             let (w, h) = (b.camera.width as f32, b.camera.height as f32);
-            let half = letterbox(w / h, rect.width() / rect.height().max(1.0));
-            let size = egui::vec2(half.x * rect.width(), half.y * rect.height());
-            let origin = rect.center() - size / 2.0;
+            let (origin, size) = photo_frame(b, rect);
             for (i, p) in b.keypoints.iter().enumerate() {
                 let s = origin + egui::vec2(p.x / w * size.x, p.y / h * size.y);
                 let c = b.confidence.get(i).copied().unwrap_or(1.0);
@@ -219,6 +217,15 @@ impl Studio {
             egui::Color32::from_gray(200),
         );
     }
+}
+
+/// Where the photo view draws `b`'s picture in a viewport of `rect`, letterboxed: its top-left
+/// corner and size (window points).
+pub(super) fn photo_frame(b: &Backdrop, rect: egui::Rect) -> (egui::Pos2, egui::Vec2) {
+    let (w, h) = (b.camera.width as f32, b.camera.height as f32);
+    let half = letterbox(w / h, rect.width() / rect.height().max(1.0));
+    let size = egui::vec2(half.x * rect.width(), half.y * rect.height());
+    (rect.center() - size / 2.0, size)
 }
 
 /// A keypoint mark's colour: green when fully confident, through yellow to red at 0.5 and

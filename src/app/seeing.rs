@@ -103,6 +103,7 @@ impl Studio {
             self.detect_job = None;
             match result {
                 Ok(found) if found.frame.is_some() => self.key_detected_frame(found),
+                Ok(found) if found.boxed => self.apply_boxed(found),
                 Ok(found) => self.apply_photo(found),
                 Err(e) => self.set_status(format!("open photo: {e}"), true),
             }
@@ -139,6 +140,26 @@ impl Studio {
 
     /// The photo's hands become the scene's, seen through its camera (one edit).
     fn apply_photo(&mut self, found: DetectedPhoto) {
+        if found.hands.is_empty() {
+            // Shown all the same, for a box to be drawn on it; the hands stay as they were.
+            let backdrop = Backdrop::new(
+                found.photo,
+                found.camera,
+                found.name.clone(),
+                BackdropKind::Photo,
+            );
+            let view = backdrop.view(0.5);
+            self.video = None;
+            self.set_backdrop(backdrop);
+            self.edit(|s| s.camera = view);
+            return self.set_status(
+                format!(
+                    "{}: the palm detector found no hand: File › Find a hand in a box… and drag a box around one",
+                    found.name
+                ),
+                true,
+            );
+        }
         let mut backdrop = Backdrop::new(
             found.photo,
             found.camera,

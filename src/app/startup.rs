@@ -132,6 +132,7 @@ impl Studio {
             photo_fit: None,
             personal: None,
             detect_job: None,
+            hand_box: Default::default(),
             video_job: None,
             video: None,
             backdrop: None,

@@ -67,10 +67,12 @@ pub struct DetectedPhoto {
     pub camera: crate::camera::pinhole::Camera,
     /// The photo's file.
     pub name: String,
-    /// The hands, one of each side at most.
+    /// The hands, one of each side at most (none: the palm detector found no hand).
     pub hands: Vec<crate::fit::DetectedFit>,
     /// The video frame it is, for a re-detected frame.
     pub frame: Option<usize>,
+    /// Whether its hands were found in boxes the user drew ([`PhotoSource::Boxed`]).
+    pub boxed: bool,
 }
 
 /// What *Open photo…* reads: a file, or a video frame already in memory (*Re-detect frame*).
@@ -88,6 +90,18 @@ pub enum PhotoSource {
         name: String,
         /// The frame's index.
         frame: usize,
+    },
+    /// The photo already shown, `name`, seen by `camera`: the hand in each of `boxes` (drawn
+    /// by the user where the palm detector found none).
+    Boxed {
+        /// The photo.
+        image: image::RgbImage,
+        /// Its camera.
+        camera: crate::camera::pinhole::Camera,
+        /// Its file.
+        name: String,
+        /// Where the hands are.
+        boxes: Vec<crate::detector::HandBox>,
     },
 }
 
@@ -107,43 +121,57 @@ impl DetectPhotoJob {
         let (tx, rx) = mpsc::channel();
         std::thread::spawn(move || {
             let result = (|| -> Result<DetectedPhoto, String> {
-                let (photo, camera, name, frame) = match source {
+                let (photo, camera, name, frame, boxes) = match source {
                     PhotoSource::File(path) => {
                         let name = path.display().to_string();
                         let photo = crate::files::read_image(&path).map_err(|e| e.to_string())?;
                         let (w, h) = photo.dimensions();
                         let camera = crate::camera::pinhole::Camera::default_for(w, h)
                             .map_err(|e| format!("{name}: {e}"))?;
-                        (photo, camera, name, None)
+                        (photo, camera, name, None, Vec::new())
                     }
                     PhotoSource::Frame {
                         image,
                         camera,
                         name,
                         frame,
-                    } => (image, camera, name, Some(frame)),
+                    } => (image, camera, name, Some(frame), Vec::new()),
+                    PhotoSource::Boxed {
+                        image,
+                        camera,
+                        name,
+                        boxes,
+                    } => (image, camera, name, None, boxes),
                 };
+                let boxed = !boxes.is_empty();
                 let label = match frame {
                     Some(f) => format!("{name}: frame {f}"),
                     None => name.clone(),
                 };
                 let detector = crate::detector::Detector::shared()?;
                 let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
-                let hands = crate::fit::fit_photo(
-                    detector,
-                    &photo,
-                    &camera,
-                    &rest,
-                    &prior,
-                    &Default::default(),
-                )
-                .map_err(|e| format!("{label}: {e}"))?;
+                let options = crate::fit::PhotoFitOptions {
+                    boxes,
+                    ..Default::default()
+                };
+                let hands =
+                    match crate::fit::fit_photo(detector, &photo, &camera, &rest, &prior, &options)
+                    {
+                        Ok(hands) => hands,
+                        // A photo with no hand the palm detector sees is still shown, for a
+                        // box to be drawn on it.
+                        Err(crate::fit::PhotoFitError::NoHand(None)) if frame.is_none() => {
+                            Vec::new()
+                        }
+                        Err(e) => return Err(format!("{label}: {e}")),
+                    };
                 Ok(DetectedPhoto {
                     photo,
                     camera,
                     name,
                     hands,
                     frame,
+                    boxed,
                 })
             })();
             let _ = tx.send(result);

@@ -488,3 +488,81 @@ fn open_photo_and_open_video_find_the_hands_themselves() {
     assert!(status.1 && status.0.contains("x.mp4"), "{status:?}");
     assert_eq!(h.state().session(), &before);
 }
+
+#[test]
+fn a_hand_the_detector_misses_is_found_in_a_box_drawn_on_the_photo() {
+    // InterHand2.6M's grey thumb-up (512 × 334): the palm detector finds no hand in it.
+    let mut h = studio();
+    let ctx = h.ctx.clone();
+    let set = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d");
+    let before = keypoints(&h);
+    h.state_mut().open_photo(&set.join("image2017.jpg"), &ctx);
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(
+        status.1 && status.0.contains("Find a hand in a box"),
+        "{status:?}"
+    );
+    assert!(
+        h.state().backdrop().is_some(),
+        "the photo is shown all the same"
+    );
+    assert!(h.state().in_photo_view());
+    assert_eq!(keypoints(&h), before, "the hands stay as they were");
+
+    // File › Find a hand in a box…, then a drag around the hand on the photo.
+    h.get_by_label("File").click();
+    h.run();
+    h.get_by_label("Find a hand in a box…").click();
+    h.run();
+    let rect = h.state().viewport_rect().unwrap();
+    let half = letterbox(512.0 / 334.0, rect.width() / rect.height());
+    let size = egui::vec2(half.x * rect.width(), half.y * rect.height());
+    let at = |x: f32, y: f32| {
+        rect.center() - size / 2.0 + egui::vec2(x / 512.0 * size.x, y / 334.0 * size.y)
+    };
+    let (from, to) = (at(162.0, 43.0), at(238.0, 197.0));
+    h.drag_at(from);
+    h.step();
+    for i in 1..=5 {
+        h.hover_at(from + (to - from) * (i as f32 / 5.0));
+        h.step();
+    }
+    h.drop_at(to);
+    h.step();
+    assert!(h.state().fitting(), "the box's job runs");
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(!status.1 && status.0.contains("in the box"), "{status:?}");
+    let s = h.state().session();
+    assert_eq!(s.hand, Hand::Right);
+    assert!(s.other.is_none());
+    let b = h.state().backdrop().unwrap();
+    assert_eq!(b.keypoints.len(), 21, "its landmarks marked");
+    // Where the truth's wrist is (InterHand2.6M's annotation, projected): about (176, 181).
+    let wrist = b.camera.project(s.keypoints[0]).unwrap();
+    assert!(
+        wrist.distance(Vec2::new(176.0, 181.0)) < 25.0,
+        "wrist drawn at {wrist}"
+    );
+    assert!(h.state().in_photo_view());
+    // One edit: undo returns to the hands before.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert_eq!(keypoints(&h), before);
+    // Esc puts the box away: the next drag orbits, as it does without the tool.
+    h.get_by_label("File").click();
+    h.run();
+    h.get_by_label("Find a hand in a box…").click();
+    h.run();
+    h.key_press(Key::Escape);
+    h.run();
+    h.drag_at(from);
+    h.step();
+    h.hover_at(from + egui::vec2(40.0, 0.0));
+    h.step();
+    h.drop_at(from + egui::vec2(40.0, 0.0));
+    h.run();
+    assert!(!h.state().fitting());
+    assert!(!h.state().in_photo_view(), "the drag orbited");
+}
