@@ -85,8 +85,8 @@ pub struct FitArgs {
     #[arg(long)]
     pub mirrored_image: bool,
     /// With --keypoints2d or --image: the 2D keypoints' noise (px per coordinate, standard
-    /// deviation); by default 2 for a keypoint file and 5.3 for phrit's detector's own
-    /// landmarks (their measured noise, docs/seeing.md).
+    /// deviation); by default 2 for a keypoint file and 8 for phrit's detector's own
+    /// landmarks (1.5 times their measured noise, docs/seeing.md).
     #[arg(long, value_name = "PX")]
     pub pixel_sigma: Option<f32>,
     /// Output mesh (.glb, .gltf or .obj); the pose file and shape code are written beside
