@@ -54,6 +54,11 @@ pub struct TrackArgs {
     /// Only the first N frames.
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
+    /// Where a hand is on the first frame, X0,Y0,X1,Y1 in pixels (once per hand), for a hand
+    /// the palm detector misses: the landmark model finds it in the box and follows it.
+    #[arg(long = "box", value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true,
+          value_parser = phrit::detector::HandBox::parse)]
+    pub boxes: Vec<phrit::detector::HandBox>,
     /// The model and its shape code (for .glb, .gltf, .pc2 and .mp4).
     #[command(flatten)]
     pub model: ModelArgs,
@@ -151,6 +156,7 @@ fn fit_video(a: &TrackArgs) -> Result<(VideoFitter, f64)> {
         },
         min_confidence: a.min_confidence,
         world_prior: !a.no_world,
+        first_boxes: a.boxes.clone(),
         ..VideoFitOptions::default()
     };
     let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);

@@ -5,7 +5,7 @@
 
 use image::RgbImage;
 
-use super::{DetectError, DetectedHand, Detector};
+use super::{DetectError, DetectedHand, Detector, HandBox};
 use crate::hand::Hand;
 
 /// How often the tracker looks for new hands.
@@ -80,6 +80,28 @@ impl HandTracker {
                     || n + 1 >= self.options.palm_interval.max(1)
             }
         }
+    }
+
+    /// Follows the hand in each of `boxes` of `image` from the next frame on (the landmark
+    /// model alone, [`Detector::hand_in_box`]), for hands the palm detector misses: `image`
+    /// is the frame the boxes were drawn on, which [`HandTracker::next`] is then given. A box
+    /// with no hand in it is an error naming it.
+    pub fn seed(&mut self, image: &RgbImage, boxes: &[HandBox]) -> Result<(), DetectError> {
+        for (b, found) in boxes
+            .iter()
+            .zip(self.detector.hands_in_boxes(image, boxes)?)
+        {
+            let Some(hand) = found else {
+                return Err(DetectError::Image(format!("no hand in the box {b}")));
+            };
+            self.followed.push(Followed {
+                id: self.next_id,
+                vote: signed_vote(&hand),
+                last: hand,
+            });
+            self.next_id += 1;
+        }
+        Ok(())
     }
 
     /// The hands in the next frame, each with its id and its track's side.

@@ -530,3 +530,49 @@ fn a_hand_the_palm_detector_misses_is_found_in_its_box() {
         assert_eq!(files(d), before, "{args:?} wrote something");
     }
 }
+
+#[test]
+fn phrit_track_follows_a_hand_from_a_box_on_the_first_frame() {
+    // Six frames of the grey thumb-up: a video in which the palm detector finds no hand.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let still = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d/image2017.jpg");
+    let made = std::process::Command::new("ffmpeg")
+        .args(["-loglevel", "error", "-loop", "1", "-i"])
+        .arg(&still)
+        .args([
+            "-frames:v",
+            "6",
+            "-r",
+            "10",
+            "-c:v",
+            "mpeg4",
+            "-q:v",
+            "2",
+            "still.mp4",
+        ])
+        .current_dir(d)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let track = |extra: &[&str]| {
+        let mut args = vec!["track", "still.mp4", "--out", "clip.json", "--json"];
+        args.extend_from_slice(extra);
+        phrit(&args, d)
+    };
+    assert_fails(&track(&[]), "no hand found in any frame");
+    assert_fails(
+        &track(&["--box", "0,0,8,8"]),
+        "frame 0: no hand in the box 0,0,8,8",
+    );
+    assert_eq!(files(d), ["still.mp4"]);
+    let o = track(&["--box", "162,43,238,197"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let hands = summary["hands"].as_array().unwrap();
+    assert_eq!(hands.len(), 1, "{summary}");
+    assert_eq!(hands[0]["hand"], "right");
+    assert_eq!(hands[0]["frames_fitted"], 6);
+    let rec = phrit::formats::read(&d.join("clip.json"), &Default::default()).unwrap();
+    assert_eq!(rec.frame_count(), 6);
+}

@@ -38,6 +38,9 @@ pub struct VideoFitOptions {
     /// Whether the detector's world landmarks bind each frame's fit (bone lengths, angles
     /// and with them the depth); without, the shape prior alone gives the depth.
     pub world_prior: bool,
+    /// Boxes around hands on the first frame (pixels), for hands the palm detector misses:
+    /// each is followed from there ([`HandTracker::seed`]).
+    pub first_boxes: Vec<crate::detector::HandBox>,
 }
 
 impl Default for VideoFitOptions {
@@ -48,6 +51,7 @@ impl Default for VideoFitOptions {
             fit: ImageFitOptions::default(),
             min_confidence: crate::fit::photo::image::DEFAULT_MIN_CONFIDENCE,
             world_prior: true,
+            first_boxes: Vec::new(),
         }
     }
 }
@@ -127,6 +131,11 @@ impl VideoFitter {
             });
         }
         let started = std::time::Instant::now();
+        if frame == 0 && !self.options.first_boxes.is_empty() {
+            self.tracker
+                .seed(image, &self.options.first_boxes)
+                .map_err(|error| VideoFitError::Detect { frame, error })?;
+        }
         let tracked = self
             .tracker
             .next(image)
