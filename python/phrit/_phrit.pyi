@@ -173,6 +173,7 @@ def track(
     world: bool = True,
     smooth: str = "offline",
     frames: Optional[int] = None,
+    boxes: Optional[Sequence[Sequence[float]]] = None,
 ) -> Dict[str, Any]: ...
 def write_pose(
     path: _Path,

@@ -85,6 +85,7 @@ struct TrackArgs<'py> {
     world: bool,
     smooth: String,
     frames: Option<usize>,
+    boxes: Option<Vec<Vec<f32>>>,
 }
 
 impl<'py> TrackArgs<'py> {
@@ -100,6 +101,7 @@ impl<'py> TrackArgs<'py> {
             "world",
             "smooth",
             "frames",
+            "boxes",
         ],
         required: 1,
     };
@@ -117,6 +119,7 @@ impl<'py> TrackArgs<'py> {
             world: a.or("world", true)?,
             smooth: a.or("smooth", "offline".into())?,
             frames: a.or("frames", None)?,
+            boxes: a.or("boxes", None)?,
         })
     }
 }
@@ -128,10 +131,12 @@ impl<'py> TrackArgs<'py> {
 /// `hands` by side with `keypoints` `(T, 21, 3)` and `confidence` `(T, 21)`, `notes`), plus
 /// `fitted` by side, `(T,)` booleans (the frames where the hand was seen and fitted). With
 /// `out`, the clip is also written there as phrit's sequence file (`.json`, `.npz`).
+/// `boxes`, `(x0, y0, x1, y1)` pixel boxes on the first frame (as `detect` takes them), finds
+/// hands the palm detector misses there and follows them.
 #[pyfunction]
 #[pyo3(signature = (*args, **kwargs))]
 #[pyo3(
-    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None)"#
+    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None)"#
 )]
 pub fn track<'py>(
     args: &Bound<'py, PyTuple>,
@@ -148,7 +153,9 @@ pub fn track<'py>(
         world,
         smooth,
         frames,
+        boxes,
     } = TrackArgs::bind(args, kwargs)?;
+    let first_boxes = crate::detect::hand_boxes(boxes)?;
     if max_hands == 0 || palm_interval == 0 {
         return Err(input("max_hands and palm_interval must be at least 1").into());
     }
@@ -169,6 +176,7 @@ pub fn track<'py>(
             tracker: TrackerOptions { palm_interval },
             min_confidence,
             world_prior: world,
+            first_boxes,
             ..VideoFitOptions::default()
         };
         let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);

@@ -582,6 +582,18 @@ def test_a_box_finds_the_hand_the_palm_detector_misses(cli, tmp_path):
             phrit.detect(image, boxes=bad)
     with pytest.raises(phrit.InputError):
         model.fit_image(image, boxes=[box, box])  # two right hands
+    # A video of the still photo: the hand followed from its box on the first frame.
+    video = tmp_path / "still.mp4"
+    subprocess.run(
+        ["ffmpeg", "-loglevel", "error", "-loop", "1", "-i", str(photo), "-frames:v", "4",
+         "-r", "10", "-c:v", "mpeg4", "-q:v", "2", str(video)],
+        check=True,
+    )
+    clip = phrit.track(video, boxes=[box])
+    assert list(clip["fitted"]) == ["right"] and clip["fitted"]["right"].all()
+    assert clip["hands"]["right"]["keypoints"].shape == (4, 21, 3)
+    with pytest.raises(phrit.InputError):
+        phrit.track(video, boxes=[(0, 0, 8, 8)])
 
 
 def test_track_gives_the_cli_clip(cli, tmp_path):
