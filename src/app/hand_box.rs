@@ -27,8 +27,11 @@ impl Studio {
     /// Arms the box tool (File › Find a hand in a box…): the photo view must be showing a
     /// photo.
     pub(super) fn arm_hand_box(&mut self) {
-        if self.backdrop.is_none() {
-            return self.set_status("no photo: File › Open photo… first", true);
+        if !self.boxable() {
+            return self.set_status(
+                "find a hand in a box: open a photo first (File › Open photo…; not a depth picture or a video)",
+                true,
+            );
         }
         if !self.in_photo_view() {
             self.photo_view();
@@ -38,6 +41,16 @@ impl Studio {
             ..BoxTool::default()
         };
         self.set_status("drag a box around a hand on the photo (Esc: cancel)", false);
+    }
+
+    /// Whether a photo is shown that a box can be drawn on (not a depth picture, not a
+    /// tracked video's frame).
+    pub(super) fn boxable(&self) -> bool {
+        self.video.is_none()
+            && self
+                .backdrop
+                .as_ref()
+                .is_some_and(|b| b.kind == crate::studio::BackdropKind::Photo)
     }
 
     /// While the box tool is armed, takes the viewport's drag (`response` over `rect`) and
@@ -99,8 +112,11 @@ impl Studio {
     /// Looks for a hand in `hand_box` (the shown photo's pixels) in the background; the hand
     /// found replaces the scene's hand of its side when it ends.
     pub fn find_hand_in_box(&mut self, hand_box: HandBox, ctx: &egui::Context) {
-        let Some(b) = &self.backdrop else {
-            return self.set_status("no photo: File › Open photo… first", true);
+        let Some(b) = self.backdrop.as_ref().filter(|_| self.boxable()) else {
+            return self.set_status(
+                "find a hand in a box: open a photo first (File › Open photo…; not a depth picture or a video)",
+                true,
+            );
         };
         if self.fitting() {
             return self.set_status("busy: find the hand when the running job ends", true);

@@ -170,7 +170,7 @@ impl Studio {
                 self.open_video(&p, &ctx);
             }
         }
-        if self.backdrop.is_some()
+        if self.boxable()
             && ui
                 .add_enabled(!self.fitting(), egui::Button::new("Find a hand in a box…"))
                 .on_hover_text("drag a box around a hand the detector missed, on the photo")

@@ -418,6 +418,14 @@ fn a_depth_fit_runs_in_the_background_and_lands_on_the_truth() {
     h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
     h.run();
     assert_eq!(keypoints(&h), fitted);
+    // No box on a depth picture: the landmark model reads colour photos.
+    let b = phrit::detector::HandBox::parse("10,10,100,100").unwrap();
+    h.state_mut().find_hand_in_box(b, &ctx);
+    h.run();
+    assert!(!h.state().fitting());
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(status.1 && status.0.contains("not a depth picture"), "{status:?}");
+    assert_eq!(keypoints(&h), fitted);
 }
 
 /// The detector's test data (real photos and a video).
