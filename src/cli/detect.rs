@@ -184,7 +184,13 @@ pub(super) fn run(a: &DetectArgs) -> Result<()> {
         (vec![item], None, n)
     };
     if found == 0 {
-        bail!("{}: no hand found", a.input.display());
+        match (folder, fps) {
+            (false, None) => bail!(
+                "{}: no hand found (a hand the palm detector misses can be given with --box X0,Y0,X1,Y1)",
+                a.input.display()
+            ),
+            _ => bail!("{}: no hand found", a.input.display()),
+        }
     }
     let doc = json::document(items, fps);
     let text = serde_json::to_string_pretty(&doc)? + "\n";

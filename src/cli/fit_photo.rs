@@ -61,8 +61,12 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
         fit: a.image_fit_options()?,
         ..PhotoFitOptions::default()
     };
-    let found = fit_photo(&detector, &photo, &camera, &t.rest, &prior, &options)
-        .with_context(|| photo_name.clone())?;
+    let found = match fit_photo(&detector, &photo, &camera, &t.rest, &prior, &options) {
+        Err(e @ phrit::fit::PhotoFitError::NoHand(_)) => bail!(
+            "{photo_name}: {e} (a hand the palm detector misses can be given with --box X0,Y0,X1,Y1)"
+        ),
+        found => found.with_context(|| photo_name.clone())?,
+    };
     let shaped = match a.which.lbs {
         true => None,
         false => Some(Shaped::mean(a.which.model.as_deref())?),

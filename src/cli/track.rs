@@ -193,7 +193,12 @@ pub(super) fn run(a: &TrackArgs) -> Result<()> {
         fit: frames.iter().map(|f| f.fit_seconds as f64).sum(),
         total: 0.0,
     };
-    let raw = fitter.recording().with_context(|| name.clone())?;
+    let raw = match fitter.recording() {
+        Err(e @ phrit::fit::VideoFitError::NoHands) => bail!(
+            "{name}: {e} (a hand the palm detector misses can be given with --box X0,Y0,X1,Y1 on the first frame)"
+        ),
+        raw => raw.with_context(|| name.clone())?,
+    };
     let mut clean_opts = a.smooth.options();
     if raw.frame_count() < 2 {
         clean_opts.smoothing = Smoothing::None;

@@ -473,7 +473,10 @@ fn a_hand_the_palm_detector_misses_is_found_in_its_box() {
 
     // Bad boxes: one clear line, nothing written.
     let empty = "0,0,8,8";
+    let hint = "no hand found (a hand the palm detector misses can be given with --box";
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["detect", photo_arg], hint),
+        (vec!["fit", "--image", photo_arg], hint),
         (
             vec!["detect", photo_arg, "--box", empty],
             "no hand in the box 0,0,8,8",
@@ -560,7 +563,10 @@ fn phrit_track_follows_a_hand_from_a_box_on_the_first_frame() {
         args.extend_from_slice(extra);
         phrit(&args, d)
     };
-    assert_fails(&track(&[]), "no hand found in any frame");
+    assert_fails(
+        &track(&[]),
+        "no hand found in any frame (a hand the palm detector misses can be given with --box X0,Y0,X1,Y1 on the first frame)",
+    );
     assert_fails(
         &track(&["--box", "0,0,8,8"]),
         "frame 0: no hand in the box 0,0,8,8",

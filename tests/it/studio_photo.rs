@@ -424,7 +424,10 @@ fn a_depth_fit_runs_in_the_background_and_lands_on_the_truth() {
     h.run();
     assert!(!h.state().fitting());
     let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
-    assert!(status.1 && status.0.contains("not a depth picture"), "{status:?}");
+    assert!(
+        status.1 && status.0.contains("not a depth picture"),
+        "{status:?}"
+    );
     assert_eq!(keypoints(&h), fitted);
 }
 
