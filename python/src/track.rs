@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use phrit::camera::pinhole::Camera;
 use phrit::detector::{DetectorOptions, TrackerOptions};
 use phrit::fit::inputs::PRIOR_SAMPLES;
-use phrit::fit::{PhotoFitOptions, ShapePrior, VideoFitOptions, VideoFitter, fit_photo};
+use phrit::fit::{
+    PhotoFitError, PhotoFitOptions, ShapePrior, VideoFitOptions, VideoFitter, fit_photo,
+};
 use phrit::formats::Format;
 use phrit::motion::{CleanOptions, Smoothing};
 use phrit::skeleton::Skeleton;
@@ -190,9 +192,12 @@ pub fn track<'py>(
                 .push(&frame, time as f32)
                 .map_err(|e| input(format!("{name}: {e}")))?;
         }
-        let raw = fitter
-            .recording()
-            .map_err(|e| input(format!("{name}: {e}")))?;
+        let raw = fitter.recording().map_err(|e| match e {
+            phrit::fit::VideoFitError::NoHands => input(format!(
+                "{name}: {e} (a hand the palm detector misses can be given with boxes=[(x0, y0, x1, y1)] on the first frame)"
+            )),
+            e => input(format!("{name}: {e}")),
+        })?;
         let mut opts = clean_opts;
         if raw.frame_count() < 2 {
             opts.smoothing = Smoothing::None;
@@ -302,7 +307,12 @@ pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py
             ..PhotoFitOptions::default()
         };
         let found = fit_photo(detector()?, &img, &cam, &t.rest, &prior, &options)
-            .map_err(|e| input(format!("image: {e}")))?;
+            .map_err(|e| match e {
+                PhotoFitError::NoHand(_) => input(format!(
+                    "image: {e} (a hand the palm detector misses can be given with boxes=[(x0, y0, x1, y1)])"
+                )),
+                e => input(format!("image: {e}")),
+            })?;
         let posing = model.posing(resolution)?;
         let gamma = if lbs {
             Vec::new()

@@ -565,6 +565,8 @@ def test_a_box_finds_the_hand_the_palm_detector_misses(cli, tmp_path):
     photo = PHOTOS.parent / "photos3d" / "image2017.jpg"
     image = phrit.read_image(photo)
     assert phrit.detect(image) == []
+    with pytest.raises(phrit.InputError, match="boxes="):
+        phrit.Model.lbs().fit_image(image)
     box = (162.0, 43.0, 238.0, 197.0)
     (hand,) = phrit.detect(image, boxes=[box])
     assert hand["hand"] == "right" and hand["keypoints"].shape == (21, 2)
