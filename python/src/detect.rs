@@ -72,14 +72,8 @@ pub fn detect<'py>(
         if boxes.is_empty() {
             return d.detect(&img).map_err(other);
         }
-        let found = d
-            .hands_in_boxes(&img, &boxes)
-            .map_err(|e| input(format!("boxes: {e}")))?;
-        boxes
-            .iter()
-            .zip(found)
-            .map(|(b, h)| h.ok_or_else(|| input(format!("boxes: no hand in the box {b}"))))
-            .collect()
+        d.hand_in_each_box(&img, &boxes)
+            .map_err(|e| input(format!("boxes: {e}")))
     })?;
     let out = PyList::empty(py);
     for h in &hands {

@@ -12,6 +12,10 @@ use super::photo::photo_frame;
 use crate::detector::HandBox;
 use crate::studio::photojob::{DetectPhotoJob, DetectedPhoto, PhotoSource};
 
+/// Why there is nothing to draw a box on.
+const NOT_BOXABLE: &str =
+    "find a hand in a box: open a photo first (File › Open photo…; not a depth picture or a video)";
+
 /// The box tool: whether the next drag on the photo draws a box, and the drag's start.
 #[derive(Debug, Default)]
 pub(super) struct BoxTool {
@@ -28,10 +32,7 @@ impl Studio {
     /// photo.
     pub(super) fn arm_hand_box(&mut self) {
         if !self.boxable() {
-            return self.set_status(
-                "find a hand in a box: open a photo first (File › Open photo…; not a depth picture or a video)",
-                true,
-            );
+            return self.set_status(NOT_BOXABLE, true);
         }
         if !self.in_photo_view() {
             self.photo_view();
@@ -113,10 +114,7 @@ impl Studio {
     /// found replaces the scene's hand of its side when it ends.
     pub fn find_hand_in_box(&mut self, hand_box: HandBox, ctx: &egui::Context) {
         let Some(b) = self.backdrop.as_ref().filter(|_| self.boxable()) else {
-            return self.set_status(
-                "find a hand in a box: open a photo first (File › Open photo…; not a depth picture or a video)",
-                true,
-            );
+            return self.set_status(NOT_BOXABLE, true);
         };
         if self.fitting() {
             return self.set_status("busy: find the hand when the running job ends", true);

@@ -19,6 +19,10 @@ use serde_json::json;
 
 use super::args::{ReadArgs, Shaped, TemplateArgs, model_dir};
 
+/// What a "no hand found" says to do (after the photo or video's name and the error).
+pub(super) const BOX_HINT: &str =
+    "a hand the palm detector misses can be given with --box X0,Y0,X1,Y1";
+
 /// The template `--template` names, or the bundled one.
 pub(super) fn load_template(args: &TemplateArgs) -> Result<Template> {
     Ok(match &args.template {

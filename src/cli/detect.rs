@@ -13,7 +13,7 @@ use phrit::skeleton::topology::BONES;
 use serde_json::Value;
 
 use super::args::DetectorArgs;
-use super::common::count_bar;
+use super::common::{BOX_HINT, count_bar};
 use super::render_out::png_bytes;
 
 /// Options of `phrit detect`.
@@ -97,18 +97,11 @@ fn detect_photo(
     overlays: &mut Vec<(PathBuf, Vec<u8>)>,
 ) -> Result<(Value, usize)> {
     let image = read_image(path)?;
-    let context = || format!("{}", path.display());
-    let hands = if boxes.is_empty() {
-        detector.detect(&image).with_context(context)?
-    } else {
-        let found = detector
-            .hands_in_boxes(&image, boxes)
-            .with_context(context)?;
-        if let Some((b, _)) = boxes.iter().zip(&found).find(|(_, h)| h.is_none()) {
-            bail!("{}: no hand in the box {b}", path.display());
-        }
-        found.into_iter().flatten().collect()
-    };
+    let hands = match boxes {
+        [] => detector.detect(&image),
+        _ => detector.hand_in_each_box(&image, boxes),
+    }
+    .with_context(|| format!("{}", path.display()))?;
     if let Some(png) = png {
         overlays.push((png, png_bytes(&overlay(&image, &hands))?));
     }
@@ -185,10 +178,7 @@ pub(super) fn run(a: &DetectArgs) -> Result<()> {
     };
     if found == 0 {
         match (folder, fps) {
-            (false, None) => bail!(
-                "{}: no hand found (a hand the palm detector misses can be given with --box X0,Y0,X1,Y1)",
-                a.input.display()
-            ),
+            (false, None) => bail!("{}: no hand found ({BOX_HINT})", a.input.display()),
             _ => bail!("{}: no hand found", a.input.display()),
         }
     }

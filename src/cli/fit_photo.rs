@@ -17,7 +17,7 @@ use phrit::skeleton::Skeleton;
 use serde_json::json;
 
 use super::args::Shaped;
-use super::common::PosedMesh;
+use super::common::{BOX_HINT, PosedMesh};
 use super::fit::{FitArgs, beside, check_outputs, overlay_image, pose_fitted};
 
 /// One detected hand and its fit.
@@ -62,9 +62,7 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
         ..PhotoFitOptions::default()
     };
     let found = match fit_photo(&detector, &photo, &camera, &t.rest, &prior, &options) {
-        Err(e @ phrit::fit::PhotoFitError::NoHand(_)) => bail!(
-            "{photo_name}: {e} (a hand the palm detector misses can be given with --box X0,Y0,X1,Y1)"
-        ),
+        Err(e @ phrit::fit::PhotoFitError::NoHand(_)) => bail!("{photo_name}: {e} ({BOX_HINT})"),
         found => found.with_context(|| photo_name.clone())?,
     };
     let shaped = match a.which.lbs {

@@ -21,7 +21,7 @@ use phrit::skeleton::Skeleton;
 use serde_json::json;
 
 use super::args::{DetectorArgs, ModelArgs, SmoothArgs};
-use super::common::count_bar;
+use super::common::{BOX_HINT, count_bar};
 use super::fit::overlay_image;
 use super::render_out::{OutKind, Sink};
 
@@ -194,9 +194,9 @@ pub(super) fn run(a: &TrackArgs) -> Result<()> {
         total: 0.0,
     };
     let raw = match fitter.recording() {
-        Err(e @ phrit::fit::VideoFitError::NoHands) => bail!(
-            "{name}: {e} (a hand the palm detector misses can be given with --box X0,Y0,X1,Y1 on the first frame)"
-        ),
+        Err(e @ phrit::fit::VideoFitError::NoHands) => {
+            bail!("{name}: {e} ({BOX_HINT} on the first frame)")
+        }
         raw => raw.with_context(|| name.clone())?,
     };
     let mut clean_opts = a.smooth.options();

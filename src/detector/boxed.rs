@@ -127,6 +127,20 @@ impl Detector {
         Ok(best)
     }
 
+    /// The hand in each of `boxes`, in order; a box where the landmark model sees no hand is
+    /// an error naming it.
+    pub fn hand_in_each_box(
+        &self,
+        image: &RgbImage,
+        boxes: &[HandBox],
+    ) -> Result<Vec<DetectedHand>, DetectError> {
+        boxes
+            .iter()
+            .zip(self.hands_in_boxes(image, boxes)?)
+            .map(|(b, h)| h.ok_or_else(|| DetectError::Image(format!("no hand in the box {b}"))))
+            .collect()
+    }
+
     /// The hand in each of `boxes` (`None` where the landmark model sees none), one core
     /// per box.
     pub fn hands_in_boxes(

@@ -87,13 +87,7 @@ impl HandTracker {
     /// is the frame the boxes were drawn on, which [`HandTracker::next`] is then given. A box
     /// with no hand in it is an error naming it.
     pub fn seed(&mut self, image: &RgbImage, boxes: &[HandBox]) -> Result<(), DetectError> {
-        for (b, found) in boxes
-            .iter()
-            .zip(self.detector.hands_in_boxes(image, boxes)?)
-        {
-            let Some(hand) = found else {
-                return Err(DetectError::Image(format!("no hand in the box {b}")));
-            };
+        for hand in self.detector.hand_in_each_box(image, boxes)? {
             self.followed.push(Followed {
                 id: self.next_id,
                 vote: signed_vote(&hand),

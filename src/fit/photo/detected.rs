@@ -123,12 +123,8 @@ pub fn hands_in_boxes(
             "one side was asked for with two boxes: each box's side is then the landmark model's (give one box to name its side)".into(),
         ));
     }
-    let found = detector.hands_in_boxes(photo, boxes)?;
     let mut hands = Vec::new();
-    for (b, h) in boxes.iter().zip(found) {
-        let Some(mut h) = h else {
-            return Err(PhotoFitError::Boxes(format!("no hand in the box {b}")));
-        };
+    for mut h in detector.hand_in_each_box(photo, boxes)? {
         if let Some(side) = side.filter(|s| *s != h.hand) {
             h.hand = side;
             h.handedness = 1.0 - h.handedness;
