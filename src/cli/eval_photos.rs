@@ -161,4 +161,36 @@ fn print_report(r: &PhotoEvalReport) {
             opt(m.worst_wrist_depth_error, 100.0, "%"),
         );
     }
+    println!(
+        "the fit from the true 2D keypoints in its energy (sums of squared residuals, in σ): at the fit, at the truth (the fit bound to the true 3D keypoints) and refined from the truth"
+    );
+    println!(
+        "  {:<26} {:<8} {:>8} {:>7} {:>7} {:>6} {:>6} {:>7} {:>6}",
+        "hand", "where", "PA-MPJPE", "energy", "reproj", "shape", "pose", "synergy", "thumb"
+    );
+    for h in &r.per_hand {
+        let e = &h.energy;
+        let label = format!("{} {}", h.image, h.hand);
+        let label: String = label.chars().take(26).collect();
+        for (i, (place, pa, t)) in [
+            ("fit", e.fit_pa_mpjpe_mm, Some(e.fit)),
+            ("truth", e.truth_pa_mpjpe_mm, Some(e.truth)),
+            ("refined", e.refined_pa_mpjpe_mm, None),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let energy = t.map_or(e.refined_energy, |t| t.total());
+            let terms = t.map_or(String::new(), |t| {
+                format!(
+                    " {:>7.1} {:>6.1} {:>6.1} {:>7.1} {:>6.1}",
+                    t.reprojection, t.shape, t.pose, t.synergy, t.thumb
+                )
+            });
+            println!(
+                "  {:<26} {place:<8} {pa:>8.1} {energy:>7.1}{terms}",
+                if i == 0 { label.as_str() } else { "" }
+            );
+        }
+    }
 }

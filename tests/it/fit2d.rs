@@ -525,6 +525,22 @@ fn real_photos_with_3d_truth_are_lifted_from_their_true_2d_keypoints_within_8_mm
             let a = h["world_angle_rms_rad"].as_f64().unwrap();
             assert!((0.0..1.5).contains(&a), "{h}");
         }
+        // The search finds the energy's minimum: the truth (the fit bound to it) costs no
+        // less, and refining from there ends no lower; the bound fit is nearer the truth.
+        let e = &h["energy"];
+        let total = |t: &serde_json::Value| {
+            ["reprojection", "shape", "pose", "synergy", "thumb", "given"]
+                .iter()
+                .map(|k| t[*k].as_f64().unwrap())
+                .sum::<f64>()
+        };
+        let (fit, truth) = (total(&e["fit"]), total(&e["truth"]));
+        let refined = e["refined_energy"].as_f64().unwrap();
+        assert!(fit <= truth * 1.01 && fit <= refined * 1.01, "{h}");
+        assert!(
+            e["truth_pa_mpjpe_mm"].as_f64().unwrap() < e["fit_pa_mpjpe_mm"].as_f64().unwrap(),
+            "{h}"
+        );
     }
     assert_eq!(r["views"]["keypoints_2d_only"]["views"], 7);
 }

@@ -1,48 +1,24 @@
 //! Fitting the hand to 2D keypoints in a photo with a known pinhole camera: pose, bone
 //! lengths, rotation and translation in camera coordinates (OpenCV axes), by maximum a
-//! posteriori estimation over the fit's 60 parameters ([`crate::fit::shared::params`]).
-//!
-//! The energy (all terms in units of their standard deviation, so it is a negative log
-//! posterior up to a constant), each in one function (the priors in [`super::prior`]):
-//! - [`reprojection_residual`]: the confidence-weighted pinhole reprojection error, in units of
-//!   the pixel noise σ, through a pseudo-Huber loss (outliers pull with a bounded force);
-//! - [`ShapePrior`] ([`shape_residuals`]): log overall scale, palm width, thumb placement and
-//!   log bone-length factors near the population's (the synthetic identity distribution,
-//!   which follows the real proportions of skeleton.md); overall scale and depth trade off
-//!   exactly under perspective, so it is this prior that gives the depth without 3D help;
-//! - [`pose_residuals`]: the joint-limit walls, hinge joints (no sideways bend of PIP, DIP
-//!   and the thumb's MCP and IP), DIP-PIP coupling, and a weak pull towards the rest pose;
-//! - [`synergy_residuals`]: neighbouring fingers flex together (without it a curled finger
-//!   seen end-on and a straight one pointing at the camera look alike);
-//! - [`thumb_residuals`]: the thumb's base and MCP near the rest (its CMC has no limits);
-//! - [`given_residuals`]: with 3D keypoints in any frame, their joint angles, and for a known
-//!   skeleton its bone lengths and palm shape, tightly ([`GivenSigmas::EXACT`]); the
-//!   detector's world landmarks bind the angles loosely and the shape not at all
-//!   ([`DetectorNoise`]).
+//! posteriori estimation over the fit's 60 parameters ([`crate::fit::shared::params`]), on
+//! the energy of [`super::energy`] (its inputs and terms, re-exported here).
 //!
 //! The search ([`fit_image`]): the hand's rigid placement is solved for many viewing
 //! directions (a sphere of hypotheses, each with its in-plane turn and depth from the 2D
 //! extent) and five poses (flat, relaxed, fist, point, pinch) (or the given 3D keypoints' own pose); the
 //! best few are refined over all parameters by Levenberg-Marquardt, and the lowest energy
 //! wins, which settles the mirror and depth-flip ambiguities of a single view.
-//!
-//! A left hand is fitted as the mirror image of a right one: mirroring camera x (x ↦ −x)
-//! maps pixel u to 2·cx − u, so the observations are mirrored, a right hand is fitted and the
-//! result mirrored back.
 
 use std::time::Instant;
 
 use glam::{Mat3, Quat, Vec2, Vec3};
 
 use crate::camera::pinhole::Camera;
-use crate::detector::DetectedHand;
 use crate::fit::error::ImageFitError;
-use crate::fit::shared::params::{
-    ANGLES, DIM, Parameterisation, Params, ROTATION, SCALE, TRANSLATION,
-};
+use crate::fit::shared::params::{ANGLES, DIM, Params, ROTATION, SCALE, TRANSLATION};
 use crate::hand::Hand;
 use crate::linalg::{LmSettings, levenberg_marquardt};
-use crate::skeleton::kinematics::{Articulation, NamedPose};
+use crate::skeleton::kinematics::Articulation;
 use crate::skeleton::{NUM_BONES, NUM_KEYPOINTS, Skeleton};
 
 pub use super::prior::{
@@ -51,142 +27,12 @@ pub use super::prior::{
     thumb_residuals,
 };
 
-/// Identities sampled for a photo fit's shape prior ([`ShapePrior::synthetic`]): the
-/// statistics have settled well before.
-pub const PRIOR_SAMPLES: usize = 4000;
-
-/// The confidence at or below which 2D keypoints are not used, by default (`phrit fit
-/// --min-confidence`).
-pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.3;
-
-/// What a 2D fit is given besides the camera.
-#[derive(Clone, Debug)]
-pub struct ImageObservation {
-    /// Which hand.
-    pub hand: Hand,
-    /// The 21 keypoints in pixels (mediapipe order); ignored where the weight is 0.
-    pub points: [Vec2; NUM_KEYPOINTS],
-    /// Per keypoint weight (the detector's confidence; 0 = unused).
-    pub weights: [f32; NUM_KEYPOINTS],
-    /// 3D keypoints of the same hand in any frame (metres, its true side), when known: their
-    /// bone lengths and angles then bind the fit, and with them the depth.
-    pub world: Option<[Vec3; NUM_KEYPOINTS]>,
-    /// Where `points` come from: the detector's have its noise ([`ImageFitOptions::detector`]).
-    pub points_from: Origin,
-    /// Where `world` comes from: the detector's binds the joint angles loosely and the shape
-    /// not at all; given 3D keypoints bind both tightly ([`GivenSigmas`]).
-    pub world_from: Origin,
-}
-
-/// Where a 2D fit's keypoints come from, which sets the noise they are fitted with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Origin {
-    /// A keypoint file, or known: [`ImageFitOptions::pixel_sigma`] and [`GivenSigmas::EXACT`].
-    Given,
-    /// phrit's detector: [`ImageFitOptions::detector`].
-    Detector,
-}
-
-impl ImageObservation {
-    /// What the detector saw of one hand: its landmarks, weighted by their confidence where
-    /// that is above `min_confidence` (unused below), and its world landmarks as the 3D prior
-    /// when `world` is set.
-    pub fn detected(d: &DetectedHand, min_confidence: f32, world: bool) -> ImageObservation {
-        ImageObservation {
-            hand: d.hand,
-            points: d.points(),
-            weights: d
-                .confidence()
-                .map(|c| if c > min_confidence { c } else { 0.0 }),
-            world: world.then_some(d.world),
-            points_from: Origin::Detector,
-            world_from: Origin::Detector,
-        }
-    }
-}
-
-/// The detector's noise, as the fit takes it (docs/seeing.md): how far its landmarks may be
-/// from the true keypoints, and its world landmarks' joint angles from the hand's.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DetectorNoise {
-    /// Standard deviation of its landmarks' error (px, per coordinate).
-    pub pixel_sigma: f32,
-    /// Standard deviation of its world landmarks' joint angles about the hand's (rad).
-    pub world_angle_sigma: f32,
-}
-
-/// The detector's landmarks' measured noise (px per coordinate): their median distance from
-/// the true keypoints on the real photos with 3D truth is 5.9 and 6.6 px where the palm
-/// detector finds the hand (5.0-10.2 px from a box, docs/seeing.md), and a 2D Gaussian's
-/// median distance is 1.18 σ. A video's frame-to-frame fit starts over at
-/// [`RESTART_SIGMAS`] times this.
-pub const DETECTOR_MEASURED_SIGMA: f32 = 5.3;
-
-/// The σ the fit gives the detector's landmarks (px per coordinate): 1.5 times their measured
-/// noise, since their errors are not independent (a finger's landmarks are off together, so
-/// 21 of them hold less evidence than 21 independent errors would). Chosen on the photo set
-/// itself, there being no other real hands with 3D truth here (docs/seeing.md).
-pub const DETECTOR_PIXEL_SIGMA: f32 = 1.5 * DETECTOR_MEASURED_SIGMA;
-
-/// How far (rad) the detector's world landmarks' joint angles are taken to stray from the
-/// hand's: three times their measured 0.4 rad RMS, since those errors are far from Gaussian
-/// (a few joints far off) and a tighter binding keeps their wrong poses (docs/seeing.md).
-pub const DETECTOR_WORLD_ANGLE_SIGMA: f32 = 1.2;
-
-impl Default for DetectorNoise {
-    fn default() -> Self {
-        DetectorNoise {
-            pixel_sigma: DETECTOR_PIXEL_SIGMA,
-            world_angle_sigma: DETECTOR_WORLD_ANGLE_SIGMA,
-        }
-    }
-}
-
-/// Settings of a 2D fit.
-#[derive(Clone, Debug)]
-pub struct ImageFitOptions {
-    /// Standard deviation of a keypoint file's error (pixels).
-    pub pixel_sigma: f32,
-    /// The noise of phrit's own detector, for its landmarks ([`Origin::Detector`]).
-    pub detector: DetectorNoise,
-    /// Pseudo-Huber threshold, in units of `pixel_sigma`.
-    pub huber: f32,
-    /// Levenberg-Marquardt iterations of the final refinement.
-    pub iterations: usize,
-    /// Hypotheses refined over all parameters.
-    pub refine: usize,
-    /// Viewing directions tried for the rigid placement.
-    pub directions: usize,
-    /// Start poses of the hypotheses (without given 3D keypoints).
-    pub start_poses: Vec<NamedPose>,
-    /// Standard deviation (rad) of the finger-synergy prior ([`synergy_residuals`]): how far
-    /// neighbouring fingers' flexions at one level may differ; `None` turns it off.
-    pub synergy_sigma: Option<f32>,
-    /// Standard deviation (rad) of the thumb prior ([`thumb_residuals`]); `None` turns it off.
-    pub thumb_sigma: Option<f32>,
-}
-
-impl Default for ImageFitOptions {
-    fn default() -> Self {
-        ImageFitOptions {
-            pixel_sigma: 2.0,
-            detector: DetectorNoise::default(),
-            huber: 3.0,
-            iterations: 80,
-            refine: 8,
-            directions: 48,
-            start_poses: vec![
-                NamedPose::Flat,
-                NamedPose::Relaxed,
-                NamedPose::Fist,
-                NamedPose::Point,
-                NamedPose::Pinch,
-            ],
-            synergy_sigma: Some(DEFAULT_SYNERGY_SIGMA),
-            thumb_sigma: Some(DEFAULT_THUMB_SIGMA),
-        }
-    }
-}
+use super::energy::Problem;
+pub use super::energy::{
+    DEFAULT_MIN_CONFIDENCE, DETECTOR_MEASURED_SIGMA, DETECTOR_PIXEL_SIGMA,
+    DETECTOR_WORLD_ANGLE_SIGMA, DetectorNoise, EnergyTerms, ImageFitOptions, ImageObservation,
+    Origin, PRIOR_SAMPLES, energy_terms, reprojection_residual,
+};
 
 /// The outcome of a 2D fit.
 #[derive(Clone, Debug)]
@@ -203,6 +49,8 @@ pub struct ImageFit {
     pub mean_reprojection_px: f32,
     /// The final energy.
     pub energy: f32,
+    /// The final energy term by term.
+    pub terms: EnergyTerms,
     /// The winning hypothesis (pose, viewing direction).
     pub hypothesis: String,
     /// Whether 3D keypoints were given.
@@ -212,86 +60,6 @@ pub struct ImageFit {
     /// The fitted parameters (of the right hand the fit solves for; a left hand is their
     /// mirror image): where the next frame's fit of a video starts.
     pub params: Params,
-}
-
-/// Pseudo-Huber residual: a 2D error vector `e` (in σ units) rescaled so that its squared
-/// norm is `ρ(|e|) = 2δ²(√(1 + |e|²/δ²) − 1)`, quadratic near 0 and linear beyond δ.
-fn pseudo_huber(e: Vec2, delta: f32) -> Vec2 {
-    let d = e.length();
-    if d < 1e-9 {
-        return e;
-    }
-    // √(1 + x) − 1 written as x / (√(1 + x) + 1), exact for small x.
-    let x = (d / delta).powi(2);
-    let rho = 2.0 * delta * delta * x / ((1.0 + x).sqrt() + 1.0);
-    e * (rho.sqrt() / d)
-}
-
-/// Penalty residual of a point behind (or within 1 mm of) the camera.
-const BEHIND: f32 = 1e3;
-
-/// The reprojection residuals of camera-space keypoints `kp` against the observations: per
-/// keypoint √w · pseudo-Huber((π(K, X) − x) / σ), 2 numbers each.
-pub fn reprojection_residual(
-    camera: &Camera,
-    kp: &[Vec3; NUM_KEYPOINTS],
-    obs: &[Vec2; NUM_KEYPOINTS],
-    weights: &[f32; NUM_KEYPOINTS],
-    opts: &ImageFitOptions,
-    out: &mut Vec<f32>,
-) {
-    for k in 0..NUM_KEYPOINTS {
-        if weights[k] <= 0.0 {
-            continue;
-        }
-        let r = match camera.project(kp[k]) {
-            Some(uv) => {
-                pseudo_huber((uv - obs[k]) / opts.pixel_sigma, opts.huber) * weights[k].sqrt()
-            }
-            None => Vec2::splat(BEHIND),
-        };
-        out.extend([r.x, r.y]);
-    }
-}
-
-/// Everything one energy evaluation needs.
-struct Problem<'a> {
-    param: Parameterisation,
-    camera: &'a Camera,
-    obs: [Vec2; NUM_KEYPOINTS],
-    weights: [f32; NUM_KEYPOINTS],
-    prior: &'a ShapePrior,
-    rest_q: Params,
-    given: Option<(Params, GivenSigmas)>,
-    opts: &'a ImageFitOptions,
-}
-
-impl Problem<'_> {
-    /// All residuals at `q`, or `None` where `q` gives no valid hand.
-    fn residuals(&self, q: &Params) -> Option<Vec<f32>> {
-        let kp = self.param.keypoints(q).ok()?;
-        let mut r = Vec::with_capacity(160);
-        reprojection_residual(
-            self.camera,
-            &kp,
-            &self.obs,
-            &self.weights,
-            self.opts,
-            &mut r,
-        );
-        shape_residuals(q, self.prior, &mut r);
-        pose_residuals(q, &self.rest_q, &mut r);
-        if let Some(sigma) = self.opts.synergy_sigma.filter(|s| *s > 0.0) {
-            synergy_residuals(q, &self.rest_q, sigma, &mut r);
-        }
-        if let Some(sigma) = self.opts.thumb_sigma.filter(|s| *s > 0.0) {
-            thumb_residuals(q, &self.rest_q, sigma, &mut r);
-        }
-        if let Some((g, sigmas)) = &self.given {
-            given_residuals(q, g, *sigmas, &mut r);
-        }
-        Some(r)
-    }
 }
 
 /// The 2D fit's Levenberg-Marquardt: a coarser difference step than the keypoint solve's, and
@@ -454,9 +222,9 @@ fn refine(problem: &Problem, mut q: Params, iterations: usize) -> (f64, Params) 
 fn search(
     problem: &Problem,
     template_rest: &Skeleton,
-    given: Option<&Params>,
-    opts: &ImageFitOptions,
 ) -> Result<Option<(f64, Params, String)>, ImageFitError> {
+    let given = problem.given.as_ref().map(|(g, _)| g);
+    let opts = &problem.opts;
     let param = &problem.param;
     let rest_q = problem.rest_q;
     let prior = problem.prior;
@@ -582,65 +350,15 @@ fn fit_image_started(
             ),
         });
     }
-    // Into right-hand space: mirror the observations about the principal point's column.
-    let left = obs.hand == Hand::Left;
-    let points = obs.points.map(|p| {
-        if left {
-            Vec2::new(2.0 * camera.cx - p.x, p.y)
-        } else {
-            p
-        }
-    });
-    let weights = std::array::from_fn(|k| {
-        if points[k].is_finite() {
-            obs.weights[k].max(0.0)
-        } else {
-            0.0
-        }
-    });
-    // The detector's landmarks and world landmarks come with its own noise.
-    let given_sigmas = match obs.world_from {
-        Origin::Given => GivenSigmas::EXACT,
-        Origin::Detector => GivenSigmas::detector(opts.detector.world_angle_sigma),
-    };
     // The restart threshold is the keypoints' measured noise, not the σ they are fitted with.
     let restart_sigma = match obs.points_from {
         Origin::Given => opts.pixel_sigma,
         Origin::Detector => DETECTOR_MEASURED_SIGMA.min(opts.detector.pixel_sigma),
     };
-    let detected_opts;
-    let opts = match obs.points_from {
-        Origin::Given => opts,
-        Origin::Detector => {
-            detected_opts = ImageFitOptions {
-                pixel_sigma: opts.detector.pixel_sigma,
-                ..opts.clone()
-            };
-            &detected_opts
-        }
-    };
-    let param = Parameterisation::new(template_rest);
-    let rest_q = param.rest_params();
-    let given = match &obs.world {
-        Some(w) => {
-            let w = w.map(|p| obs.hand.mirror_point(p));
-            let (_, mut q, _) = Parameterisation::from_keypoints(template_rest, &w)
-                .map_err(ImageFitError::World)?;
-            prior.clamp_given(&mut q);
-            Some(q)
-        }
-        None => None,
-    };
-    let problem = Problem {
-        param: param.clone(),
-        camera,
-        obs: points,
-        weights,
-        prior,
-        rest_q,
-        given: given.map(|g| (g, given_sigmas)),
-        opts,
-    };
+    let problem = Problem::new(template_rest, camera, obs, prior, opts)?;
+    let opts = &problem.opts;
+    let param = &problem.param;
+    let (points, weights) = (problem.obs, problem.weights);
     let warm = previous.map(|p| {
         let (c, q) = refine(&problem, p.params, opts.iterations);
         (c, q, "the last frame's fit".to_string())
@@ -655,7 +373,7 @@ fn fit_image_started(
         }
     };
     let searched = if needs_search {
-        search(&problem, template_rest, given.as_ref(), opts)?
+        search(&problem, template_rest)?
     } else {
         None
     };
@@ -671,6 +389,7 @@ fn fit_image_started(
         });
     };
     let kp_right = param.keypoints(&q).map_err(ImageFitError::Rest)?;
+    let terms = problem.terms(&q).unwrap_or_default();
     let (reprojection_px, mean_reprojection_px) =
         reprojection(camera, &kp_right, &points, &weights);
     Ok(ImageFit {
@@ -680,8 +399,9 @@ fn fit_image_started(
         reprojection_px,
         mean_reprojection_px,
         energy: energy as f32,
+        terms,
         hypothesis,
-        world_given: given.is_some(),
+        world_given: problem.given.is_some(),
         seconds: start.elapsed().as_secs_f32(),
         params: q,
     })
@@ -690,13 +410,38 @@ fn fit_image_started(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::skeleton::kinematics::NamedPose;
 
     #[test]
-    fn the_pseudo_huber_loss_is_quadratic_then_linear() {
-        let small = pseudo_huber(Vec2::new(0.01, 0.0), 3.0);
-        assert!((small.x - 0.01).abs() < 1e-5);
-        let big = pseudo_huber(Vec2::new(300.0, 0.0), 3.0).length_squared();
-        assert!((big - 2.0 * 3.0 * 300.0).abs() / big < 0.02, "{big}");
+    fn the_energy_term_by_term_adds_up_to_the_fits() {
+        let rest = crate::Template::bundled().unwrap().rest;
+        let camera = Camera::default_for(640, 480).unwrap();
+        let kp = *rest.keypoints();
+        let hand = kp.map(|p| p - kp[0] + Vec3::new(0.0, 0.0, 0.5));
+        let obs = ImageObservation {
+            hand: Hand::Right,
+            points: hand.map(|p| camera.project(p).unwrap() + Vec2::new(1.5, -1.0)),
+            weights: [1.0; NUM_KEYPOINTS],
+            world: None,
+            points_from: Origin::Given,
+            world_from: Origin::Given,
+        };
+        let prior = ShapePrior::synthetic(&rest, 200);
+        let opts = ImageFitOptions {
+            directions: 6,
+            refine: 1,
+            iterations: 10,
+            start_poses: vec![NamedPose::Flat],
+            ..Default::default()
+        };
+        let fit = fit_image(&rest, &camera, &obs, &prior, &opts).unwrap();
+        let total = fit.terms.total();
+        assert!(
+            total > 0.0 && (total - fit.energy).abs() <= 1e-3 * fit.energy,
+            "{fit:?}"
+        );
+        let again = energy_terms(&rest, &camera, &obs, &prior, &opts, &fit.params).unwrap();
+        assert_eq!(again, Some(fit.terms));
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 mod canvas;
 pub mod detected;
+pub mod energy;
 pub mod image;
 pub mod image_eval;
 pub mod keypoints2d;

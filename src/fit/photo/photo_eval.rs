@@ -21,7 +21,11 @@ use serde::{Deserialize, Serialize};
 use crate::camera::pinhole::Camera;
 use crate::detector::{DetectedHand, Detector, HandBox};
 use crate::files::FileError;
-use crate::fit::photo::image::{ImageFitOptions, ImageObservation, Origin, ShapePrior, fit_image};
+use crate::fit::error::ImageFitError;
+use crate::fit::photo::image::{
+    EnergyTerms, ImageFit, ImageFitOptions, ImageObservation, Origin, ShapePrior, energy_terms,
+    fit_image, fit_image_from,
+};
 use crate::fit::photo::image_eval::{
     SyntheticView, pa_mpjpe, photograph, root_relative_mpjpe, vga_camera,
 };
@@ -206,6 +210,29 @@ pub struct HandEntry {
     /// the truth's (the fit's 2D-fit parameters), which [`crate::fit::photo::image::DetectorNoise::world_angle_sigma`]
     /// stands for.
     pub world_angle_rms_rad: Option<f32>,
+    /// The energy of the fit from the true 2D keypoints against the same energy at the truth.
+    pub energy: HandEnergy,
+}
+
+/// Where the fit from a hand's true 2D keypoints ends against where the truth lies, in its
+/// energy: if the truth cost less, the search would have missed it; where it costs more, the
+/// energy itself (its priors) sets the error.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct HandEnergy {
+    /// The energy at the fit, term by term.
+    pub fit: EnergyTerms,
+    /// The fit's PA-MPJPE (mm).
+    pub fit_pa_mpjpe_mm: f32,
+    /// The same energy at the fit bound to the true 3D keypoints (their joint angles, and their
+    /// shape within [`crate::fit::photo::image::GIVEN_SHAPE_LIMIT_SIGMAS`] of the prior's),
+    /// as near the truth as the fit's skeleton comes.
+    pub truth: EnergyTerms,
+    /// That bound fit's PA-MPJPE (mm).
+    pub truth_pa_mpjpe_mm: f32,
+    /// The fit refined from the bound one on the plain energy: where it ends (mm PA-MPJPE).
+    pub refined_pa_mpjpe_mm: f32,
+    /// That refined fit's energy.
+    pub refined_energy: f32,
 }
 
 /// The RMS difference (rad) of the joint angles of two skeletons of one side, `None` where
@@ -324,6 +351,35 @@ fn match_detections(
     out
 }
 
+/// [`HandEnergy`] of the fit `plain` of the true 2D keypoints `true_2d` of a hand whose true
+/// 3D keypoints are `truth`.
+fn hand_energy(
+    template_rest: &Skeleton,
+    camera: &Camera,
+    true_2d: &ImageObservation,
+    truth: &[Vec3; NUM_KEYPOINTS],
+    plain: &ImageFit,
+    prior: &ShapePrior,
+    opts: &ImageFitOptions,
+) -> Result<HandEnergy, ImageFitError> {
+    let bound_to_truth = ImageObservation {
+        world: Some(*truth),
+        world_from: Origin::Given,
+        ..true_2d.clone()
+    };
+    let bound = fit_image(template_rest, camera, &bound_to_truth, prior, opts)?;
+    let refined = fit_image_from(template_rest, camera, true_2d, prior, opts, &bound)?;
+    let at_truth = energy_terms(template_rest, camera, true_2d, prior, opts, &bound.params)?;
+    Ok(HandEnergy {
+        fit: plain.terms,
+        fit_pa_mpjpe_mm: pa_mpjpe(&plain.keypoints, truth) * 1e3,
+        truth: at_truth.unwrap_or_default(),
+        truth_pa_mpjpe_mm: pa_mpjpe(&bound.keypoints, truth) * 1e3,
+        refined_pa_mpjpe_mm: pa_mpjpe(&refined.keypoints, truth) * 1e3,
+        refined_energy: refined.energy,
+    })
+}
+
 /// Runs every method on every hand of `photos` and scores it.
 pub fn evaluate_photos(
     detector: &Detector,
@@ -377,6 +433,31 @@ pub fn evaluate_photos(
         for (((truth, pts), m), b) in photo.hands.iter().zip(&projected).zip(&matches).zip(&boxed) {
             let d = m.map(|(i, _)| &detected[i]);
             let b = b.as_ref();
+            let t = &truth.keypoints;
+            // The true 2D keypoints, with the detector's world landmarks when given.
+            let true_2d = ImageObservation {
+                hand: truth.hand,
+                points: *pts,
+                weights: [1.0; NUM_KEYPOINTS],
+                world: None,
+                points_from: Origin::Given,
+                world_from: Origin::Detector,
+            };
+            let with_world = |world: [Vec3; NUM_KEYPOINTS]| ImageObservation {
+                world: Some(world),
+                ..true_2d.clone()
+            };
+            let plain = fit(&true_2d)?;
+            let energy = hand_energy(
+                template_rest,
+                &photo.camera,
+                &true_2d,
+                t,
+                &plain,
+                prior,
+                opts,
+            )
+            .map_err(|e| PhotoEvalError::Fit(format!("{name}: the {} hand: {e}", truth.hand)))?;
             entries.push(HandEntry {
                 image: photo
                     .path
@@ -399,8 +480,8 @@ pub fn evaluate_photos(
                 world_angle_rms_rad: d.and_then(|d| {
                     joint_angle_rms(template_rest, truth.hand, &d.world, &truth.keypoints)
                 }),
+                energy,
             });
-            let t = &truth.keypoints;
             let world = d.map(|d| HandScores::of(&d.world, t, false));
             let from_pixels = |d: Option<&DetectedHand>,
                                with_world: bool|
@@ -411,23 +492,20 @@ pub fn evaluate_photos(
                 })
                 .transpose()
             };
-            // The true 2D keypoints, with the detector's world landmarks when given.
-            let true_2d = |world: Option<[Vec3; NUM_KEYPOINTS]>| -> Result<_, PhotoEvalError> {
-                let obs = ImageObservation {
-                    hand: truth.hand,
-                    points: *pts,
-                    weights: [1.0; NUM_KEYPOINTS],
-                    world,
-                    points_from: Origin::Given,
-                    world_from: Origin::Detector,
-                };
-                Ok(HandScores::of(&fit(&obs)?.keypoints, t, true))
-            };
             scores[0].push(world);
             scores[1].push(from_pixels(d, true)?);
             scores[2].push(from_pixels(d, false)?);
-            scores[3].push(Some(true_2d(None)?));
-            scores[4].push(d.map(|d| true_2d(Some(d.world))).transpose()?);
+            scores[3].push(Some(HandScores::of(&plain.keypoints, t, true)));
+            scores[4].push(
+                d.map(|d| {
+                    Ok::<_, PhotoEvalError>(HandScores::of(
+                        &fit(&with_world(d.world))?.keypoints,
+                        t,
+                        true,
+                    ))
+                })
+                .transpose()?,
+            );
             scores[5].push(b.map(|b| HandScores::of(&b.world, t, false)));
             scores[6].push(from_pixels(b, true)?);
             scores[7].push(from_pixels(b, false)?);
