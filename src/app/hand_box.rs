@@ -1,7 +1,9 @@
 //! *File › Find a hand in a box…*: for a hand the palm detector misses, the user drags a box
 //! around it on the photo (in the photo view); the landmark model looks in the box alone
 //! ([`crate::detector::Detector::hand_in_box`]) on a [`DetectPhotoJob`], and the hand found
-//! replaces the scene's hand of its side, the other hand kept (one edit). Esc, or leaving the
+//! replaces the scene's hand of its side, the other hand kept (one edit). On a video the box
+//! is drawn on its first frame and the video is tracked again with the hand in it followed
+//! from there (with the box drawn before, if any: two hands at most). Esc, or leaving the
 //! photo view, puts the box away.
 
 use eframe::egui;
@@ -13,8 +15,10 @@ use crate::detector::HandBox;
 use crate::studio::photojob::{DetectPhotoJob, DetectedPhoto, PhotoSource};
 
 /// Why there is nothing to draw a box on.
-const NOT_BOXABLE: &str =
-    "find a hand in a box: open a photo first (File › Open photo…; not a depth picture or a video)";
+const NOT_BOXABLE: &str = "find a hand in a box: open a photo or a video first (File › Open photo… or Open video…; not a depth picture)";
+
+/// The most boxes a video is tracked with (one per side).
+const MAX_VIDEO_BOXES: usize = 2;
 
 /// The box tool: whether the next drag on the photo draws a box, and the drag's start.
 #[derive(Debug, Default)]
@@ -29,10 +33,14 @@ pub(super) struct BoxTool {
 
 impl Studio {
     /// Arms the box tool (File › Find a hand in a box…): the photo view must be showing a
-    /// photo.
+    /// photo or a video (whose first frame it then shows).
     pub(super) fn arm_hand_box(&mut self) {
         if !self.boxable() {
             return self.set_status(NOT_BOXABLE, true);
+        }
+        if self.video.as_ref().is_some_and(|v| !v.on_first_frame()) {
+            self.seek(0);
+            self.follow_video_frame();
         }
         if !self.in_photo_view() {
             self.photo_view();
@@ -44,14 +52,12 @@ impl Studio {
         self.set_status("drag a box around a hand on the photo (Esc: cancel)", false);
     }
 
-    /// Whether a photo is shown that a box can be drawn on (not a depth picture, not a
-    /// tracked video's frame).
+    /// Whether a photo or a video's frame is shown that a box can be drawn on (not a depth
+    /// picture).
     pub(super) fn boxable(&self) -> bool {
-        self.video.is_none()
-            && self
-                .backdrop
-                .as_ref()
-                .is_some_and(|b| b.kind == crate::studio::BackdropKind::Photo)
+        self.backdrop
+            .as_ref()
+            .is_some_and(|b| b.kind == crate::studio::BackdropKind::Photo)
     }
 
     /// While the box tool is armed, takes the viewport's drag (`response` over `rect`) and
@@ -118,6 +124,20 @@ impl Studio {
         };
         if self.fitting() {
             return self.set_status("busy: find the hand when the running job ends", true);
+        }
+        if let Some(v) = &self.video {
+            if !v.on_first_frame() {
+                return self.set_status(
+                    "find a hand in a box: draw it on the video's first frame",
+                    true,
+                );
+            }
+            let mut boxes = v.video.boxes.clone();
+            boxes.push(hand_box);
+            let drop = boxes.len().saturating_sub(MAX_VIDEO_BOXES);
+            boxes.drain(..drop);
+            let path = v.video.path.clone();
+            return self.track_video(&path, boxes, ctx);
         }
         let ctx2 = ctx.clone();
         self.detect_job = Some(DetectPhotoJob::start(

@@ -173,7 +173,7 @@ impl Studio {
         if self.boxable()
             && ui
                 .add_enabled(!self.fitting(), egui::Button::new("Find a hand in a box…"))
-                .on_hover_text("drag a box around a hand the detector missed, on the photo")
+                .on_hover_text("drag a box around a hand the detector missed, on the photo (a video: on its first frame)")
                 .clicked()
         {
             ui.close();

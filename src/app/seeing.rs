@@ -25,6 +25,13 @@ pub(super) struct VideoBackdrop {
     shown: Option<usize>,
 }
 
+impl VideoBackdrop {
+    /// Whether the backdrop shows the video's first frame (where a box seeds the tracker).
+    pub(super) fn on_first_frame(&self) -> bool {
+        self.shown == Some(0)
+    }
+}
+
 impl Studio {
     /// Whether a photo or video is being opened.
     pub(super) fn seeing_busy(&self) -> bool {
@@ -48,18 +55,35 @@ impl Studio {
 
     /// Tracks the video at `path` into a clip in the background (File › Open video…).
     pub fn open_video(&mut self, path: &Path, ctx: &egui::Context) {
+        self.track_video(path, Vec::new(), ctx);
+    }
+
+    /// Tracks the video at `path` in the background, the hands in `boxes` (on its first
+    /// frame) followed from there.
+    pub(super) fn track_video(
+        &mut self,
+        path: &Path,
+        boxes: Vec<crate::detector::HandBox>,
+        ctx: &egui::Context,
+    ) {
         if self.fitting() {
             return self.set_status("busy: open the video when the running job ends", true);
         }
         let ctx2 = ctx.clone();
+        let boxed = !boxes.is_empty();
         match VideoJob::start(
             path.to_path_buf(),
             self.poser.template.rest.clone(),
+            boxes,
             Arc::new(move || ctx2.request_repaint()),
         ) {
             Ok(job) => {
                 self.video_job = Some(job);
-                self.set_status(format!("tracking the hands of {}…", path.display()), false);
+                let from = if boxed { " from the box" } else { "" };
+                self.set_status(
+                    format!("tracking the hands of {}{from}…", path.display()),
+                    false,
+                );
             }
             Err(e) => self.set_status(format!("open video: {e}"), true),
         }
@@ -257,11 +281,29 @@ impl Studio {
         }
     }
 
-    /// A tracked video becomes the scene's clip, its first frame behind the hands.
+    /// A tracked video becomes the scene's clip, its first frame behind the hands; one in
+    /// which no hand was found is shown all the same (its first frame, the hands as they
+    /// were), for a box to be drawn on it.
     fn apply_video(&mut self, video: TrackedVideo) {
         let Some(first) = video.frames.first().cloned() else {
             return self.set_status(format!("{}: no frames kept", video.name), true);
         };
+        if video.clip.hands.is_empty() {
+            let backdrop =
+                Backdrop::new(first, video.camera, video.name.clone(), BackdropKind::Photo);
+            let view = backdrop.view(0.5);
+            let status = format!(
+                "{}: the palm detector found no hand in any frame: File › Find a hand in a box… and drag a box around one on the first frame",
+                video.name
+            );
+            self.set_backdrop(backdrop);
+            self.edit(|s| s.camera = view);
+            self.video = Some(VideoBackdrop {
+                video,
+                shown: Some(0),
+            });
+            return self.set_status(status, true);
+        }
         let depth = video
             .clip
             .hands
@@ -292,7 +334,7 @@ impl Studio {
 
     /// Shows the video frame under the playhead behind the hands, with that frame's detected
     /// landmarks.
-    fn follow_video_frame(&mut self) {
+    pub(super) fn follow_video_frame(&mut self) {
         let (Some(v), Some(b)) = (&mut self.video, &mut self.backdrop) else {
             return;
         };

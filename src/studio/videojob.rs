@@ -1,8 +1,10 @@
 //! *File › Open video…* off the UI thread: the video decoded (ffmpeg), its hands followed and
 //! fitted frame by frame ([`crate::fit::VideoFitter`], as `phrit track` does) and cleaned
 //! into a clip ([`crate::motion::clean()`]); the frames are kept (up to [`MAX_FRAME_BYTES`]) to
-//! show behind the hand at each playhead position. Progress is a frame count; a cancel stops
-//! at the next frame.
+//! show behind the hand at each playhead position. Boxes around hands on the first frame
+//! (*Find a hand in a box…*) seed the tracker for hands the palm detector misses; a video in
+//! which no hand is found comes back with no clip, to be shown for a box. Progress is a frame
+//! count; a cancel stops at the next frame.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -12,10 +14,12 @@ use std::sync::mpsc;
 use image::RgbImage;
 
 use crate::camera::pinhole::Camera;
+use crate::detector::HandBox;
+use crate::fit::VideoFitError;
 use crate::fit::inputs::PRIOR_SAMPLES;
 use crate::fit::photo::image::ShapePrior;
 use crate::fit::video::{VideoFitOptions, VideoFitter};
-use crate::formats::Recording;
+use crate::formats::{Format, Recording};
 use crate::hand::Hand;
 use crate::motion::{CleanOptions, Smoothing};
 use crate::skeleton::Skeleton;
@@ -31,10 +35,15 @@ pub type SeenFrame = Option<Vec<(glam::Vec2, f32)>>;
 #[derive(Clone, Debug)]
 pub struct TrackedVideo {
     /// The video's file.
+    pub path: PathBuf,
+    /// The video's file, as shown.
     pub name: String,
+    /// The boxes on its first frame the tracker was seeded with.
+    pub boxes: Vec<HandBox>,
     /// The default camera of its frame size (the clip is in its coordinates).
     pub camera: Camera,
-    /// The cleaned clip: one track per side, the frames' times.
+    /// The cleaned clip: one track per side, the frames' times (no track where no hand was
+    /// found in any frame).
     pub clip: Recording,
     /// Frames per second of the clip.
     pub fps: f32,
@@ -58,11 +67,13 @@ pub struct VideoJob {
 
 impl VideoJob {
     /// Opens the video at `path` (its size and frame count now, so that a file that is not a
-    /// video fails at once) and starts tracking it on a thread; `rest` is the template's rest
-    /// skeleton, `wake` is called after each frame and at the end.
+    /// video fails at once) and starts tracking it on a thread, the hands in `boxes` (on its
+    /// first frame, pixels) followed from there; `rest` is the template's rest skeleton,
+    /// `wake` is called after each frame and at the end.
     pub fn start(
         path: PathBuf,
         rest: Skeleton,
+        boxes: Vec<HandBox>,
         wake: Arc<dyn Fn() + Send + Sync>,
     ) -> Result<VideoJob, String> {
         let mut reader = crate::files::VideoReader::open(&path).map_err(|e| e.to_string())?;
@@ -72,14 +83,18 @@ impl VideoJob {
         let cancel = Arc::new(AtomicBool::new(false));
         let (job_done, job_cancel) = (Arc::clone(&done), Arc::clone(&cancel));
         let name = path.display().to_string();
+        let job_path = path.clone();
         std::thread::spawn(move || {
             let result = (|| -> Result<TrackedVideo, String> {
                 let (w, h) = reader.size;
                 let camera = Camera::default_for(w, h).map_err(|e| format!("{name}: {e}"))?;
                 let detector = crate::detector::Detector::shared()?;
                 let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
-                let mut fitter =
-                    VideoFitter::new(detector, camera, &rest, prior, VideoFitOptions::default());
+                let options = VideoFitOptions {
+                    first_boxes: boxes.clone(),
+                    ..VideoFitOptions::default()
+                };
+                let mut fitter = VideoFitter::new(detector, camera, &rest, prior, options);
                 let mut frames = Vec::new();
                 let mut bytes = 0;
                 while let Some((frame, time)) = reader.next_frame().map_err(|e| e.to_string())? {
@@ -96,13 +111,19 @@ impl VideoJob {
                     job_done.fetch_add(1, Ordering::Relaxed);
                     wake();
                 }
-                let raw = fitter.recording().map_err(|e| format!("{name}: {e}"))?;
-                let mut opts = CleanOptions::default();
-                if raw.frame_count() < 2 {
-                    opts.smoothing = Smoothing::None;
-                }
-                let (clip, _) = crate::motion::clean(&raw, &opts)
-                    .map_err(|e| format!("{name}: clean-up: {e}"))?;
+                let clip = match fitter.recording() {
+                    Err(VideoFitError::NoHands) => Recording::new(Format::Phrit),
+                    raw => {
+                        let raw = raw.map_err(|e| format!("{name}: {e}"))?;
+                        let mut opts = CleanOptions::default();
+                        if raw.frame_count() < 2 {
+                            opts.smoothing = Smoothing::None;
+                        }
+                        crate::motion::clean(&raw, &opts)
+                            .map_err(|e| format!("{name}: clean-up: {e}"))?
+                            .0
+                    }
+                };
                 let fps = clip.fps.unwrap_or(reader.fps as f32);
                 let seen = clip
                     .hands
@@ -127,7 +148,9 @@ impl VideoJob {
                     })
                     .collect();
                 Ok(TrackedVideo {
+                    path: job_path,
                     name: name.clone(),
+                    boxes,
                     camera,
                     clip,
                     fps,

@@ -123,3 +123,26 @@ pub fn files(dir: &std::path::Path) -> Vec<String> {
     v.sort();
     v
 }
+
+/// A video of `frames` frames of the photo `still` (ffmpeg, MPEG-4 at 10 frames/s) at
+/// `dir/name`.
+pub fn still_video(still: &std::path::Path, frames: usize, dir: &std::path::Path, name: &str) {
+    let made = std::process::Command::new("ffmpeg")
+        .args(["-loglevel", "error", "-loop", "1", "-i"])
+        .arg(still)
+        .args([
+            "-frames:v",
+            &frames.to_string(),
+            "-r",
+            "10",
+            "-c:v",
+            "mpeg4",
+            "-q:v",
+            "2",
+            name,
+        ])
+        .current_dir(dir)
+        .status()
+        .expect("ffmpeg runs");
+    assert!(made.success(), "ffmpeg made {name}");
+}

@@ -540,24 +540,7 @@ fn phrit_track_follows_a_hand_from_a_box_on_the_first_frame() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let still = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d/image2017.jpg");
-    let made = std::process::Command::new("ffmpeg")
-        .args(["-loglevel", "error", "-loop", "1", "-i"])
-        .arg(&still)
-        .args([
-            "-frames:v",
-            "6",
-            "-r",
-            "10",
-            "-c:v",
-            "mpeg4",
-            "-q:v",
-            "2",
-            "still.mp4",
-        ])
-        .current_dir(d)
-        .status()
-        .unwrap();
-    assert!(made.success());
+    crate::common::still_video(&still, 6, d, "still.mp4");
     let track = |extra: &[&str]| {
         let mut args = vec!["track", "still.mp4", "--out", "clip.json", "--json"];
         args.extend_from_slice(extra);

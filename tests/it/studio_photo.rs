@@ -500,6 +500,74 @@ fn open_photo_and_open_video_find_the_hands_themselves() {
     assert_eq!(h.state().session(), &before);
 }
 
+/// Drags a box around the thumb-up of `image2017.jpg` (512 × 334) shown in the photo view,
+/// from its pixel (162, 43) to (238, 197); returns where the drag began.
+fn drag_thumb_up_box(h: &mut Harness<'static, Studio>) -> egui::Pos2 {
+    let rect = h.state().viewport_rect().unwrap();
+    let half = letterbox(512.0 / 334.0, rect.width() / rect.height());
+    let size = egui::vec2(half.x * rect.width(), half.y * rect.height());
+    let at = |x: f32, y: f32| {
+        rect.center() - size / 2.0 + egui::vec2(x / 512.0 * size.x, y / 334.0 * size.y)
+    };
+    let (from, to) = (at(162.0, 43.0), at(238.0, 197.0));
+    h.drag_at(from);
+    h.step();
+    for i in 1..=5 {
+        h.hover_at(from + (to - from) * (i as f32 / 5.0));
+        h.step();
+    }
+    h.drop_at(to);
+    h.step();
+    from
+}
+
+#[test]
+fn a_video_whose_hand_the_detector_misses_is_tracked_from_a_box_on_its_first_frame() {
+    // Four frames of the grey thumb-up, in which the palm detector finds no hand.
+    let dir = tempfile::tempdir().unwrap();
+    let set = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d");
+    common::still_video(&set.join("image2017.jpg"), 4, dir.path(), "still.mp4");
+    let mut h = studio();
+    let ctx = h.ctx.clone();
+    let before = keypoints(&h);
+    h.state_mut()
+        .open_video(&dir.path().join("still.mp4"), &ctx);
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(
+        status.1 && status.0.contains("Find a hand in a box"),
+        "{status:?}"
+    );
+    assert!(h.state().backdrop().is_some(), "its first frame is shown");
+    assert!(h.state().in_photo_view());
+    assert!(h.state().session().timeline.is_none());
+    assert_eq!(keypoints(&h), before, "the hands stay as they were");
+    // A box on the first frame: the video is tracked again from it.
+    h.get_by_label("File").click();
+    h.run();
+    h.get_by_label("Find a hand in a box…").click();
+    h.run();
+    drag_thumb_up_box(&mut h);
+    assert!(h.state().fitting(), "the video is tracked again");
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(!status.1 && status.0.contains("tracked"), "{status:?}");
+    let s = h.state().session();
+    assert_eq!(s.hand, Hand::Right);
+    assert_eq!(s.timeline.as_ref().map(|t| t.frames), Some(4));
+    let b = h.state().backdrop().unwrap();
+    let wrist = b.camera.project(s.keypoints[0]).unwrap();
+    assert!(
+        wrist.distance(Vec2::new(176.0, 181.0)) < 25.0,
+        "wrist drawn at {wrist}"
+    );
+    // One edit: undo returns to the hands before.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert_eq!(keypoints(&h), before);
+    assert!(h.state().session().timeline.is_none());
+}
+
 #[test]
 fn a_hand_the_detector_misses_is_found_in_a_box_drawn_on_the_photo() {
     // InterHand2.6M's grey thumb-up (512 × 334): the palm detector finds no hand in it.
@@ -526,21 +594,7 @@ fn a_hand_the_detector_misses_is_found_in_a_box_drawn_on_the_photo() {
     h.run();
     h.get_by_label("Find a hand in a box…").click();
     h.run();
-    let rect = h.state().viewport_rect().unwrap();
-    let half = letterbox(512.0 / 334.0, rect.width() / rect.height());
-    let size = egui::vec2(half.x * rect.width(), half.y * rect.height());
-    let at = |x: f32, y: f32| {
-        rect.center() - size / 2.0 + egui::vec2(x / 512.0 * size.x, y / 334.0 * size.y)
-    };
-    let (from, to) = (at(162.0, 43.0), at(238.0, 197.0));
-    h.drag_at(from);
-    h.step();
-    for i in 1..=5 {
-        h.hover_at(from + (to - from) * (i as f32 / 5.0));
-        h.step();
-    }
-    h.drop_at(to);
-    h.step();
+    let from = drag_thumb_up_box(&mut h);
     assert!(h.state().fitting(), "the box's job runs");
     wait_for_fit(&mut h);
     let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
