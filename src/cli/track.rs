@@ -2,7 +2,8 @@
 //! detected, followed and fitted frame by frame in the camera's coordinates
 //! ([`phrit::fit::VideoFitter`]), cleaned up into a clip with one skeleton per hand
 //! ([`phrit::motion::clean()`]), then written as a phrit sequence, an animation (the writers of
-//! `phrit animate`) or the video with the fitted hands drawn over it.
+//! `phrit animate`) or the video with the fitted hands drawn over it. `phrit track FOLDER`
+//! lifts another tool's per-frame 2D keypoint files the same way.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -13,6 +14,8 @@ use phrit::animate::{self, Clip, Target};
 use phrit::detector::{Detector, DetectorOptions, TrackerOptions};
 use phrit::files::VideoReader;
 use phrit::fit::inputs::{DEFAULT_MIN_CONFIDENCE, PRIOR_SAMPLES};
+use phrit::fit::photo::keypoint_frames::{check_keypoint_frames, read_keypoint_folder};
+use phrit::fit::photo::keypoints2d::Read2dOptions;
 use phrit::fit::{Camera, ShapePrior, VideoFitOptions, VideoFitter};
 use phrit::formats::{Format, Recording};
 use phrit::motion::{CleanReport, Smoothing};
@@ -28,7 +31,11 @@ use super::render_out::{OutKind, Sink};
 /// Options of `phrit track`.
 #[derive(Debug, Args)]
 pub struct TrackArgs {
-    /// The video (.mp4, .mov, .avi, .mkv, .webm; read through ffmpeg).
+    /// The video (.mp4, .mov, .avi, .mkv, .webm; read through ffmpeg), or a folder of
+    /// per-frame 2D keypoint files to lift to 3D (OpenPose's `*_keypoints.json` of a video,
+    /// a `phrit detect` or MediaPipe result per frame; in frame order by the last number in
+    /// each name).
+    #[arg(value_name = "VIDEO|FOLDER")]
     pub video: PathBuf,
     /// Output: .json (phrit's sequence file: both hands, camera coordinates in metres, the
     /// frame times), .glb/.gltf (skinned), .bvh or .pc2 (as `phrit animate` writes them), or
@@ -54,6 +61,9 @@ pub struct TrackArgs {
     /// Only the first N frames.
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
+    /// With a keypoint folder: its frame rate (its files hold no times).
+    #[arg(long, default_value_t = 30.0, value_name = "F")]
+    pub fps: f32,
     /// Where a hand is on the first frame, X0,Y0,X1,Y1 in pixels (once per hand), for a hand
     /// the palm detector misses: the landmark model finds it in the box and follows it.
     #[arg(long = "box", value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true,
@@ -115,6 +125,20 @@ fn check_args(a: &TrackArgs) -> Result<TrackOut> {
     if a.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
+    if !(a.fps.is_finite() && a.fps > 0.0) {
+        bail!("--fps must be a positive number, not {}", a.fps);
+    }
+    if a.video.is_dir() {
+        let dir = a.video.display();
+        if out == TrackOut::Video {
+            bail!(
+                "{dir}: --out .mp4 draws the hands over the video's frames, and a keypoint folder has none"
+            );
+        }
+        if !a.boxes.is_empty() {
+            bail!("{dir}: --box is for a video's first frame, not a keypoint folder");
+        }
+    }
     if out == TrackOut::Video {
         super::render_out::check_ffmpeg()?;
     }
@@ -142,14 +166,9 @@ struct Timing {
     total: f64,
 }
 
-/// Reads, detects and fits every frame (the first `--frames`), with a progress bar.
-fn fit_video(a: &TrackArgs) -> Result<(VideoFitter, f64)> {
-    let name = a.video.display().to_string();
-    let mut video = VideoReader::open(&a.video)?;
-    let camera = camera(a, video.size)?;
-    let detector = Detector::new(DetectorOptions::default())?;
-    let t = phrit::Template::bundled()?;
-    let options = VideoFitOptions {
+/// The fitter's options from the flags.
+fn fit_options(a: &TrackArgs) -> Result<VideoFitOptions> {
+    Ok(VideoFitOptions {
         detector: a.detector.options()?,
         tracker: TrackerOptions {
             palm_interval: a.palm_interval,
@@ -158,16 +177,76 @@ fn fit_video(a: &TrackArgs) -> Result<(VideoFitter, f64)> {
         world_prior: !a.no_world,
         first_boxes: a.boxes.clone(),
         ..VideoFitOptions::default()
-    };
-    let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
-    let mut fitter = VideoFitter::new(&detector, camera, &t.rest, prior, options);
-    let limit = a.frames.unwrap_or(usize::MAX);
-    let total = video.frame_count.map_or(0, |n| n.min(limit));
-    let bar = if a.json {
+    })
+}
+
+/// A progress bar of `total` frames (hidden with `--json`).
+fn frame_bar(a: &TrackArgs, total: usize) -> indicatif::ProgressBar {
+    if a.json {
         indicatif::ProgressBar::hidden()
     } else {
         count_bar(total as u64, "frames")
+    }
+}
+
+/// Reads a keypoint folder's frames (the first `--frames`) and lifts each to 3D.
+fn fit_keypoint_folder(a: &TrackArgs) -> Result<(VideoFitter, f64)> {
+    let mut frames = read_keypoint_folder(&a.video, &Read2dOptions::default())?;
+    frames.truncate(a.frames.unwrap_or(usize::MAX));
+    let camera = match &a.camera {
+        Some(p) => Camera::load(p)?,
+        None => {
+            let stated = frames
+                .iter()
+                .flat_map(|f| &f.hands)
+                .find_map(|h| h.image_size);
+            let Some((w, h)) = stated else {
+                bail!(
+                    "{}: its files do not state the image's size: give the camera with --camera K.json",
+                    a.video.display()
+                );
+            };
+            Camera::default_for(w, h)?
+        }
     };
+    let camera_name = a
+        .camera
+        .as_ref()
+        .map_or("the default camera".to_string(), |p| {
+            p.display().to_string()
+        });
+    let notes = check_keypoint_frames(&mut frames, &camera, &camera_name, a.min_confidence)?;
+    if !a.json {
+        for note in notes {
+            eprintln!("note: {note}");
+        }
+    }
+    let t = phrit::Template::bundled()?;
+    let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
+    let mut fitter = VideoFitter::for_keypoints(camera, &t.rest, prior, fit_options(a)?);
+    let bar = frame_bar(a, frames.len());
+    for (i, f) in frames.iter().enumerate() {
+        fitter.push_keypoints(&f.hands, i as f32 / a.fps);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok((fitter, f64::from(a.fps)))
+}
+
+/// Reads, detects and fits every frame (the first `--frames`), with a progress bar.
+fn fit_video(a: &TrackArgs) -> Result<(VideoFitter, f64)> {
+    if a.video.is_dir() {
+        return fit_keypoint_folder(a);
+    }
+    let name = a.video.display().to_string();
+    let mut video = VideoReader::open(&a.video)?;
+    let camera = camera(a, video.size)?;
+    let detector = Detector::new(DetectorOptions::default())?;
+    let t = phrit::Template::bundled()?;
+    let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
+    let mut fitter = VideoFitter::new(&detector, camera, &t.rest, prior, fit_options(a)?);
+    let limit = a.frames.unwrap_or(usize::MAX);
+    let bar = frame_bar(a, video.frame_count.map_or(0, |n| n.min(limit)));
     while fitter.frames().len() < limit {
         let Some((frame, time)) = video.next_frame()? else {
             break;
@@ -194,7 +273,7 @@ pub(super) fn run(a: &TrackArgs) -> Result<()> {
         total: 0.0,
     };
     let raw = match fitter.recording() {
-        Err(e @ phrit::fit::VideoFitError::NoHands) => {
+        Err(e @ phrit::fit::VideoFitError::NoHands) if !a.video.is_dir() => {
             bail!("{name}: {e} ({BOX_HINT} on the first frame)")
         }
         raw => raw.with_context(|| name.clone())?,
@@ -302,11 +381,7 @@ fn draw_frame(
         meshes.push(posing.pose(&skel, gamma)?);
     }
     let refs: Vec<&phrit::template::RenderMesh> = meshes.iter().collect();
-    let used: Vec<glam::Vec2> = seen
-        .hands
-        .iter()
-        .flat_map(|h| h.detected.points())
-        .collect();
+    let used: Vec<glam::Vec2> = seen.hands.iter().flat_map(|h| h.points).collect();
     Ok(overlay_image(frame, camera, &refs, &used, &[], false))
 }
 

@@ -92,6 +92,14 @@ pub enum Keypoints2dError {
     /// The keypoints do not match the camera.
     #[error(transparent)]
     Camera(#[from] CameraError),
+    /// The file holds no hand of the side asked for (or none at all).
+    #[error("{path}: {problem}")]
+    NoHand {
+        /// The file.
+        path: String,
+        /// Which hand is missing, as the file's format says it.
+        problem: String,
+    },
 }
 
 /// Errors of fitting a video ([`crate::fit::video::VideoFitter`]); the caller adds the
@@ -122,4 +130,7 @@ pub enum VideoFitError {
     /// No hand was found and fitted in any frame.
     #[error("no hand found in any frame")]
     NoHands,
+    /// Images were pushed to a fitter made for 2D keypoints.
+    #[error("this fitter lifts 2D keypoints; it has no detector for images")]
+    NotImages,
 }

@@ -43,6 +43,7 @@ pub use detect::detect;
 pub use error::FormatError;
 pub use fill::fill_gaps;
 pub use folder::MAX_FOLDER_FILES;
+pub(crate) use folder::candidates as folder_files;
 pub use folder::detect_path;
 pub use format::{Format, FormatInfo, markdown_table};
 pub use joints::JointOrder;

@@ -63,7 +63,7 @@ pub(crate) fn parse_frame(
             if with_hands.is_empty() && people.iter().any(|p| has(p, "2d")) {
                 return Err(invalid(
                     name,
-                    "only 2D hand keypoints (hand_*_keypoints_2d); phrit needs 3D keypoints (OpenPose's --3d)",
+                    "only 2D hand keypoints (hand_*_keypoints_2d); phrit needs 3D keypoints (OpenPose's --3d), or lifts 2D ones: `phrit fit --keypoints2d FILE`, `phrit track FOLDER --camera K.json`",
                 ));
             }
             with_hands.first().copied()

@@ -125,28 +125,22 @@ impl VideoJob {
                     }
                 };
                 let fps = clip.fps.unwrap_or(reader.fps as f32);
-                let seen = clip
-                    .hands
-                    .iter()
-                    .map(|t| {
-                        let per_frame = fitter
-                            .frames()
-                            .iter()
-                            .map(|f| {
-                                f.hands.iter().find(|h| h.fit.hand == t.hand).map(|h| {
-                                    let c = h.detected.confidence();
-                                    h.detected
-                                        .points()
-                                        .iter()
-                                        .zip(c)
-                                        .map(|(p, c)| (*p, c))
-                                        .collect()
+                let seen =
+                    clip.hands
+                        .iter()
+                        .map(|t| {
+                            let per_frame = fitter
+                                .frames()
+                                .iter()
+                                .map(|f| {
+                                    f.hands.iter().find(|h| h.fit.hand == t.hand).map(|h| {
+                                        h.points.iter().copied().zip(h.confidence).collect()
+                                    })
                                 })
-                            })
-                            .collect();
-                        (t.hand, per_frame)
-                    })
-                    .collect();
+                                .collect();
+                            (t.hand, per_frame)
+                        })
+                        .collect();
                 Ok(TrackedVideo {
                     path: job_path,
                     name: name.clone(),

@@ -565,3 +565,97 @@ fn phrit_track_follows_a_hand_from_a_box_on_the_first_frame() {
     let rec = phrit::formats::read(&d.join("clip.json"), &Default::default()).unwrap();
     assert_eq!(rec.frame_count(), 6);
 }
+
+#[test]
+fn phrit_track_lifts_a_folder_of_openpose_2d_keypoints_to_a_clip() {
+    // Nine frames of a video as OpenPose itself wrote them (2D hands only, no image size): each
+    // hand fitted frame by frame from its last fit in the camera given, then cleaned.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/formats/openpose");
+    let f = folder.to_str().unwrap();
+    std::fs::write(
+        d.join("K.json"),
+        r#"{"fx": 1280, "fy": 1280, "cx": 640, "cy": 360, "width": 1280, "height": 720}"#,
+    )
+    .unwrap();
+    let track = |input: &str, extra: &[&str]| {
+        let mut args = vec!["track", input, "--out"];
+        args.extend_from_slice(extra);
+        phrit(&args, d)
+    };
+    assert_fails(
+        &track(f, &["clip.json"]),
+        "its files do not state the image's size: give the camera with --camera K.json",
+    );
+    assert_fails(
+        &track(f, &["clip.mp4", "--camera", "K.json"]),
+        "a keypoint folder has none",
+    );
+    assert_fails(
+        &track(f, &["clip.json", "--camera", "K.json", "--box", "0,0,9,9"]),
+        "--box is for a video's first frame",
+    );
+    std::fs::create_dir(d.join("empty")).unwrap();
+    assert_fails(
+        &track(
+            d.join("empty").to_str().unwrap(),
+            &["clip.json", "--camera", "K.json"],
+        ),
+        "no 2D keypoint files",
+    );
+    let bad = d.join("bad");
+    std::fs::create_dir(&bad).unwrap();
+    std::fs::copy(
+        folder.join("video_000000000000_keypoints.json"),
+        bad.join("f_000_keypoints.json"),
+    )
+    .unwrap();
+    std::fs::write(bad.join("f_001_keypoints.json"), r#"{"people": 3}"#).unwrap();
+    assert_fails(
+        &track(bad.to_str().unwrap(), &["clip.json", "--camera", "K.json"]),
+        "f_001_keypoints.json: \"people\" is not an array",
+    );
+    assert_eq!(files(d), ["K.json", "bad", "empty"], "nothing written");
+
+    let o = track(
+        f,
+        &["clip.json", "--camera", "K.json", "--fps", "25", "--json"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["frames"], 9);
+    let hands = summary["hands"].as_array().unwrap();
+    assert_eq!(hands.len(), 2, "{summary}");
+    for h in hands {
+        assert!(h["frames_fitted"].as_u64().unwrap() >= 6, "{h}");
+        assert!(h["mean_reprojection_px"].as_f64().unwrap() < 5.0, "{h}");
+    }
+    let rec = phrit::formats::read(&d.join("clip.json"), &Default::default()).unwrap();
+    assert_eq!(rec.frame_count(), 9);
+    let times = rec.times.as_ref().unwrap();
+    assert!((times[1] - 0.04).abs() < 1e-4, "{times:?}");
+    // Each hand's wrist in front of the camera, drawn where OpenPose saw it on frame 0.
+    let first: Value = serde_json::from_slice(
+        &std::fs::read(folder.join("video_000000000000_keypoints.json")).unwrap(),
+    )
+    .unwrap();
+    let camera = phrit::fit::Camera::load(&d.join("K.json")).unwrap();
+    for t in &rec.hands {
+        let key = format!("hand_{}_keypoints_2d", t.hand.name());
+        let k = &first["people"][0][key.as_str()];
+        let seen = Vec2::new(k[0].as_f64().unwrap() as f32, k[1].as_f64().unwrap() as f32);
+        let wrist = t.frames[0][0];
+        assert!(
+            (0.3..10.0).contains(&wrist.z),
+            "{} wrist at {wrist}",
+            t.hand
+        );
+        let drawn = camera.project(wrist).unwrap();
+        assert!(
+            drawn.distance(seen) < 20.0,
+            "{} wrist drawn at {drawn}, seen at {seen}",
+            t.hand
+        );
+    }
+}

@@ -1,8 +1,7 @@
 //! 2D keypoint files (one hand in one photo, pixels): phrit's own JSON, OpenPose's
 //! `hand_*_keypoints_2d` arrays, and MediaPipe's image landmarks (through [`crate::formats`],
 //! normalised coordinates turned to pixels with the image size), and the checks a 2D fit
-//! needs: enough confident keypoints, finite, inside the image, an image size that matches
-//! the camera's.
+//! needs: enough confident keypoints, finite, inside the image, a size matching the camera's.
 //!
 //! phrit's 2D keypoint JSON:
 //!
@@ -76,6 +75,13 @@ pub struct Read2dOptions {
 
 fn invalid(name: &str, problem: impl Into<String>) -> Keypoints2dError {
     Keypoints2dError::File(crate::files::FileError::invalid(name, problem))
+}
+
+fn no_hand(name: &str, problem: String) -> Keypoints2dError {
+    Keypoints2dError::NoHand {
+        path: name.to_string(),
+        problem,
+    }
 }
 
 impl Keypoints2d {
@@ -384,7 +390,7 @@ fn detection(
         let which = opts
             .hand
             .map_or("hand".to_string(), |h| format!("{h} hand"));
-        return Err(invalid(
+        return Err(no_hand(
             name,
             format!("no {which} among the {} detected hands", hands.len()),
         ));
@@ -479,7 +485,7 @@ fn openpose(
         let which = opts
             .hand
             .map_or("hand".to_string(), |h| format!("{h} hand"));
-        return Err(invalid(
+        return Err(no_hand(
             name,
             format!("no person with 2D {which} keypoints (hand_*_keypoints_2d)"),
         ));
@@ -560,7 +566,7 @@ fn other_format(
         Some(h) => rec.track(h),
         None => rec.track(Hand::Right).or(rec.hands.first()),
     }
-    .ok_or_else(|| invalid(name, "no hand of the requested side"))?;
+    .ok_or_else(|| no_hand(name, "no hand of the requested side".into()))?;
     let Some(image) = &track.image else {
         return Err(invalid(
             name,

@@ -6,6 +6,7 @@ pub mod detected;
 pub mod energy;
 pub mod image;
 pub mod image_eval;
+pub mod keypoint_frames;
 pub mod keypoints2d;
 pub mod photo_eval;
 pub mod prior;

@@ -7,7 +7,12 @@
 //! into a clip with one skeleton.
 //!
 //! Frames are pushed one at a time ([`VideoFitter::push`]), so a caller decodes, shows
-//! progress and cancels as it likes.
+//! progress and cancels as it likes. Another tool's 2D keypoints of a video's frames (a
+//! folder of OpenPose files, [`crate::fit::photo::keypoint_frames`]) are lifted the same way
+//! ([`VideoFitter::for_keypoints`], [`VideoFitter::push_keypoints`]): each hand fitted from
+//! its last fit, then the same recording.
+
+use std::time::Instant;
 
 use glam::Vec2;
 use image::RgbImage;
@@ -18,8 +23,9 @@ use crate::detector::{
 };
 use crate::fit::error::VideoFitError;
 use crate::fit::photo::image::{
-    ImageFit, ImageFitOptions, ImageObservation, ShapePrior, fit_image, fit_image_from,
+    ImageFit, ImageFitOptions, ImageObservation, Origin, ShapePrior, fit_image, fit_image_from,
 };
+use crate::fit::photo::keypoints2d::Keypoints2d;
 use crate::formats::{Format, ImageSpace, ImageTrack, Recording, Track, fill_gaps};
 use crate::hand::Hand;
 use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
@@ -56,13 +62,18 @@ impl Default for VideoFitOptions {
     }
 }
 
-/// One hand in one frame: what the detector saw and the fit.
+/// One hand in one frame: what the detector saw (or a keypoint file holds) and the fit.
 #[derive(Clone, Debug)]
 pub struct FittedHand {
-    /// The tracker's id of the hand (the same while it is followed).
+    /// The tracker's id of the hand (the same while it is followed; a keypoint file's hands
+    /// are 0 on the right, 1 on the left).
     pub id: usize,
-    /// The detection (its side the track's vote).
-    pub detected: DetectedHand,
+    /// The detection (its side the track's vote); `None` for a keypoint file's hand.
+    pub detected: Option<DetectedHand>,
+    /// The 2D keypoints fitted (px; NaN where missing).
+    pub points: [Vec2; NUM_KEYPOINTS],
+    /// Their confidence (0 where missing).
+    pub confidence: [f32; NUM_KEYPOINTS],
     /// The fit, in camera coordinates.
     pub fit: ImageFit,
 }
@@ -82,9 +93,13 @@ pub struct FrameHands {
     pub fit_seconds: f32,
 }
 
+/// A hand's 2D keypoints and their confidence, as fitted.
+type Seen = ([Vec2; NUM_KEYPOINTS], [f32; NUM_KEYPOINTS]);
+
 /// Fits the frames of one video, in order.
 pub struct VideoFitter {
-    tracker: HandTracker,
+    /// The detector's tracker (`None` for a keypoint sequence).
+    tracker: Option<HandTracker>,
     camera: Camera,
     template_rest: Skeleton,
     prior: ShapePrior,
@@ -105,7 +120,7 @@ impl VideoFitter {
     ) -> VideoFitter {
         let detector = detector.with_options(options.detector);
         VideoFitter {
-            tracker: HandTracker::new(detector, options.tracker),
+            tracker: Some(HandTracker::new(detector, options.tracker)),
             camera,
             template_rest: template_rest.clone(),
             prior,
@@ -130,34 +145,101 @@ impl VideoFitter {
                 camera: (self.camera.width, self.camera.height),
             });
         }
-        let started = std::time::Instant::now();
+        let Some(tracker) = self.tracker.as_mut() else {
+            return Err(VideoFitError::NotImages);
+        };
+        let started = Instant::now();
         if frame == 0 && !self.options.first_boxes.is_empty() {
-            self.tracker
+            tracker
                 .seed(image, &self.options.first_boxes)
                 .map_err(|error| VideoFitError::Detect { frame, error })?;
         }
-        let tracked = self
-            .tracker
+        let tracked = tracker
             .next(image)
             .map_err(|error| VideoFitError::Detect { frame, error })?;
         let detect_seconds = started.elapsed().as_secs_f32();
+        let hands = tracked
+            .into_iter()
+            .map(|t: TrackedHand| {
+                let obs = ImageObservation::detected(
+                    &t.detected,
+                    self.options.min_confidence,
+                    self.options.world_prior,
+                );
+                let seen = (t.detected.points(), t.detected.confidence());
+                (t.id, obs, seen, Some(t.detected))
+            })
+            .collect();
+        Ok(self.fit_frame(time, hands, started, detect_seconds))
+    }
+
+    /// A fitter for another tool's 2D keypoints of a video's frames seen by `camera` (no
+    /// detector; frames go in with [`VideoFitter::push_keypoints`]).
+    pub fn for_keypoints(
+        camera: Camera,
+        template_rest: &Skeleton,
+        prior: ShapePrior,
+        options: VideoFitOptions,
+    ) -> VideoFitter {
+        VideoFitter {
+            tracker: None,
+            camera,
+            template_rest: template_rest.clone(),
+            prior,
+            options,
+            frames: Vec::new(),
+        }
+    }
+
+    /// Fits the next frame's hands from their 2D keypoints (at `time` seconds; one hand of
+    /// each side at most, checked against the camera), each side from its last fit; the
+    /// detector's own files with its noise, others' as keypoint files.
+    pub fn push_keypoints(&mut self, hands: &[Keypoints2d], time: f32) -> FrameHands {
+        let started = Instant::now();
+        let hands = hands
+            .iter()
+            .map(|k| {
+                let obs = ImageObservation {
+                    hand: k.hand,
+                    points: k.points,
+                    weights: k.weights(self.options.min_confidence),
+                    world: None,
+                    points_from: if k.from_detector {
+                        Origin::Detector
+                    } else {
+                        Origin::Given
+                    },
+                    world_from: Origin::Given,
+                };
+                let id = usize::from(k.hand == Hand::Left);
+                (id, obs, (k.points, k.confidence), None)
+            })
+            .collect();
+        self.fit_frame(time, hands, started, 0.0).clone()
+    }
+
+    /// Fits one frame's hands (`(id, observation, (points, confidence), detection)`), each
+    /// from the last frame's fit of the same id, and keeps the frame.
+    fn fit_frame(
+        &mut self,
+        time: f32,
+        hands: Vec<(usize, ImageObservation, Seen, Option<DetectedHand>)>,
+        started: Instant,
+        detect_seconds: f32,
+    ) -> &FrameHands {
+        let frame = self.frames.len();
         let last: Vec<FittedHand> = self
             .frames
             .last()
             .map(|f| f.hands.clone())
             .unwrap_or_default();
-        let fit_one = |t: &TrackedHand| {
-            let obs = ImageObservation::detected(
-                &t.detected,
-                self.options.min_confidence,
-                self.options.world_prior,
-            );
-            let before = last.iter().find(|h| h.id == t.id);
+        let fit_one = |(id, obs, _, _): &(usize, ImageObservation, Seen, Option<DetectedHand>)| {
+            let before = last.iter().find(|h| h.id == *id);
             match before {
                 Some(b) => fit_image_from(
                     &self.template_rest,
                     &self.camera,
-                    &obs,
+                    obs,
                     &self.prior,
                     &self.options.fit,
                     &b.fit,
@@ -165,7 +247,7 @@ impl VideoFitter {
                 None => fit_image(
                     &self.template_rest,
                     &self.camera,
-                    &obs,
+                    obs,
                     &self.prior,
                     &self.options.fit,
                 ),
@@ -173,7 +255,7 @@ impl VideoFitter {
         };
         let fits: Vec<_> = {
             use rayon::prelude::*;
-            tracked.par_iter().map(fit_one).collect()
+            hands.par_iter().map(fit_one).collect()
         };
         let mut out = FrameHands {
             time,
@@ -182,12 +264,11 @@ impl VideoFitter {
             detect_seconds,
             fit_seconds: started.elapsed().as_secs_f32() - detect_seconds,
         };
-        for (t, fit) in tracked.into_iter().zip(fits) {
+        for ((id, obs, (points, confidence), detected), fit) in hands.into_iter().zip(fits) {
             match fit {
                 Ok(fit) => {
                     tracing::debug!(
-                        "frame {frame}, hand {} ({}): {:.2} px from {}, wrist at {:?}, {:.3} s",
-                        t.id,
+                        "frame {frame}, hand {id} ({}): {:.2} px from {}, wrist at {:?}, {:.3} s",
                         fit.hand,
                         fit.mean_reprojection_px,
                         fit.hypothesis,
@@ -195,16 +276,18 @@ impl VideoFitter {
                         fit.seconds
                     );
                     out.hands.push(FittedHand {
-                        id: t.id,
-                        detected: t.detected,
+                        id,
+                        detected,
+                        points,
+                        confidence,
                         fit,
                     })
                 }
-                Err(e) => out.unfitted.push((t.detected.hand, e.to_string())),
+                Err(e) => out.unfitted.push((obs.hand, e.to_string())),
             }
         }
         self.frames.push(out);
-        Ok(self.frames.last().expect("just pushed"))
+        self.frames.last().expect("just pushed")
     }
 
     /// The frames pushed so far.
@@ -239,8 +322,8 @@ impl VideoFitter {
             for (i, f) in self.frames.iter().enumerate() {
                 if let Some(h) = f.hands.iter().find(|h| h.fit.hand == side) {
                     track.frames[i] = h.fit.keypoints;
-                    track.confidence[i] = h.detected.confidence();
-                    points[i] = h.detected.points();
+                    track.confidence[i] = h.confidence;
+                    points[i] = h.points;
                     seen += 1;
                 }
             }
