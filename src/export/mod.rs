@@ -251,10 +251,7 @@ pub fn export_point_caches(
 
 /// The frame rate of a clip's frame times: their mean rate (30 for a single frame).
 pub fn clip_fps(times: &[f32]) -> f32 {
-    match times {
-        [a, .., b] if b > a => (times.len() - 1) as f32 / (b - a),
-        _ => 30.0,
-    }
+    crate::formats::mean_rate(times).unwrap_or(30.0)
 }
 
 /// Writes a skinned glTF (`.glb` or `.gltf`) whose animation moves the skin's joints through

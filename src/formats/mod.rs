@@ -48,7 +48,7 @@ pub use folder::detect_path;
 pub use format::{Format, FormatInfo, markdown_table};
 pub use joints::JointOrder;
 pub use mediapipe::Labels as MediapipeLabels;
-pub use recording::{ImageSpace, ImageTrack, Recording, Track};
+pub use recording::{ImageSpace, ImageTrack, Recording, Track, mean_rate};
 pub use units::{guess as guess_units, hand_size};
 pub use write::write;
 

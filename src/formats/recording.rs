@@ -164,4 +164,22 @@ impl Recording {
             _ => None,
         }
     }
+
+    /// The rate the recording's own timing gives: its fps, else its times' mean rate
+    /// ([`mean_rate`]); `None` where it has neither.
+    pub fn rate(&self) -> Option<f32> {
+        match self.fps.filter(|f| f.is_finite() && *f > 0.0) {
+            Some(f) => Some(f),
+            None => self.times.as_deref().and_then(mean_rate),
+        }
+    }
+}
+
+/// The mean frame rate of frame times (seconds, increasing): frames less one over the span;
+/// `None` for fewer than two frames or no span.
+pub fn mean_rate(times: &[f32]) -> Option<f32> {
+    match times {
+        [a, .., b] if b > a => Some((times.len() - 1) as f32 / (b - a)),
+        _ => None,
+    }
 }

@@ -66,7 +66,7 @@ impl ReadClip {
     /// The clip's frame rate: its fps, else the mean rate of its timestamps (else
     /// [`DEFAULT_FPS`] for a single timestamped frame).
     pub fn fps(&self) -> f32 {
-        rate(&self.recording).unwrap_or(DEFAULT_FPS)
+        self.recording.rate().unwrap_or(DEFAULT_FPS)
     }
 
     /// Every frame's time in seconds.
@@ -114,16 +114,6 @@ pub enum ClipError {
         /// Why.
         error: MotionError,
     },
-}
-
-/// The rate the file's own timing gives: its fps, else its timestamps' mean rate.
-fn rate(rec: &Recording) -> Option<f32> {
-    if let Some(f) = rec.fps.filter(|f| f.is_finite() && *f > 0.0) {
-        return Some(f);
-    }
-    let t = rec.times.as_ref()?;
-    let span = t.last()? - t.first()?;
-    (t.len() > 1 && span > 0.0).then(|| (t.len() - 1) as f32 / span)
 }
 
 /// Reads the clip in `path` (any format [`formats::read`] reads), keeps the hands `opts`

@@ -315,6 +315,12 @@ fn median(mut values: Vec<f32>) -> f32 {
     values.get(values.len() / 2).copied().unwrap_or(0.0)
 }
 
+/// The corners of the box around a hand's image keypoints.
+fn image_bounds(pts: &[Vec2; NUM_KEYPOINTS]) -> (Vec2, Vec2) {
+    pts.iter()
+        .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+}
+
 /// The detection nearest each truth hand (by the median landmark distance from its projected
 /// keypoints, within a quarter of the hand's image extent), each detection used once.
 fn match_detections(
@@ -323,9 +329,7 @@ fn match_detections(
 ) -> Vec<Option<(usize, f32)>> {
     let mut pairs = Vec::new();
     for (t, pts) in truth.iter().enumerate() {
-        let (lo, hi) = pts
-            .iter()
-            .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        let (lo, hi) = image_bounds(pts);
         let limit = 0.25 * (hi - lo).max_element();
         for (d, hand) in detected.iter().enumerate() {
             let dist = median(
@@ -416,9 +420,7 @@ pub fn evaluate_photos(
         let boxes: Vec<HandBox> = projected
             .iter()
             .map(|pts| {
-                let (lo, hi) = pts
-                    .iter()
-                    .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+                let (lo, hi) = image_bounds(pts);
                 HandBox::new(lo, hi).map_err(|e| PhotoEvalError::Input(format!("{name}: {e}")))
             })
             .collect::<Result<_, _>>()?;

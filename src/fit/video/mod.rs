@@ -308,13 +308,8 @@ impl VideoFitter {
         let t0 = self.frames[0].time;
         let times: Vec<f32> = self.frames.iter().map(|f| f.time - t0).collect();
         let mut rec = Recording::new(Format::Phrit);
+        rec.fps = crate::formats::mean_rate(&times);
         rec.times = Some(times.clone());
-        if n > 1 {
-            let span = times[n - 1];
-            if span > 0.0 {
-                rec.fps = Some((n - 1) as f32 / span);
-            }
-        }
         for side in [Hand::Right, Hand::Left] {
             let mut track = Track::missing(side, n);
             let mut points = vec![[Vec2::NAN; NUM_KEYPOINTS]; n];
