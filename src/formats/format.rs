@@ -76,7 +76,7 @@ const INFO: [FormatInfo; 8] = [
         units: "not fixed (the calibration's, usually mm): `--units`, else guessed from hand size",
         axes: "the camera whose extrinsic matrix is the identity (x right, y down, z forward)",
         handedness: "the key (`hand_left_*`/`hand_right_*`)",
-        variants: "3D keypoints (2D kept as image pixels; a 2D-only file, as OpenPose writes without `--3d`, is refused here and read by `fit --keypoints2d`: both tried in `cargo test` on a real nine-frame output, `tests/data/formats`); first person with hands, or `--select N`",
+        variants: "3D keypoints (2D kept as image pixels; a 2D-only file, as OpenPose writes without `--3d`, is refused here and read by `fit --keypoints2d`, and a folder of them lifted to a clip by `phrit track FOLDER --camera K.json`: both tried in `cargo test` on a real nine-frame output, `tests/data/formats`); first person with hands, or `--select N`",
         writable: true,
     },
     FormatInfo {

@@ -194,7 +194,7 @@ impl VideoFitter {
     /// Fits the next frame's hands from their 2D keypoints (at `time` seconds; one hand of
     /// each side at most, checked against the camera), each side from its last fit; the
     /// detector's own files with its noise, others' as keypoint files.
-    pub fn push_keypoints(&mut self, hands: &[Keypoints2d], time: f32) -> FrameHands {
+    pub fn push_keypoints(&mut self, hands: &[Keypoints2d], time: f32) -> &FrameHands {
         let started = Instant::now();
         let hands = hands
             .iter()
@@ -215,7 +215,7 @@ impl VideoFitter {
                 (id, obs, (k.points, k.confidence), None)
             })
             .collect();
-        self.fit_frame(time, hands, started, 0.0).clone()
+        self.fit_frame(time, hands, started, 0.0)
     }
 
     /// Fits one frame's hands (`(id, observation, (points, confidence), detection)`), each
