@@ -174,6 +174,7 @@ def track(
     smooth: str = "offline",
     frames: Optional[int] = None,
     boxes: Optional[Sequence[Sequence[float]]] = None,
+    fps: float = 30.0,
 ) -> Dict[str, Any]: ...
 def write_pose(
     path: _Path,

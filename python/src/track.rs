@@ -1,11 +1,13 @@
-//! `track` and `Model.fit_image`: a video's hands followed and fitted into a clip, and a
-//! photo's hands detected and fitted, through the crate's `fit::video` and `fit::photo`.
+//! `track` and `Model.fit_image`: a video's hands followed and fitted into a clip (or a
+//! folder of another tool's 2D keypoints lifted to one), and a photo's hands detected and
+//! fitted, through the crate's `fit::video` and `fit::photo`.
 
 use std::path::PathBuf;
 
 use phrit::camera::pinhole::Camera;
 use phrit::detector::{DetectorOptions, TrackerOptions};
 use phrit::fit::inputs::PRIOR_SAMPLES;
+use phrit::fit::video::{KeypointFolder, lift_keypoint_folder};
 use phrit::fit::{
     PhotoFitError, PhotoFitOptions, ShapePrior, VideoFitOptions, VideoFitter, fit_photo,
 };
@@ -88,6 +90,7 @@ struct TrackArgs<'py> {
     smooth: String,
     frames: Option<usize>,
     boxes: Option<Vec<Vec<f32>>>,
+    fps: f32,
 }
 
 impl<'py> TrackArgs<'py> {
@@ -104,6 +107,7 @@ impl<'py> TrackArgs<'py> {
             "smooth",
             "frames",
             "boxes",
+            "fps",
         ],
         required: 1,
     };
@@ -122,8 +126,50 @@ impl<'py> TrackArgs<'py> {
             smooth: a.or("smooth", "offline".into())?,
             frames: a.or("frames", None)?,
             boxes: a.or("boxes", None)?,
+            fps: a.or("fps", 30.0)?,
         })
     }
+}
+
+/// A keypoint folder's camera: a `K.json` path, a dict with `fx`, `fy`, `cx`, `cy`, `width`
+/// and `height`, or `None` (the default camera of the size the files state).
+fn folder_camera(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<(Camera, String)>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    if let Ok(path) = obj.extract::<PathBuf>() {
+        let c = Camera::load(&path).map_err(|e| Fail {
+            kind: missing_or(&path, Kind::Input),
+            msg: e.to_string(),
+        })?;
+        return Ok(Some((c, path.display().to_string())));
+    }
+    let get = |k: &str| -> Res<f32> {
+        obj.get_item(k).and_then(|v| v.extract::<f32>()).map_err(|_| {
+            input(format!(
+                "camera: expected a number \"{k}\" (a keypoint folder's camera gives its image's width and height too)"
+            ))
+        })
+    };
+    let side = |k: &str| -> Res<u32> {
+        let v = get(k)?;
+        if v.fract() != 0.0 || v < 1.0 {
+            return Err(input(format!(
+                "camera: \"{k}\" must be a whole number of pixels"
+            )));
+        }
+        Ok(v as u32)
+    };
+    let c = Camera::new(
+        get("fx")?,
+        get("fy")?,
+        get("cx")?,
+        get("cy")?,
+        side("width")?,
+        side("height")?,
+    )
+    .map_err(|e| input(format!("camera: {e}")))?;
+    Ok(Some((c, "camera".to_string())))
 }
 
 /// Follows and fits the hands of the video at `video` (read through ffmpeg) as `phrit
@@ -134,11 +180,13 @@ impl<'py> TrackArgs<'py> {
 /// `fitted` by side, `(T,)` booleans (the frames where the hand was seen and fitted). With
 /// `out`, the clip is also written there as phrit's sequence file (`.json`, `.npz`).
 /// `boxes`, `(x0, y0, x1, y1)` pixel boxes on the first frame (as `detect` takes them), finds
-/// hands the palm detector misses there and follows them.
+/// hands the palm detector misses there and follows them. `video` may also be a folder of
+/// per-frame 2D keypoint files (OpenPose's, as `phrit track FOLDER` lifts them): `camera` then
+/// gives the image's `width` and `height` too (else the files must state them), `fps` the rate.
 #[pyfunction]
 #[pyo3(signature = (*args, **kwargs))]
 #[pyo3(
-    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None)"#
+    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None, fps=30.0)"#
 )]
 pub fn track<'py>(
     args: &Bound<'py, PyTuple>,
@@ -156,6 +204,7 @@ pub fn track<'py>(
         smooth,
         frames,
         boxes,
+        fps,
     } = TrackArgs::bind(args, kwargs)?;
     let first_boxes = crate::detect::hand_boxes(boxes)?;
     if max_hands == 0 || palm_interval == 0 {
@@ -163,11 +212,28 @@ pub fn track<'py>(
     }
     let clean_opts = clean_options(&smooth)?;
     let name = video.display().to_string();
-    let mut reader = phrit::files::VideoReader::open(&video).map_err(|e| Fail {
-        kind: missing_or(&video, Kind::Input),
-        msg: e.to_string(),
-    })?;
-    let cam = self::camera(camera.as_ref(), reader.size)?;
+    let folder = video.is_dir();
+    if folder && !first_boxes.is_empty() {
+        return Err(input(format!(
+            "{name}: boxes are for a video's first frame, not a keypoint folder"
+        ))
+        .into());
+    }
+    let source = if folder {
+        Source::Folder(KeypointFolder {
+            dir: video.clone(),
+            camera: folder_camera(camera.as_ref())?,
+            fps,
+            frames,
+        })
+    } else {
+        let reader = phrit::files::VideoReader::open(&video).map_err(|e| Fail {
+            kind: missing_or(&video, Kind::Input),
+            msg: e.to_string(),
+        })?;
+        let cam = self::camera(camera.as_ref(), reader.size)?;
+        Source::Video(Box::new(reader), cam)
+    };
     let (clip, fitted) = py.detach(|| -> Res<_> {
         let t = phrit::Template::bundled().map_err(other)?;
         let options = VideoFitOptions {
@@ -182,17 +248,35 @@ pub fn track<'py>(
             ..VideoFitOptions::default()
         };
         let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
-        let mut fitter = VideoFitter::new(detector()?, cam, &t.rest, prior, options);
-        let limit = frames.unwrap_or(usize::MAX);
-        while fitter.frames().len() < limit {
-            let Some((frame, time)) = reader.next_frame().map_err(|e| input(e.to_string()))? else {
-                break;
-            };
-            fitter
-                .push(&frame, time as f32)
-                .map_err(|e| input(format!("{name}: {e}")))?;
-        }
+        let fitter = match source {
+            Source::Folder(f) => {
+                lift_keypoint_folder(&f, &t.rest, prior, options, &mut |_, _| {})
+                    .map_err(|e| match e {
+                        phrit::fit::VideoFitError::NoImageSize => input(format!(
+                            "{name}: its files do not state the image's size: give camera= (a K.json, or a dict with width and height)"
+                        )),
+                        e => input(format!("{name}: {e}")),
+                    })?
+                    .0
+            }
+            Source::Video(mut reader, cam) => {
+                let mut fitter = VideoFitter::new(detector()?, cam, &t.rest, prior, options);
+                let limit = frames.unwrap_or(usize::MAX);
+                while fitter.frames().len() < limit {
+                    let Some((frame, time)) =
+                        reader.next_frame().map_err(|e| input(e.to_string()))?
+                    else {
+                        break;
+                    };
+                    fitter
+                        .push(&frame, time as f32)
+                        .map_err(|e| input(format!("{name}: {e}")))?;
+                }
+                fitter
+            }
+        };
         let raw = fitter.recording().map_err(|e| match e {
+            phrit::fit::VideoFitError::NoHands if folder => input(format!("{name}: {e}")),
             phrit::fit::VideoFitError::NoHands => input(format!(
                 "{name}: {e} (a hand the palm detector misses can be given with boxes=[(x0, y0, x1, y1)] on the first frame)"
             )),
@@ -228,6 +312,14 @@ pub fn track<'py>(
     }
     d.set_item("fitted", seen)?;
     Ok(d)
+}
+
+/// Where `track`'s frames come from.
+enum Source {
+    /// A video, read through ffmpeg, and its camera.
+    Video(Box<phrit::files::VideoReader>, Camera),
+    /// A folder of 2D keypoint files.
+    Folder(KeypointFolder),
 }
 
 /// `Model.fit_image`'s arguments.

@@ -612,6 +612,28 @@ def test_track_gives_the_cli_clip(cli, tmp_path):
         phrit.track(tmp_path / "py.json")  # not a video
 
 
+OPENPOSE = Path(__file__).resolve().parents[2] / "tests" / "data" / "formats" / "openpose"
+
+
+def test_track_lifts_a_keypoint_folder_as_the_cli_does(cli, tmp_path):
+    # Nine frames OpenPose itself wrote (2D hands only, no image size): the camera gives it.
+    cam = {"fx": 1280, "fy": 1280, "cx": 640, "cy": 360, "width": 1280, "height": 720}
+    clip = phrit.track(OPENPOSE, camera=cam, fps=25, out=tmp_path / "py.json")
+    assert clip["frames"] == 9 and sorted(clip["hands"]) == ["left", "right"]
+    assert clip["fitted"]["left"].all()
+    (tmp_path / "K.json").write_text(json.dumps(cam))
+    cli("track", OPENPOSE, "--camera", tmp_path / "K.json", "--fps", "25", "--out", tmp_path / "cli.json")
+    a, b = phrit.read_keypoints(tmp_path / "py.json"), phrit.read_keypoints(tmp_path / "cli.json")
+    for side in ("left", "right"):
+        np.testing.assert_allclose(a["hands"][side]["keypoints"], b["hands"][side]["keypoints"], atol=1e-5)
+    with pytest.raises(phrit.InputError, match="do not state the image's size"):
+        phrit.track(OPENPOSE)
+    with pytest.raises(phrit.InputError, match="width"):
+        phrit.track(OPENPOSE, camera={"fx": 1280, "fy": 1280, "cx": 640, "cy": 360})
+    with pytest.raises(phrit.InputError, match="boxes"):
+        phrit.track(OPENPOSE, camera=cam, boxes=[(0, 0, 9, 9)])
+
+
 def test_a_personal_model_is_a_model(cli, tmp_path):
     # A hand beyond the training set, scanned once, made into a personal model by the CLI.
     cli("data", "synth", "--beyond", "1", "--identities", "2", "--poses", "3", "--points", "8000",

@@ -14,9 +14,8 @@ use phrit::animate::{self, Clip, Target};
 use phrit::detector::{Detector, DetectorOptions, TrackerOptions};
 use phrit::files::VideoReader;
 use phrit::fit::inputs::{DEFAULT_MIN_CONFIDENCE, PRIOR_SAMPLES};
-use phrit::fit::photo::keypoint_frames::{check_keypoint_frames, read_keypoint_folder};
-use phrit::fit::photo::keypoints2d::Read2dOptions;
-use phrit::fit::{Camera, ShapePrior, VideoFitOptions, VideoFitter};
+use phrit::fit::video::{KeypointFolder, lift_keypoint_folder};
+use phrit::fit::{Camera, ShapePrior, VideoFitError, VideoFitOptions, VideoFitter};
 use phrit::formats::{Format, Recording};
 use phrit::motion::{CleanReport, Smoothing};
 use phrit::posing::Posing;
@@ -191,45 +190,44 @@ fn frame_bar(a: &TrackArgs, total: usize) -> indicatif::ProgressBar {
 
 /// Reads a keypoint folder's frames (the first `--frames`) and lifts each to 3D.
 fn fit_keypoint_folder(a: &TrackArgs) -> Result<(VideoFitter, f64)> {
-    let mut frames = read_keypoint_folder(&a.video, &Read2dOptions::default())?;
-    frames.truncate(a.frames.unwrap_or(usize::MAX));
     let camera = match &a.camera {
-        Some(p) => Camera::load(p)?,
-        None => {
-            let stated = frames
-                .iter()
-                .flat_map(|f| &f.hands)
-                .find_map(|h| h.image_size);
-            let Some((w, h)) = stated else {
-                bail!(
-                    "{}: its files do not state the image's size: give the camera with --camera K.json",
-                    a.video.display()
-                );
-            };
-            Camera::default_for(w, h)?
-        }
+        Some(p) => Some((Camera::load(p)?, p.display().to_string())),
+        None => None,
     };
-    let camera_name = a
-        .camera
-        .as_ref()
-        .map_or("the default camera".to_string(), |p| {
-            p.display().to_string()
-        });
-    let notes = check_keypoint_frames(&mut frames, &camera, &camera_name, a.min_confidence)?;
+    let folder = KeypointFolder {
+        dir: a.video.clone(),
+        camera,
+        fps: a.fps,
+        frames: a.frames,
+    };
+    let t = phrit::Template::bundled()?;
+    let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
+    let bar = frame_bar(a, 0);
+    let lifted = lift_keypoint_folder(
+        &folder,
+        &t.rest,
+        prior,
+        fit_options(a)?,
+        &mut |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    );
+    bar.finish_and_clear();
+    let dir = a.video.display();
+    let (fitter, notes) = match lifted {
+        Err(VideoFitError::NoImageSize) => {
+            bail!(
+                "{dir}: its files do not state the image's size: give the camera with --camera K.json"
+            )
+        }
+        lifted => lifted.with_context(|| dir.to_string())?,
+    };
     if !a.json {
         for note in notes {
             eprintln!("note: {note}");
         }
     }
-    let t = phrit::Template::bundled()?;
-    let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
-    let mut fitter = VideoFitter::for_keypoints(camera, &t.rest, prior, fit_options(a)?);
-    let bar = frame_bar(a, frames.len());
-    for (i, f) in frames.iter().enumerate() {
-        fitter.push_keypoints(&f.hands, i as f32 / a.fps);
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
     Ok((fitter, f64::from(a.fps)))
 }
 

@@ -133,4 +133,19 @@ pub enum VideoFitError {
     /// Images were pushed to a fitter made for 2D keypoints.
     #[error("this fitter lifts 2D keypoints; it has no detector for images")]
     NotImages,
+    /// A keypoint folder's file could not be read or does not match the camera.
+    #[error(transparent)]
+    Keypoints(#[from] Keypoints2dError),
+    /// A keypoint folder's files do not state their image's size, and no camera was given.
+    #[error("its files do not state the image's size: the camera must be given")]
+    NoImageSize,
+    /// The default camera of the stated image size could not be made.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// A keypoint folder's frame rate is not a positive number.
+    #[error("the frame rate must be a positive number, not {fps}")]
+    BadFps {
+        /// The rate given.
+        fps: f32,
+    },
 }

@@ -25,7 +25,8 @@ use crate::fit::error::VideoFitError;
 use crate::fit::photo::image::{
     ImageFit, ImageFitOptions, ImageObservation, Origin, ShapePrior, fit_image, fit_image_from,
 };
-use crate::fit::photo::keypoints2d::Keypoints2d;
+use crate::fit::photo::keypoint_frames::{check_keypoint_frames, read_keypoint_folder};
+use crate::fit::photo::keypoints2d::{Keypoints2d, Read2dOptions};
 use crate::formats::{Format, ImageSpace, ImageTrack, Recording, Track, fill_gaps};
 use crate::hand::Hand;
 use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
@@ -91,6 +92,58 @@ pub struct FrameHands {
     pub detect_seconds: f32,
     /// Wall-clock seconds the fits took.
     pub fit_seconds: f32,
+}
+
+/// A folder of per-frame 2D keypoint files to lift to 3D ([`lift_keypoint_folder`]).
+#[derive(Clone, Debug)]
+pub struct KeypointFolder {
+    /// The folder.
+    pub dir: std::path::PathBuf,
+    /// The camera, and the name its errors give it; `None`: the default camera of the image
+    /// size the files state.
+    pub camera: Option<(Camera, String)>,
+    /// The frames' rate (the files hold no times).
+    pub fps: f32,
+    /// Only the first this many frames.
+    pub frames: Option<usize>,
+}
+
+/// Lifts `folder`'s 2D keypoints to 3D as a video's hands are fitted: its files read in frame
+/// order ([`read_keypoint_folder`]) and checked against the camera
+/// ([`check_keypoint_frames`]), frame `i` fitted at `i / fps` seconds
+/// ([`VideoFitter::push_keypoints`]), `progress(done, total)` after each. Returns the fitter
+/// (its [`VideoFitter::recording`] is the clip) and the reading's notes.
+pub fn lift_keypoint_folder(
+    folder: &KeypointFolder,
+    template_rest: &Skeleton,
+    prior: ShapePrior,
+    options: VideoFitOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<(VideoFitter, Vec<String>), VideoFitError> {
+    if !(folder.fps.is_finite() && folder.fps > 0.0) {
+        return Err(VideoFitError::BadFps { fps: folder.fps });
+    }
+    let mut frames = read_keypoint_folder(&folder.dir, &Read2dOptions::default())?;
+    frames.truncate(folder.frames.unwrap_or(usize::MAX));
+    let (camera, camera_name) = match &folder.camera {
+        Some((c, name)) => (*c, name.clone()),
+        None => {
+            let stated = frames
+                .iter()
+                .flat_map(|f| &f.hands)
+                .find_map(|h| h.image_size)
+                .ok_or(VideoFitError::NoImageSize)?;
+            let c = Camera::default_for(stated.0, stated.1)?;
+            (c, "the default camera".to_string())
+        }
+    };
+    let notes = check_keypoint_frames(&mut frames, &camera, &camera_name, options.min_confidence)?;
+    let mut fitter = VideoFitter::for_keypoints(camera, template_rest, prior, options);
+    for (i, f) in frames.iter().enumerate() {
+        fitter.push_keypoints(&f.hands, i as f32 / folder.fps);
+        progress(i + 1, frames.len());
+    }
+    Ok((fitter, notes))
 }
 
 /// A hand's 2D keypoints and their confidence, as fitted.
