@@ -21,14 +21,17 @@ pub struct KeypointFrame {
 }
 
 /// Reads the 2D keypoint files of `dir` (those whose extension a keypoint file has; others
-/// are passed over) in frame order, each file's right and left hand (`opts.hand` names one
-/// side only); a file without a hand of a side is a frame without it. Errors name the file.
+/// are passed over) in frame order, the first `limit` of them, each file's right and left
+/// hand (`opts.hand` names one side only); a file without a hand of a side is a frame
+/// without it. Errors name the file.
 pub fn read_keypoint_folder(
     dir: &Path,
     opts: &Read2dOptions,
+    limit: Option<usize>,
 ) -> Result<Vec<KeypointFrame>, Keypoints2dError> {
     let name = dir.display().to_string();
-    let files = crate::formats::folder_files(dir, &name)?;
+    let mut files = crate::formats::folder_files(dir, &name)?;
+    files.truncate(limit.unwrap_or(usize::MAX));
     let sides = match opts.hand {
         Some(h) => vec![h],
         None => vec![Hand::Right, Hand::Left],

@@ -123,8 +123,7 @@ pub fn lift_keypoint_folder(
     if !(folder.fps.is_finite() && folder.fps > 0.0) {
         return Err(VideoFitError::BadFps { fps: folder.fps });
     }
-    let mut frames = read_keypoint_folder(&folder.dir, &Read2dOptions::default())?;
-    frames.truncate(folder.frames.unwrap_or(usize::MAX));
+    let mut frames = read_keypoint_folder(&folder.dir, &Read2dOptions::default(), folder.frames)?;
     let (camera, camera_name) = match &folder.camera {
         Some((c, name)) => (*c, name.clone()),
         None => {
