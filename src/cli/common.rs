@@ -115,6 +115,41 @@ pub(super) fn read_skeleton(path: &Path, args: &ReadArgs) -> Result<Skeleton> {
     Ok(s.remove(0))
 }
 
+/// The hand's own skeleton whose proportions bind a photo's or a video's fit: `file`'s
+/// (`--proportions`: a one-hand file's hand, or of a two-hand file the side `hand`, default
+/// right), else the personal model's in `model_dir` (`--model`, said in a note); `None`
+/// otherwise.
+pub(super) fn hand_proportions(
+    file: Option<&Path>,
+    model_dir: Option<&Path>,
+    hand: Option<Hand>,
+) -> Result<Option<Skeleton>> {
+    if let Some(path) = file {
+        let read = || {
+            let rec = read_recording(path, &ReadArgs::default().options())?;
+            let args = match rec.hands.len() {
+                1 => ReadArgs::default(),
+                _ => ReadArgs::for_hand(hand.unwrap_or(Hand::Right)),
+            };
+            read_skeleton(path, &args)
+        };
+        return read()
+            .map(Some)
+            .with_context(|| format!("--proportions {}", path.display()));
+    }
+    let Some(dir) = model_dir else {
+        return Ok(None);
+    };
+    let skeleton = phrit::personal::proportions(dir)?;
+    if skeleton.is_some() {
+        eprintln!(
+            "note: the hand's proportions are the personal model's ({}); --proportions FILE gives others",
+            dir.display()
+        );
+    }
+    Ok(skeleton)
+}
+
 /// The skeletons of one frame (`--frame`, default the first) of a keypoint file: of both
 /// hands of a two-hand file when `both` and no `--hand` (the right hand first), else of the
 /// one hand [`pick_track`] picks.

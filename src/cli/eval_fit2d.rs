@@ -6,7 +6,7 @@ use clap::Args;
 use phrit::Template;
 use phrit::fit::inputs::PRIOR_SAMPLES;
 use phrit::fit::photo::image::ShapePrior;
-use phrit::fit::photo::image_eval::{EvalSummary, evaluate, synthetic_views};
+use phrit::fit::photo::image_eval::{EvalSummary, Given3d, evaluate, synthetic_views};
 use serde_json::json;
 
 use super::args::PhotoPriorArgs;
@@ -58,8 +58,9 @@ pub(super) fn run(a: &EvalFit2dArgs) -> Result<()> {
     let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
     let set = synthetic_views(&t.rest, views, noise_px, seed)?;
     let opts = a.prior.options()?;
-    let plain = evaluate(&t.rest, &set, &prior, &opts, false)?;
-    let given = evaluate(&t.rest, &set, &prior, &opts, true)?;
+    let plain = evaluate(&t.rest, &set, &prior, &opts, Given3d::Nothing)?;
+    let given = evaluate(&t.rest, &set, &prior, &opts, Given3d::Keypoints)?;
+    let own = evaluate(&t.rest, &set, &prior, &opts, Given3d::Proportions)?;
     if json {
         let report = json!({
             "views": set.len(),
@@ -69,6 +70,7 @@ pub(super) fn run(a: &EvalFit2dArgs) -> Result<()> {
             "thumb_sigma": a.prior.thumb_sigma,
             "keypoints_2d_only": plain,
             "bone_lengths_given": given,
+            "proportions_given": own,
         });
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -91,6 +93,7 @@ pub(super) fn run(a: &EvalFit2dArgs) -> Result<()> {
         );
         print_row("2D keypoints", &plain);
         print_row("2D + bone lengths", &given);
+        print_row("2D + own proportions", &own);
     }
     Ok(())
 }

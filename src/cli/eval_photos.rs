@@ -9,7 +9,7 @@ use phrit::Template;
 use phrit::detector::{Detector, DetectorOptions};
 use phrit::fit::inputs::PRIOR_SAMPLES;
 use phrit::fit::photo::image::{DEFAULT_MIN_CONFIDENCE, ShapePrior};
-use phrit::fit::photo::image_eval::{EvalSummary, evaluate};
+use phrit::fit::photo::image_eval::{EvalSummary, Given3d, evaluate};
 use phrit::fit::photo::photo_eval::{
     PhotoEvalReport, evaluate_photos, read_photo_set, real_pose_views,
 };
@@ -70,8 +70,9 @@ pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
     let seen_again = match views.is_empty() {
         true => None,
         false => Some((
-            evaluate(&t.rest, &views, &prior, &opts, false)?,
-            evaluate(&t.rest, &views, &prior, &opts, true)?,
+            evaluate(&t.rest, &views, &prior, &opts, Given3d::Nothing)?,
+            evaluate(&t.rest, &views, &prior, &opts, Given3d::Keypoints)?,
+            evaluate(&t.rest, &views, &prior, &opts, Given3d::Proportions)?,
         )),
     };
     if a.json {
@@ -79,21 +80,23 @@ pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
             "photos": report,
             "synergy_sigma": a.prior.synergy_sigma,
             "thumb_sigma": a.prior.thumb_sigma,
-            "views": seen_again.as_ref().map(|(plain, given)| json!({
+            "views": seen_again.as_ref().map(|(plain, given, own)| json!({
                 "per_hand": a.views, "noise_px": a.noise_px, "seed": a.seed,
                 "keypoints_2d_only": plain, "bone_lengths_given": given,
+                "proportions_given": own,
             })),
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
         print_report(&report);
-        if let Some((plain, given)) = &seen_again {
+        if let Some((plain, given, own)) = &seen_again {
             println!(
                 "the same {} hands seen again from {} random views each (640×480, f = 600 px, {} px noise, seed {}):",
                 report.hands, a.views, a.noise_px, a.seed
             );
             print_views("true 2D keypoints", plain);
             print_views("true 2D + true bone lengths", given);
+            print_views("true 2D + the hand's own proportions", own);
         }
     }
     Ok(())

@@ -99,6 +99,12 @@ pub struct FitArgs {
     /// bind the fit and give the depth.
     #[arg(long, value_name = "FILE")]
     pub keypoints: Option<PathBuf>,
+    /// With --keypoints2d or --image: this hand's own skeleton in any pose (a pose file or
+    /// any 3D keypoint file phrit reads, such as a fit to a scan of the hand): its bone
+    /// lengths and palm shape bind the fit, the pose is found, and the depth follows from
+    /// them. A personal model (--model MYHAND) gives its own without this flag.
+    #[arg(long, value_name = "FILE")]
+    pub proportions: Option<PathBuf>,
     /// Which hand the scan shows (default right; with --keypoints2d, the file's).
     #[arg(long, value_name = "left|right")]
     pub hand: Option<Hand>,
@@ -263,6 +269,9 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
     }
     if a.camera.is_some() || a.image.is_some() {
         bail!("--camera and --image go with --keypoints2d or --depth, not --points");
+    }
+    if a.proportions.is_some() {
+        bail!("--proportions goes with --keypoints2d or --image (a photo's fit), not --points");
     }
     let to_metres = match a.units.as_str() {
         "cm" => Units::Cm.to_metres(),

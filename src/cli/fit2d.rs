@@ -11,6 +11,7 @@ use phrit::skeleton::Skeleton;
 use serde_json::json;
 
 use super::args::Shaped;
+use super::common::hand_proportions;
 use super::fit::{
     FitArgs, beside, check_outputs, given_keypoints, overlay_image, pose_fitted, pose_text,
     write_fit,
@@ -40,9 +41,14 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
     super::common::print_notes(&kp_path, &input.notes);
     let camera = input.camera;
     let world = given_keypoints(a, input.keypoints.hand)?;
+    let proportions = hand_proportions(
+        a.proportions.as_deref(),
+        a.which.model.as_deref(),
+        Some(input.keypoints.hand),
+    )?;
     let t = Template::bundled()?;
     let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
-    let obs = input.observation(world);
+    let obs = input.observation(world, proportions);
     let fit = fit_image(&t.rest, &camera, &obs, &prior, &a.image_fit_options()?)
         .with_context(|| input.keypoints_name.clone())?;
     let skel = Skeleton::new(fit.keypoints, fit.hand)?;

@@ -25,6 +25,9 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
     if a.units != "m" {
         bail!("--units is for --points; give a depth image's units with --depth-scale");
     }
+    if a.proportions.is_some() {
+        bail!("--proportions goes with --keypoints2d or --image (a photo's fit), not --depth");
+    }
     // Everything is read and checked before anything is written.
     let DepthInput {
         depth,

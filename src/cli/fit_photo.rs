@@ -17,6 +17,7 @@ use phrit::skeleton::Skeleton;
 use serde_json::json;
 
 use super::args::Shaped;
+use super::common::hand_proportions;
 use super::common::{BOX_HINT, PosedMesh};
 use super::fit::{FitArgs, beside, check_outputs, overlay_image, pose_fitted};
 
@@ -58,6 +59,7 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
         hand: a.hand,
         boxes: a.boxes.clone(),
         min_confidence: a.min_confidence,
+        proportions: hand_proportions(a.proportions.as_deref(), a.which.model.as_deref(), a.hand)?,
         fit: a.image_fit_options()?,
         ..PhotoFitOptions::default()
     };

@@ -23,7 +23,7 @@ use phrit::skeleton::Skeleton;
 use serde_json::json;
 
 use super::args::{DetectorArgs, ModelArgs, SmoothArgs};
-use super::common::{BOX_HINT, count_bar};
+use super::common::{BOX_HINT, count_bar, hand_proportions};
 use super::fit::overlay_image;
 use super::render_out::{OutKind, Sink};
 
@@ -68,6 +68,12 @@ pub struct TrackArgs {
     #[arg(long = "box", value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true,
           value_parser = phrit::detector::HandBox::parse)]
     pub boxes: Vec<phrit::detector::HandBox>,
+    /// This hand's own skeleton in any pose (a pose file or any 3D keypoint file phrit
+    /// reads): its bone lengths and palm shape bind every frame's fit of either hand (the
+    /// other side mirrored), and the depth follows from them. A personal model (--model
+    /// MYHAND) gives its own without this flag.
+    #[arg(long, value_name = "FILE")]
+    pub proportions: Option<PathBuf>,
     /// The model and its shape code (for .glb, .gltf, .pc2 and .mp4).
     #[command(flatten)]
     pub model: ModelArgs,
@@ -175,6 +181,11 @@ fn fit_options(a: &TrackArgs) -> Result<VideoFitOptions> {
         min_confidence: a.min_confidence,
         world_prior: !a.no_world,
         first_boxes: a.boxes.clone(),
+        proportions: hand_proportions(
+            a.proportions.as_deref(),
+            a.model.which.model.as_deref(),
+            None,
+        )?,
         ..VideoFitOptions::default()
     })
 }

@@ -76,6 +76,9 @@ pub enum ImageFitError {
     /// The given 3D keypoints are not a valid hand.
     #[error("3D keypoints: {0}")]
     World(SkeletonError),
+    /// The hand's own skeleton given for its proportions is not a valid hand.
+    #[error("the hand's skeleton (its proportions): {0}")]
+    Proportions(SkeletonError),
     /// The template's rest skeleton is unusable.
     #[error("rest skeleton: {0}")]
     Rest(SkeletonError),

@@ -16,7 +16,7 @@ use crate::fit::photo::image::{ImageObservation, Origin};
 use crate::fit::photo::keypoints2d::{Keypoints2d, Read2dOptions};
 use crate::fit::shared::cloud::Cloud;
 use crate::hand::Hand;
-use crate::skeleton::NUM_KEYPOINTS;
+use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
 
 pub use crate::fit::photo::image::{DEFAULT_MIN_CONFIDENCE, PRIOR_SAMPLES};
 
@@ -58,14 +58,20 @@ pub struct PhotoInput {
 }
 
 impl PhotoInput {
-    /// What the 2D fit is given: the keypoints above the confidence threshold, and `world`,
-    /// 3D keypoints of the same hand in any frame when known.
-    pub fn observation(&self, world: Option<[Vec3; NUM_KEYPOINTS]>) -> ImageObservation {
+    /// What the 2D fit is given: the keypoints above the confidence threshold, `world`, 3D
+    /// keypoints of the same hand in any frame when known, and `proportions`, the hand's own
+    /// skeleton in any pose ([`ImageObservation::proportions`]).
+    pub fn observation(
+        &self,
+        world: Option<[Vec3; NUM_KEYPOINTS]>,
+        proportions: Option<Skeleton>,
+    ) -> ImageObservation {
         ImageObservation {
             hand: self.keypoints.hand,
             points: self.keypoints.points,
             weights: self.keypoints.weights(self.min_confidence),
             world,
+            proportions,
             points_from: match self.keypoints.from_detector {
                 true => Origin::Detector,
                 false => Origin::Given,

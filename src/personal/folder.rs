@@ -3,7 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{PERSONAL_FILE, PersonalError, Refinement, folder_err};
+use super::{PERSONAL_FILE, PersonalError, PersonalReport, Refinement, folder_err};
+use crate::hand::Hand;
+use crate::skeleton::Skeleton;
 use crate::train::{TrainConfig, TrainState};
 
 /// The work folder of a run writing `out`: `out.partial`.
@@ -33,6 +35,37 @@ pub fn check_out(out: &Path) -> Result<(), PersonalError> {
             "exists and is not a personal model (no personal.json); choose another folder",
         ))
     }
+}
+
+/// A personal model folder's hand skeleton: its first scan's, as it was carried into
+/// canonical space (the given keypoints, else the fit's), with its side; `None` for a folder
+/// that is not a personal model (no `personal.json`). A photo fit takes its proportions
+/// ([`crate::fit::photo::image::ImageObservation::proportions`]).
+pub fn proportions(dir: &Path) -> Result<Option<Skeleton>, PersonalError> {
+    let path = dir.join(PERSONAL_FILE);
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read(&path).map_err(|e| folder_err(&path, e))?;
+    let report: PersonalReport = serde_json::from_slice(&text).map_err(|e| folder_err(&path, e))?;
+    let Some(scan) = report.scans.first() else {
+        return Err(folder_err(&path, "lists no scans"));
+    };
+    let points = if scan.carried.is_empty() {
+        &scan.keypoints
+    } else {
+        &scan.carried
+    };
+    let points: Vec<glam::Vec3> = points.iter().map(|p| glam::Vec3::from(*p)).collect();
+    let hand: Hand = scan
+        .hand
+        .parse()
+        .map_err(|e| folder_err(&path, format!("scan {}: {e}", scan.name)))?;
+    let keypoints = crate::skeleton::keypoints_from_slice(&points)
+        .map_err(|e| folder_err(&path, format!("scan {}: {e}", scan.name)))?;
+    let skeleton = Skeleton::new(keypoints, hand)
+        .map_err(|e| folder_err(&path, format!("scan {}: {e}", scan.name)))?;
+    Ok(Some(skeleton))
 }
 
 /// Writes the model's files into `dir` (each atomically): `config.json`,

@@ -31,7 +31,7 @@ use crate::template::Template;
 pub use checks::{
     MAX_FIT_V2S_MM, MIN_INLIERS, OTHER_SIDE_RATIO, SAME_HAND_LOG_RATIO, SIDE_CHECK_MM,
 };
-pub use folder::{check_out, finish, work_folder};
+pub use folder::{check_out, finish, proportions, work_folder};
 pub use pullback::{CanonicalPoints, ScanPoints, pull_back};
 pub use refine::{Domain, RefineConfig, RefineLosses, Refinement};
 

@@ -34,7 +34,7 @@ impl PhotoFitJob {
                     let fit = fit_image(
                         &rest,
                         &input.camera,
-                        &input.observation(None),
+                        &input.observation(None, None),
                         &prior,
                         &ImageFitOptions::default(),
                     )

@@ -12,7 +12,7 @@ use image::{Rgb, RgbImage};
 use phrit::Hand;
 use phrit::fit::Camera;
 use phrit::fit::photo::image::{ImageFitOptions, ShapePrior};
-use phrit::fit::photo::image_eval::{SyntheticView, evaluate, synthetic_views};
+use phrit::fit::photo::image_eval::{Given3d, SyntheticView, evaluate, synthetic_views};
 use phrit::render::viewport::{Look, Surface, render_pinhole};
 use phrit::skeleton::Skeleton;
 use phrit::skeleton::kinematics::NamedPose;
@@ -34,7 +34,7 @@ fn hands_are_recovered_from_2d_keypoints_within_the_targets() {
         &views(),
         &prior(),
         &ImageFitOptions::default(),
-        false,
+        Given3d::Nothing,
     )
     .unwrap();
     assert_eq!(s.views, 12);
@@ -54,7 +54,14 @@ fn hands_are_recovered_from_2d_keypoints_within_the_targets() {
 #[test]
 fn with_the_bone_lengths_given_the_depth_is_within_5_percent() {
     let rest = common::template().rest;
-    let s = evaluate(&rest, &views(), &prior(), &ImageFitOptions::default(), true).unwrap();
+    let s = evaluate(
+        &rest,
+        &views(),
+        &prior(),
+        &ImageFitOptions::default(),
+        Given3d::Keypoints,
+    )
+    .unwrap();
     for v in &s.per_view {
         assert!(
             v.depth_error <= 0.05,
@@ -82,7 +89,14 @@ fn a_wrong_focal_length_shows_in_the_depth_error() {
             v
         })
         .collect();
-    let s = evaluate(&rest, &wrong, &prior(), &ImageFitOptions::default(), true).unwrap();
+    let s = evaluate(
+        &rest,
+        &wrong,
+        &prior(),
+        &ImageFitOptions::default(),
+        Given3d::Keypoints,
+    )
+    .unwrap();
     assert!(s.depth_error > 0.2, "depth error {:.3}", s.depth_error);
 }
 
@@ -146,6 +160,34 @@ fn the_pinhole_render_lands_on_the_projected_keypoints() {
 
 /// A synthetic photo of the known hand (rendered through its camera on a grey background),
 /// its keypoints file, camera file and 3D keypoints (in another frame) in `dir`.
+#[test]
+fn with_the_hands_own_proportions_the_depth_follows() {
+    // The proportions bind the shape; the pose is the fit's to find (from the named starts,
+    // not the truth's).
+    let rest = common::template().rest;
+    let opts = ImageFitOptions::default();
+    let own = evaluate(&rest, &views(), &prior(), &opts, Given3d::Proportions).unwrap();
+    let plain = evaluate(&rest, &views(), &prior(), &opts, Given3d::Nothing).unwrap();
+    // (A flat hand seen obliquely can still take another tilt: 11 of these 12 views are
+    // within 5 %, all 40 of docs/eval-fit2d.json's and all 7 real hands' of eval-photos.)
+    assert!(
+        own.depth_error <= 0.03,
+        "depth off by {:.1}%",
+        own.depth_error * 100.0
+    );
+    let over = own.per_view.iter().filter(|v| v.depth_error > 0.05).count();
+    assert!(
+        over <= 1 && own.worst_depth_error <= 0.08,
+        "{over} views over 5 %"
+    );
+    assert!(own.depth_error < plain.depth_error);
+    assert!(
+        own.pa_mpjpe_mm < plain.pa_mpjpe_mm,
+        "{} mm",
+        own.pa_mpjpe_mm
+    );
+}
+
 fn photo_files(dir: &Path) -> [Vec3; 21] {
     let t = common::template();
     let (camera, kp) = known_hand();
@@ -235,6 +277,130 @@ fn the_cli_writes_the_mesh_the_camera_space_pose_and_the_overlay() {
     // The photo is grey where there is no hand: the overlay changed the pixels of the hand.
     let photo = image::open(dir.path().join("photo.png")).unwrap().to_rgb8();
     assert_ne!(over, photo);
+}
+
+#[test]
+fn the_cli_takes_the_hands_proportions_from_a_file_or_a_personal_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = photo_files(dir.path());
+    let lengths = |kp: &[Vec3; 21]| Skeleton::new(*kp, Hand::Right).unwrap().bone_lengths();
+    let check = |pose: &str| {
+        let pose = phrit::pose_file::read(&dir.path().join(pose)).unwrap();
+        for (a, b) in lengths(&pose.keypoints).iter().zip(lengths(&truth)) {
+            assert!((a / b - 1.0).abs() < 0.02, "bone {a} against {b}");
+        }
+        let err = pose
+            .keypoints
+            .iter()
+            .zip(&truth)
+            .map(|(a, b)| a.distance(*b))
+            .sum::<f32>()
+            / 21.0;
+        assert!(err < 0.01, "camera-space keypoints {:.1} mm off", err * 1e3);
+    };
+    // A file of the hand in another pose and place: its proportions, not its pose.
+    phrit_json(
+        &[
+            "fit",
+            "--keypoints2d",
+            "k2d.json",
+            "--camera",
+            "K.json",
+            "--proportions",
+            "world.json",
+            "--out",
+            "hand.glb",
+            "--lbs",
+            "--json",
+        ],
+        dir.path(),
+    );
+    check("hand.pose.json");
+    // A personal model gives its own (here the bundled model with a personal.json whose scan
+    // was carried through the truth).
+    let model = dir.path().join("mine");
+    std::fs::create_dir(&model).unwrap();
+    let bundled = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/model");
+    for f in ["config.json", "model.safetensors", "state.json"] {
+        std::fs::copy(bundled.join(f), model.join(f)).unwrap();
+    }
+    let scan = phrit::personal::ScanFit {
+        name: "scan.ply".into(),
+        hand: "right".into(),
+        keypoints: truth.map(|p| (p + Vec3::X).to_array()).to_vec(),
+        carried: truth.map(|p| p.to_array()).to_vec(),
+        gamma: vec![0.0; 8],
+        fit_seconds: 1.0,
+        before: phrit::personal::Scores::default(),
+        after: None,
+        cycle_mm: None,
+    };
+    let report = phrit::personal::PersonalReport {
+        base_model: "bundled".into(),
+        scans: vec![scan],
+        bone_lengths: lengths(&truth).to_vec(),
+        canonical_points: 1,
+        refine: phrit::personal::RefineConfig::default(),
+        losses: None,
+        seconds: 1.0,
+        fit_seconds: 1.0,
+        refine_seconds: 0.0,
+        texture: None,
+    };
+    std::fs::write(
+        model.join("personal.json"),
+        serde_json::to_vec(&report).unwrap(),
+    )
+    .unwrap();
+    let o = phrit(
+        &[
+            "fit",
+            "--keypoints2d",
+            "k2d.json",
+            "--camera",
+            "K.json",
+            "--model",
+            "mine",
+            "--resolution",
+            "40",
+            "--out",
+            "mine.glb",
+        ],
+        dir.path(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("proportions are the personal model's"),
+        "{err}"
+    );
+    check("mine.pose.json");
+    // Not for a scan's fit; a file that is not a hand is named.
+    for (args, says) in [
+        (
+            vec!["fit", "--points", "k2d.json", "--proportions", "world.json"],
+            "--proportions goes with --keypoints2d or --image",
+        ),
+        (
+            vec![
+                "fit",
+                "--keypoints2d",
+                "k2d.json",
+                "--camera",
+                "K.json",
+                "--proportions",
+                "K.json",
+            ],
+            "--proportions K.json",
+        ),
+    ] {
+        let mut args = args;
+        args.extend(["--out", "bad.glb", "--lbs"]);
+        let o = phrit(&args, dir.path());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(says), "{err}");
+        assert!(!dir.path().join("bad.glb").exists());
+    }
 }
 
 #[test]
@@ -376,7 +542,14 @@ fn a_few_wild_keypoints_are_outvoted() {
             v
         })
         .collect();
-    let s = evaluate(&rest, &wild, &prior(), &ImageFitOptions::default(), true).unwrap();
+    let s = evaluate(
+        &rest,
+        &wild,
+        &prior(),
+        &ImageFitOptions::default(),
+        Given3d::Keypoints,
+    )
+    .unwrap();
     assert!(s.pa_mpjpe_mm <= 8.0, "PA-MPJPE {:.2} mm", s.pa_mpjpe_mm);
     assert!(s.depth_error <= 0.05, "depth {:.3}", s.depth_error);
 }
@@ -506,6 +679,13 @@ fn real_photos_with_3d_truth_are_lifted_from_their_true_2d_keypoints_within_8_mm
         "wrist depth off by {:.1}% on average",
         depth * 100.0
     );
+    // Given the hand's own proportions (its pose left free) the wrist's depth is within 5 %
+    // on every hand.
+    let own = method("true 2D + the hand's own proportions");
+    assert_eq!(own["hands"], 7);
+    let worst = own["worst_wrist_depth_error"].as_f64().unwrap();
+    assert!(worst <= 0.05, "wrist depth off by {:.1}%", worst * 100.0);
+    assert!(own["pa_mpjpe_mm"].as_f64().unwrap() < pa, "{own}");
     // Every hand the detector found is scored, by the detector's world landmarks too.
     let detected = photos["detected"].as_u64().unwrap();
     assert!(detected >= 2, "the detector found {detected} hands");

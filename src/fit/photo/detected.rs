@@ -27,6 +27,9 @@ pub struct PhotoFitOptions {
     pub min_confidence: f32,
     /// Whether the world landmarks bind the fit (else the 2D landmarks alone).
     pub world_prior: bool,
+    /// The hand's own skeleton in any pose, when known: its proportions bind the fit of
+    /// either hand (the other side's mirrored; [`ImageObservation::proportions`]).
+    pub proportions: Option<Skeleton>,
     /// The 2D fit.
     pub fit: ImageFitOptions,
 }
@@ -38,6 +41,7 @@ impl Default for PhotoFitOptions {
             boxes: Vec::new(),
             min_confidence: crate::fit::photo::image::DEFAULT_MIN_CONFIDENCE,
             world_prior: true,
+            proportions: None,
             fit: ImageFitOptions::default(),
         }
     }
@@ -156,7 +160,10 @@ pub fn fit_photo(
     hands
         .into_iter()
         .map(|d| {
-            let obs = ImageObservation::detected(&d, options.min_confidence, options.world_prior);
+            let obs = ImageObservation {
+                proportions: options.proportions.clone(),
+                ..ImageObservation::detected(&d, options.min_confidence, options.world_prior)
+            };
             let fit =
                 fit_image(template_rest, camera, &obs, prior, &options.fit).map_err(|error| {
                     PhotoFitError::Fit {

@@ -19,7 +19,9 @@
 //! - [`given_residuals`]: with 3D keypoints in any frame, their joint angles, and for a known
 //!   skeleton its bone lengths and palm shape, tightly ([`GivenSigmas::EXACT`]); the
 //!   detector's world landmarks bind the angles loosely and the shape not at all
-//!   ([`DetectorNoise`]).
+//!   ([`DetectorNoise`]); the hand's own skeleton in another pose binds the shape alone
+//!   ([`GivenSigmas::PROPORTIONS`], [`ImageObservation::proportions`]): the proportions are
+//!   what a single view cannot tell, and with them the depth follows.
 //!
 //! A left hand is fitted as the mirror image of a right one: mirroring camera x (x ↦ −x)
 //! maps pixel u to 2·cx − u, so the observations are mirrored, a right hand is fitted and the
@@ -60,6 +62,11 @@ pub struct ImageObservation {
     /// 3D keypoints of the same hand in any frame (metres, its true side), when known: their
     /// bone lengths and angles then bind the fit, and with them the depth.
     pub world: Option<[Vec3; NUM_KEYPOINTS]>,
+    /// The hand's own skeleton in any pose and frame (a personal model's, a fit to a scan of
+    /// it; metres, with its side), when known: its proportions (bone lengths, palm, thumb
+    /// placement) bind the fit's shape tightly and its pose not at all
+    /// ([`GivenSigmas::PROPORTIONS`]). A skeleton of the other side is mirrored.
+    pub proportions: Option<Skeleton>,
     /// Where `points` come from: the detector's have its noise ([`ImageFitOptions::detector`]).
     pub points_from: Origin,
     /// Where `world` comes from: the detector's binds the joint angles loosely and the shape
@@ -88,6 +95,7 @@ impl ImageObservation {
                 .confidence()
                 .map(|c| if c > min_confidence { c } else { 0.0 }),
             world: world.then_some(d.world),
+            proportions: None,
             points_from: Origin::Detector,
             world_from: Origin::Detector,
         }
@@ -146,7 +154,7 @@ pub struct ImageFitOptions {
     pub refine: usize,
     /// Viewing directions tried for the rigid placement.
     pub directions: usize,
-    /// Start poses of the hypotheses (without given 3D keypoints).
+    /// Start poses of the hypotheses (with given 3D keypoints, beside their own pose).
     pub start_poses: Vec<NamedPose>,
     /// Standard deviation (rad) of the finger-synergy prior ([`synergy_residuals`]): how far
     /// neighbouring fingers' flexions at one level may differ; `None` turns it off.
@@ -233,7 +241,8 @@ pub struct EnergyTerms {
     pub synergy: f32,
     /// [`thumb_residuals`] (0 when off).
     pub thumb: f32,
-    /// [`given_residuals`] (0 without 3D keypoints).
+    /// [`given_residuals`]: given 3D keypoints and the hand's own proportions (0 without
+    /// either).
     pub given: f32,
 }
 
@@ -253,6 +262,8 @@ pub(super) struct Problem<'a> {
     pub(super) prior: &'a ShapePrior,
     pub(super) rest_q: Params,
     pub(super) given: Option<(Params, GivenSigmas)>,
+    /// The parameters of [`ImageObservation::proportions`], whose shape binds the fit.
+    pub(super) proportions: Option<Params>,
     /// The options, with the pixel σ of where the keypoints come from.
     pub(super) opts: ImageFitOptions,
 }
@@ -302,6 +313,15 @@ impl<'a> Problem<'a> {
             }
             None => None,
         };
+        let proportions = match &obs.proportions {
+            Some(skel) => {
+                let right = skel.keypoints().map(|p| skel.hand().mirror_point(p));
+                let (_, q, _) = Parameterisation::from_keypoints(template_rest, &right)
+                    .map_err(ImageFitError::Proportions)?;
+                Some(q)
+            }
+            None => None,
+        };
         Ok(Problem {
             rest_q: param.rest_params(),
             param,
@@ -310,6 +330,7 @@ impl<'a> Problem<'a> {
             weights,
             prior,
             given,
+            proportions,
             opts: ImageFitOptions {
                 pixel_sigma,
                 ..opts.clone()
@@ -346,6 +367,9 @@ impl<'a> Problem<'a> {
         ends[4] = r.len();
         if let Some((g, sigmas)) = &self.given {
             given_residuals(q, g, *sigmas, &mut r);
+        }
+        if let Some(p) = &self.proportions {
+            given_residuals(q, p, GivenSigmas::PROPORTIONS, &mut r);
         }
         ends[5] = r.len();
         Some((r, ends))

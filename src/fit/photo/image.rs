@@ -216,8 +216,8 @@ fn refine(problem: &Problem, mut q: Params, iterations: usize) -> (f64, Params) 
     (c, q)
 }
 
-/// The search: the hand's rigid placement for every start pose (the given 3D keypoints' own,
-/// else [`ImageFitOptions::start_poses`]) seen from every viewing direction, the best
+/// The search: the hand's rigid placement for every start pose (the given 3D keypoints' own
+/// and [`ImageFitOptions::start_poses`]) seen from every viewing direction, the best
 /// distinct few refined over all parameters; the lowest energy, or `None` when none is finite.
 fn search(
     problem: &Problem,
@@ -232,21 +232,25 @@ fn search(
     let points = &problem.obs;
     let weights = &problem.weights;
     // Start shapes and poses: the given hand's, else the prior's mean shape in three poses.
+    // With given 3D keypoints their own pose is one more start (a detector's world landmarks
+    // can be far off, and from theirs alone the fit keeps their wrong pose). The hand's own
+    // proportions, when known, replace every start's shape.
     let mut starts: Vec<(String, Params)> = Vec::new();
-    match given {
-        Some(g) => {
-            let mut q = *g;
-            q[ROTATION..ROTATION + 3].fill(0.0);
-            starts.push(("given 3D keypoints".into(), q));
-        }
-        None => {
-            let rest_art = Articulation::of(template_rest);
-            for &pose in &opts.start_poses {
-                let mut q = rest_q;
-                q[SCALE..ANGLES].copy_from_slice(&prior.mean);
-                param.set_articulation(&mut q, &pose.articulation(&rest_art));
-                starts.push((pose.name().to_string(), q));
-            }
+    if let Some(g) = given {
+        let mut q = *g;
+        q[ROTATION..ROTATION + 3].fill(0.0);
+        starts.push(("given 3D keypoints".into(), q));
+    }
+    let rest_art = Articulation::of(template_rest);
+    for &pose in &opts.start_poses {
+        let mut q = rest_q;
+        q[SCALE..ANGLES].copy_from_slice(&prior.mean);
+        param.set_articulation(&mut q, &pose.articulation(&rest_art));
+        starts.push((pose.name().to_string(), q));
+    }
+    if let Some(p) = &problem.proportions {
+        for (_, q) in &mut starts {
+            q[SCALE..ANGLES].copy_from_slice(&p[SCALE..ANGLES]);
         }
     }
     // Rigid hypotheses: every start × every viewing direction.
@@ -423,6 +427,7 @@ mod tests {
             points: hand.map(|p| camera.project(p).unwrap() + Vec2::new(1.5, -1.0)),
             weights: [1.0; NUM_KEYPOINTS],
             world: None,
+            proportions: None,
             points_from: Origin::Given,
             world_from: Origin::Given,
         };

@@ -208,11 +208,24 @@ pub struct ViewScores {
     pub ms: f32,
 }
 
+/// What each view's fit is given besides its 2D keypoints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Given3d {
+    /// Nothing more.
+    Nothing,
+    /// Its 3D keypoints in another frame: the bone lengths and the joint angles
+    /// (`phrit fit --keypoints`).
+    Keypoints,
+    /// The hand's own proportions, its pose left free (`phrit fit --proportions`).
+    Proportions,
+}
+
 /// Scores over a set of views: means and the worst view of each.
 #[derive(Clone, Debug, Serialize)]
 pub struct EvalSummary {
-    /// Whether the bone lengths were given (3D keypoints in an unknown frame).
-    pub world_given: bool,
+    /// What the fits were given besides the 2D keypoints.
+    pub given: Given3d,
     /// Views fitted.
     pub views: usize,
     /// Mean PA-MPJPE (mm).
@@ -239,14 +252,14 @@ pub struct EvalSummary {
     pub per_view: Vec<ViewScores>,
 }
 
-/// Fits every view (with the bone lengths given as its `world` keypoints when `world`) and
-/// scores it against the truth.
+/// Fits every view, given what `given` says of its own 3D keypoints, and scores it against
+/// the truth.
 pub fn evaluate(
     template_rest: &Skeleton,
     views: &[SyntheticView],
     prior: &ShapePrior,
     opts: &ImageFitOptions,
-    world: bool,
+    given: Given3d,
 ) -> Result<EvalSummary, ImageFitError> {
     let mut per_view = Vec::with_capacity(views.len());
     for v in views {
@@ -254,7 +267,13 @@ pub fn evaluate(
             hand: v.hand,
             points: v.observed,
             weights: [1.0; NUM_KEYPOINTS],
-            world: world.then_some(v.world),
+            world: (given == Given3d::Keypoints).then_some(v.world),
+            proportions: match given {
+                Given3d::Proportions => {
+                    Some(Skeleton::new(v.world, v.hand).map_err(ImageFitError::Proportions)?)
+                }
+                _ => None,
+            },
             points_from: Origin::Given,
             world_from: Origin::Given,
         };
@@ -273,7 +292,7 @@ pub fn evaluate(
     let mean = |f: fn(&ViewScores) -> f32| per_view.iter().map(f).sum::<f32>() / n;
     let worst = |f: fn(&ViewScores) -> f32| per_view.iter().map(f).fold(0.0f32, f32::max);
     Ok(EvalSummary {
-        world_given: world,
+        given,
         views: per_view.len(),
         pa_mpjpe_mm: mean(|s| s.pa_mpjpe_mm),
         worst_pa_mpjpe_mm: worst(|s| s.pa_mpjpe_mm),

@@ -273,7 +273,7 @@ pub struct PhotoEvalReport {
 }
 
 /// The methods compared, in the report's order.
-pub const METHODS: [&str; 8] = [
+pub const METHODS: [&str; 11] = [
     "detector's world landmarks",
     "pixels: 2D + world landmarks (fit --image)",
     "pixels: 2D landmarks only",
@@ -282,6 +282,9 @@ pub const METHODS: [&str; 8] = [
     "a box given: world landmarks",
     "a box given: 2D + world (fit --image --box)",
     "a box given: 2D landmarks only",
+    "true 2D + the hand's own proportions",
+    "pixels: 2D + world + own proportions",
+    "a box given: 2D + world + own proportions",
 ];
 
 /// Mean and worst of the present values.
@@ -442,6 +445,7 @@ pub fn evaluate_photos(
                 points: *pts,
                 weights: [1.0; NUM_KEYPOINTS],
                 world: None,
+                proportions: None,
                 points_from: Origin::Given,
                 world_from: Origin::Detector,
             };
@@ -484,19 +488,28 @@ pub fn evaluate_photos(
                 }),
                 energy,
             });
+            // The hand's own proportions, as a perfect personal model of it would give them
+            // (its pose is not bound).
+            let own = Skeleton::new(*t, truth.hand).map_err(|e| {
+                PhotoEvalError::Fit(format!("{name}: the {} hand: {e}", truth.hand))
+            })?;
             let world = d.map(|d| HandScores::of(&d.world, t, false));
             let from_pixels = |d: Option<&DetectedHand>,
-                               with_world: bool|
+                               with_world: bool,
+                               proportions: Option<&Skeleton>|
              -> Result<Option<HandScores>, PhotoEvalError> {
                 d.map(|d| {
-                    let obs = ImageObservation::detected(d, min_confidence, with_world);
+                    let obs = ImageObservation {
+                        proportions: proportions.cloned(),
+                        ..ImageObservation::detected(d, min_confidence, with_world)
+                    };
                     Ok(HandScores::of(&fit(&obs)?.keypoints, t, true))
                 })
                 .transpose()
             };
             scores[0].push(world);
-            scores[1].push(from_pixels(d, true)?);
-            scores[2].push(from_pixels(d, false)?);
+            scores[1].push(from_pixels(d, true, None)?);
+            scores[2].push(from_pixels(d, false, None)?);
             scores[3].push(Some(HandScores::of(&plain.keypoints, t, true)));
             scores[4].push(
                 d.map(|d| {
@@ -509,8 +522,15 @@ pub fn evaluate_photos(
                 .transpose()?,
             );
             scores[5].push(b.map(|b| HandScores::of(&b.world, t, false)));
-            scores[6].push(from_pixels(b, true)?);
-            scores[7].push(from_pixels(b, false)?);
+            scores[6].push(from_pixels(b, true, None)?);
+            scores[7].push(from_pixels(b, false, None)?);
+            let with_own = ImageObservation {
+                proportions: Some(own.clone()),
+                ..true_2d.clone()
+            };
+            scores[8].push(Some(HandScores::of(&fit(&with_own)?.keypoints, t, true)));
+            scores[9].push(from_pixels(d, true, Some(&own))?);
+            scores[10].push(from_pixels(b, true, Some(&own))?);
         }
     }
     let detected = entries.iter().filter(|e| e.detected_as.is_some()).count();

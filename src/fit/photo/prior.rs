@@ -85,22 +85,32 @@ pub struct GivenSigmas {
     /// Of the shape parameters (log scale and proportions); `None`: the shape is left to the
     /// shape prior.
     pub shape: Option<f32>,
-    /// Of the joint angles (rad).
-    pub angle: f32,
+    /// Of the joint angles (rad); `None`: the pose is left free.
+    pub angle: Option<f32>,
 }
 
 impl GivenSigmas {
     /// Known 3D keypoints (a skeleton measured in 3D): their shape and angles, tightly.
     pub const EXACT: GivenSigmas = GivenSigmas {
         shape: Some(0.01),
-        angle: 0.15,
+        angle: Some(0.15),
+    };
+
+    /// The hand's own skeleton in another pose (a personal model's, a scan fit's): its
+    /// proportions as tightly as [`GivenSigmas::EXACT`]'s, its pose not at all.
+    pub const PROPORTIONS: GivenSigmas = GivenSigmas {
+        shape: Some(0.01),
+        angle: None,
     };
 
     /// A detector's world landmarks, `angle` rad apart from the hand's: their joint angles
     /// as a prior of that width, their bone lengths not at all (the detector's hand is a
     /// generic one, not this person's).
     pub fn detector(angle: f32) -> GivenSigmas {
-        GivenSigmas { shape: None, angle }
+        GivenSigmas {
+            shape: None,
+            angle: Some(angle),
+        }
     }
 }
 
@@ -186,17 +196,20 @@ pub fn thumb_residuals(q: &Params, rest: &Params, sigma: f32, out: &mut Vec<f32>
     }
 }
 
-/// With given 3D keypoints (parameters `given`, their shape within
-/// [`GIVEN_SHAPE_LIMIT_SIGMAS`] of the prior's): shape parameters about theirs (/
-/// `sigmas.shape`, when set) and joint angles about theirs (/ `sigmas.angle` rad).
+/// With given 3D keypoints (parameters `given`: a detector's or a measured skeleton's, their
+/// shape within [`GIVEN_SHAPE_LIMIT_SIGMAS`] of the prior's; or the hand's own skeleton in
+/// another pose): shape parameters about theirs (/ `sigmas.shape`, when set) and joint angles
+/// about theirs (/ `sigmas.angle` rad, when set).
 pub fn given_residuals(q: &Params, given: &Params, sigmas: GivenSigmas, out: &mut Vec<f32>) {
     if let Some(shape) = sigmas.shape {
         for i in SCALE..ANGLES {
             out.push((q[i] - given[i]) / shape);
         }
     }
-    for i in ANGLES..DIM {
-        out.push((q[i] - given[i]) / sigmas.angle);
+    if let Some(angle) = sigmas.angle {
+        for i in ANGLES..DIM {
+            out.push((q[i] - given[i]) / angle);
+        }
     }
 }
 

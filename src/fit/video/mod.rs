@@ -48,6 +48,10 @@ pub struct VideoFitOptions {
     /// Boxes around hands on the first frame (pixels), for hands the palm detector misses:
     /// each is followed from there ([`HandTracker::seed`]).
     pub first_boxes: Vec<crate::detector::HandBox>,
+    /// The hand's own skeleton in any pose (a personal model's, a fit to a scan of it), when
+    /// known: its proportions bind every frame's fit of either hand (the other side's
+    /// mirrored), and with them the depth ([`ImageObservation::proportions`]).
+    pub proportions: Option<Skeleton>,
 }
 
 impl Default for VideoFitOptions {
@@ -59,6 +63,7 @@ impl Default for VideoFitOptions {
             min_confidence: crate::fit::photo::image::DEFAULT_MIN_CONFIDENCE,
             world_prior: true,
             first_boxes: Vec::new(),
+            proportions: None,
         }
     }
 }
@@ -213,11 +218,14 @@ impl VideoFitter {
         let hands = tracked
             .into_iter()
             .map(|t: TrackedHand| {
-                let obs = ImageObservation::detected(
-                    &t.detected,
-                    self.options.min_confidence,
-                    self.options.world_prior,
-                );
+                let obs = ImageObservation {
+                    proportions: self.options.proportions.clone(),
+                    ..ImageObservation::detected(
+                        &t.detected,
+                        self.options.min_confidence,
+                        self.options.world_prior,
+                    )
+                };
                 let seen = (t.detected.points(), t.detected.confidence());
                 (t.id, obs, seen, Some(t.detected))
             })
@@ -256,6 +264,7 @@ impl VideoFitter {
                     points: k.points,
                     weights: k.weights(self.options.min_confidence),
                     world: None,
+                    proportions: self.options.proportions.clone(),
                     points_from: if k.from_detector {
                         Origin::Detector
                     } else {
