@@ -122,6 +122,7 @@ class Model:
         world: bool = True,
         resolution: int = 160,
         boxes: Optional[Sequence[Sequence[float]]] = None,
+        proportions: Optional[Any] = None,
     ) -> List[Dict[str, Any]]: ...
 
 def skeleton(
@@ -175,6 +176,7 @@ def track(
     frames: Optional[int] = None,
     boxes: Optional[Sequence[Sequence[float]]] = None,
     fps: float = 30.0,
+    proportions: Optional[Any] = None,
 ) -> Dict[str, Any]: ...
 def write_pose(
     path: _Path,

@@ -382,12 +382,15 @@ impl Model {
     /// coordinates of `camera` (a `K.json` path or a dict with `fx`, `fy`, `cx`, `cy`; default:
     /// the default camera of the image's size). `hand` keeps one side. `boxes` (at most two
     /// `(x0, y0, x1, y1)` pixel boxes, one hand each) fits the hand in each box instead, for
-    /// hands the palm detector misses (`hand` then names a single box's side). Returns one dict per
+    /// hands the palm detector misses (`hand` then names a single box's side). `proportions`,
+    /// the hand's own keypoints in any pose (`(21, 3)` metres, MediaPipe order, of a right
+    /// hand, or `(keypoints, "left")`), binds the fits' bone lengths and palm shape (the pose
+    /// is found, the depth follows); a personal model gives its own. Returns one dict per
     /// hand: `detect`'s keys plus `keypoints3d` `(21, 3)` metres (x right, y down, z forward),
     /// `bone_lengths`, `reprojection_px`, `mean_reprojection_px` and `posed`.
     #[pyo3(signature = (*args, **kwargs))]
     #[pyo3(
-        text_signature = r#"($self, image, camera=None, hand=None, min_confidence=0.3, world=True, resolution=160, boxes=None)"#
+        text_signature = r#"($self, image, camera=None, hand=None, min_confidence=0.3, world=True, resolution=160, boxes=None, proportions=None)"#
     )]
     fn fit_image<'py>(
         &self,

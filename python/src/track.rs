@@ -91,6 +91,7 @@ struct TrackArgs<'py> {
     frames: Option<usize>,
     boxes: Option<Vec<Vec<f32>>>,
     fps: f32,
+    proportions: Option<Bound<'py, PyAny>>,
 }
 
 impl<'py> TrackArgs<'py> {
@@ -108,6 +109,7 @@ impl<'py> TrackArgs<'py> {
             "frames",
             "boxes",
             "fps",
+            "proportions",
         ],
         required: 1,
     };
@@ -127,8 +129,32 @@ impl<'py> TrackArgs<'py> {
             frames: a.or("frames", None)?,
             boxes: a.or("boxes", None)?,
             fps: a.or("fps", 30.0)?,
+            proportions: a.or("proportions", None)?,
         })
     }
+}
+
+/// `proportions=`: the hand's own keypoints in any pose (metres, MediaPipe order), `(21, 3)`
+/// of a right hand or `(keypoints, "left"|"right")`; `None`: none given.
+fn proportions(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<Skeleton>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    let (points, hand) = match obj.extract::<(Bound<'_, PyAny>, String)>() {
+        Ok((p, h)) => (p, crate::convert::parse_hand(&h)?),
+        Err(_) => (obj.clone(), phrit::Hand::Right),
+    };
+    let bad = |e: Fail| input(format!("proportions: {}", e.msg));
+    let (frames, batched) =
+        crate::convert::keypoint_frames(&points, "mediapipe", "m").map_err(bad)?;
+    if batched {
+        return Err(input(
+            "proportions: one hand's (21, 3) keypoints, not a batch",
+        ));
+    }
+    let skeleton =
+        Skeleton::new(frames[0], hand).map_err(|e| input(format!("proportions: {e}")))?;
+    Ok(Some(skeleton))
 }
 
 /// A keypoint folder's camera: a `K.json` path, a dict with `fx`, `fy`, `cx`, `cy`, `width`
@@ -183,10 +209,12 @@ fn folder_camera(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<(Camera, String)>
 /// hands the palm detector misses there and follows them. `video` may also be a folder of
 /// per-frame 2D keypoint files (OpenPose's, as `phrit track FOLDER` lifts them): `camera` then
 /// gives the image's `width` and `height` too (else the files must state them), `fps` the rate.
+/// `proportions`, the hand's own keypoints in any pose (as `Model.fit_image` takes them),
+/// binds every frame's fit of either hand.
 #[pyfunction]
 #[pyo3(signature = (*args, **kwargs))]
 #[pyo3(
-    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None, fps=30.0)"#
+    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None, fps=30.0, proportions=None)"#
 )]
 pub fn track<'py>(
     args: &Bound<'py, PyTuple>,
@@ -205,8 +233,10 @@ pub fn track<'py>(
         frames,
         boxes,
         fps,
+        proportions,
     } = TrackArgs::bind(args, kwargs)?;
     let first_boxes = crate::detect::hand_boxes(boxes)?;
+    let proportions = self::proportions(proportions.as_ref())?;
     if max_hands == 0 || palm_interval == 0 {
         return Err(input("max_hands and palm_interval must be at least 1").into());
     }
@@ -245,6 +275,7 @@ pub fn track<'py>(
             min_confidence,
             world_prior: world,
             first_boxes,
+            proportions,
             ..VideoFitOptions::default()
         };
         let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
@@ -331,6 +362,7 @@ pub struct FitImageArgs<'py> {
     world: bool,
     resolution: usize,
     boxes: Option<Vec<Vec<f32>>>,
+    proportions: Option<Bound<'py, PyAny>>,
 }
 
 impl<'py> FitImageArgs<'py> {
@@ -344,6 +376,7 @@ impl<'py> FitImageArgs<'py> {
             "world",
             "resolution",
             "boxes",
+            "proportions",
         ],
         required: 1,
     };
@@ -359,6 +392,7 @@ impl<'py> FitImageArgs<'py> {
             world: a.or("world", true)?,
             resolution: a.or("resolution", phrit::engine::DEFAULT_RESOLUTION)?,
             boxes: a.or("boxes", None)?,
+            proportions: a.or("proportions", None)?,
         })
     }
 }
@@ -378,8 +412,17 @@ pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py
         world,
         resolution,
         boxes,
+        proportions,
     } = a;
     let boxes = crate::detect::hand_boxes(boxes)?;
+    // Given, or a personal model's own.
+    let proportions = match self::proportions(proportions.as_ref())? {
+        Some(p) => Some(p),
+        None => match model.model.as_ref().and_then(|m| m.dir.as_deref()) {
+            Some(dir) => phrit::personal::proportions(dir).map_err(|e| input(e.to_string()))?,
+            None => None,
+        },
+    };
     let image = &image;
     let resolution = Some(resolution);
     let hand = hand.as_deref();
@@ -396,6 +439,7 @@ pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py
             boxes,
             min_confidence,
             world_prior: world,
+            proportions,
             ..PhotoFitOptions::default()
         };
         let found = fit_photo(detector()?, &img, &cam, &t.rest, &prior, &options)

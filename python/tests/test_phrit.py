@@ -598,6 +598,59 @@ def test_a_box_finds_the_hand_the_palm_detector_misses(cli, tmp_path):
         phrit.track(video, boxes=[(0, 0, 8, 8)])
 
 
+def _bones(kp):
+    # MediaPipe's 20 bones: each finger's chain from the wrist.
+    pairs = [(0 if j % 4 == 1 else j - 1, j) for j in range(1, 21)]
+    return np.array([np.linalg.norm(kp[b] - kp[a]) for a, b in pairs])
+
+
+def test_the_hands_own_proportions_bind_the_fit_like_the_cli(cli, tmp_path):
+    # The thumb-up's true skeleton (InterHand2.6M's), as a personal model would know it.
+    truth = json.loads((PHOTOS.parent / "photos3d" / "truth.json").read_text())
+    entry = next(e for e in truth["images"] if e["image"] == "image2017.jpg")
+    own = np.array(entry["hands"][0]["keypoints"])
+    photo = PHOTOS.parent / "photos3d" / entry["image"]
+    image = phrit.read_image(photo)
+    box = (162.0, 43.0, 238.0, 197.0)
+    camera = entry["camera"]
+    model = phrit.Model.lbs()
+    (fitted,) = model.fit_image(image, camera=camera, boxes=[box], proportions=own)
+    (free,) = model.fit_image(image, camera=camera, boxes=[box])
+    # The bones as the fit's skeleton can hold them (its proximal phalanges start where its
+    # palm puts the knuckles: a few per cent off), far nearer than the free fit's.
+    off = np.abs(_bones(fitted["keypoints3d"]) / _bones(own) - 1)
+    free_off = np.abs(_bones(free["keypoints3d"]) / _bones(own) - 1)
+    assert off.mean() < 0.02 and off.max() < 0.06 and free_off.mean() > 3 * off.mean()
+    assert abs(fitted["keypoints3d"][0, 2] / own[0, 2] - 1) < 0.05
+    # The same as `phrit fit --image --box --proportions`.
+    phrit.write_pose(tmp_path / "own.json", own, hand="right")
+    (tmp_path / "K.json").write_text(json.dumps(camera))
+    cli("fit", "--image", photo, "--camera", tmp_path / "K.json", "--box",
+        ",".join(map(str, box)), "--proportions", tmp_path / "own.json",
+        "--out", tmp_path / "hand.glb", "--lbs")
+    pose = json.loads((tmp_path / "hand.pose.json").read_text())
+    theirs = np.array(pose["hands"]["right"][0]["keypoints"])
+    assert np.abs(fitted["keypoints3d"] - theirs).max() < 1e-4
+    # A left hand's keypoints come with their side; bad ones are named.
+    mirrored = own * np.array([-1.0, 1.0, 1.0])
+    (left_given,) = model.fit_image(image, camera=camera, boxes=[box],
+                                    proportions=(mirrored, "left"))
+    np.testing.assert_allclose(left_given["keypoints3d"], fitted["keypoints3d"], atol=2e-3)
+    for bad in (own[:20], np.full((21, 3), np.nan), np.stack([own, own])):
+        with pytest.raises(phrit.InputError, match="proportions"):
+            model.fit_image(image, boxes=[box], proportions=bad)
+    # And every frame of a video.
+    video = tmp_path / "still.mp4"
+    subprocess.run(
+        ["ffmpeg", "-loglevel", "error", "-loop", "1", "-i", str(photo), "-frames:v", "3",
+         "-r", "10", "-c:v", "mpeg4", "-q:v", "2", str(video)],
+        check=True,
+    )
+    clip = phrit.track(video, boxes=[box], proportions=own)
+    for frame in clip["hands"]["right"]["keypoints"]:
+        assert np.abs(_bones(frame) / _bones(own) - 1).mean() < 0.02
+
+
 def test_track_gives_the_cli_clip(cli, tmp_path):
     video = PHOTOS / "pan.mp4"
     clip = phrit.track(video, frames=6, out=tmp_path / "py.json")

@@ -564,6 +564,57 @@ fn phrit_track_follows_a_hand_from_a_box_on_the_first_frame() {
     assert_eq!(hands[0]["frames_fitted"], 6);
     let rec = phrit::formats::read(&d.join("clip.json"), &Default::default()).unwrap();
     assert_eq!(rec.frame_count(), 6);
+    // Given the hand's own skeleton (its truth, as a personal model would know it), every
+    // frame keeps its bone lengths, as near as the fit's skeleton holds them.
+    let truth: Value =
+        serde_json::from_slice(&std::fs::read(still.with_file_name("truth.json")).unwrap())
+            .unwrap();
+    let entry = truth["images"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["image"] == "image2017.jpg")
+        .unwrap();
+    let own: [glam::Vec3; 21] = std::array::from_fn(|k| {
+        let p = &entry["hands"][0]["keypoints"][k];
+        glam::Vec3::new(
+            p[0].as_f64().unwrap() as f32,
+            p[1].as_f64().unwrap() as f32,
+            p[2].as_f64().unwrap() as f32,
+        )
+    });
+    phrit::pose_file::write(
+        &d.join("own.json"),
+        &own,
+        Hand::Right,
+        phrit::skeleton::KeypointOrder::Mediapipe,
+        phrit::pose_file::Units::M,
+    )
+    .unwrap();
+    let bones = |kp: &[glam::Vec3; 21]| {
+        phrit::Skeleton::new(*kp, Hand::Right)
+            .unwrap()
+            .bone_lengths()
+    };
+    let off = |rec: &phrit::formats::Recording| {
+        let frames = &rec.hands[0].frames;
+        frames
+            .iter()
+            .flat_map(|f| {
+                bones(f)
+                    .into_iter()
+                    .zip(bones(&own))
+                    .map(|(a, b)| (a / b - 1.0).abs())
+            })
+            .sum::<f32>()
+            / (20 * frames.len()) as f32
+    };
+    let free = off(&rec);
+    let o = track(&["--box", "162,43,238,197", "--proportions", "own.json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec = phrit::formats::read(&d.join("clip.json"), &Default::default()).unwrap();
+    let bound = off(&rec);
+    assert!(bound < 0.02 && free > 3.0 * bound, "{bound} against {free}");
 }
 
 #[test]
