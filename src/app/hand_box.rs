@@ -148,6 +148,7 @@ impl Studio {
                 boxes: vec![hand_box],
             },
             self.poser.template.rest.clone(),
+            self.proportions(),
             Box::new(move || ctx2.request_repaint()),
         ));
         self.set_status(format!("finding the hand in the box {hand_box}…"), false);

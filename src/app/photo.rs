@@ -40,6 +40,7 @@ impl Studio {
         self.photo_fit = Some(PhotoFitJob::start(
             files.clone(),
             self.poser.template.rest.clone(),
+            self.proportions(),
             Box::new(move || ctx2.request_repaint()),
         ));
         let name = super::photo_window::file_label(Some(&files.keypoints), "");

@@ -38,6 +38,20 @@ impl Studio {
         self.detect_job.is_some() || self.video_job.is_some()
     }
 
+    /// The hand's own skeleton when the studio's model is a personal one: its proportions
+    /// bind the fits to photos and videos (`phrit fit --model MYHAND` does the same). A
+    /// personal model whose report cannot be read says so and fits without them.
+    pub(super) fn proportions(&mut self) -> Option<crate::skeleton::Skeleton> {
+        let dir = self.poser.model.as_ref()?.dir.clone()?;
+        match crate::personal::proportions(&dir) {
+            Ok(p) => p,
+            Err(e) => {
+                self.set_status(format!("the hand's proportions: {e}"), true);
+                None
+            }
+        }
+    }
+
     /// Detects and fits every hand of the photo at `path` in the background (File › Open
     /// photo…); the hands replace the scene's when it ends.
     pub fn open_photo(&mut self, path: &Path, ctx: &egui::Context) {
@@ -48,6 +62,7 @@ impl Studio {
         self.detect_job = Some(DetectPhotoJob::start(
             PhotoSource::File(path.to_path_buf()),
             self.poser.template.rest.clone(),
+            self.proportions(),
             Box::new(move || ctx2.request_repaint()),
         ));
         self.set_status(format!("finding the hands in {}…", path.display()), false);
@@ -74,6 +89,7 @@ impl Studio {
         match VideoJob::start(
             path.to_path_buf(),
             self.poser.template.rest.clone(),
+            self.proportions(),
             boxes,
             Arc::new(move || ctx2.request_repaint()),
         ) {
@@ -115,6 +131,7 @@ impl Studio {
                 frame,
             },
             self.poser.template.rest.clone(),
+            self.proportions(),
             Box::new(move || ctx2.request_repaint()),
         ));
         self.set_status(format!("finding the hands in frame {frame}…"), false);

@@ -21,9 +21,15 @@ pub struct PhotoFitJob {
 }
 
 impl PhotoFitJob {
-    /// Starts reading `files` and fitting the template's rest skeleton `rest` to them;
-    /// `wake` is called when the result is ready (to repaint the UI).
-    pub fn start(files: PhotoFiles, rest: Skeleton, wake: Box<dyn Fn() + Send>) -> PhotoFitJob {
+    /// Starts reading `files` and fitting the template's rest skeleton `rest` to them (with
+    /// the hand's own `proportions` when known: a personal model's); `wake` is called when
+    /// the result is ready (to repaint the UI).
+    pub fn start(
+        files: PhotoFiles,
+        rest: Skeleton,
+        proportions: Option<Skeleton>,
+        wake: Box<dyn Fn() + Send>,
+    ) -> PhotoFitJob {
         let (tx, rx) = mpsc::channel();
         let job_files = files.clone();
         std::thread::spawn(move || {
@@ -34,7 +40,7 @@ impl PhotoFitJob {
                     let fit = fit_image(
                         &rest,
                         &input.camera,
-                        &input.observation(None, None),
+                        &input.observation(None, proportions),
                         &prior,
                         &ImageFitOptions::default(),
                     )
@@ -112,10 +118,12 @@ pub struct DetectPhotoJob {
 
 impl DetectPhotoJob {
     /// Starts reading the photo (`source`), detecting its hands and fitting them (the
-    /// template's rest skeleton `rest`); `wake` is called when the result is ready.
+    /// template's rest skeleton `rest`, the hand's own `proportions` when known); `wake` is
+    /// called when the result is ready.
     pub fn start(
         source: PhotoSource,
         rest: Skeleton,
+        proportions: Option<Skeleton>,
         wake: Box<dyn Fn() + Send>,
     ) -> DetectPhotoJob {
         let (tx, rx) = mpsc::channel();
@@ -152,6 +160,7 @@ impl DetectPhotoJob {
                 let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
                 let options = crate::fit::PhotoFitOptions {
                     boxes,
+                    proportions,
                     ..Default::default()
                 };
                 let hands =

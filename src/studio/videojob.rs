@@ -69,10 +69,12 @@ impl VideoJob {
     /// Opens the video at `path` (its size and frame count now, so that a file that is not a
     /// video fails at once) and starts tracking it on a thread, the hands in `boxes` (on its
     /// first frame, pixels) followed from there; `rest` is the template's rest skeleton,
-    /// `wake` is called after each frame and at the end.
+    /// `proportions` the hand's own when known (a personal model's), `wake` is called after
+    /// each frame and at the end.
     pub fn start(
         path: PathBuf,
         rest: Skeleton,
+        proportions: Option<Skeleton>,
         boxes: Vec<HandBox>,
         wake: Arc<dyn Fn() + Send + Sync>,
     ) -> Result<VideoJob, String> {
@@ -92,6 +94,7 @@ impl VideoJob {
                 let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
                 let options = VideoFitOptions {
                     first_boxes: boxes.clone(),
+                    proportions,
                     ..VideoFitOptions::default()
                 };
                 let mut fitter = VideoFitter::new(detector, camera, &rest, prior, options);

@@ -146,3 +146,45 @@ pub fn still_video(still: &std::path::Path, frames: usize, dir: &std::path::Path
         .expect("ffmpeg runs");
     assert!(made.success(), "ffmpeg made {name}");
 }
+
+/// A personal model folder at `dir` for a hand with skeleton `keypoints` (a right hand): the
+/// bundled model's files with a `personal.json` whose one scan was carried through them, as
+/// `phrit personalise` writes it (without running it).
+pub fn personal_model_of(dir: &std::path::Path, keypoints: &[glam::Vec3; 21]) {
+    std::fs::create_dir_all(dir).unwrap();
+    let bundled = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/model");
+    for f in ["config.json", "model.safetensors", "state.json"] {
+        std::fs::copy(bundled.join(f), dir.join(f)).unwrap();
+    }
+    let lengths = phrit::Skeleton::new(*keypoints, phrit::Hand::Right)
+        .unwrap()
+        .bone_lengths();
+    let scan = phrit::personal::ScanFit {
+        name: "scan.ply".into(),
+        hand: "right".into(),
+        keypoints: keypoints.map(|p| (p + glam::Vec3::X).to_array()).to_vec(),
+        carried: keypoints.map(|p| p.to_array()).to_vec(),
+        gamma: vec![0.0; 8],
+        fit_seconds: 1.0,
+        before: phrit::personal::Scores::default(),
+        after: None,
+        cycle_mm: None,
+    };
+    let report = phrit::personal::PersonalReport {
+        base_model: "bundled".into(),
+        scans: vec![scan],
+        bone_lengths: lengths.to_vec(),
+        canonical_points: 1,
+        refine: phrit::personal::RefineConfig::default(),
+        losses: None,
+        seconds: 1.0,
+        fit_seconds: 1.0,
+        refine_seconds: 0.0,
+        texture: None,
+    };
+    std::fs::write(
+        dir.join(phrit::personal::PERSONAL_FILE),
+        serde_json::to_vec(&report).unwrap(),
+    )
+    .unwrap();
+}

@@ -318,40 +318,7 @@ fn the_cli_takes_the_hands_proportions_from_a_file_or_a_personal_model() {
     check("hand.pose.json");
     // A personal model gives its own (here the bundled model with a personal.json whose scan
     // was carried through the truth).
-    let model = dir.path().join("mine");
-    std::fs::create_dir(&model).unwrap();
-    let bundled = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/model");
-    for f in ["config.json", "model.safetensors", "state.json"] {
-        std::fs::copy(bundled.join(f), model.join(f)).unwrap();
-    }
-    let scan = phrit::personal::ScanFit {
-        name: "scan.ply".into(),
-        hand: "right".into(),
-        keypoints: truth.map(|p| (p + Vec3::X).to_array()).to_vec(),
-        carried: truth.map(|p| p.to_array()).to_vec(),
-        gamma: vec![0.0; 8],
-        fit_seconds: 1.0,
-        before: phrit::personal::Scores::default(),
-        after: None,
-        cycle_mm: None,
-    };
-    let report = phrit::personal::PersonalReport {
-        base_model: "bundled".into(),
-        scans: vec![scan],
-        bone_lengths: lengths(&truth).to_vec(),
-        canonical_points: 1,
-        refine: phrit::personal::RefineConfig::default(),
-        losses: None,
-        seconds: 1.0,
-        fit_seconds: 1.0,
-        refine_seconds: 0.0,
-        texture: None,
-    };
-    std::fs::write(
-        model.join("personal.json"),
-        serde_json::to_vec(&report).unwrap(),
-    )
-    .unwrap();
+    common::personal_model_of(&dir.path().join("mine"), &truth);
     let o = phrit(
         &[
             "fit",

@@ -292,6 +292,46 @@ fn a_photo_fit_poses_the_hand_in_the_photo_view_and_stays_editable() {
 }
 
 #[test]
+fn a_personal_models_proportions_bind_the_studios_photo_fit() {
+    // A personal model of a hand 15 % larger than the photo's: the studio's fit keeps the
+    // model's proportions (as `phrit fit --model` does), so the hand lands 15 % farther away.
+    let dir = tempfile::tempdir().unwrap();
+    let files = photo_files(dir.path());
+    let truth = known_hand();
+    let big = truth.map(|p| (p - truth[0]) * 1.15);
+    let model = dir.path().join("mine");
+    common::personal_model_of(&model, &big);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(|cc| {
+            Studio::new(
+                cc,
+                StudioOptions {
+                    no_autosave: true,
+                    model: Some(model.clone()),
+                    ..Default::default()
+                },
+            )
+            .expect("the studio starts")
+        });
+    h.run();
+    let ctx = h.ctx.clone();
+    h.state_mut().fit_to_photo(&files, &ctx);
+    wait_for_fit(&mut h);
+    let fitted = keypoints(&h);
+    let lengths = |kp: &[Vec3; 21]| Skeleton::new(*kp, Hand::Right).unwrap().bone_lengths();
+    for (a, b) in lengths(&fitted).iter().zip(lengths(&big)) {
+        assert!((a / b - 1.0).abs() < 0.02, "bone {a} against {b}");
+    }
+    assert!(
+        (fitted[0].z / truth[0].z - 1.15).abs() < 0.03,
+        "{}",
+        fitted[0].z
+    );
+}
+
+#[test]
 fn bad_photo_files_show_the_error_and_keep_the_session() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
