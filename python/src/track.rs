@@ -281,7 +281,7 @@ pub fn track<'py>(
         let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
         let fitter = match source {
             Source::Folder(f) => {
-                lift_keypoint_folder(&f, &t.rest, prior, options, &mut |_, _| {})
+                lift_keypoint_folder(&f, &t.rest, prior, options, &mut |_, _| true)
                     .map_err(|e| match e {
                         phrit::fit::VideoFitError::NoImageSize => input(format!(
                             "{name}: its files do not state the image's size: give camera= (a K.json, or a dict with width and height)"

@@ -55,9 +55,12 @@ impl Studio {
     /// Whether a photo or a video's frame is shown that a box can be drawn on (not a depth
     /// picture).
     pub(super) fn boxable(&self) -> bool {
-        self.backdrop
-            .as_ref()
-            .is_some_and(|b| b.kind == crate::studio::BackdropKind::Photo)
+        let keypoints_only = self.video.as_ref().is_some_and(|v| v.video.from_keypoints);
+        !keypoints_only
+            && self
+                .backdrop
+                .as_ref()
+                .is_some_and(|b| b.kind == crate::studio::BackdropKind::Photo)
     }
 
     /// While the box tool is armed, takes the viewport's drag (`response` over `rect`) and

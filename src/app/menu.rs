@@ -170,6 +170,24 @@ impl Studio {
                 self.open_video(&p, &ctx);
             }
         }
+        if ui
+            .add_enabled(!self.fitting(), egui::Button::new("Open keypoint folder…"))
+            .on_hover_text("lift another tool's per-frame 2D keypoint files (OpenPose, MediaPipe, phrit detect) to a clip")
+            .clicked()
+        {
+            ui.close();
+            if let Some(dir) = rfd::FileDialog::new()
+                .set_title("A folder of per-frame 2D keypoint files")
+                .pick_folder()
+            {
+                let camera = rfd::FileDialog::new()
+                    .set_title("Its camera (K.json); cancel for the default camera of the size its files state")
+                    .add_filter("camera", &["json"])
+                    .pick_file();
+                let ctx = ui.ctx().clone();
+                self.open_keypoint_folder(&dir, camera.as_deref(), &ctx);
+            }
+        }
         if self.boxable()
             && ui
                 .add_enabled(!self.fitting(), egui::Button::new("Find a hand in a box…"))

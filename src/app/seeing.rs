@@ -4,18 +4,23 @@
 //! tracked on a [`VideoJob`] (progress and Cancel in a small window) into a clip on the
 //! timeline, with the video's frame behind the hand at each playhead position. *Re-detect
 //! frame* runs the detector and the fit again on the frame under the playhead and keys the
-//! result there.
+//! result there. *File › Open keypoint folder…* lifts another tool's per-frame 2D keypoints
+//! to a clip on the same job, its keypoints marked on a plain picture of the camera's size.
 
 use std::path::Path;
 use std::sync::Arc;
 
 use eframe::egui;
+use image::RgbImage;
 
 use super::Studio;
 use super::photo::mean_depth;
 use crate::studio::photojob::{DetectPhotoJob, DetectedPhoto, PhotoSource};
 use crate::studio::videojob::{TrackedVideo, VideoJob};
 use crate::studio::{Backdrop, BackdropKind};
+
+/// The plain picture a keypoint folder's clip is seen on (it has no frames).
+const KEYPOINTS_BACKGROUND: [u8; 3] = [48, 52, 58];
 
 /// A tracked video's frames and detections, shown behind the clip.
 pub(super) struct VideoBackdrop {
@@ -71,6 +76,38 @@ impl Studio {
     /// Tracks the video at `path` into a clip in the background (File › Open video…).
     pub fn open_video(&mut self, path: &Path, ctx: &egui::Context) {
         self.track_video(path, Vec::new(), ctx);
+    }
+
+    /// Lifts the folder `dir` of another tool's per-frame 2D keypoint files (OpenPose's,
+    /// `phrit detect`'s, MediaPipe's) to a clip in the background (File › Open keypoint
+    /// folder…), seen by the camera file `camera` (else the default camera of the size the
+    /// files state), at 30 frames a second (the files hold no times), as `phrit track FOLDER`
+    /// does.
+    pub fn open_keypoint_folder(&mut self, dir: &Path, camera: Option<&Path>, ctx: &egui::Context) {
+        if self.fitting() {
+            return self.set_status("busy: open the folder when the running job ends", true);
+        }
+        let camera = match camera.map(crate::camera::pinhole::Camera::load).transpose() {
+            Ok(c) => c.zip(camera.map(|p| p.display().to_string())),
+            Err(e) => return self.set_status(format!("open keypoint folder: {e}"), true),
+        };
+        let folder = crate::fit::video::KeypointFolder {
+            dir: dir.to_path_buf(),
+            camera,
+            fps: 30.0,
+            frames: None,
+        };
+        let ctx2 = ctx.clone();
+        self.video_job = Some(VideoJob::start_folder(
+            folder,
+            self.poser.template.rest.clone(),
+            self.proportions(),
+            Arc::new(move || ctx2.request_repaint()),
+        ));
+        self.set_status(
+            format!("lifting the 2D keypoints of {} to 3D…", dir.display()),
+            false,
+        );
     }
 
     /// Tracks the video at `path` in the background, the hands in `boxes` (on its first
@@ -153,13 +190,17 @@ impl Studio {
             self.video_job = None;
             match result {
                 Ok(video) => self.apply_video(video),
-                Err(e) => self.set_status(format!("open video: {e}"), true),
+                Err(e) => self.set_status(format!("open: {e}"), true),
             }
         }
         if let Some(job) = &self.video_job {
             let (done, total) = job.progress();
             let mut cancel = false;
-            egui::Window::new("Open video")
+            let title = match job.path.is_dir() {
+                true => "Open keypoint folder",
+                false => "Open video",
+            };
+            egui::Window::new(title)
                 .collapsible(false)
                 .resizable(false)
                 .show(ctx, |ui| {
@@ -302,8 +343,17 @@ impl Studio {
     /// which no hand was found is shown all the same (its first frame, the hands as they
     /// were), for a box to be drawn on it.
     fn apply_video(&mut self, video: TrackedVideo) {
-        let Some(first) = video.frames.first().cloned() else {
-            return self.set_status(format!("{}: no frames kept", video.name), true);
+        // A keypoint folder has no frames: its keypoints are drawn on a plain picture.
+        let first = match (video.frames.first(), video.from_keypoints) {
+            (Some(f), _) => f.clone(),
+            (None, true) => RgbImage::from_pixel(
+                video.camera.width,
+                video.camera.height,
+                image::Rgb(KEYPOINTS_BACKGROUND),
+            ),
+            (None, false) => {
+                return self.set_status(format!("{}: no frames kept", video.name), true);
+            }
         };
         if video.clip.hands.is_empty() {
             let backdrop =
@@ -368,10 +418,15 @@ impl Studio {
         if v.shown == Some(frame) {
             return;
         }
-        let Some(image) = v.video.frames.get(frame) else {
-            return;
-        };
-        b.image = image.clone();
+        match v.video.frames.get(frame) {
+            Some(image) => {
+                b.image = image.clone();
+                self.backdrop_uploaded = false;
+            }
+            // A keypoint folder's picture stays; a video's frames past those kept are not shown.
+            None if v.video.from_keypoints => {}
+            None => return,
+        }
         b.keypoints.clear();
         b.confidence.clear();
         for (_, per_frame) in &v.video.seen {
@@ -383,11 +438,11 @@ impl Studio {
             }
         }
         v.shown = Some(frame);
-        self.backdrop_uploaded = false;
     }
 
-    /// Whether a tracked video's frames are behind the clip (for the menu).
+    /// Whether a tracked video's frames are behind the clip (for the menu; not a keypoint
+    /// folder's clip).
     pub(super) fn has_video(&self) -> bool {
-        self.video.is_some()
+        self.video.as_ref().is_some_and(|v| !v.video.from_keypoints)
     }
 }

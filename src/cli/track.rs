@@ -222,6 +222,7 @@ fn fit_keypoint_folder(a: &TrackArgs) -> Result<(VideoFitter, f64)> {
         &mut |done, total| {
             bar.set_length(total as u64);
             bar.set_position(done as u64);
+            true
         },
     );
     bar.finish_and_clear();

@@ -151,4 +151,7 @@ pub enum VideoFitError {
         /// The rate given.
         fps: f32,
     },
+    /// The caller cancelled.
+    #[error("cancelled")]
+    Cancelled,
 }

@@ -3,8 +3,10 @@
 //! into a clip ([`crate::motion::clean()`]); the frames are kept (up to [`MAX_FRAME_BYTES`]) to
 //! show behind the hand at each playhead position. Boxes around hands on the first frame
 //! (*Find a hand in a box…*) seed the tracker for hands the palm detector misses; a video in
-//! which no hand is found comes back with no clip, to be shown for a box. Progress is a frame
-//! count; a cancel stops at the next frame.
+//! which no hand is found comes back with no clip, to be shown for a box. *File › Open
+//! keypoint folder…* is the same job on another tool's per-frame 2D keypoint files
+//! ([`crate::fit::video::lift_keypoint_folder`], as `phrit track FOLDER`), with no frames to
+//! show. Progress is a frame count; a cancel stops at the next frame.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -18,7 +20,7 @@ use crate::detector::HandBox;
 use crate::fit::VideoFitError;
 use crate::fit::inputs::PRIOR_SAMPLES;
 use crate::fit::photo::image::ShapePrior;
-use crate::fit::video::{VideoFitOptions, VideoFitter};
+use crate::fit::video::{KeypointFolder, VideoFitOptions, VideoFitter, lift_keypoint_folder};
 use crate::formats::{Format, Recording};
 use crate::hand::Hand;
 use crate::motion::{CleanOptions, Smoothing};
@@ -30,6 +32,9 @@ pub const MAX_FRAME_BYTES: usize = 1 << 30;
 /// One frame's detected landmarks of one hand (px) with their confidence; `None` where the
 /// hand was not seen.
 pub type SeenFrame = Option<Vec<(glam::Vec2, f32)>>;
+
+/// Per side, per frame, a clip's fitted 2D keypoints ([`TrackedVideo::seen`]).
+pub type SeenSides = Vec<(Hand, Vec<SeenFrame>)>;
 
 /// A tracked video.
 #[derive(Clone, Debug)]
@@ -52,7 +57,10 @@ pub struct TrackedVideo {
     pub frames: Vec<RgbImage>,
     /// Per side, per frame, the detected 2D landmarks (px) where the hand was seen, with
     /// each one's confidence.
-    pub seen: Vec<(Hand, Vec<SeenFrame>)>,
+    pub seen: SeenSides,
+    /// Whether the clip was lifted from a folder of 2D keypoint files (no frames to show;
+    /// `path` is the folder).
+    pub from_keypoints: bool,
 }
 
 /// A running *Open video…*.
@@ -114,36 +122,8 @@ impl VideoJob {
                     job_done.fetch_add(1, Ordering::Relaxed);
                     wake();
                 }
-                let clip = match fitter.recording() {
-                    Err(VideoFitError::NoHands) => Recording::new(Format::Phrit),
-                    raw => {
-                        let raw = raw.map_err(|e| format!("{name}: {e}"))?;
-                        let mut opts = CleanOptions::default();
-                        if raw.frame_count() < 2 {
-                            opts.smoothing = Smoothing::None;
-                        }
-                        crate::motion::clean(&raw, &opts)
-                            .map_err(|e| format!("{name}: clean-up: {e}"))?
-                            .0
-                    }
-                };
+                let (clip, seen) = finish(&fitter, &name)?;
                 let fps = clip.fps.unwrap_or(reader.fps as f32);
-                let seen =
-                    clip.hands
-                        .iter()
-                        .map(|t| {
-                            let per_frame = fitter
-                                .frames()
-                                .iter()
-                                .map(|f| {
-                                    f.hands.iter().find(|h| h.fit.hand == t.hand).map(|h| {
-                                        h.points.iter().copied().zip(h.confidence).collect()
-                                    })
-                                })
-                                .collect();
-                            (t.hand, per_frame)
-                        })
-                        .collect();
                 Ok(TrackedVideo {
                     path: job_path,
                     name: name.clone(),
@@ -153,6 +133,7 @@ impl VideoJob {
                     fps,
                     frames,
                     seen,
+                    from_keypoints: false,
                 })
             })();
             let _ = tx.send(result);
@@ -165,6 +146,69 @@ impl VideoJob {
             cancel,
             path,
         })
+    }
+
+    /// Starts lifting `folder`'s 2D keypoint files to a clip on a thread (as `phrit track
+    /// FOLDER` does; `rest`, `proportions` and `wake` as for [`VideoJob::start`]).
+    pub fn start_folder(
+        folder: KeypointFolder,
+        rest: Skeleton,
+        proportions: Option<Skeleton>,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> VideoJob {
+        let (tx, rx) = mpsc::channel();
+        let done = Arc::new(AtomicUsize::new(0));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (job_done, job_cancel) = (Arc::clone(&done), Arc::clone(&cancel));
+        let path = folder.dir.clone();
+        let name = path.display().to_string();
+        std::thread::spawn(move || {
+            let result = (|| -> Result<TrackedVideo, String> {
+                let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
+                let options = VideoFitOptions {
+                    proportions,
+                    ..VideoFitOptions::default()
+                };
+                let mut progress = |n: usize, _: usize| {
+                    job_done.store(n, Ordering::Relaxed);
+                    wake();
+                    !job_cancel.load(Ordering::Relaxed)
+                };
+                let (fitter, _) =
+                    lift_keypoint_folder(&folder, &rest, prior, options, &mut progress).map_err(
+                        |e| match e {
+                            VideoFitError::NoImageSize => format!(
+                                "{name}: its files do not state the image's size: choose the camera (K.json) too"
+                            ),
+                            e => format!("{name}: {e}"),
+                        },
+                    )?;
+                let (clip, seen) = finish(&fitter, &name)?;
+                if clip.hands.is_empty() {
+                    return Err(format!("{name}: no hand in any file"));
+                }
+                Ok(TrackedVideo {
+                    path: folder.dir.clone(),
+                    name: name.clone(),
+                    boxes: Vec::new(),
+                    camera: *fitter.camera(),
+                    fps: clip.fps.unwrap_or(folder.fps),
+                    clip,
+                    frames: Vec::new(),
+                    seen,
+                    from_keypoints: true,
+                })
+            })();
+            let _ = tx.send(result);
+            wake();
+        });
+        VideoJob {
+            rx,
+            done,
+            total: None,
+            cancel,
+            path,
+        }
     }
 
     /// Frames tracked so far, and the number the video states (when it does).
@@ -185,4 +229,40 @@ impl VideoJob {
             Err(mpsc::TryRecvError::Disconnected) => Some(Err("tracking the video stopped".into())),
         }
     }
+}
+
+/// A fitter's frames cleaned into a clip (no track where no hand was found), with each
+/// side's fitted 2D keypoints per frame.
+fn finish(fitter: &VideoFitter, name: &str) -> Result<(Recording, SeenSides), String> {
+    let clip = match fitter.recording() {
+        Err(VideoFitError::NoHands) => Recording::new(Format::Phrit),
+        raw => {
+            let raw = raw.map_err(|e| format!("{name}: {e}"))?;
+            let mut opts = CleanOptions::default();
+            if raw.frame_count() < 2 {
+                opts.smoothing = Smoothing::None;
+            }
+            crate::motion::clean(&raw, &opts)
+                .map_err(|e| format!("{name}: clean-up: {e}"))?
+                .0
+        }
+    };
+    let seen = clip
+        .hands
+        .iter()
+        .map(|t| {
+            let per_frame = fitter
+                .frames()
+                .iter()
+                .map(|f| {
+                    f.hands
+                        .iter()
+                        .find(|h| h.fit.hand == t.hand)
+                        .map(|h| h.points.iter().copied().zip(h.confidence).collect())
+                })
+                .collect();
+            (t.hand, per_frame)
+        })
+        .collect();
+    Ok((clip, seen))
 }

@@ -542,6 +542,65 @@ fn open_photo_and_open_video_find_the_hands_themselves() {
 
 /// Drags a box around the thumb-up of `image2017.jpg` (512 × 334) shown in the photo view,
 /// from its pixel (162, 43) to (238, 197); returns where the drag began.
+#[test]
+fn a_folder_of_openpose_keypoints_opens_as_a_clip() {
+    // OpenPose's own nine frames (2D hands, no image size), as `phrit track FOLDER` lifts them.
+    let dir = tempfile::tempdir().unwrap();
+    let k = dir.path().join("K.json");
+    std::fs::write(
+        &k,
+        r#"{"fx": 1280, "fy": 1280, "cx": 640, "cy": 360, "width": 1280, "height": 720}"#,
+    )
+    .unwrap();
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/formats/openpose");
+    let mut h = studio();
+    h.get_by_label("File").click();
+    h.run();
+    h.get_by_label("Open keypoint folder…");
+    h.key_press(Key::Escape);
+    h.run();
+    let ctx = h.ctx.clone();
+    // Without a camera (its files state no size): one status line, the session kept.
+    let before = h.state().session().clone();
+    h.state_mut().open_keypoint_folder(&folder, None, &ctx);
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(
+        status.1 && status.0.contains("choose the camera"),
+        "{status:?}"
+    );
+    assert_eq!(h.state().session(), &before);
+    h.state_mut().open_keypoint_folder(&folder, Some(&k), &ctx);
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e));
+    assert_eq!(status.as_ref().map(|s| s.1), Some(false), "{status:?}");
+    let s = h.state().session();
+    assert_eq!(s.timeline.as_ref().expect("a clip").frames, 9);
+    assert!(
+        s.other.as_ref().is_some_and(|o| o.timeline.is_some()),
+        "both hands"
+    );
+    assert!(h.state().in_photo_view());
+    let b = h.state().backdrop().expect("the camera's picture");
+    assert_eq!(b.image.dimensions(), (1280, 720));
+    let marks = b.keypoints.clone();
+    assert!(!marks.is_empty());
+    // The marks follow the playhead; there is no frame to re-detect or box.
+    h.state_mut().seek(8);
+    h.run();
+    assert_ne!(h.state().backdrop().unwrap().keypoints, marks);
+    h.get_by_label("File").click();
+    h.run();
+    assert!(h.query_by_label("Re-detect frame").is_none());
+    assert!(h.query_by_label("Find a hand in a box…").is_none());
+    h.key_press(Key::Escape);
+    h.run();
+    // Undo returns to the scene before.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.run();
+    assert!(h.state().session().timeline.is_none());
+}
+
 fn drag_thumb_up_box(h: &mut Harness<'static, Studio>) -> egui::Pos2 {
     let rect = h.state().viewport_rect().unwrap();
     let half = letterbox(512.0 / 334.0, rect.width() / rect.height());

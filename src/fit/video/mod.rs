@@ -116,14 +116,15 @@ pub struct KeypointFolder {
 /// Lifts `folder`'s 2D keypoints to 3D as a video's hands are fitted: its files read in frame
 /// order ([`read_keypoint_folder`]) and checked against the camera
 /// ([`check_keypoint_frames`]), frame `i` fitted at `i / fps` seconds
-/// ([`VideoFitter::push_keypoints`]), `progress(done, total)` after each. Returns the fitter
-/// (its [`VideoFitter::recording`] is the clip) and the reading's notes.
+/// ([`VideoFitter::push_keypoints`]), `progress(done, total)` after each (`false` from it
+/// cancels). Returns the fitter (its [`VideoFitter::recording`] is the clip) and the
+/// reading's notes.
 pub fn lift_keypoint_folder(
     folder: &KeypointFolder,
     template_rest: &Skeleton,
     prior: ShapePrior,
     options: VideoFitOptions,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(usize, usize) -> bool,
 ) -> Result<(VideoFitter, Vec<String>), VideoFitError> {
     if !(folder.fps.is_finite() && folder.fps > 0.0) {
         return Err(VideoFitError::BadFps { fps: folder.fps });
@@ -145,7 +146,9 @@ pub fn lift_keypoint_folder(
     let mut fitter = VideoFitter::for_keypoints(camera, template_rest, prior, options);
     for (i, f) in frames.iter().enumerate() {
         fitter.push_keypoints(&f.hands, i as f32 / folder.fps);
-        progress(i + 1, frames.len());
+        if !progress(i + 1, frames.len()) {
+            return Err(VideoFitError::Cancelled);
+        }
     }
     Ok((fitter, notes))
 }
