@@ -232,6 +232,11 @@ fn photo_files(dir: &Path) -> [Vec3; 21] {
     kp
 }
 
+/// The mean distance between two hands' keypoints (m).
+fn mean_distance(a: &[Vec3; 21], b: &[Vec3; 21]) -> f32 {
+    a.iter().zip(b).map(|(p, q)| p.distance(*q)).sum::<f32>() / 21.0
+}
+
 #[test]
 fn the_cli_writes_the_mesh_the_camera_space_pose_and_the_overlay() {
     let dir = tempfile::tempdir().unwrap();
@@ -264,13 +269,7 @@ fn the_cli_writes_the_mesh_the_camera_space_pose_and_the_overlay() {
         assert!(dir.path().join(f).is_file(), "{f} missing");
     }
     let pose = phrit::pose_file::read(&dir.path().join("hand.pose.json")).unwrap();
-    let err = pose
-        .keypoints
-        .iter()
-        .zip(&truth)
-        .map(|(a, b)| a.distance(*b))
-        .sum::<f32>()
-        / 21.0;
+    let err = mean_distance(&pose.keypoints, &truth);
     assert!(err < 0.01, "camera-space keypoints {:.1} mm off", err * 1e3);
     let over = image::open(dir.path().join("over.png")).unwrap().to_rgb8();
     assert_eq!(over.dimensions(), (320, 240));
@@ -289,13 +288,7 @@ fn the_cli_takes_the_hands_proportions_from_a_file_or_a_personal_model() {
         for (a, b) in lengths(&pose.keypoints).iter().zip(lengths(&truth)) {
             assert!((a / b - 1.0).abs() < 0.02, "bone {a} against {b}");
         }
-        let err = pose
-            .keypoints
-            .iter()
-            .zip(&truth)
-            .map(|(a, b)| a.distance(*b))
-            .sum::<f32>()
-            / 21.0;
+        let err = mean_distance(&pose.keypoints, &truth);
         assert!(err < 0.01, "camera-space keypoints {:.1} mm off", err * 1e3);
     };
     // A file of the hand in another pose and place: its proportions, not its pose.

@@ -31,16 +31,23 @@ const GREY: [u8; 3] = [90, 100, 110];
 
 /// The studio in a 1280 × 800 harness on the LBS baseline (fast), settled; no autosave.
 fn studio() -> Harness<'static, Studio> {
+    studio_with(StudioOptions {
+        lbs: true,
+        ..Default::default()
+    })
+}
+
+/// The studio in a 1280 × 800 harness with `options` (and no autosave), settled.
+fn studio_with(options: StudioOptions) -> Harness<'static, Studio> {
     let mut h = Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
         .wgpu()
-        .build_eframe(|cc| {
+        .build_eframe(move |cc| {
             Studio::new(
                 cc,
                 StudioOptions {
                     no_autosave: true,
-                    lbs: true,
-                    ..Default::default()
+                    ..options
                 },
             )
             .expect("the studio starts")
@@ -301,21 +308,10 @@ fn a_personal_models_proportions_bind_the_studios_photo_fit() {
     let big = truth.map(|p| (p - truth[0]) * 1.15);
     let model = dir.path().join("mine");
     common::personal_model_of(&model, &big);
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .wgpu()
-        .build_eframe(|cc| {
-            Studio::new(
-                cc,
-                StudioOptions {
-                    no_autosave: true,
-                    model: Some(model.clone()),
-                    ..Default::default()
-                },
-            )
-            .expect("the studio starts")
-        });
-    h.run();
+    let mut h = studio_with(StudioOptions {
+        model: Some(model.clone()),
+        ..Default::default()
+    });
     let ctx = h.ctx.clone();
     h.state_mut().fit_to_photo(&files, &ctx);
     wait_for_fit(&mut h);
