@@ -231,10 +231,10 @@ fn search(
     let camera = problem.camera;
     let points = &problem.obs;
     let weights = &problem.weights;
-    // Start shapes and poses: the given hand's, else the prior's mean shape in three poses.
-    // With given 3D keypoints their own pose is one more start (a detector's world landmarks
-    // can be far off, and from theirs alone the fit keeps their wrong pose). The hand's own
-    // proportions, when known, replace every start's shape.
+    // Start shapes and poses: the prior's mean shape in each named start pose, and with given
+    // 3D keypoints their own shape and pose first (a detector's world landmarks can be far
+    // off, and from theirs alone the fit keeps their wrong pose). The hand's own proportions,
+    // when known, replace every start's shape.
     let mut starts: Vec<(String, Params)> = Vec::new();
     if let Some(g) = given {
         let mut q = *g;
