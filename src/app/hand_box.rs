@@ -142,6 +142,10 @@ impl Studio {
             let path = v.video.path.clone();
             return self.track_video(&path, boxes, ctx);
         }
+        let proportions = match self.proportions() {
+            Ok(p) => p,
+            Err(e) => return self.set_status(e, true),
+        };
         let ctx2 = ctx.clone();
         self.detect_job = Some(DetectPhotoJob::start(
             PhotoSource::Boxed {
@@ -151,7 +155,7 @@ impl Studio {
                 boxes: vec![hand_box],
             },
             self.poser.template.rest.clone(),
-            self.proportions(),
+            proportions,
             Box::new(move || ctx2.request_repaint()),
         ));
         self.set_status(format!("finding the hand in the box {hand_box}…"), false);

@@ -36,11 +36,15 @@ impl Studio {
             return self.set_status("a fit is running: fit the photo when it ends", true);
         }
         self.photo_window.error = None;
+        let proportions = match self.proportions() {
+            Ok(p) => p,
+            Err(e) => return self.set_status(e, true),
+        };
         let ctx2 = ctx.clone();
         self.photo_fit = Some(PhotoFitJob::start(
             files.clone(),
             self.poser.template.rest.clone(),
-            self.proportions(),
+            proportions,
             Box::new(move || ctx2.request_repaint()),
         ));
         let name = super::photo_window::file_label(Some(&files.keypoints), "");

@@ -45,16 +45,13 @@ impl Studio {
 
     /// The hand's own skeleton when the studio's model is a personal one: its proportions
     /// bind the fits to photos and videos (`phrit fit --model MYHAND` does the same). A
-    /// personal model whose report cannot be read says so and fits without them.
-    pub(super) fn proportions(&mut self) -> Option<crate::skeleton::Skeleton> {
-        let dir = self.poser.model.as_ref()?.dir.clone()?;
-        match crate::personal::proportions(&dir) {
-            Ok(p) => p,
-            Err(e) => {
-                self.set_status(format!("the hand's proportions: {e}"), true);
-                None
-            }
-        }
+    /// personal model whose report cannot be read is an error (the fit is not started), as
+    /// in the CLI.
+    pub(super) fn proportions(&self) -> Result<Option<crate::skeleton::Skeleton>, String> {
+        let Some(dir) = self.poser.model.as_ref().and_then(|m| m.dir.as_deref()) else {
+            return Ok(None);
+        };
+        crate::personal::proportions(dir).map_err(|e| format!("the hand's proportions: {e}"))
     }
 
     /// Detects and fits every hand of the photo at `path` in the background (File › Open
@@ -63,11 +60,15 @@ impl Studio {
         if self.fitting() {
             return self.set_status("busy: open the photo when the running job ends", true);
         }
+        let proportions = match self.proportions() {
+            Ok(p) => p,
+            Err(e) => return self.set_status(e, true),
+        };
         let ctx2 = ctx.clone();
         self.detect_job = Some(DetectPhotoJob::start(
             PhotoSource::File(path.to_path_buf()),
             self.poser.template.rest.clone(),
-            self.proportions(),
+            proportions,
             Box::new(move || ctx2.request_repaint()),
         ));
         self.set_status(format!("finding the hands in {}…", path.display()), false);
@@ -97,11 +98,15 @@ impl Studio {
             fps: 30.0,
             frames: None,
         };
+        let proportions = match self.proportions() {
+            Ok(p) => p,
+            Err(e) => return self.set_status(e, true),
+        };
         let ctx2 = ctx.clone();
         self.video_job = Some(VideoJob::start_folder(
             folder,
             self.poser.template.rest.clone(),
-            self.proportions(),
+            proportions,
             Arc::new(move || ctx2.request_repaint()),
         ));
         self.set_status(
@@ -121,12 +126,16 @@ impl Studio {
         if self.fitting() {
             return self.set_status("busy: open the video when the running job ends", true);
         }
+        let proportions = match self.proportions() {
+            Ok(p) => p,
+            Err(e) => return self.set_status(e, true),
+        };
         let ctx2 = ctx.clone();
         let boxed = !boxes.is_empty();
         match VideoJob::start(
             path.to_path_buf(),
             self.poser.template.rest.clone(),
-            self.proportions(),
+            proportions,
             boxes,
             Arc::new(move || ctx2.request_repaint()),
         ) {
@@ -159,6 +168,10 @@ impl Studio {
         if self.fitting() {
             return self.set_status("busy: re-detect when the running job ends", true);
         }
+        let proportions = match self.proportions() {
+            Ok(p) => p,
+            Err(e) => return self.set_status(e, true),
+        };
         let ctx2 = ctx.clone();
         self.detect_job = Some(DetectPhotoJob::start(
             PhotoSource::Frame {
@@ -168,7 +181,7 @@ impl Studio {
                 frame,
             },
             self.poser.template.rest.clone(),
-            self.proportions(),
+            proportions,
             Box::new(move || ctx2.request_repaint()),
         ));
         self.set_status(format!("finding the hands in frame {frame}…"), false);

@@ -138,6 +138,17 @@ fn a_personal_model_fits_its_scan_closer_and_is_a_model_everywhere() {
     assert_eq!(m.weights.codes.len(), 1);
     let g = m.gamma(None).unwrap();
     assert!(g.iter().zip(&s.gamma).all(|(a, b)| (a - b).abs() < 1e-6));
+    // Its skeleton, whose proportions a photo's fit with it keeps, is the scan's as carried.
+    let own = personal::proportions(&out)
+        .unwrap()
+        .expect("a personal model");
+    for (a, b) in own.bone_lengths().iter().zip(&report.bone_lengths) {
+        assert!((a - b).abs() < 1e-5, "{a} against {b}");
+    }
+    assert!(
+        personal::proportions(dir.path()).unwrap().is_none(),
+        "not a personal model"
+    );
     // Its canonical surface is closed, and it poses in a pose it was not scanned in.
     let canonical = m.canonical(&Template::bundled().unwrap(), 40).unwrap();
     assert!(canonical.mesh.is_watertight());

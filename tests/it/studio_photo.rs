@@ -325,6 +325,14 @@ fn a_personal_models_proportions_bind_the_studios_photo_fit() {
         "{}",
         fitted[0].z
     );
+    // A personal model whose report cannot be read: the error, and no fit.
+    std::fs::write(model.join("personal.json"), b"{ not json").unwrap();
+    h.state_mut().fit_to_photo(&files, &ctx);
+    h.run();
+    assert!(!h.state().fitting());
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(status.1 && status.0.contains("personal.json"), "{status:?}");
+    assert_eq!(keypoints(&h), fitted);
 }
 
 #[test]
