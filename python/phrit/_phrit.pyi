@@ -177,6 +177,7 @@ def track(
     boxes: Optional[Sequence[Sequence[float]]] = None,
     fps: float = 30.0,
     proportions: Optional[Any] = None,
+    each_frame_shape: bool = False,
 ) -> Dict[str, Any]: ...
 def write_pose(
     path: _Path,

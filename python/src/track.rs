@@ -92,6 +92,7 @@ struct TrackArgs<'py> {
     boxes: Option<Vec<Vec<f32>>>,
     fps: f32,
     proportions: Option<Bound<'py, PyAny>>,
+    each_frame_shape: bool,
 }
 
 impl<'py> TrackArgs<'py> {
@@ -110,6 +111,7 @@ impl<'py> TrackArgs<'py> {
             "boxes",
             "fps",
             "proportions",
+            "each_frame_shape",
         ],
         required: 1,
     };
@@ -130,6 +132,7 @@ impl<'py> TrackArgs<'py> {
             boxes: a.or("boxes", None)?,
             fps: a.or("fps", 30.0)?,
             proportions: a.or("proportions", None)?,
+            each_frame_shape: a.or("each_frame_shape", false)?,
         })
     }
 }
@@ -210,11 +213,12 @@ fn folder_camera(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<(Camera, String)>
 /// per-frame 2D keypoint files (OpenPose's, as `phrit track FOLDER` lifts them): `camera` then
 /// gives the image's `width` and `height` too (else the files must state them), `fps` the rate.
 /// `proportions`, the hand's own keypoints in any pose (as `Model.fit_image` takes them),
-/// binds every frame's fit of either hand.
+/// binds every frame's fit of either hand. Each side's frames are fitted with one shape, the
+/// clip's own; `each_frame_shape=True` keeps each frame's own (`--each-frame-shape`).
 #[pyfunction]
 #[pyo3(signature = (*args, **kwargs))]
 #[pyo3(
-    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None, fps=30.0, proportions=None)"#
+    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None, fps=30.0, proportions=None, each_frame_shape=False)"#
 )]
 pub fn track<'py>(
     args: &Bound<'py, PyTuple>,
@@ -234,6 +238,7 @@ pub fn track<'py>(
         boxes,
         fps,
         proportions,
+        each_frame_shape,
     } = TrackArgs::bind(args, kwargs)?;
     let first_boxes = crate::detect::hand_boxes(boxes)?;
     let proportions = self::proportions(proportions.as_ref())?;
@@ -276,10 +281,11 @@ pub fn track<'py>(
             world_prior: world,
             first_boxes,
             proportions,
+            clip_shape: !each_frame_shape,
             ..VideoFitOptions::default()
         };
         let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
-        let fitter = match source {
+        let mut fitter = match source {
             Source::Folder(f) => {
                 lift_keypoint_folder(&f, &t.rest, prior, options, &mut |_, _| true)
                     .map_err(|e| match e {

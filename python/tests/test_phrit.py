@@ -679,6 +679,13 @@ def test_track_lifts_a_keypoint_folder_as_the_cli_does(cli, tmp_path):
     a, b = phrit.read_keypoints(tmp_path / "py.json"), phrit.read_keypoints(tmp_path / "cli.json")
     for side in ("left", "right"):
         np.testing.assert_allclose(a["hands"][side]["keypoints"], b["hands"][side]["keypoints"], atol=1e-5)
+    # Each frame its own shape, as --each-frame-shape: another clip than the one shape's.
+    each = phrit.track(OPENPOSE, camera=cam, fps=25, each_frame_shape=True)
+    cli("track", OPENPOSE, "--camera", tmp_path / "K.json", "--fps", "25", "--each-frame-shape",
+        "--out", tmp_path / "cli_each.json")
+    c = phrit.read_keypoints(tmp_path / "cli_each.json")
+    np.testing.assert_allclose(each["hands"]["left"]["keypoints"], c["hands"]["left"]["keypoints"], atol=1e-5)
+    assert not np.allclose(each["hands"]["left"]["keypoints"], clip["hands"]["left"]["keypoints"], atol=1e-4)
     with pytest.raises(phrit.InputError, match="do not state the image's size"):
         phrit.track(OPENPOSE)
     with pytest.raises(phrit.InputError, match="width"):

@@ -101,6 +101,9 @@ pub struct TrackBench {
     pub detect_ms: f64,
     /// The fits, ms per frame.
     pub fit_ms: f64,
+    /// Each side's frames fitted again with the clip's one shape
+    /// ([`VideoFitter::share_shape`]), ms per frame.
+    pub shape_ms: f64,
     /// The clean-up of the whole clip, ms per frame.
     pub clean_ms: f64,
     /// Everything, ms per frame.
@@ -127,6 +130,8 @@ pub fn track(
         fitter.push(f, i as f32 / fps).ok()?;
     }
     let fitted = start.elapsed().as_secs_f64();
+    fitter.share_shape();
+    let shaped = start.elapsed().as_secs_f64();
     let rec = fitter.recording().ok()?;
     let _ = clean(&rec, &CleanOptions::default()).ok()?;
     let total = start.elapsed().as_secs_f64();
@@ -143,7 +148,8 @@ pub fn track(
         hands: fitter.frames().iter().map(|f| f.hands.len()).sum(),
         detect_ms: detect * 1e3 / n,
         fit_ms: fit * 1e3 / n,
-        clean_ms: (total - fitted) * 1e3 / n,
+        shape_ms: (shaped - fitted) * 1e3 / n,
+        clean_ms: (total - shaped) * 1e3 / n,
         total_ms: total * 1e3 / n,
         fps: n / total,
     })

@@ -257,7 +257,7 @@ fn run_detector(a: &BenchArgs, dir: &std::path::Path) -> Result<()> {
     if let (Some(t), Some(v)) = (&report.track, &report.video) {
         println!(
             "track ({v}, {} frames of {}×{}, {} hands): {:.1} ms a frame = {:.1} frames/s \
-             (detection {:.1}, fits {:.1}, clean-up {:.2} ms a frame)",
+             (detection {:.1}, fits {:.1}, one shape {:.1}, clean-up {:.2} ms a frame)",
             t.frames,
             t.size.0,
             t.size.1,
@@ -266,6 +266,7 @@ fn run_detector(a: &BenchArgs, dir: &std::path::Path) -> Result<()> {
             t.fps,
             t.detect_ms,
             t.fit_ms,
+            t.shape_ms,
             t.clean_ms
         );
     }

@@ -13,6 +13,7 @@ use phrit::fit::photo::image_eval::{EvalSummary, Given3d, evaluate};
 use phrit::fit::photo::photo_eval::{
     PhotoEvalReport, evaluate_photos, read_photo_set, real_pose_views,
 };
+use phrit::fit::video::clip_eval::{ClipMethod, evaluate_clips, real_hand_clips};
 use serde_json::json;
 
 use super::args::PhotoPriorArgs;
@@ -31,9 +32,18 @@ pub struct EvalPhotosArgs {
     /// Pixel noise of those views (standard deviation per coordinate, px).
     #[arg(long, default_value_t = 2.0, value_name = "PX")]
     pub noise_px: f32,
-    /// Random seed of those views.
+    /// Random seed of those views (and of the clips).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Also lift each real hand moving through a clip of N frames (its own proportions, the
+    /// synthetic clip's poses and motion, the same camera and noise) as `phrit track FOLDER`
+    /// does, each frame of the clean clip scored (0: none).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub clip_frames: usize,
+    /// Fit the clips' keypoints as the detector's landmarks are fitted (at its noise, see
+    /// `--detector-pixel-sigma`; no world landmarks), not as a keypoint file's.
+    #[arg(long)]
+    pub clip_as_detector: bool,
     /// The 2D fit's priors.
     #[command(flatten)]
     pub prior: PhotoPriorArgs,
@@ -75,6 +85,17 @@ pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
             evaluate(&t.rest, &views, &prior, &opts, Given3d::Proportions)?,
         )),
     };
+    let clips = match a.clip_frames {
+        0 => None,
+        n => {
+            let clips = real_hand_clips(&photos, &t.rest, n, a.noise_px, a.seed)?;
+            let scores = ClipMethod::ALL
+                .iter()
+                .map(|m| evaluate_clips(&t.rest, &clips, &prior, &opts, *m, a.clip_as_detector))
+                .collect::<Result<Vec<_>, _>>()?;
+            Some(scores)
+        }
+    };
     if a.json {
         let doc = json!({
             "photos": report,
@@ -84,6 +105,11 @@ pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
                 "per_hand": a.views, "noise_px": a.noise_px, "seed": a.seed,
                 "keypoints_2d_only": plain, "bone_lengths_given": given,
                 "proportions_given": own,
+            })),
+            "clips": clips.as_ref().map(|methods| json!({
+                "frames_per_clip": a.clip_frames, "noise_px": a.noise_px, "seed": a.seed,
+                "as_detector": a.clip_as_detector,
+                "methods": methods,
             })),
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -97,6 +123,46 @@ pub(super) fn run(a: &EvalPhotosArgs) -> Result<()> {
             print_views("true 2D keypoints", plain);
             print_views("true 2D + true bone lengths", given);
             print_views("true 2D + the hand's own proportions", own);
+        }
+        if let Some(methods) = &clips {
+            println!(
+                "the same {} hands moving through clips of {} frames (640×480, f = 600 px, {} px noise, seed {}), lifted as `phrit track FOLDER` does{}, each frame of the clean clip:",
+                report.hands,
+                a.clip_frames,
+                a.noise_px,
+                a.seed,
+                if a.clip_as_detector {
+                    " (at the detector's noise)"
+                } else {
+                    ""
+                }
+            );
+            println!(
+                "  {:<44} {:>6} {:>9} {:>7} {:>9} {:>8} {:>7} {:>9} {:>8}",
+                "method",
+                "frames",
+                "PA-MPJPE",
+                "worst",
+                "root-rel",
+                "depth",
+                "worst",
+                "within 5%",
+                "reproj"
+            );
+            for m in methods {
+                println!(
+                    "  {:<44} {:>6} {:>9.2} {:>7.1} {:>9.1} {:>7.1}% {:>6.1}% {:>9} {:>5.2} px",
+                    m.method,
+                    m.frames,
+                    m.pa_mpjpe_mm,
+                    m.worst_pa_mpjpe_mm,
+                    m.root_relative_mm,
+                    m.wrist_depth_error * 100.0,
+                    m.worst_wrist_depth_error * 100.0,
+                    m.frames_depth_within_5pct,
+                    m.reprojection_px
+                );
+            }
         }
     }
     Ok(())

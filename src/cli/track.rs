@@ -57,6 +57,10 @@ pub struct TrackArgs {
     /// Fit the 2D landmarks alone, without the detector's world landmarks as the 3D prior.
     #[arg(long)]
     pub no_world: bool,
+    /// Give every frame its own hand shape, instead of one shape for each side's frames (the
+    /// clip's own: a video of one person's hands).
+    #[arg(long)]
+    pub each_frame_shape: bool,
     /// Only the first N frames.
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
@@ -180,6 +184,7 @@ fn fit_options(a: &TrackArgs) -> Result<VideoFitOptions> {
         },
         min_confidence: a.min_confidence,
         world_prior: !a.no_world,
+        clip_shape: !a.each_frame_shape,
         first_boxes: a.boxes.clone(),
         proportions: hand_proportions(
             a.proportions.as_deref(),
@@ -275,7 +280,7 @@ pub(super) fn run(a: &TrackArgs) -> Result<()> {
     let start = Instant::now();
     let out = check_args(a)?;
     let name = a.video.display().to_string();
-    let (fitter, video_fps) = fit_video(a)?;
+    let (mut fitter, video_fps) = fit_video(a)?;
     let frames = fitter.frames();
     let mut timing = Timing {
         detect: frames.iter().map(|f| f.detect_seconds as f64).sum(),

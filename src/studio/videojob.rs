@@ -122,7 +122,7 @@ impl VideoJob {
                     job_done.fetch_add(1, Ordering::Relaxed);
                     wake();
                 }
-                let (clip, seen) = finish(&fitter, &name)?;
+                let (clip, seen) = finish(&mut fitter, &name)?;
                 let fps = clip.fps.unwrap_or(reader.fps as f32);
                 Ok(TrackedVideo {
                     path: job_path,
@@ -174,7 +174,7 @@ impl VideoJob {
                     wake();
                     !job_cancel.load(Ordering::Relaxed)
                 };
-                let (fitter, _) =
+                let (mut fitter, _) =
                     lift_keypoint_folder(&folder, &rest, prior, options, &mut progress).map_err(
                         |e| match e {
                             VideoFitError::NoImageSize => format!(
@@ -183,7 +183,7 @@ impl VideoJob {
                             e => format!("{name}: {e}"),
                         },
                     )?;
-                let (clip, seen) = finish(&fitter, &name)?;
+                let (clip, seen) = finish(&mut fitter, &name)?;
                 if clip.hands.is_empty() {
                     return Err(format!("{name}: no hand in any file"));
                 }
@@ -233,7 +233,7 @@ impl VideoJob {
 
 /// A fitter's frames cleaned into a clip (no track where no hand was found), with each
 /// side's fitted 2D keypoints per frame.
-fn finish(fitter: &VideoFitter, name: &str) -> Result<(Recording, SeenSides), String> {
+fn finish(fitter: &mut VideoFitter, name: &str) -> Result<(Recording, SeenSides), String> {
     let clip = match fitter.recording() {
         Err(VideoFitError::NoHands) => Recording::new(Format::Phrit),
         raw => {

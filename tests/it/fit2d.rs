@@ -614,6 +614,8 @@ fn real_photos_with_3d_truth_are_lifted_from_their_true_2d_keypoints_within_8_mm
             dir.to_str().unwrap(),
             "--views",
             "1",
+            "--clip-frames",
+            "12",
             "--json",
         ],
         &dir,
@@ -683,4 +685,82 @@ fn real_photos_with_3d_truth_are_lifted_from_their_true_2d_keypoints_within_8_mm
         );
     }
     assert_eq!(r["views"]["keypoints_2d_only"]["views"], 7);
+    // The same hands moving through clips: one shape for each clip is nearer the truth than
+    // each frame's own, and its clean clip stays on the images (the clean-up's one skeleton
+    // of frames fitted with shapes of their own does not).
+    let clip = |i: usize| r["clips"]["methods"][i].clone();
+    let (each, one, own) = (clip(0), clip(1), clip(2));
+    assert_eq!(one["method"], "one shape for the clip (default)");
+    assert_eq!(one["frames"], 7 * 12);
+    let mm = |m: &serde_json::Value, k: &str| m[k].as_f64().unwrap();
+    assert!(
+        mm(&one, "pa_mpjpe_mm") < mm(&each, "pa_mpjpe_mm"),
+        "{one} {each}"
+    );
+    assert!(
+        mm(&one, "reprojection_px") < 0.9 * mm(&each, "reprojection_px"),
+        "{one} {each}"
+    );
+    assert_eq!(own["frames_depth_within_5pct"], 7 * 12, "{own}");
+}
+
+#[test]
+fn a_clip_is_fitted_with_one_shape_and_keeps_a_keypoint_never_seen() {
+    use phrit::fit::photo::image_eval::vga_camera;
+    use phrit::fit::photo::keypoints2d::Keypoints2d;
+    use phrit::fit::photo::photo_eval::read_photo_set;
+    use phrit::fit::shared::params::SCALE;
+    use phrit::fit::video::clip_eval::real_hand_clips;
+    use phrit::fit::video::{VideoFitOptions, VideoFitter};
+    let rest = common::template().rest;
+    let photos =
+        read_photo_set(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d")).unwrap();
+    // The thumb-up, moving through 15 frames; its little fingertip never seen (a detector
+    // can miss one in every frame).
+    let mut clip = real_hand_clips(&photos[..1], &rest, 15, 2.0, 3)
+        .unwrap()
+        .remove(0);
+    assert_eq!(clip.hand, Hand::Right);
+    for f in &mut clip.observed {
+        f[20] = Vec2::NAN;
+    }
+    let lift = |clip_shape: bool| {
+        let options = VideoFitOptions {
+            clip_shape,
+            ..VideoFitOptions::default()
+        };
+        let mut fitter = VideoFitter::for_keypoints(vga_camera(), &rest, prior(), options);
+        for (i, p) in clip.observed.iter().enumerate() {
+            let seen = Keypoints2d {
+                hand: Hand::Right,
+                points: *p,
+                confidence: p.map(|q| if q.is_finite() { 1.0 } else { 0.0 }),
+                image_size: Some((640, 480)),
+                format: "phrit".into(),
+                from_detector: false,
+                notes: Vec::new(),
+            };
+            fitter.push_keypoints(&[seen], i as f32 / 30.0);
+        }
+        let rec = fitter.recording().unwrap();
+        assert_eq!(rec.hands.len(), 1);
+        assert_eq!(rec.hands[0].frames.len(), 15);
+        assert!(rec.hands[0].frames.iter().flatten().all(|p| p.is_finite()));
+        // The spread of the frames' overall scale (log).
+        let scales: Vec<f32> = fitter
+            .frames()
+            .iter()
+            .flat_map(|f| f.hands.iter().map(|h| h.fit.params[SCALE]))
+            .collect();
+        assert_eq!(scales.len(), 15);
+        let (lo, hi) = scales
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(lo, hi), s| (lo.min(*s), hi.max(*s)));
+        hi - lo
+    };
+    let (each, one) = (lift(false), lift(true));
+    assert!(
+        one < 0.3 * each,
+        "scale spread: one shape {one}, each frame's {each}"
+    );
 }

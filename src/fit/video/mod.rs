@@ -11,6 +11,14 @@
 //! folder of OpenPose files, [`crate::fit::photo::keypoint_frames`]) are lifted the same way
 //! ([`VideoFitter::for_keypoints`], [`VideoFitter::push_keypoints`]): each hand fitted from
 //! its last fit, then the same recording.
+//!
+//! A clip shows one hand (per side) throughout, so before the recording is made each side's
+//! frames are fitted again with one shape, the clip's own ([`VideoFitter::share_shape`]):
+//! the shape prior centred on the median of the frames' shapes, [`CLIP_SHAPE_SIGMA`] times
+//! as wide as the population's. Each frame's depth then follows from the same hand, and the
+//! clean-up's one skeleton matches what the frames show.
+
+pub mod clip_eval;
 
 use std::time::Instant;
 
@@ -27,8 +35,10 @@ use crate::fit::photo::image::{
 };
 use crate::fit::photo::keypoint_frames::{check_keypoint_frames, read_keypoint_folder};
 use crate::fit::photo::keypoints2d::{Keypoints2d, Read2dOptions};
+use crate::fit::shared::params::SCALE;
 use crate::formats::{Format, ImageSpace, ImageTrack, Recording, Track, fill_gaps};
 use crate::hand::Hand;
+use crate::motion::clip::median;
 use crate::skeleton::{NUM_KEYPOINTS, Skeleton};
 
 /// How a video is fitted.
@@ -52,7 +62,23 @@ pub struct VideoFitOptions {
     /// known: its proportions bind every frame's fit of either hand (the other side's
     /// mirrored), and with them the depth ([`ImageObservation::proportions`]).
     pub proportions: Option<Skeleton>,
+    /// Whether each side's frames are fitted again with one shape, the clip's own
+    /// ([`VideoFitter::share_shape`]); unused when [`VideoFitOptions::proportions`] is given.
+    pub clip_shape: bool,
 }
+
+/// How wide the prior of a clip's own shape is, in units of the population prior's σ.
+pub const CLIP_SHAPE_SIGMA: f32 = 0.3;
+
+/// Fewest frames of a side from which the clip's own shape is taken (fewer keep the
+/// population prior).
+pub const CLIP_SHAPE_MIN_FRAMES: usize = 5;
+
+/// How much wider than the population's the shape prior of each frame's first fit is, for
+/// keypoints given at a file's noise, when the clip's shape is shared: each frame then says
+/// more of its own shape, and their median is less drawn to the population's mean. (At the
+/// detector's noise a frame says too little, and the first fits keep the population prior.)
+pub const CLIP_FIRST_PASS_WIDEN: f32 = 2.0;
 
 impl Default for VideoFitOptions {
     fn default() -> Self {
@@ -64,6 +90,7 @@ impl Default for VideoFitOptions {
             world_prior: true,
             first_boxes: Vec::new(),
             proportions: None,
+            clip_shape: true,
         }
     }
 }
@@ -80,6 +107,8 @@ pub struct FittedHand {
     pub points: [Vec2; NUM_KEYPOINTS],
     /// Their confidence (0 where missing).
     pub confidence: [f32; NUM_KEYPOINTS],
+    /// What was fitted (the keypoints, their weights and noise, the 3D prior).
+    pub observation: ImageObservation,
     /// The fit, in camera coordinates.
     pub fit: ImageFit,
 }
@@ -165,6 +194,8 @@ pub struct VideoFitter {
     prior: ShapePrior,
     options: VideoFitOptions,
     frames: Vec<FrameHands>,
+    /// Whether [`VideoFitter::share_shape`] has run.
+    shared: bool,
 }
 
 impl VideoFitter {
@@ -186,6 +217,7 @@ impl VideoFitter {
             prior,
             options,
             frames: Vec::new(),
+            shared: false,
         }
     }
 
@@ -251,6 +283,7 @@ impl VideoFitter {
             prior,
             options,
             frames: Vec::new(),
+            shared: false,
         }
     }
 
@@ -297,14 +330,22 @@ impl VideoFitter {
             .last()
             .map(|f| f.hands.clone())
             .unwrap_or_default();
+        let wide = ShapePrior {
+            sigma: self.prior.sigma.map(|s| s * CLIP_FIRST_PASS_WIDEN),
+            ..self.prior.clone()
+        };
         let fit_one = |(id, obs, _, _): &(usize, ImageObservation, Seen, Option<DetectedHand>)| {
+            let prior = match self.widens(obs) {
+                true => &wide,
+                false => &self.prior,
+            };
             let before = last.iter().find(|h| h.id == *id);
             match before {
                 Some(b) => fit_image_from(
                     &self.template_rest,
                     &self.camera,
                     obs,
-                    &self.prior,
+                    prior,
                     &self.options.fit,
                     &b.fit,
                 ),
@@ -312,7 +353,7 @@ impl VideoFitter {
                     &self.template_rest,
                     &self.camera,
                     obs,
-                    &self.prior,
+                    prior,
                     &self.options.fit,
                 ),
             }
@@ -344,6 +385,7 @@ impl VideoFitter {
                         detected,
                         points,
                         confidence,
+                        observation: obs,
                         fit,
                     })
                 }
@@ -359,12 +401,88 @@ impl VideoFitter {
         &self.frames
     }
 
+    /// Whether `obs`'s first fit takes the widened prior ([`CLIP_FIRST_PASS_WIDEN`]).
+    fn widens(&self, obs: &ImageObservation) -> bool {
+        self.options.clip_shape && obs.proportions.is_none() && obs.points_from == Origin::Given
+    }
+
+    /// Fits each side's frames again, each from its own fit, with the clip's own shape: the
+    /// shape prior centred on the median of those frames' shapes (each parameter's), its σ
+    /// [`CLIP_SHAPE_SIGMA`] times the population's. A side seen in fewer than
+    /// [`CLIP_SHAPE_MIN_FRAMES`] frames keeps the population prior (its frames fitted again
+    /// with it where their first fits took the widened one). Runs once (later calls do
+    /// nothing), and not at all without [`VideoFitOptions::clip_shape`] or with the hand's
+    /// proportions given; a refit that fails keeps the first fit. [`VideoFitter::recording`]
+    /// calls it.
+    pub fn share_shape(&mut self) {
+        if std::mem::replace(&mut self.shared, true)
+            || !self.options.clip_shape
+            || self.options.proportions.is_some()
+        {
+            return;
+        }
+        for side in [Hand::Right, Hand::Left] {
+            let at: Vec<(usize, usize)> = self
+                .frames
+                .iter()
+                .enumerate()
+                .flat_map(|(i, f)| {
+                    f.hands
+                        .iter()
+                        .enumerate()
+                        .filter(move |(_, h)| h.fit.hand == side)
+                        .map(move |(j, _)| (i, j))
+                })
+                .collect();
+            let hands: Vec<&FittedHand> =
+                at.iter().map(|&(i, j)| &self.frames[i].hands[j]).collect();
+            let prior = if hands.len() >= CLIP_SHAPE_MIN_FRAMES {
+                ShapePrior {
+                    mean: std::array::from_fn(|k| {
+                        let mut v: Vec<f32> =
+                            hands.iter().map(|h| h.fit.params[SCALE + k]).collect();
+                        median(&mut v).unwrap_or(self.prior.mean[k])
+                    }),
+                    sigma: self.prior.sigma.map(|s| s * CLIP_SHAPE_SIGMA),
+                }
+            } else if hands.iter().any(|h| self.widens(&h.observation)) {
+                self.prior.clone()
+            } else {
+                continue;
+            };
+            let refits: Vec<Option<ImageFit>> = {
+                use rayon::prelude::*;
+                hands
+                    .par_iter()
+                    .map(|h| {
+                        fit_image_from(
+                            &self.template_rest,
+                            &self.camera,
+                            &h.observation,
+                            &prior,
+                            &self.options.fit,
+                            &h.fit,
+                        )
+                        .ok()
+                    })
+                    .collect()
+            };
+            for ((i, j), refit) in at.into_iter().zip(refits) {
+                if let Some(fit) = refit {
+                    self.frames[i].hands[j].fit = fit;
+                }
+            }
+        }
+    }
+
     /// The fitted hands as a recording: one track per side that was fitted in any frame
     /// (the right hand first), camera coordinates in metres, the detector's confidence and
     /// 2D landmarks, the frames' times from 0; a side's missing frames are filled from its
     /// neighbours (held before its first and after its last) with confidence 0, so that the
-    /// clean-up refills them.
-    pub fn recording(&self) -> Result<Recording, VideoFitError> {
+    /// clean-up refills them. Each side's frames are first fitted again with the clip's one
+    /// shape ([`VideoFitter::share_shape`]).
+    pub fn recording(&mut self) -> Result<Recording, VideoFitError> {
+        self.share_shape();
         let n = self.frames.len();
         if n == 0 {
             return Err(VideoFitError::NoFrames);
@@ -389,12 +507,13 @@ impl VideoFitter {
             if seen == 0 {
                 continue;
             }
-            let valid: Vec<[bool; NUM_KEYPOINTS]> = track
-                .confidence
+            // A fitted frame gives every keypoint (those the camera did not see too); the
+            // frames where the hand was not fitted are filled from them.
+            let valid: Vec<[bool; NUM_KEYPOINTS]> = self
+                .frames
                 .iter()
-                .map(|c| c.map(|v| v > 0.0))
+                .map(|f| [f.hands.iter().any(|h| h.fit.hand == side); NUM_KEYPOINTS])
                 .collect();
-            // Every keypoint of a fitted frame is finite, so each has a valid frame.
             if fill_gaps(&mut track.frames, &valid, Some(&times)).is_err() {
                 continue;
             }
