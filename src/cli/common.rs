@@ -131,7 +131,7 @@ pub(super) fn hand_proportions(
                 1 => ReadArgs::default(),
                 _ => ReadArgs::for_hand(hand.unwrap_or(Hand::Right)),
             };
-            read_skeleton(path, &args)
+            Ok::<_, anyhow::Error>(skeletons_of(&rec, path, &args, false)?.remove(0))
         };
         return read()
             .map(Some)
@@ -154,15 +154,25 @@ pub(super) fn hand_proportions(
 /// hands of a two-hand file when `both` and no `--hand` (the right hand first), else of the
 /// one hand [`pick_track`] picks.
 pub(super) fn read_skeletons(path: &Path, args: &ReadArgs, both: bool) -> Result<Vec<Skeleton>> {
-    let hand = args.hand();
     let rec = read_recording(path, &args.options())?;
+    skeletons_of(&rec, path, args, both)
+}
+
+/// The skeletons [`read_skeletons`] picks from `rec`, read from `path`.
+fn skeletons_of(
+    rec: &Recording,
+    path: &Path,
+    args: &ReadArgs,
+    both: bool,
+) -> Result<Vec<Skeleton>> {
+    let hand = args.hand();
     let name = path.display();
     let tracks: Vec<(&Track, Hand)> = if both && hand.is_none() && rec.hands.len() > 1 {
         let mut t: Vec<(&Track, Hand)> = rec.hands.iter().map(|t| (t, t.hand)).collect();
         t.sort_by_key(|(_, h)| *h != Hand::Right);
         t
     } else {
-        vec![pick_track(&rec, hand, path)?]
+        vec![pick_track(rec, hand, path)?]
     };
     let frame = args.frame.unwrap_or(0);
     let mut out = Vec::with_capacity(tracks.len());
