@@ -445,7 +445,7 @@ pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py
             boxes,
             min_confidence,
             world_prior: world,
-            proportions,
+            proportions: proportions.into_iter().collect(),
             ..PhotoFitOptions::default()
         };
         let found = fit_photo(detector()?, &img, &cam, &t.rest, &prior, &options)

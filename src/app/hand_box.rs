@@ -143,7 +143,7 @@ impl Studio {
             return self.track_video(&path, boxes, ctx);
         }
         let proportions = match self.proportions() {
-            Ok(p) => p,
+            Ok(p) => p.into_iter().collect(),
             Err(e) => return self.set_status(e, true),
         };
         let ctx2 = ctx.clone();

@@ -15,6 +15,7 @@ use image::RgbImage;
 
 use super::Studio;
 use super::photo::mean_depth;
+use crate::skeleton::Skeleton;
 use crate::studio::photojob::{DetectPhotoJob, DetectedPhoto, PhotoSource};
 use crate::studio::videojob::{TrackedVideo, VideoJob};
 use crate::studio::{Backdrop, BackdropKind};
@@ -61,7 +62,7 @@ impl Studio {
             return self.set_status("busy: open the photo when the running job ends", true);
         }
         let proportions = match self.proportions() {
-            Ok(p) => p,
+            Ok(p) => p.into_iter().collect(),
             Err(e) => return self.set_status(e, true),
         };
         let ctx2 = ctx.clone();
@@ -168,8 +169,11 @@ impl Studio {
         if self.fitting() {
             return self.set_status("busy: re-detect when the running job ends", true);
         }
-        let proportions = match self.proportions() {
-            Ok(p) => p,
+        // The hands' own proportions: a personal model's, else each side's clip's (the
+        // frame keyed into a clip of one skeleton keeps it).
+        let proportions: Vec<Skeleton> = match self.proportions() {
+            Ok(Some(p)) => vec![p],
+            Ok(None) => self.clip_skeletons(frame),
             Err(e) => return self.set_status(e, true),
         };
         let ctx2 = ctx.clone();
@@ -185,6 +189,21 @@ impl Studio {
             Box::new(move || ctx2.request_repaint()),
         ));
         self.set_status(format!("finding the hands in frame {frame}…"), false);
+    }
+
+    /// The skeleton of each side's clip at `frame` (the main hand's first), where it is a
+    /// valid hand.
+    fn clip_skeletons(&self, frame: usize) -> Vec<Skeleton> {
+        let s = self.session();
+        let main = s.timeline.as_ref().map(|t| (s.hand, t));
+        let other = s
+            .other
+            .as_ref()
+            .and_then(|o| o.timeline.as_ref().map(|t| (o.hand, t)));
+        main.into_iter()
+            .chain(other)
+            .filter_map(|(hand, t)| Skeleton::new(t.pose_at(frame as f32)?, hand).ok())
+            .collect()
     }
 
     /// Applies a finished photo or video job; an error goes to the status bar, the session
@@ -324,6 +343,15 @@ impl Studio {
                     t.set_key(frame, *kp);
                     keyed.push(hand.name());
                 }
+            }
+            // The main hand shows its clip at the playhead (else the pose shown before would
+            // be keyed back over the new key), and the other hand follows.
+            if let Some(pose) = s
+                .timeline
+                .as_ref()
+                .and_then(|t| t.pose_at(t.current_frame() as f32))
+            {
+                s.keypoints = pose;
             }
             s.follow_playhead();
         });

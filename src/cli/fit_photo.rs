@@ -59,7 +59,9 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
         hand: a.hand,
         boxes: a.boxes.clone(),
         min_confidence: a.min_confidence,
-        proportions: hand_proportions(a.proportions.as_deref(), a.which.model.as_deref(), a.hand)?,
+        proportions: hand_proportions(a.proportions.as_deref(), a.which.model.as_deref(), a.hand)?
+            .into_iter()
+            .collect(),
         fit: a.image_fit_options()?,
         ..PhotoFitOptions::default()
     };

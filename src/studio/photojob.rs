@@ -118,12 +118,13 @@ pub struct DetectPhotoJob {
 
 impl DetectPhotoJob {
     /// Starts reading the photo (`source`), detecting its hands and fitting them (the
-    /// template's rest skeleton `rest`, the hand's own `proportions` when known); `wake` is
-    /// called when the result is ready.
+    /// template's rest skeleton `rest`; the hands' own skeletons `proportions` when known, as
+    /// [`crate::fit::PhotoFitOptions::proportions`] takes them); `wake` is called when the
+    /// result is ready.
     pub fn start(
         source: PhotoSource,
         rest: Skeleton,
-        proportions: Option<Skeleton>,
+        proportions: Vec<Skeleton>,
         wake: Box<dyn Fn() + Send>,
     ) -> DetectPhotoJob {
         let (tx, rx) = mpsc::channel();

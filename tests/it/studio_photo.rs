@@ -532,6 +532,50 @@ fn open_photo_and_open_video_find_the_hands_themselves() {
     h.run();
     let later = &h.state().backdrop().unwrap().image;
     assert_ne!(&first, later, "the backdrop follows the playhead");
+    // Re-detect frame: the hands found there are fitted with the clip's own proportions
+    // and keyed, so the clip keeps one skeleton.
+    let kp20_now = |h: &Harness<'static, Studio>| {
+        h.state()
+            .session()
+            .timeline
+            .as_ref()
+            .unwrap()
+            .pose_at(20.0)
+            .unwrap()
+    };
+    let lengths = |h: &Harness<'static, Studio>, frame: f32| {
+        let s = h.state().session();
+        let t = s.timeline.as_ref().unwrap();
+        Skeleton::new(t.pose_at(frame).unwrap(), s.hand)
+            .unwrap()
+            .bone_lengths()
+    };
+    let before = lengths(&h, 19.0);
+    let kp20 = kp20_now(&h);
+    h.get_by_label("File").click();
+    h.run();
+    h.get_by_label("Re-detect frame").click();
+    h.step();
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e));
+    assert!(h.state().fitting(), "{status:?}");
+    wait_for_fit(&mut h);
+    let status = h.state().status().map(|(t, e)| (t.to_string(), e)).unwrap();
+    assert!(!status.1 && status.0.contains("re-detected"), "{status:?}");
+    let keyed = lengths(&h, 20.0);
+    let off = before
+        .iter()
+        .zip(&keyed)
+        .filter(|(a, _)| **a > 1e-3)
+        .map(|(a, b)| (b / a - 1.0).abs())
+        .fold(0.0f32, f32::max);
+    // The main hand's new key stays (the pose shown is not keyed back over it).
+    assert_ne!(kp20_now(&h), kp20);
+    assert_eq!(h.state().session().keypoints, kp20_now(&h));
+    assert!(
+        off < 0.02,
+        "the keyed frame's bones differ from the clip's by {:.1}%",
+        off * 100.0
+    );
     // A file that is not a video: one status line, the session kept.
     let before = h.state().session().clone();
     let bad = tempfile::tempdir().unwrap();

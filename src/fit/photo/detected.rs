@@ -27,9 +27,10 @@ pub struct PhotoFitOptions {
     pub min_confidence: f32,
     /// Whether the world landmarks bind the fit (else the 2D landmarks alone).
     pub world_prior: bool,
-    /// The hand's own skeleton in any pose, when known: its proportions bind the fit of
-    /// either hand (the other side's mirrored; [`ImageObservation::proportions`]).
-    pub proportions: Option<Skeleton>,
+    /// The hands' own skeletons in any pose, when known (a personal model's, a clip's):
+    /// each hand's fit is bound to the proportions of the one of its side, else of the first,
+    /// mirrored ([`ImageObservation::proportions`]); empty: none.
+    pub proportions: Vec<Skeleton>,
     /// The 2D fit.
     pub fit: ImageFitOptions,
 }
@@ -41,7 +42,7 @@ impl Default for PhotoFitOptions {
             boxes: Vec::new(),
             min_confidence: crate::fit::photo::image::DEFAULT_MIN_CONFIDENCE,
             world_prior: true,
-            proportions: None,
+            proportions: Vec::new(),
             fit: ImageFitOptions::default(),
         }
     }
@@ -160,8 +161,9 @@ pub fn fit_photo(
     hands
         .into_iter()
         .map(|d| {
+            let own = options.proportions.iter().find(|s| s.hand() == d.hand);
             let obs = ImageObservation {
-                proportions: options.proportions.clone(),
+                proportions: own.or(options.proportions.first()).cloned(),
                 ..ImageObservation::detected(&d, options.min_confidence, options.world_prior)
             };
             let fit =

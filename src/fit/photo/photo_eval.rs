@@ -58,6 +58,16 @@ pub struct TruthPhoto {
     pub hands: Vec<TruthHand>,
 }
 
+impl TruthPhoto {
+    /// The image file's name without its extension, to name its hands in reports.
+    pub fn stem(&self) -> String {
+        self.path
+            .file_stem()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    }
+}
+
 /// `truth.json`'s layout.
 #[derive(Deserialize)]
 struct TruthFile {
@@ -584,11 +594,7 @@ pub fn real_pose_views(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
     for photo in photos {
-        let stem = photo
-            .path
-            .file_stem()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let stem = photo.stem();
         for h in &photo.hands {
             for v in 0..per_hand {
                 let Some((keypoints, observed)) =

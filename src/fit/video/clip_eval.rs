@@ -57,11 +57,7 @@ pub fn real_hand_clips(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
     for photo in photos {
-        let stem = photo
-            .path
-            .file_stem()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let stem = photo.stem();
         for h in &photo.hands {
             let name = format!("{stem}-{}", h.hand);
             let bad = |e: crate::skeleton::SkeletonError| {
