@@ -322,10 +322,10 @@ fn summarise(method: &str, per_hand: Vec<Option<HandScores>>) -> MethodScores {
     }
 }
 
-/// The median of `values` (0 for none).
-fn median(mut values: Vec<f32>) -> f32 {
-    values.sort_by(f32::total_cmp);
-    values.get(values.len() / 2).copied().unwrap_or(0.0)
+/// The median distance between corresponding keypoints (px; NaN where none is finite).
+fn median_distance(a: &[Vec2; NUM_KEYPOINTS], b: &[Vec2; NUM_KEYPOINTS]) -> f32 {
+    let mut d: Vec<f32> = a.iter().zip(b).map(|(p, q)| p.distance(*q)).collect();
+    crate::motion::clip::median(&mut d).unwrap_or(f32::NAN)
 }
 
 /// The corners of the box around a hand's image keypoints.
@@ -345,12 +345,7 @@ fn match_detections(
         let (lo, hi) = image_bounds(pts);
         let limit = 0.25 * (hi - lo).max_element();
         for (d, hand) in detected.iter().enumerate() {
-            let dist = median(
-                pts.iter()
-                    .zip(hand.points())
-                    .map(|(p, q)| p.distance(q))
-                    .collect(),
-            );
+            let dist = median_distance(pts, &hand.points());
             if dist <= limit {
                 pairs.push((dist, t, d));
             }
@@ -485,14 +480,7 @@ pub fn evaluate_photos(
                 detected_as: d.map(|d| d.hand.name().to_string()),
                 detection_px: m.map(|(_, px)| px),
                 boxed_as: b.map(|b| b.hand.name().to_string()),
-                boxed_px: b.map(|b| {
-                    median(
-                        pts.iter()
-                            .zip(b.points())
-                            .map(|(p, q)| p.distance(q))
-                            .collect(),
-                    )
-                }),
+                boxed_px: b.map(|b| median_distance(pts, &b.points())),
                 world_angle_rms_rad: d.and_then(|d| {
                     joint_angle_rms(template_rest, truth.hand, &d.world, &truth.keypoints)
                 }),
