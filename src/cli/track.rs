@@ -396,7 +396,11 @@ fn draw_frame(
         meshes.push(posing.pose(&skel, gamma)?);
     }
     let refs: Vec<&phrit::template::RenderMesh> = meshes.iter().collect();
-    let used: Vec<glam::Vec2> = seen.hands.iter().flat_map(|h| h.points).collect();
+    let used: Vec<glam::Vec2> = seen
+        .hands
+        .iter()
+        .flat_map(|h| h.observation.points)
+        .collect();
     Ok(overlay_image(frame, camera, &refs, &used, &[], false))
 }
 

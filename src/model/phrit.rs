@@ -63,11 +63,14 @@ pub struct Phrit {
 }
 
 /// Gives every parameter a stable id (its visit order), so that optimiser state saved in one
-/// run matches the parameters of the next.
+/// run matches the parameters of the next. It also draws every lazily initialised parameter
+/// now, so that a seeded [`PhritConfig::init`] takes all its random numbers at once (burn would
+/// otherwise draw each one at first use, after another thread's draws).
 struct StableIds(u64);
 
 impl ModuleMapper for StableIds {
     fn map_float<const D: usize>(&mut self, mut param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let _ = &*param;
         param.id = ParamId::from(self.0);
         self.0 += 1;
         param

@@ -255,10 +255,14 @@ fn finish(fitter: &mut VideoFitter, name: &str) -> Result<(Recording, SeenSides)
                 .frames()
                 .iter()
                 .map(|f| {
-                    f.hands
-                        .iter()
-                        .find(|h| h.fit.hand == t.hand)
-                        .map(|h| h.points.iter().copied().zip(h.confidence).collect())
+                    f.hands.iter().find(|h| h.fit.hand == t.hand).map(|h| {
+                        h.observation
+                            .points
+                            .iter()
+                            .copied()
+                            .zip(h.confidence)
+                            .collect()
+                    })
                 })
                 .collect();
             (t.hand, per_frame)

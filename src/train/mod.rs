@@ -265,12 +265,9 @@ pub fn train(
     let device = Device::flex().autodiff();
     let model_config = config.model_config()?;
     let weights = config.loss_weights()?;
-    // Seeded, so that a run is reproducible and a resumed run matches an uninterrupted one. The
-    // device's generator is process-wide: hold a lock so that concurrent runs (tests) cannot
-    // interleave their draws.
-    static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    // Seeded, so that a run is reproducible and a resumed run matches an uninterrupted one.
     let mut model = {
-        let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+        let _guard = DEVICE_RNG.lock().unwrap_or_else(|e| e.into_inner());
         device.seed(config.seed);
         model_config.init(&device)
     };
@@ -446,6 +443,11 @@ fn checkpoint(
     Ok(())
 }
 
+/// Held while a model is initialised: the device's random generator is process-wide, and
+/// a run seeds it, so another thread's draws in between (a test loading a model) would change
+/// the run's initial weights.
+static DEVICE_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Loads a trained model for inference (no autodiff).
 pub fn load_model(
     dir: &Path,
@@ -458,6 +460,11 @@ pub fn load_model(
     let state: TrainState =
         serde_json::from_slice(&std::fs::read(md.state()).map_err(|e| file_err(&md.state(), e))?)
             .map_err(|e| file_err(&md.state(), e))?;
-    let model = load_weights(config.model_config()?.init(device), &md.weights())?;
+    let model = {
+        // Its draws (overwritten by the weights) must not shift a concurrent run's seeded ones.
+        let _guard = DEVICE_RNG.lock().unwrap_or_else(|e| e.into_inner());
+        config.model_config()?.init(device)
+    };
+    let model = load_weights(model, &md.weights())?;
     Ok((model, config, state))
 }

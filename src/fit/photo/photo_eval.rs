@@ -189,7 +189,11 @@ pub struct HandScores {
 
 impl HandScores {
     /// Scores camera-space keypoints (`camera_space`) or hand-centred ones against the truth.
-    fn of(pred: &[Vec3; NUM_KEYPOINTS], truth: &[Vec3; NUM_KEYPOINTS], camera_space: bool) -> Self {
+    pub(crate) fn of(
+        pred: &[Vec3; NUM_KEYPOINTS],
+        truth: &[Vec3; NUM_KEYPOINTS],
+        camera_space: bool,
+    ) -> Self {
         HandScores {
             pa_mpjpe_mm: pa_mpjpe(pred, truth) * 1e3,
             root_relative_mm: camera_space.then(|| root_relative_mpjpe(pred, truth) * 1e3),

@@ -14,8 +14,9 @@ use serde::Serialize;
 
 use super::{VideoFitOptions, VideoFitter};
 use crate::fit::photo::image::{ImageFitOptions, ShapePrior};
-use crate::fit::photo::image_eval::{pa_mpjpe, root_relative_mpjpe, vga_camera};
+use crate::fit::photo::image_eval::vga_camera;
 use crate::fit::photo::keypoints2d::Keypoints2d;
+use crate::fit::photo::photo_eval::HandScores;
 use crate::fit::photo::photo_eval::{PhotoEvalError, TruthPhoto};
 use crate::hand::Hand;
 use crate::motion::synthetic::{SYNTHETIC_FPS, synthetic_frames};
@@ -227,9 +228,10 @@ pub fn evaluate_clips(
     for (clip, frames) in clips.iter().zip(&lifted) {
         let first = pa.len();
         for ((pred, truth), seen) in frames.iter().zip(&clip.keypoints).zip(&clip.observed) {
-            pa.push(pa_mpjpe(pred, truth) * 1e3);
-            root.push(root_relative_mpjpe(pred, truth) * 1e3);
-            depth.push((pred[0].z - truth[0].z).abs() / truth[0].z);
+            let scores = HandScores::of(pred, truth, true);
+            pa.push(scores.pa_mpjpe_mm);
+            root.extend(scores.root_relative_mm);
+            depth.extend(scores.wrist_depth_error);
             let off: Vec<f32> = pred
                 .iter()
                 .zip(seen)

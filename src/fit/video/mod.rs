@@ -103,9 +103,7 @@ pub struct FittedHand {
     pub id: usize,
     /// The detection (its side the track's vote); `None` for a keypoint file's hand.
     pub detected: Option<DetectedHand>,
-    /// The 2D keypoints fitted (px; NaN where missing).
-    pub points: [Vec2; NUM_KEYPOINTS],
-    /// Their confidence (0 where missing).
+    /// The 2D keypoints' confidence (0 where missing; the keypoints are `observation.points`).
     pub confidence: [f32; NUM_KEYPOINTS],
     /// What was fitted (the keypoints, their weights and noise, the 3D prior).
     pub observation: ImageObservation,
@@ -182,8 +180,8 @@ pub fn lift_keypoint_folder(
     Ok((fitter, notes))
 }
 
-/// A hand's 2D keypoints and their confidence, as fitted.
-type Seen = ([Vec2; NUM_KEYPOINTS], [f32; NUM_KEYPOINTS]);
+/// A hand's 2D keypoints' confidence, as given.
+type Seen = [f32; NUM_KEYPOINTS];
 
 /// Fits the frames of one video, in order.
 pub struct VideoFitter {
@@ -261,7 +259,7 @@ impl VideoFitter {
                         self.options.world_prior,
                     )
                 };
-                let seen = (t.detected.points(), t.detected.confidence());
+                let seen = t.detected.confidence();
                 (t.id, obs, seen, Some(t.detected))
             })
             .collect();
@@ -309,13 +307,13 @@ impl VideoFitter {
                     world_from: Origin::Given,
                 };
                 let id = usize::from(k.hand == Hand::Left);
-                (id, obs, (k.points, k.confidence), None)
+                (id, obs, k.confidence, None)
             })
             .collect();
         self.fit_frame(time, hands, started, 0.0)
     }
 
-    /// Fits one frame's hands (`(id, observation, (points, confidence), detection)`), each
+    /// Fits one frame's hands (`(id, observation, confidence, detection)`), each
     /// from the last frame's fit of the same id, and keeps the frame.
     fn fit_frame(
         &mut self,
@@ -369,7 +367,7 @@ impl VideoFitter {
             detect_seconds,
             fit_seconds: started.elapsed().as_secs_f32() - detect_seconds,
         };
-        for ((id, obs, (points, confidence), detected), fit) in hands.into_iter().zip(fits) {
+        for ((id, obs, confidence, detected), fit) in hands.into_iter().zip(fits) {
             match fit {
                 Ok(fit) => {
                     tracing::debug!(
@@ -383,7 +381,6 @@ impl VideoFitter {
                     out.hands.push(FittedHand {
                         id,
                         detected,
-                        points,
                         confidence,
                         observation: obs,
                         fit,
@@ -500,7 +497,7 @@ impl VideoFitter {
                 if let Some(h) = f.hands.iter().find(|h| h.fit.hand == side) {
                     track.frames[i] = h.fit.keypoints;
                     track.confidence[i] = h.confidence;
-                    points[i] = h.points;
+                    points[i] = h.observation.points;
                     seen += 1;
                 }
             }
