@@ -17,7 +17,7 @@ use super::Studio;
 use super::photo::mean_depth;
 use crate::skeleton::Skeleton;
 use crate::studio::photojob::{DetectPhotoJob, DetectedPhoto, PhotoSource};
-use crate::studio::videojob::{TrackedVideo, VideoJob};
+use crate::studio::videojob::{JobProgress, TrackedVideo, VideoJob};
 use crate::studio::{Backdrop, BackdropKind};
 
 /// The plain picture a keypoint folder's clip is seen on (it has no frames).
@@ -226,7 +226,7 @@ impl Studio {
             }
         }
         if let Some(job) = &self.video_job {
-            let (done, total) = job.progress();
+            let progress = job.progress();
             let mut cancel = false;
             let title = match job.path.is_dir() {
                 true => "Open keypoint folder",
@@ -237,10 +237,18 @@ impl Studio {
                 .resizable(false)
                 .show(ctx, |ui| {
                     ui.label(job.path.display().to_string());
-                    let bar = match total {
-                        Some(n) if n > 0 => egui::ProgressBar::new(done as f32 / n as f32)
-                            .text(format!("{done} of {n} frames")),
-                        _ => egui::ProgressBar::new(0.0).text(format!("{done} frames")),
+                    let bar = match progress {
+                        JobProgress::Frames(done, Some(n)) if n > 0 => {
+                            egui::ProgressBar::new(done as f32 / n as f32)
+                                .text(format!("{done} of {n} frames"))
+                        }
+                        JobProgress::Frames(done, _) => {
+                            egui::ProgressBar::new(0.0).text(format!("{done} frames"))
+                        }
+                        JobProgress::Shape(done, n) => {
+                            egui::ProgressBar::new(done as f32 / n.max(1) as f32)
+                                .text(format!("one shape for the clip: {done} of {n} hands"))
+                        }
                     };
                     ui.add(bar);
                     cancel = ui.button("Cancel").clicked();

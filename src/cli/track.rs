@@ -287,6 +287,19 @@ pub(super) fn run(a: &TrackArgs) -> Result<()> {
         fit: frames.iter().map(|f| f.fit_seconds as f64).sum(),
         total: 0.0,
     };
+    // The clip's one shape, with its own bar (a long clip's refit takes a while).
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let _ = fitter.share_shape_with(&mut |done, total| {
+        let bar = bar.get_or_insert_with(|| match a.json {
+            true => indicatif::ProgressBar::hidden(),
+            false => count_bar(total as u64, "hands fitted with the clip's shape"),
+        });
+        bar.set_position(done as u64);
+        true
+    });
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
     let raw = match fitter.recording() {
         Err(e @ phrit::fit::VideoFitError::NoHands) if !a.video.is_dir() => {
             bail!("{name}: {e} ({BOX_HINT} on the first frame)")

@@ -6,7 +6,8 @@
 //! which no hand is found comes back with no clip, to be shown for a box. *File › Open
 //! keypoint folder…* is the same job on another tool's per-frame 2D keypoint files
 //! ([`crate::fit::video::lift_keypoint_folder`], as `phrit track FOLDER`), with no frames to
-//! show. Progress is a frame count; a cancel stops at the next frame.
+//! show. Progress is a frame count, then the hands fitted again with the clip's one shape; a
+//! cancel stops at the next frame or batch.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -63,11 +64,24 @@ pub struct TrackedVideo {
     pub from_keypoints: bool,
 }
 
+/// Where a [`VideoJob`] is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JobProgress {
+    /// Tracking: frames done, and the number the video states (when it does).
+    Frames(usize, Option<usize>),
+    /// Fitting each frame's hand again with the clip's one shape: hands done, of how many.
+    Shape(usize, usize),
+}
+
+/// The shape stage's (done, total), shared with the job's thread (total 0: not begun).
+type ShapeCount = Arc<(AtomicUsize, AtomicUsize)>;
+
 /// A running *Open video…*.
 pub struct VideoJob {
     rx: mpsc::Receiver<Result<TrackedVideo, String>>,
     done: Arc<AtomicUsize>,
     total: Option<usize>,
+    shape: ShapeCount,
     cancel: Arc<AtomicBool>,
     /// The video's file.
     pub path: PathBuf,
@@ -90,8 +104,10 @@ impl VideoJob {
         let total = reader.frame_count;
         let (tx, rx) = mpsc::channel();
         let done = Arc::new(AtomicUsize::new(0));
+        let shape = ShapeCount::default();
         let cancel = Arc::new(AtomicBool::new(false));
         let (job_done, job_cancel) = (Arc::clone(&done), Arc::clone(&cancel));
+        let job_shape = Arc::clone(&shape);
         let name = path.display().to_string();
         let job_path = path.clone();
         std::thread::spawn(move || {
@@ -122,7 +138,7 @@ impl VideoJob {
                     job_done.fetch_add(1, Ordering::Relaxed);
                     wake();
                 }
-                let (clip, seen) = finish(&mut fitter, &name)?;
+                let (clip, seen) = finish(&mut fitter, &name, &job_shape, &job_cancel, &*wake)?;
                 let fps = clip.fps.unwrap_or(reader.fps as f32);
                 Ok(TrackedVideo {
                     path: job_path,
@@ -143,6 +159,7 @@ impl VideoJob {
             rx,
             done,
             total,
+            shape,
             cancel,
             path,
         })
@@ -158,8 +175,10 @@ impl VideoJob {
     ) -> VideoJob {
         let (tx, rx) = mpsc::channel();
         let done = Arc::new(AtomicUsize::new(0));
+        let shape = ShapeCount::default();
         let cancel = Arc::new(AtomicBool::new(false));
         let (job_done, job_cancel) = (Arc::clone(&done), Arc::clone(&cancel));
+        let job_shape = Arc::clone(&shape);
         let path = folder.dir.clone();
         let name = path.display().to_string();
         std::thread::spawn(move || {
@@ -183,7 +202,7 @@ impl VideoJob {
                             e => format!("{name}: {e}"),
                         },
                     )?;
-                let (clip, seen) = finish(&mut fitter, &name)?;
+                let (clip, seen) = finish(&mut fitter, &name, &job_shape, &job_cancel, &*wake)?;
                 if clip.hands.is_empty() {
                     return Err(format!("{name}: no hand in any file"));
                 }
@@ -206,17 +225,22 @@ impl VideoJob {
             rx,
             done,
             total: None,
+            shape,
             cancel,
             path,
         }
     }
 
-    /// Frames tracked so far, and the number the video states (when it does).
-    pub fn progress(&self) -> (usize, Option<usize>) {
-        (self.done.load(Ordering::Relaxed), self.total)
+    /// Frames tracked so far (and the number the video states), or once they are all
+    /// tracked, the hands fitted again with the clip's shape.
+    pub fn progress(&self) -> JobProgress {
+        match self.shape.1.load(Ordering::Relaxed) {
+            0 => JobProgress::Frames(self.done.load(Ordering::Relaxed), self.total),
+            n => JobProgress::Shape(self.shape.0.load(Ordering::Relaxed), n),
+        }
     }
 
-    /// Asks the job to stop at the next frame (it then reports "cancelled").
+    /// Asks the job to stop at the next frame or batch (it then reports "cancelled").
     pub fn cancel(&self) {
         self.cancel.store(true, Ordering::Relaxed);
     }
@@ -231,9 +255,25 @@ impl VideoJob {
     }
 }
 
-/// A fitter's frames cleaned into a clip (no track where no hand was found), with each
-/// side's fitted 2D keypoints per frame.
-fn finish(fitter: &mut VideoFitter, name: &str) -> Result<(Recording, SeenSides), String> {
+/// A fitter's frames with the clip's one shape ([`VideoFitter::share_shape_with`], counted in
+/// `shape`, stopped by `cancel`), cleaned into a clip (no track where no hand was found), with
+/// each side's fitted 2D keypoints per frame.
+fn finish(
+    fitter: &mut VideoFitter,
+    name: &str,
+    shape: &ShapeCount,
+    cancel: &AtomicBool,
+    wake: &(dyn Fn() + Send + Sync),
+) -> Result<(Recording, SeenSides), String> {
+    let mut progress = |done: usize, total: usize| {
+        shape.0.store(done, Ordering::Relaxed);
+        shape.1.store(total, Ordering::Relaxed);
+        wake();
+        !cancel.load(Ordering::Relaxed)
+    };
+    if let Err(VideoFitError::Cancelled) = fitter.share_shape_with(&mut progress) {
+        return Err(format!("{name}: cancelled"));
+    }
     let clip = match fitter.recording() {
         Err(VideoFitError::NoHands) => Recording::new(Format::Phrit),
         raw => {

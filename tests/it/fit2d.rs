@@ -742,16 +742,33 @@ fn a_clip_is_fitted_with_one_shape_and_keeps_a_keypoint_never_seen() {
             };
             fitter.push_keypoints(&[seen], i as f32 / 30.0);
         }
+        let scale_of = |f: &VideoFitter| -> Vec<f32> {
+            f.frames()
+                .iter()
+                .flat_map(|f| f.hands.iter().map(|h| h.fit.params[SCALE]))
+                .collect()
+        };
+        if clip_shape {
+            // Cancelled at its first report: the frames as they were, and it runs again later.
+            let before = scale_of(&fitter);
+            let mut reports = Vec::new();
+            let cancelled = fitter.share_shape_with(&mut |done, total| {
+                reports.push((done, total));
+                false
+            });
+            assert!(matches!(
+                cancelled,
+                Err(phrit::fit::VideoFitError::Cancelled)
+            ));
+            assert_eq!(reports, [(15, 15)]);
+            assert_eq!(scale_of(&fitter), before);
+        }
         let rec = fitter.recording().unwrap();
         assert_eq!(rec.hands.len(), 1);
         assert_eq!(rec.hands[0].frames.len(), 15);
         assert!(rec.hands[0].frames.iter().flatten().all(|p| p.is_finite()));
         // The spread of the frames' overall scale (log).
-        let scales: Vec<f32> = fitter
-            .frames()
-            .iter()
-            .flat_map(|f| f.hands.iter().map(|h| h.fit.params[SCALE]))
-            .collect();
+        let scales = scale_of(&fitter);
         assert_eq!(scales.len(), 15);
         let (lo, hi) = scales
             .iter()

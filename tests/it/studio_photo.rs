@@ -778,3 +778,40 @@ fn a_hand_the_detector_misses_is_found_in_a_box_drawn_on_the_photo() {
     assert!(!h.state().fitting());
     assert!(!h.state().in_photo_view(), "the drag orbited");
 }
+
+#[test]
+fn a_video_job_reports_the_clips_shape_and_cancels() {
+    use phrit::studio::videojob::{JobProgress, VideoJob};
+    use std::sync::Arc;
+    let rest = common::template().rest;
+    let video = detector_data().join("pan.mp4");
+    let wait = |job: &VideoJob| loop {
+        if let Some(r) = job.poll() {
+            break r;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let job = VideoJob::start(
+        video.clone(),
+        rest.clone(),
+        None,
+        Vec::new(),
+        Arc::new(|| {}),
+    )
+    .unwrap();
+    assert!(matches!(job.progress(), JobProgress::Frames(_, Some(24))));
+    let tracked = wait(&job).unwrap();
+    let hands: usize = tracked
+        .seen
+        .iter()
+        .map(|(_, f)| f.iter().flatten().count())
+        .sum();
+    assert!(hands >= 24, "{hands} hands seen");
+    // The last stage was the clip's one shape, every hand of every frame fitted again.
+    assert_eq!(job.progress(), JobProgress::Shape(hands, hands));
+    // Cancelled at once: an error that says so, and nothing else.
+    let job = VideoJob::start(video, rest, None, Vec::new(), Arc::new(|| {})).unwrap();
+    job.cancel();
+    let e = wait(&job).unwrap_err();
+    assert!(e.ends_with("cancelled"), "{e}");
+}

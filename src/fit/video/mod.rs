@@ -180,6 +180,9 @@ pub fn lift_keypoint_folder(
     Ok((fitter, notes))
 }
 
+/// How many hands [`VideoFitter::share_shape_with`] fits again between two progress reports.
+const SHAPE_BATCH: usize = 32;
+
 /// A hand's 2D keypoints' confidence, as given.
 type Seen = [f32; NUM_KEYPOINTS];
 
@@ -412,12 +415,23 @@ impl VideoFitter {
     /// proportions given; a refit that fails keeps the first fit. [`VideoFitter::recording`]
     /// calls it.
     pub fn share_shape(&mut self) {
-        if std::mem::replace(&mut self.shared, true)
-            || !self.options.clip_shape
-            || self.options.proportions.is_some()
-        {
-            return;
+        // Without a cancel, it cannot fail.
+        let _ = self.share_shape_with(&mut |_, _| true);
+    }
+
+    /// [`VideoFitter::share_shape`] with `progress(done, total)` (hands refitted) after each
+    /// batch; `false` from it cancels: [`VideoFitError::Cancelled`], the frames as they were,
+    /// and a later call starts over.
+    pub fn share_shape_with(
+        &mut self,
+        progress: &mut dyn FnMut(usize, usize) -> bool,
+    ) -> Result<(), VideoFitError> {
+        if self.shared || !self.options.clip_shape || self.options.proportions.is_some() {
+            self.shared = true;
+            return Ok(());
         }
+        // Each side's hands, (frame, index in it), and the prior they are fitted again with.
+        let mut plan: Vec<((usize, usize), ShapePrior)> = Vec::new();
         for side in [Hand::Right, Hand::Left] {
             let at: Vec<(usize, usize)> = self
                 .frames
@@ -447,29 +461,35 @@ impl VideoFitter {
             } else {
                 continue;
             };
-            let refits: Vec<Option<ImageFit>> = {
-                use rayon::prelude::*;
-                hands
-                    .par_iter()
-                    .map(|h| {
-                        fit_image_from(
-                            &self.template_rest,
-                            &self.camera,
-                            &h.observation,
-                            &prior,
-                            &self.options.fit,
-                            &h.fit,
-                        )
-                        .ok()
-                    })
-                    .collect()
-            };
-            for ((i, j), refit) in at.into_iter().zip(refits) {
-                if let Some(fit) = refit {
-                    self.frames[i].hands[j].fit = fit;
-                }
+            plan.extend(at.into_iter().map(|ij| (ij, prior.clone())));
+        }
+        let total = plan.len();
+        let mut refits: Vec<Option<ImageFit>> = Vec::with_capacity(total);
+        for batch in plan.chunks(SHAPE_BATCH) {
+            use rayon::prelude::*;
+            refits.par_extend(batch.par_iter().map(|&((i, j), ref prior)| {
+                let h = &self.frames[i].hands[j];
+                fit_image_from(
+                    &self.template_rest,
+                    &self.camera,
+                    &h.observation,
+                    prior,
+                    &self.options.fit,
+                    &h.fit,
+                )
+                .ok()
+            }));
+            if !progress(refits.len(), total) {
+                return Err(VideoFitError::Cancelled);
             }
         }
+        for (((i, j), _), refit) in plan.into_iter().zip(refits) {
+            if let Some(fit) = refit {
+                self.frames[i].hands[j].fit = fit;
+            }
+        }
+        self.shared = true;
+        Ok(())
     }
 
     /// The fitted hands as a recording: one track per side that was fitted in any frame
