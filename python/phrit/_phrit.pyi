@@ -2,7 +2,7 @@
 
 from os import PathLike
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -178,6 +178,7 @@ def track(
     fps: float = 30.0,
     proportions: Optional[Any] = None,
     each_frame_shape: bool = False,
+    progress: Optional[Callable[[str, int, Optional[int]], Any]] = None,
 ) -> Dict[str, Any]: ...
 def write_pose(
     path: _Path,

@@ -93,6 +93,7 @@ struct TrackArgs<'py> {
     fps: f32,
     proportions: Option<Bound<'py, PyAny>>,
     each_frame_shape: bool,
+    progress: Option<Bound<'py, PyAny>>,
 }
 
 impl<'py> TrackArgs<'py> {
@@ -112,6 +113,7 @@ impl<'py> TrackArgs<'py> {
             "fps",
             "proportions",
             "each_frame_shape",
+            "progress",
         ],
         required: 1,
     };
@@ -133,6 +135,7 @@ impl<'py> TrackArgs<'py> {
             fps: a.or("fps", 30.0)?,
             proportions: a.or("proportions", None)?,
             each_frame_shape: a.or("each_frame_shape", false)?,
+            progress: a.or("progress", None)?,
         })
     }
 }
@@ -215,10 +218,14 @@ fn folder_camera(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<(Camera, String)>
 /// `proportions`, the hand's own keypoints in any pose (as `Model.fit_image` takes them),
 /// binds every frame's fit of either hand. Each side's frames are fitted with one shape, the
 /// clip's own; `each_frame_shape=True` keeps each frame's own (`--each-frame-shape`).
+/// `progress`, a callable, is called as `progress(stage, done, total)` after each frame
+/// (`stage` `"frames"`, `total` the video's frame count or `None`) and each batch of the
+/// clip's shape (`"shape"`, hands refitted of `total`); returning `False` stops the work with
+/// `phrit.Error`. Ctrl-C (`KeyboardInterrupt`) stops it at the next frame or batch too.
 #[pyfunction]
 #[pyo3(signature = (*args, **kwargs))]
 #[pyo3(
-    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None, fps=30.0, proportions=None, each_frame_shape=False)"#
+    text_signature = r#"(video, out=None, camera=None, max_hands=2, palm_interval=5, min_confidence=0.3, world=True, smooth="offline", frames=None, boxes=None, fps=30.0, proportions=None, each_frame_shape=False, progress=None)"#
 )]
 pub fn track<'py>(
     args: &Bound<'py, PyTuple>,
@@ -239,7 +246,17 @@ pub fn track<'py>(
         fps,
         proportions,
         each_frame_shape,
+        progress,
     } = TrackArgs::bind(args, kwargs)?;
+    if let Some(p) = &progress
+        && !p.is_callable()
+    {
+        return Err(input("progress must be a callable: progress(stage, done, total)").into());
+    }
+    let mut report = Report {
+        progress: progress.map(Bound::unbind),
+        raised: None,
+    };
     let first_boxes = crate::detect::hand_boxes(boxes)?;
     let proportions = self::proportions(proportions.as_ref())?;
     if max_hands == 0 || palm_interval == 0 {
@@ -269,7 +286,7 @@ pub fn track<'py>(
         let cam = self::camera(camera.as_ref(), reader.size)?;
         Source::Video(Box::new(reader), cam)
     };
-    let (clip, fitted) = py.detach(|| -> Res<_> {
+    let result = py.detach(|| -> Res<_> {
         let t = phrit::Template::bundled().map_err(other)?;
         let options = VideoFitOptions {
             detector: DetectorOptions {
@@ -287,8 +304,11 @@ pub fn track<'py>(
         let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
         let mut fitter = match source {
             Source::Folder(f) => {
-                lift_keypoint_folder(&f, &t.rest, prior, options, &mut |_, _| true)
-                    .map_err(|e| match e {
+                lift_keypoint_folder(&f, &t.rest, prior, options, &mut |done, total| {
+                    report.call("frames", done, Some(total))
+                })
+                .map_err(|e| match e {
+                        phrit::fit::VideoFitError::Cancelled => cancelled(&name),
                         phrit::fit::VideoFitError::NoImageSize => input(format!(
                             "{name}: its files do not state the image's size: give camera= (a K.json, or a dict with width and height)"
                         )),
@@ -299,6 +319,7 @@ pub fn track<'py>(
             Source::Video(mut reader, cam) => {
                 let mut fitter = VideoFitter::new(detector()?, cam, &t.rest, prior, options);
                 let limit = frames.unwrap_or(usize::MAX);
+                let total = reader.frame_count.map(|n| n.min(limit));
                 while fitter.frames().len() < limit {
                     let Some((frame, time)) =
                         reader.next_frame().map_err(|e| input(e.to_string()))?
@@ -308,10 +329,16 @@ pub fn track<'py>(
                     fitter
                         .push(&frame, time as f32)
                         .map_err(|e| input(format!("{name}: {e}")))?;
+                    if !report.call("frames", fitter.frames().len(), total) {
+                        return Err(cancelled(&name));
+                    }
                 }
                 fitter
             }
         };
+        fitter
+            .share_shape_with(&mut |done, total| report.call("shape", done, Some(total)))
+            .map_err(|_| cancelled(&name))?;
         let raw = fitter.recording().map_err(|e| match e {
             phrit::fit::VideoFitError::NoHands if folder => input(format!("{name}: {e}")),
             phrit::fit::VideoFitError::NoHands => input(format!(
@@ -341,7 +368,11 @@ pub fn track<'py>(
             })
             .collect();
         Ok((clip, fitted))
-    })?;
+    });
+    if let Some(e) = report.raised {
+        return Err(e);
+    }
+    let (clip, fitted) = result?;
     let d = crate::formats::recording_dict(py, &clip, None)?;
     let seen = PyDict::new(py);
     for (hand, v) in fitted {
@@ -349,6 +380,42 @@ pub fn track<'py>(
     }
     d.set_item("fitted", seen)?;
     Ok(d)
+}
+
+/// `track`'s `progress` callable, and what it (or Ctrl-C) raised.
+struct Report {
+    progress: Option<Py<PyAny>>,
+    raised: Option<PyErr>,
+}
+
+impl Report {
+    /// Takes the interpreter for a moment: a pending signal (Ctrl-C) or an exception from
+    /// `progress`, kept for the caller, or `False` returned from it stops the work (`false`).
+    fn call(&mut self, stage: &str, done: usize, total: Option<usize>) -> bool {
+        if self.raised.is_some() {
+            return false;
+        }
+        Python::attach(|py| {
+            let r = py.check_signals().and_then(|()| match &self.progress {
+                Some(p) => p
+                    .call1(py, (stage, done, total))
+                    .map(|v| !v.bind(py).is(pyo3::types::PyBool::new(py, false))),
+                None => Ok(true),
+            });
+            r.unwrap_or_else(|e| {
+                self.raised = Some(e);
+                false
+            })
+        })
+    }
+}
+
+/// The error of a track stopped by its `progress`.
+fn cancelled(name: &str) -> Fail {
+    Fail {
+        kind: Kind::Other,
+        msg: format!("{name}: cancelled (progress returned False)"),
+    }
 }
 
 /// Where `track`'s frames come from.

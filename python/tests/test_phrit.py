@@ -665,6 +665,32 @@ def test_track_gives_the_cli_clip(cli, tmp_path):
         phrit.track(tmp_path / "py.json")  # not a video
 
 
+def test_track_reports_progress_and_stops_when_asked():
+    video = PHOTOS / "pan.mp4"
+    seen = []
+    clip = phrit.track(video, frames=6, progress=lambda *a: seen.append(a))
+    frames = [a for a in seen if a[0] == "frames"]
+    assert frames == [("frames", i, 6) for i in range(1, 7)]
+    shape = [a for a in seen if a[0] == "shape"]
+    # Every hand of a side seen in 5 frames or more fitted again (here the left's 6).
+    assert shape and shape[-1] == ("shape", 6, 6), shape
+    assert clip["fitted"]["left"].sum() == 6
+    # False stops it: phrit.Error, not a clip.
+    with pytest.raises(phrit.Error, match="cancelled"):
+        phrit.track(video, frames=6, progress=lambda stage, done, total: done < 3)
+    # An exception in the callable comes back as it was raised (as Ctrl-C's would).
+    class Stop(Exception):
+        pass
+
+    def stop(stage, done, total):
+        raise Stop(stage)
+
+    with pytest.raises(Stop, match="frames"):
+        phrit.track(video, frames=6, progress=stop)
+    with pytest.raises(phrit.InputError, match="callable"):
+        phrit.track(video, frames=6, progress=3)
+
+
 OPENPOSE = Path(__file__).resolve().parents[2] / "tests" / "data" / "formats" / "openpose"
 
 

@@ -4,8 +4,8 @@
 //! and returns a cleaner one with the same frames and timing.
 //!
 //! The pipeline ([`clean()`]), per hand track:
-//! 1. [`outliers`]: keypoints far from their temporal median count as missing and are refilled
-//!    in time ([`crate::formats::fill_gaps`]).
+//! 1. [`outliers`]: keypoints (each frame relative to its centre) far from their temporal
+//!    median count as missing and are refilled in time ([`crate::formats::fill_gaps`]).
 //! 2. [`clip`]: one set of 20 bone lengths per clip (the per-bone median), and every frame
 //!    re-posed to it, keeping each bone's direction.
 //! 3. [`smooth`]: an online One-Euro filter or an offline zero-lag local regression, run on the

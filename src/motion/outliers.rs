@@ -1,6 +1,7 @@
 //! Outlier keypoints: a detector's occasional wild keypoint (a fingertip snapping to the wrong
-//! finger for one frame) is found against the keypoint's temporal median, treated as missing
-//! and refilled in time with [`crate::formats::fill_gaps`].
+//! finger for one frame) is found against the keypoint's temporal median, each frame taken
+//! relative to its own centre (a whole hand shifted is not a wild keypoint), treated as
+//! missing and refilled in time with [`crate::formats::fill_gaps`].
 
 use glam::Vec3;
 
@@ -63,16 +64,33 @@ pub fn find_outliers(frames: &[Frame], opts: &OutlierOptions) -> Vec<[bool; NUM_
     out
 }
 
+/// A frame's centre: the component-wise median of its finite keypoints (0 where none is).
+fn centre(frame: &Frame) -> Vec3 {
+    let axis = |k: usize| {
+        let mut v: Vec<f32> = frame.iter().map(|p| p[k]).collect();
+        median(&mut v).unwrap_or(0.0)
+    };
+    Vec3::new(axis(0), axis(1), axis(2))
+}
+
 /// Replaces outlier keypoints by interpolation in time from their valid neighbours
-/// (`valid`: usable as read, e.g. confidence above zero). Returns the outlier mask and how
-/// many keypoints were rejected.
+/// (`valid`: usable as read, e.g. confidence above zero), each frame taken relative to its
+/// centre. Returns the outlier mask and how many keypoints were rejected.
 pub fn reject_outliers(
     frames: &mut [Frame],
     valid: &[[bool; NUM_KEYPOINTS]],
     times: Option<&[f32]>,
     opts: &OutlierOptions,
 ) -> (Vec<[bool; NUM_KEYPOINTS]>, usize) {
-    let mask = find_outliers(frames, opts);
+    // Each frame relative to its own centre: the hand's shape, not its place, is what a wild
+    // keypoint breaks (a whole frame a little nearer the camera is the smoother's to mend).
+    let centres: Vec<Vec3> = frames.iter().map(centre).collect();
+    let relative: Vec<Frame> = frames
+        .iter()
+        .zip(&centres)
+        .map(|(f, c)| f.map(|p| p - *c))
+        .collect();
+    let mask = find_outliers(&relative, opts);
     let rejected = mask.iter().flatten().filter(|&&m| m).count();
     if rejected == 0 {
         return (mask, 0);
@@ -86,16 +104,18 @@ pub fn reject_outliers(
             })
             .collect()
     };
-    let mut work = frames.to_vec();
+    let mut work = relative.clone();
     // A keypoint left with no valid frame falls back to ignoring `valid` (its earlier
     // gap-filled values count), and failing that is kept as it is.
     if crate::formats::fill_gaps(&mut work, &keep(true), times).is_err() {
-        work = frames.to_vec();
+        work = relative;
         if crate::formats::fill_gaps(&mut work, &keep(false), times).is_err() {
             return (mask, 0);
         }
     }
-    frames.copy_from_slice(&work);
+    for ((f, w), c) in frames.iter_mut().zip(&work).zip(&centres) {
+        *f = w.map(|p| p + *c);
+    }
     (mask, rejected)
 }
 
@@ -116,5 +136,26 @@ mod tests {
         assert_eq!(n, 1);
         assert!(mask[7][4]);
         assert_relative_eq!(frames[7][4], clean[7][4], epsilon = 1e-6);
+    }
+
+    #[test]
+    fn a_whole_frame_shifted_is_not_an_outlier_but_its_spike_is() {
+        let mut frames: Vec<Frame> = (0..20)
+            .map(|i| std::array::from_fn(|j| Vec3::new(i as f32 * 0.001, j as f32 * 0.01, 0.0)))
+            .collect();
+        // Frame 7 a centimetre and a half further away (a fitted video's depth wobbles), and
+        // one of its keypoints also 2 cm off the hand.
+        for p in &mut frames[7] {
+            p.z += 0.015;
+        }
+        let shifted = frames[7];
+        frames[7][4] += Vec3::new(0.0, 0.02, 0.0);
+        let valid = vec![[true; NUM_KEYPOINTS]; 20];
+        let (mask, n) = reject_outliers(&mut frames, &valid, None, &OutlierOptions::default());
+        assert_eq!(n, 1, "{mask:?}");
+        assert!(mask[7][4]);
+        // Refilled where it belongs in its own (shifted) frame.
+        assert_relative_eq!(frames[7][4], shifted[4], epsilon = 1e-6);
+        assert_eq!(frames[7][5], shifted[5]);
     }
 }
