@@ -384,8 +384,9 @@ impl Model {
     /// `(x0, y0, x1, y1)` pixel boxes, one hand each) fits the hand in each box instead, for
     /// hands the palm detector misses (`hand` then names a single box's side). `proportions`,
     /// the hand's own keypoints in any pose (`(21, 3)` metres, MediaPipe order, of a right
-    /// hand, or `(keypoints, "left")`), binds the fits' bone lengths and palm shape (the pose
-    /// is found, the depth follows); a personal model gives its own. Returns one dict per
+    /// hand, or `(keypoints, "left")`; or a list of such pairs, one of each side, each hand
+    /// taking its side's and else the other's mirrored), binds the fits' bone lengths and palm
+    /// shape (the pose is found, the depth follows); a personal model gives its own. Returns one dict per
     /// hand: `detect`'s keys plus `keypoints3d` `(21, 3)` metres (x right, y down, z forward),
     /// `bone_lengths`, `reprojection_px`, `mean_reprojection_px` and `posed`.
     #[pyo3(signature = (*args, **kwargs))]

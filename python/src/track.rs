@@ -163,6 +163,39 @@ fn proportions(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<Skeleton>> {
     Ok(Some(skeleton))
 }
 
+/// `Model.fit_image`'s `proportions=`: one hand's (as [`proportions`] reads it) or a list of
+/// `(keypoints, side)` pairs, at most one of each side; empty for `None`.
+fn proportions_by_side(obj: Option<&Bound<'_, PyAny>>) -> Res<Vec<Skeleton>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(Vec::new());
+    };
+    let one_pair = obj.extract::<(Bound<'_, PyAny>, String)>().is_ok();
+    let pairs = match obj.extract::<Vec<Bound<'_, PyAny>>>() {
+        Ok(items)
+            if !one_pair
+                && !items.is_empty()
+                && items
+                    .iter()
+                    .all(|i| i.extract::<(Bound<'_, PyAny>, String)>().is_ok()) =>
+        {
+            items
+        }
+        _ => return Ok(proportions(Some(obj))?.into_iter().collect()),
+    };
+    let mut out: Vec<Skeleton> = Vec::new();
+    for pair in &pairs {
+        let skeleton = proportions(Some(pair))?.expect("a pair is not None");
+        if out.iter().any(|s| s.hand() == skeleton.hand()) {
+            return Err(input(format!(
+                "proportions: two of the {} hand; give at most one of each side",
+                skeleton.hand()
+            )));
+        }
+        out.push(skeleton);
+    }
+    Ok(out)
+}
+
 /// A keypoint folder's camera: a `K.json` path, a dict with `fx`, `fy`, `cx`, `cy`, `width`
 /// and `height`, or `None` (the default camera of the size the files state).
 fn folder_camera(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<(Camera, String)>> {
@@ -489,13 +522,12 @@ pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py
     } = a;
     let boxes = crate::detect::hand_boxes(boxes)?;
     // Given, or a personal model's own.
-    let proportions = match self::proportions(proportions.as_ref())? {
-        Some(p) => Some(p),
-        None => match model.model.as_ref().and_then(|m| m.dir.as_deref()) {
-            Some(dir) => phrit::personal::proportions(dir).map_err(|e| input(e.to_string()))?,
-            None => None,
-        },
-    };
+    let mut proportions = proportions_by_side(proportions.as_ref())?;
+    if proportions.is_empty()
+        && let Some(dir) = model.model.as_ref().and_then(|m| m.dir.as_deref())
+    {
+        proportions.extend(phrit::personal::proportions(dir).map_err(|e| input(e.to_string()))?);
+    }
     let image = &image;
     let resolution = Some(resolution);
     let hand = hand.as_deref();
@@ -512,7 +544,7 @@ pub fn fit_image<'py>(model: &Model, a: FitImageArgs<'py>) -> PyResult<Bound<'py
             boxes,
             min_confidence,
             world_prior: world,
-            proportions: proportions.into_iter().collect(),
+            proportions,
             ..PhotoFitOptions::default()
         };
         let found = fit_photo(detector()?, &img, &cam, &t.rest, &prior, &options)

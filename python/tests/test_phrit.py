@@ -636,6 +636,15 @@ def test_the_hands_own_proportions_bind_the_fit_like_the_cli(cli, tmp_path):
     (left_given,) = model.fit_image(image, camera=camera, boxes=[box],
                                     proportions=(mirrored, "left"))
     np.testing.assert_allclose(left_given["keypoints3d"], fitted["keypoints3d"], atol=2e-3)
+    # One of each side: the right hand takes the right's, not the other's (here a smaller hand).
+    (both,) = model.fit_image(image, camera=camera, boxes=[box],
+                              proportions=[(mirrored * 0.8, "left"), (own, "right")])
+    np.testing.assert_allclose(both["keypoints3d"], fitted["keypoints3d"], atol=1e-6)
+    (other,) = model.fit_image(image, camera=camera, boxes=[box],
+                               proportions=[(mirrored * 0.8, "left")])
+    assert abs(_bones(other["keypoints3d"]).sum() / _bones(own).sum() - 0.8) < 0.05
+    with pytest.raises(phrit.InputError, match="two of the right hand"):
+        model.fit_image(image, boxes=[box], proportions=[(own, "right"), (own, "right")])
     for bad in (own[:20], np.full((21, 3), np.nan), np.stack([own, own])):
         with pytest.raises(phrit.InputError, match="proportions"):
             model.fit_image(image, boxes=[box], proportions=bad)
