@@ -115,30 +115,35 @@ pub(super) fn read_skeleton(path: &Path, args: &ReadArgs) -> Result<Skeleton> {
     Ok(s.remove(0))
 }
 
-/// The hand's own skeleton whose proportions bind a photo's or a video's fit: `file`'s
-/// (`--proportions`: a one-hand file's hand, or of a two-hand file the side `hand`, default
-/// right), else the personal model's in `model_dir` (`--model`, said in a note); `None`
-/// otherwise.
+/// The hand's own skeletons whose proportions bind a photo's or a video's fit: `file`'s
+/// (`--proportions`: a one-hand file's hand; of a two-hand file both hands when `both` and no
+/// `hand` is named (the right first), else the side `hand`, default right), else the personal
+/// model's in `model_dir` (`--model`, said in a note); none otherwise.
 pub(super) fn hand_proportions(
     file: Option<&Path>,
     model_dir: Option<&Path>,
     hand: Option<Hand>,
-) -> Result<Option<Skeleton>> {
+    both: bool,
+) -> Result<Vec<Skeleton>> {
     if let Some(path) = file {
         let read = || {
             let rec = read_recording(path, &ReadArgs::default().options())?;
-            let args = match rec.hands.len() {
-                1 => ReadArgs::default(),
-                _ => ReadArgs::for_hand(hand.unwrap_or(Hand::Right)),
+            let two = rec.hands.len() > 1;
+            let args = match hand {
+                Some(h) if two => ReadArgs::for_hand(h),
+                None if two && !both => ReadArgs::for_hand(Hand::Right),
+                _ => ReadArgs::default(),
             };
-            Ok::<_, anyhow::Error>(skeletons_of(&rec, path, &args, false)?.remove(0))
+            let mut skeletons = skeletons_of(&rec, path, &args, both)?;
+            if !both {
+                skeletons.truncate(1);
+            }
+            Ok::<_, anyhow::Error>(skeletons)
         };
-        return read()
-            .map(Some)
-            .with_context(|| format!("--proportions {}", path.display()));
+        return read().with_context(|| format!("--proportions {}", path.display()));
     }
     let Some(dir) = model_dir else {
-        return Ok(None);
+        return Ok(Vec::new());
     };
     let skeleton = phrit::personal::proportions(dir)?;
     if skeleton.is_some() {
@@ -147,7 +152,7 @@ pub(super) fn hand_proportions(
             dir.display()
         );
     }
-    Ok(skeleton)
+    Ok(skeleton.into_iter().collect())
 }
 
 /// The skeletons of one frame (`--frame`, default the first) of a keypoint file: of both

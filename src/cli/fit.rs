@@ -102,7 +102,9 @@ pub struct FitArgs {
     /// With --keypoints2d or --image: this hand's own skeleton in any pose (a pose file or
     /// any 3D keypoint file phrit reads, such as a fit to a scan of the hand): its bone
     /// lengths and palm shape bind the fit, the pose is found, and the depth follows from
-    /// them. A personal model (--model MYHAND) gives its own without this flag.
+    /// them. A two-hand file gives each of a photo's hands its own side's (with --image and
+    /// no --hand; else the --hand side, default right, serving either hand). A personal
+    /// model (--model MYHAND) gives its own without this flag.
     #[arg(long, value_name = "FILE")]
     pub proportions: Option<PathBuf>,
     /// Which hand the scan shows (default right; with --keypoints2d, the file's).

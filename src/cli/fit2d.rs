@@ -45,7 +45,9 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
         a.proportions.as_deref(),
         a.which.model.as_deref(),
         Some(input.keypoints.hand),
-    )?;
+        false,
+    )?
+    .pop();
     let t = Template::bundled()?;
     let prior = ShapePrior::synthetic(&t.rest, PRIOR_SAMPLES);
     let obs = input.observation(world, proportions);

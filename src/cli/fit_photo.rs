@@ -59,9 +59,13 @@ pub(super) fn run(a: &FitArgs) -> Result<()> {
         hand: a.hand,
         boxes: a.boxes.clone(),
         min_confidence: a.min_confidence,
-        proportions: hand_proportions(a.proportions.as_deref(), a.which.model.as_deref(), a.hand)?
-            .into_iter()
-            .collect(),
+        // A two-hand file gives each hand its own, unless --hand keeps one side.
+        proportions: hand_proportions(
+            a.proportions.as_deref(),
+            a.which.model.as_deref(),
+            a.hand,
+            a.hand.is_none(),
+        )?,
         fit: a.image_fit_options()?,
         ..PhotoFitOptions::default()
     };

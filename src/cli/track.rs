@@ -190,7 +190,9 @@ fn fit_options(a: &TrackArgs) -> Result<VideoFitOptions> {
             a.proportions.as_deref(),
             a.model.which.model.as_deref(),
             None,
-        )?,
+            false,
+        )?
+        .pop(),
         ..VideoFitOptions::default()
     })
 }

@@ -710,3 +710,77 @@ fn phrit_track_lifts_a_folder_of_openpose_2d_keypoints_to_a_clip() {
         );
     }
 }
+
+#[test]
+fn fit_image_takes_each_hands_own_proportions_from_a_two_hand_file() {
+    // InterHand2.6M's left hand seen from its back, fitted from a box around it, with a
+    // proportions file holding both of a person's hands: the left hand its true skeleton,
+    // the right a smaller one. The photo's left hand must take the left's.
+    let set = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d");
+    let photos = phrit::fit::photo::photo_eval::read_photo_set(&set).unwrap();
+    let photo = photos
+        .iter()
+        .find(|p| p.path.ends_with("image29590.jpg"))
+        .unwrap();
+    let truth = &photo.hands[0];
+    assert_eq!(truth.hand, Hand::Left);
+    let pts = truth.keypoints.map(|p| photo.camera.project(p).unwrap());
+    let (lo, hi) = pts
+        .iter()
+        .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("K.json"), photo.camera.to_json()).unwrap();
+    let rows = |kp: Vec<glam::Vec3>| -> Value { kp.iter().map(|p| vec![p.x, p.y, p.z]).collect() };
+    let smaller_right: Vec<glam::Vec3> = truth
+        .keypoints
+        .iter()
+        .map(|p| *p * glam::Vec3::new(-0.8, 0.8, 0.8))
+        .collect();
+    let file = serde_json::json!({
+        "order": "mediapipe",
+        "units": "m",
+        "hands": {
+            "right": [{"keypoints": rows(smaller_right)}],
+            "left": [{"keypoints": rows(truth.keypoints.to_vec())}],
+        }
+    });
+    std::fs::write(d.join("both.json"), file.to_string()).unwrap();
+    let mut one = file.clone();
+    one["hands"].as_object_mut().unwrap().remove("left");
+    std::fs::write(d.join("right.json"), one.to_string()).unwrap();
+    let bones =
+        |kp: &[glam::Vec3; 21], hand| phrit::Skeleton::new(*kp, hand).unwrap().bone_lengths();
+    let fit = |proportions: &str| {
+        let b = phrit::detector::HandBox::new(lo, hi).unwrap().to_string();
+        let args = [
+            "fit",
+            "--image",
+            photo.path.to_str().unwrap(),
+            "--camera",
+            "K.json",
+            "--box",
+            b.as_str(),
+            "--proportions",
+            proportions,
+            "--out",
+            "hand.glb",
+            "--lbs",
+        ];
+        let o = phrit(&args, d);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let rec = phrit::formats::read(&d.join("hand.pose.json"), &Default::default()).unwrap();
+        let left = rec.hands.iter().find(|t| t.hand == Hand::Left).unwrap();
+        let own = bones(&truth.keypoints, Hand::Left);
+        let got = bones(&left.frames[0], Hand::Left);
+        got.iter().zip(own).map(|(a, b)| a / b).sum::<f32>() / 20.0
+    };
+    let each = fit("both.json");
+    assert!(
+        (each - 1.0).abs() < 0.03,
+        "the left hand's bones at {each} of its own"
+    );
+    // A file of the right hand alone binds the left too, mirrored.
+    let mirrored = fit("right.json");
+    assert!((mirrored - 0.8).abs() < 0.03, "{mirrored}");
+}
