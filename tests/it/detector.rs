@@ -403,21 +403,34 @@ fn phrit_track_follows_both_hands_into_one_skeleton_clip() {
     assert!(!dir.path().join("x.json").exists());
 }
 
+/// The photo `name` of `tests/data/photos3d`, its first hand's projected true keypoints and
+/// their bounds (px).
+fn truth_photo(
+    name: &str,
+) -> (
+    phrit::fit::photo::photo_eval::TruthPhoto,
+    [Vec2; 21],
+    (Vec2, Vec2),
+) {
+    let set = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d");
+    let photos = phrit::fit::photo::photo_eval::read_photo_set(&set).unwrap();
+    let photo = photos.into_iter().find(|p| p.path.ends_with(name)).unwrap();
+    let pts = photo.hands[0]
+        .keypoints
+        .map(|p| photo.camera.project(p).unwrap());
+    let bounds = pts
+        .iter()
+        .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    (photo, pts, bounds)
+}
+
 #[test]
 fn a_hand_the_palm_detector_misses_is_found_in_its_box() {
     // InterHand2.6M's thumb-up: a grey close-up that MediaPipe's palm detector (and its own
     // package) misses; a box around the hand lets the landmark model find it.
-    let set = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d");
-    let photos = phrit::fit::photo::photo_eval::read_photo_set(&set).unwrap();
-    let photo = photos
-        .iter()
-        .find(|p| p.path.ends_with("image2017.jpg"))
-        .unwrap();
+    let (photo, pts, (lo, hi)) = truth_photo("image2017.jpg");
+    let set = photo.path.parent().unwrap().to_path_buf();
     let truth = &photo.hands[0];
-    let pts = truth.keypoints.map(|p| photo.camera.project(p).unwrap());
-    let (lo, hi) = pts
-        .iter()
-        .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
     let image = read_image(&photo.path).unwrap();
     let detector = Detector::new(DetectorOptions::default()).unwrap();
     assert!(detector.detect(&image).unwrap().is_empty());
@@ -716,18 +729,9 @@ fn fit_image_takes_each_hands_own_proportions_from_a_two_hand_file() {
     // InterHand2.6M's left hand seen from its back, fitted from a box around it, with a
     // proportions file holding both of a person's hands: the left hand its true skeleton,
     // the right a smaller one. The photo's left hand must take the left's.
-    let set = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/photos3d");
-    let photos = phrit::fit::photo::photo_eval::read_photo_set(&set).unwrap();
-    let photo = photos
-        .iter()
-        .find(|p| p.path.ends_with("image29590.jpg"))
-        .unwrap();
+    let (photo, _, (lo, hi)) = truth_photo("image29590.jpg");
     let truth = &photo.hands[0];
     assert_eq!(truth.hand, Hand::Left);
-    let pts = truth.keypoints.map(|p| photo.camera.project(p).unwrap());
-    let (lo, hi) = pts
-        .iter()
-        .fold((pts[0], pts[0]), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("K.json"), photo.camera.to_json()).unwrap();
