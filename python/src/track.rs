@@ -169,11 +169,10 @@ fn proportions_by_side(obj: Option<&Bound<'_, PyAny>>) -> Res<Vec<Skeleton>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
         return Ok(Vec::new());
     };
-    let one_pair = obj.extract::<(Bound<'_, PyAny>, String)>().is_ok();
+    // A single `(keypoints, side)` pair is not a list of pairs: its side is no pair.
     let pairs = match obj.extract::<Vec<Bound<'_, PyAny>>>() {
         Ok(items)
-            if !one_pair
-                && !items.is_empty()
+            if !items.is_empty()
                 && items
                     .iter()
                     .all(|i| i.extract::<(Bound<'_, PyAny>, String)>().is_ok()) =>

@@ -134,11 +134,7 @@ pub(super) fn hand_proportions(
                 None if two && !both => ReadArgs::for_hand(Hand::Right),
                 _ => ReadArgs::default(),
             };
-            let mut skeletons = skeletons_of(&rec, path, &args, both)?;
-            if !both {
-                skeletons.truncate(1);
-            }
-            Ok::<_, anyhow::Error>(skeletons)
+            skeletons_of(&rec, path, &args, both)
         };
         return read().with_context(|| format!("--proportions {}", path.display()));
     }

@@ -31,16 +31,23 @@ impl Default for OutlierOptions {
     }
 }
 
+/// The component-wise median of `points` (of their finite coordinates; `fallback`'s where an
+/// axis has none).
+fn component_median(points: &[Vec3], fallback: Vec3) -> Vec3 {
+    let axis = |k: usize| {
+        let mut v: Vec<f32> = points.iter().map(|p| p[k]).collect();
+        median(&mut v).unwrap_or(fallback[k])
+    };
+    Vec3::new(axis(0), axis(1), axis(2))
+}
+
 /// The component-wise median of keypoint `j` over frames `i - h ..= i + h` (clamped to the
 /// clip).
 fn temporal_median(frames: &[Frame], i: usize, j: usize, h: usize) -> Vec3 {
     let lo = i.saturating_sub(h);
     let hi = (i + h + 1).min(frames.len());
-    let axis = |k: usize| {
-        let mut v: Vec<f32> = frames[lo..hi].iter().map(|f| f[j][k]).collect();
-        median(&mut v).unwrap_or(frames[i][j][k])
-    };
-    Vec3::new(axis(0), axis(1), axis(2))
+    let track: Vec<Vec3> = frames[lo..hi].iter().map(|f| f[j]).collect();
+    component_median(&track, frames[i][j])
 }
 
 /// Per frame and keypoint, whether it is an outlier under `opts`.
@@ -64,15 +71,6 @@ pub fn find_outliers(frames: &[Frame], opts: &OutlierOptions) -> Vec<[bool; NUM_
     out
 }
 
-/// A frame's centre: the component-wise median of its finite keypoints (0 where none is).
-fn centre(frame: &Frame) -> Vec3 {
-    let axis = |k: usize| {
-        let mut v: Vec<f32> = frame.iter().map(|p| p[k]).collect();
-        median(&mut v).unwrap_or(0.0)
-    };
-    Vec3::new(axis(0), axis(1), axis(2))
-}
-
 /// Replaces outlier keypoints by interpolation in time from their valid neighbours
 /// (`valid`: usable as read, e.g. confidence above zero), each frame taken relative to its
 /// centre. Returns the outlier mask and how many keypoints were rejected.
@@ -84,7 +82,10 @@ pub fn reject_outliers(
 ) -> (Vec<[bool; NUM_KEYPOINTS]>, usize) {
     // Each frame relative to its own centre: the hand's shape, not its place, is what a wild
     // keypoint breaks (a whole frame a little nearer the camera is the smoother's to mend).
-    let centres: Vec<Vec3> = frames.iter().map(centre).collect();
+    let centres: Vec<Vec3> = frames
+        .iter()
+        .map(|f| component_median(f, Vec3::ZERO))
+        .collect();
     let relative: Vec<Frame> = frames
         .iter()
         .zip(&centres)

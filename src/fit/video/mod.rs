@@ -430,8 +430,9 @@ impl VideoFitter {
             self.shared = true;
             return Ok(());
         }
-        // Each side's hands, (frame, index in it), and the prior they are fitted again with.
-        let mut plan: Vec<((usize, usize), ShapePrior)> = Vec::new();
+        // Each side's prior, and each hand to fit again: (frame, index in it, its side's prior).
+        let mut priors: Vec<ShapePrior> = Vec::new();
+        let mut plan: Vec<(usize, usize, usize)> = Vec::new();
         for side in [Hand::Right, Hand::Left] {
             let at: Vec<(usize, usize)> = self
                 .frames
@@ -461,19 +462,20 @@ impl VideoFitter {
             } else {
                 continue;
             };
-            plan.extend(at.into_iter().map(|ij| (ij, prior.clone())));
+            plan.extend(at.into_iter().map(|(i, j)| (i, j, priors.len())));
+            priors.push(prior);
         }
         let total = plan.len();
         let mut refits: Vec<Option<ImageFit>> = Vec::with_capacity(total);
         for batch in plan.chunks(SHAPE_BATCH) {
             use rayon::prelude::*;
-            refits.par_extend(batch.par_iter().map(|&((i, j), ref prior)| {
+            refits.par_extend(batch.par_iter().map(|&(i, j, k)| {
                 let h = &self.frames[i].hands[j];
                 fit_image_from(
                     &self.template_rest,
                     &self.camera,
                     &h.observation,
-                    prior,
+                    &priors[k],
                     &self.options.fit,
                     &h.fit,
                 )
@@ -483,7 +485,7 @@ impl VideoFitter {
                 return Err(VideoFitError::Cancelled);
             }
         }
-        for (((i, j), _), refit) in plan.into_iter().zip(refits) {
+        for ((i, j, _), refit) in plan.into_iter().zip(refits) {
             if let Some(fit) = refit {
                 self.frames[i].hands[j].fit = fit;
             }
