@@ -163,7 +163,7 @@ fn proportions(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<Skeleton>> {
     Ok(Some(skeleton))
 }
 
-/// `Model.fit_image`'s `proportions=`: one hand's (as [`proportions`] reads it) or a list of
+/// `Model.fit_image`'s and `track`'s `proportions=`: one hand's (as [`proportions`] reads it) or a list of
 /// `(keypoints, side)` pairs, at most one of each side; empty for `None`.
 fn proportions_by_side(obj: Option<&Bound<'_, PyAny>>) -> Res<Vec<Skeleton>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
@@ -247,8 +247,9 @@ fn folder_camera(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<(Camera, String)>
 /// hands the palm detector misses there and follows them. `video` may also be a folder of
 /// per-frame 2D keypoint files (OpenPose's, as `phrit track FOLDER` lifts them): `camera` then
 /// gives the image's `width` and `height` too (else the files must state them), `fps` the rate.
-/// `proportions`, the hand's own keypoints in any pose (as `Model.fit_image` takes them),
-/// binds every frame's fit of either hand. Each side's frames are fitted with one shape, the
+/// `proportions`, the hand's own keypoints in any pose (as `Model.fit_image` takes them: one
+/// hand's, which binds every frame's fit of either hand, or `(keypoints, side)` pairs, one of
+/// each side, each binding its side's), binds the fits' proportions. Each side's frames are fitted with one shape, the
 /// clip's own; `each_frame_shape=True` keeps each frame's own (`--each-frame-shape`).
 /// `progress`, a callable, is called as `progress(stage, done, total)` after each frame
 /// (`stage` `"frames"`, `total` the video's frame count or `None`) and each batch of the
@@ -290,7 +291,7 @@ pub fn track<'py>(
         raised: None,
     };
     let first_boxes = crate::detect::hand_boxes(boxes)?;
-    let proportions = self::proportions(proportions.as_ref())?;
+    let proportions = proportions_by_side(proportions.as_ref())?;
     if max_hands == 0 || palm_interval == 0 {
         return Err(input("max_hands and palm_interval must be at least 1").into());
     }

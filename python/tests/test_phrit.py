@@ -658,6 +658,10 @@ def test_the_hands_own_proportions_bind_the_fit_like_the_cli(cli, tmp_path):
     clip = phrit.track(video, boxes=[box], proportions=own)
     for frame in clip["hands"]["right"]["keypoints"]:
         assert np.abs(_bones(frame) / _bones(own) - 1).mean() < 0.02
+    # One of each side: the right hand's frames take the right's.
+    clip = phrit.track(video, boxes=[box], proportions=[(mirrored * 0.8, "left"), (own, "right")])
+    for frame in clip["hands"]["right"]["keypoints"]:
+        assert np.abs(_bones(frame) / _bones(own) - 1).mean() < 0.02
 
 
 def test_track_gives_the_cli_clip(cli, tmp_path):

@@ -72,10 +72,11 @@ pub struct TrackArgs {
     #[arg(long = "box", value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true,
           value_parser = phrit::detector::HandBox::parse)]
     pub boxes: Vec<phrit::detector::HandBox>,
-    /// This hand's own skeleton in any pose (a pose file or any 3D keypoint file phrit
-    /// reads): its bone lengths and palm shape bind every frame's fit of either hand (the
-    /// other side mirrored), and the depth follows from them. A personal model (--model
-    /// MYHAND) gives its own without this flag.
+    /// This person's own hand skeleton in any pose (a pose file or any 3D keypoint file phrit
+    /// reads): its bone lengths and palm shape bind every frame's fit, and the depth follows
+    /// from them. A two-hand file gives each hand its own side's; a one-hand file serves
+    /// either hand (the other side mirrored). A personal model (--model MYHAND) gives its own
+    /// without this flag.
     #[arg(long, value_name = "FILE")]
     pub proportions: Option<PathBuf>,
     /// The model and its shape code (for .glb, .gltf, .pc2 and .mp4).
@@ -190,9 +191,8 @@ fn fit_options(a: &TrackArgs) -> Result<VideoFitOptions> {
             a.proportions.as_deref(),
             a.model.which.model.as_deref(),
             None,
-            false,
-        )?
-        .pop(),
+            true,
+        )?,
         ..VideoFitOptions::default()
     })
 }

@@ -118,7 +118,7 @@ impl VideoJob {
                 let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
                 let options = VideoFitOptions {
                     first_boxes: boxes.clone(),
-                    proportions,
+                    proportions: proportions.into_iter().collect(),
                     ..VideoFitOptions::default()
                 };
                 let mut fitter = VideoFitter::new(detector, camera, &rest, prior, options);
@@ -185,7 +185,7 @@ impl VideoJob {
             let result = (|| -> Result<TrackedVideo, String> {
                 let prior = ShapePrior::synthetic(&rest, PRIOR_SAMPLES);
                 let options = VideoFitOptions {
-                    proportions,
+                    proportions: proportions.into_iter().collect(),
                     ..VideoFitOptions::default()
                 };
                 let mut progress = |n: usize, _: usize| {

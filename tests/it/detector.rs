@@ -788,3 +788,59 @@ fn fit_image_takes_each_hands_own_proportions_from_a_two_hand_file() {
     let mirrored = fit("right.json");
     assert!((mirrored - 0.8).abs() < 0.03, "{mirrored}");
 }
+
+#[test]
+fn phrit_track_gives_each_hand_its_own_sides_proportions() {
+    // `pan.mp4`'s two hands, tracked with a proportions file holding both of a person's
+    // hands: the right InterHand2.6M's thumb-up's true skeleton, the left that hand mirrored
+    // and made smaller. Each side's frames must keep its own side's bones.
+    let (photo, _, _) = truth_photo("image2017.jpg");
+    let right = photo.hands[0].keypoints;
+    let left = right.map(|p| p * glam::Vec3::new(-0.85, 0.85, 0.85));
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rows =
+        |kp: &[glam::Vec3; 21]| -> Value { kp.iter().map(|p| vec![p.x, p.y, p.z]).collect() };
+    let file = serde_json::json!({
+        "order": "mediapipe",
+        "units": "m",
+        "hands": {"right": [{"keypoints": rows(&right)}], "left": [{"keypoints": rows(&left)}]},
+    });
+    std::fs::write(d.join("both.json"), file.to_string()).unwrap();
+    let video = data().join("pan.mp4");
+    let args = [
+        "track",
+        video.to_str().unwrap(),
+        "--out",
+        "clip.json",
+        "--frames",
+        "6",
+        "--palm-interval",
+        "1",
+        "--proportions",
+        "both.json",
+    ];
+    let o = phrit(&args, d);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec = phrit::formats::read(&d.join("clip.json"), &Default::default()).unwrap();
+    assert_eq!(rec.hands.len(), 2);
+    for (hand, own) in [(Hand::Right, right), (Hand::Left, left)] {
+        let own = phrit::Skeleton::new(own, hand).unwrap().bone_lengths();
+        let track = rec.hands.iter().find(|t| t.hand == hand).unwrap();
+        let ratio = track
+            .frames
+            .iter()
+            .map(|f| {
+                let got = phrit::Skeleton::new(*f, hand).unwrap().bone_lengths();
+                got.iter().zip(own).map(|(a, b)| a / b).sum::<f32>() / 20.0
+            })
+            .sum::<f32>()
+            / track.frames.len() as f32;
+        // 1.00 and 0.96 (the right hand is half out of the frame); taking the other side's,
+        // mirrored, would be 0.85 or 1.18.
+        assert!(
+            (ratio - 1.0).abs() < 0.05,
+            "the {hand} hand's bones at {ratio} of its own"
+        );
+    }
+}

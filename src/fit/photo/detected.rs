@@ -161,11 +161,8 @@ pub fn fit_photo(
     hands
         .into_iter()
         .map(|d| {
-            let own = options.proportions.iter().find(|s| s.hand() == d.hand);
-            let obs = ImageObservation {
-                proportions: own.or(options.proportions.first()).cloned(),
-                ..ImageObservation::detected(&d, options.min_confidence, options.world_prior)
-            };
+            let obs = ImageObservation::detected(&d, options.min_confidence, options.world_prior)
+                .with_proportions_of(&options.proportions);
             let fit =
                 fit_image(template_rest, camera, &obs, prior, &options.fit).map_err(|error| {
                     PhotoFitError::Fit {

@@ -100,6 +100,15 @@ impl ImageObservation {
             world_from: Origin::Detector,
         }
     }
+
+    /// `self` bound to the proportions of the skeleton of its own side among `skeletons`
+    /// (one person's hands), else of the first one (mirrored); to none when `skeletons` is
+    /// empty.
+    pub fn with_proportions_of(mut self, skeletons: &[Skeleton]) -> ImageObservation {
+        let own = skeletons.iter().find(|s| s.hand() == self.hand);
+        self.proportions = own.or(skeletons.first()).cloned();
+        self
+    }
 }
 
 /// The detector's noise, as the fit takes it (docs/seeing.md): how far its landmarks may be

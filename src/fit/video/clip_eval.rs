@@ -191,7 +191,10 @@ pub fn evaluate_clips(
             let options = VideoFitOptions {
                 fit: opts.clone(),
                 clip_shape: method == ClipMethod::ClipShape,
-                proportions: (method == ClipMethod::Proportions).then(|| clip.skeleton.clone()),
+                proportions: (method == ClipMethod::Proportions)
+                    .then(|| clip.skeleton.clone())
+                    .into_iter()
+                    .collect(),
                 ..VideoFitOptions::default()
             };
             let mut fitter =

@@ -58,12 +58,13 @@ pub struct VideoFitOptions {
     /// Boxes around hands on the first frame (pixels), for hands the palm detector misses:
     /// each is followed from there ([`HandTracker::seed`]).
     pub first_boxes: Vec<crate::detector::HandBox>,
-    /// The hand's own skeleton in any pose (a personal model's, a fit to a scan of it), when
-    /// known: its proportions bind every frame's fit of either hand (the other side's
-    /// mirrored), and with them the depth ([`ImageObservation::proportions`]).
-    pub proportions: Option<Skeleton>,
+    /// The person's own hands' skeletons in any pose (a personal model's, fits to scans of
+    /// them; one of each side at most), when known: each frame's fit of a hand is bound to
+    /// the proportions of the one of its side, else of the first, mirrored, and with them the
+    /// depth ([`ImageObservation::with_proportions_of`]); empty: none.
+    pub proportions: Vec<Skeleton>,
     /// Whether each side's frames are fitted again with one shape, the clip's own
-    /// ([`VideoFitter::share_shape`]); unused when [`VideoFitOptions::proportions`] is given.
+    /// ([`VideoFitter::share_shape`]); unused when [`VideoFitOptions::proportions`] are given.
     pub clip_shape: bool,
 }
 
@@ -89,7 +90,7 @@ impl Default for VideoFitOptions {
             min_confidence: crate::fit::photo::image::DEFAULT_MIN_CONFIDENCE,
             world_prior: true,
             first_boxes: Vec::new(),
-            proportions: None,
+            proportions: Vec::new(),
             clip_shape: true,
         }
     }
@@ -254,14 +255,12 @@ impl VideoFitter {
         let hands = tracked
             .into_iter()
             .map(|t: TrackedHand| {
-                let obs = ImageObservation {
-                    proportions: self.options.proportions.clone(),
-                    ..ImageObservation::detected(
-                        &t.detected,
-                        self.options.min_confidence,
-                        self.options.world_prior,
-                    )
-                };
+                let obs = ImageObservation::detected(
+                    &t.detected,
+                    self.options.min_confidence,
+                    self.options.world_prior,
+                )
+                .with_proportions_of(&self.options.proportions);
                 let seen = t.detected.confidence();
                 (t.id, obs, seen, Some(t.detected))
             })
@@ -301,14 +300,15 @@ impl VideoFitter {
                     points: k.points,
                     weights: k.weights(self.options.min_confidence),
                     world: None,
-                    proportions: self.options.proportions.clone(),
+                    proportions: None,
                     points_from: if k.from_detector {
                         Origin::Detector
                     } else {
                         Origin::Given
                     },
                     world_from: Origin::Given,
-                };
+                }
+                .with_proportions_of(&self.options.proportions);
                 let id = usize::from(k.hand == Hand::Left);
                 (id, obs, k.confidence, None)
             })
@@ -426,7 +426,7 @@ impl VideoFitter {
         &mut self,
         progress: &mut dyn FnMut(usize, usize) -> bool,
     ) -> Result<(), VideoFitError> {
-        if self.shared || !self.options.clip_shape || self.options.proportions.is_some() {
+        if self.shared || !self.options.clip_shape || !self.options.proportions.is_empty() {
             self.shared = true;
             return Ok(());
         }
