@@ -3,11 +3,12 @@
 //! scanned pose and in poses that were not scanned, against the plain fit and against the
 //! model's own error on its training identities; with the time each took.
 
+use rand::SeedableRng;
 use serde::Serialize;
 
 use glam::Vec3;
 
-use crate::data::synth::{SynthConfig, Synthesizer};
+use crate::data::synth::{SynthConfig, Synthesizer, pose_specs};
 use crate::data::{Scan, ScanSource, Split};
 use crate::engine::{Engine, LoadedModel};
 use crate::fit::{Cloud, score};
@@ -28,6 +29,9 @@ pub struct PersonalBenchOptions {
     pub seed: u64,
     /// The scanned pose, the unscanned one, and the third pose of the two-scan comparison.
     pub poses: [String; 3],
+    /// More poses scanned in neither scan at which the one-scan and two-scan models are also
+    /// compared ([`PersonalRow::others`]).
+    pub other_poses: Vec<String>,
     /// Training identities the model's own error is measured on.
     pub training_identities: usize,
     /// Scanner noise of the scans personalised from (mm along the normal); the scores are
@@ -51,6 +55,7 @@ impl Default for PersonalBenchOptions {
             hands: 3,
             seed: 7,
             poses: ["relaxed".into(), "spread".into(), "pinch".into()],
+            other_poses: Vec::new(),
             training_identities: 5,
             noise_mm: 0.0,
             holes: 0,
@@ -102,6 +107,38 @@ impl PoseScores {
     }
 }
 
+/// The one-scan and the two-scan personal models at one more unscanned pose.
+#[derive(Clone, Debug, Serialize)]
+pub struct OtherPose {
+    /// The pose.
+    pub pose: String,
+    /// The personal model from A, posed to this pose's keypoints.
+    pub one_scan: Scores,
+    /// The personal model from A and B.
+    pub two_scans: Scores,
+}
+
+impl OtherPose {
+    /// Each pose's means over the hands' `rows` (each holding the same poses in order).
+    fn means(rows: &[Vec<OtherPose>]) -> Vec<OtherPose> {
+        let Some(first) = rows.first() else {
+            return Vec::new();
+        };
+        (0..first.len())
+            .map(|k| {
+                let m = |f: fn(&OtherPose) -> Scores| {
+                    mean_scores(&rows.iter().map(|r| f(&r[k])).collect::<Vec<_>>())
+                };
+                OtherPose {
+                    pose: first[k].pose.clone(),
+                    one_scan: m(|o| o.one_scan),
+                    two_scans: m(|o| o.two_scans),
+                }
+            })
+            .collect()
+    }
+}
+
 /// One hand's measurements.
 #[derive(Clone, Debug, Serialize)]
 pub struct PersonalRow {
@@ -110,6 +147,8 @@ pub struct PersonalRow {
     /// Its scores.
     #[serde(flatten)]
     pub scores: PoseScores,
+    /// At [`PersonalBenchOptions::other_poses`].
+    pub others: Vec<OtherPose>,
     /// Seconds of the one-scan personalisation (fit included).
     pub one_scan_seconds: f32,
     /// Seconds of the two-scan one.
@@ -125,6 +164,8 @@ pub struct PersonalBench {
     pub beyond: f32,
     /// See `beyond`.
     pub poses: [String; 3],
+    /// See `beyond`.
+    pub other_poses: Vec<String>,
     /// See `beyond`.
     pub noise_mm: f32,
     /// See `beyond`.
@@ -155,6 +196,8 @@ pub struct PersonalRowMean {
     pub scores: PoseScores,
     /// Personal at B over the training identities at B (mean of both ways).
     pub personal_b_over_training_b: f32,
+    /// At each of [`PersonalBenchOptions::other_poses`], the means over the hands.
+    pub others: Vec<OtherPose>,
     /// See [`PersonalRow`].
     pub one_scan_seconds: f32,
     /// See [`PersonalRow`].
@@ -334,6 +377,32 @@ fn scan_at(synth: &Synthesizer, identity: usize, name: &str) -> Result<Scan, Str
     synth.load(i).map_err(|e| e.to_string())
 }
 
+/// The poses the bench's hands are scanned in (those of the training split of a 12-pose
+/// synthetic set); an error naming them for any of `names` that is not one.
+fn check_pose_names<'a>(names: impl IntoIterator<Item = &'a String>) -> Result<(), String> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let specs = pose_specs(SCANNED_POSES, &mut rng);
+    let known: Vec<&str> = specs
+        .iter()
+        .filter(|p| p.split == Split::Train || p.index == 0)
+        .map(|p| p.name.as_str())
+        .collect();
+    for name in names {
+        if !known.contains(&name.as_str()) {
+            let held_out = specs.iter().any(|p| &p.name == name);
+            return Err(format!(
+                "no pose {name:?} among the bench's scans{}; the poses: {}",
+                if held_out { " (a held-out pose)" } else { "" },
+                known.join(", ")
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Poses of each hand's synthetic set.
+const SCANNED_POSES: usize = 12;
+
 /// A personal model of the scans, in a temporary folder, with the seconds it took.
 fn personal_of(
     model: &LoadedModel,
@@ -367,6 +436,7 @@ pub fn run(
     opts: &PersonalBenchOptions,
     progress: &mut dyn FnMut(&str),
 ) -> Result<PersonalBench, String> {
+    check_pose_names(opts.poses.iter().chain(&opts.other_poses))?;
     let template = Template::bundled().map_err(|e| e.to_string())?;
     let res = opts.options.resolution;
     let [a, b, c] = &opts.poses;
@@ -375,7 +445,7 @@ pub fn run(
     let training = Synthesizer::new(
         SynthConfig {
             identities: 40,
-            poses: 12,
+            poses: SCANNED_POSES,
             ..SynthConfig::default()
         },
         template.clone(),
@@ -394,7 +464,7 @@ pub fn run(
     }
     let config = SynthConfig {
         identities: 2 * opts.hands.max(1),
-        poses: 12,
+        poses: SCANNED_POSES,
         seed: opts.seed,
         beyond: opts.beyond,
         ..SynthConfig::default()
@@ -469,9 +539,22 @@ pub fn run(
             one_scan_c: posed_at(&one, &template, res, &own, &sc)?,
             two_scans_c: posed_at(&two, &template, res, &two_gamma, &sc)?,
         };
+        let others = opts
+            .other_poses
+            .iter()
+            .map(|pose| {
+                let scan = scan_at(&synth, id.index, pose)?;
+                Ok(OtherPose {
+                    pose: pose.clone(),
+                    one_scan: posed_at(&one, &template, res, &own, &scan)?,
+                    two_scans: posed_at(&two, &template, res, &two_gamma, &scan)?,
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()?;
         rows.push(PersonalRow {
             identity: id.index,
             scores,
+            others,
             one_scan_seconds: one_report.seconds,
             two_scans_seconds: two_report.seconds,
         });
@@ -481,6 +564,7 @@ pub fn run(
     let scores = PoseScores::mean(&rows.iter().map(|r| r.scores).collect::<Vec<_>>());
     let mean = PersonalRowMean {
         personal_b_over_training_b: both(&scores.personal_b) / both(&training_b).max(1e-6),
+        others: OtherPose::means(&rows.iter().map(|r| r.others.clone()).collect::<Vec<_>>()),
         scores,
         one_scan_seconds: rows.iter().map(|r| r.one_scan_seconds).sum::<f32>() / n,
         two_scans_seconds: rows.iter().map(|r| r.two_scans_seconds).sum::<f32>() / n,
@@ -489,6 +573,7 @@ pub fn run(
         machine: super::machine_line(),
         beyond: opts.beyond,
         poses: opts.poses.clone(),
+        other_poses: opts.other_poses.clone(),
         noise_mm: opts.noise_mm,
         holes: opts.holes,
         one_sided: opts.one_sided,

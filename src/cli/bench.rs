@@ -82,6 +82,15 @@ pub struct BenchArgs {
     /// the palm, the second scan's from the back).
     #[arg(long, requires = "personal")]
     pub one_sided: bool,
+    /// With --personal: more poses scanned in neither scan (named poses of the synthetic
+    /// set, comma-separated) at which the one-scan and two-scan models are also compared.
+    #[arg(
+        long,
+        value_name = "POSE,...",
+        value_delimiter = ',',
+        requires = "personal"
+    )]
+    pub other_poses: Vec<String>,
 }
 
 /// What `phrit bench --detector` measured.
@@ -288,6 +297,7 @@ fn run_personal(a: &BenchArgs) -> Result<()> {
         noise_mm: a.noise_mm,
         holes: a.holes,
         one_sided: a.one_sided,
+        other_poses: a.other_poses.clone(),
         figure_size: a.figure.as_ref().map(|_| 320),
         ..Default::default()
     };
@@ -357,6 +367,20 @@ fn run_personal(a: &BenchArgs) -> Result<()> {
         cell(&report.training_b),
         m.personal_b_over_training_b
     );
+    if !m.others.is_empty() {
+        println!(
+            "| more poses scanned in neither (means) | one scan ({pa}) | two scans ({pa}, {pb}) |"
+        );
+        println!("|---|---|---|");
+        for o in &m.others {
+            println!(
+                "| {} | {} | {} |",
+                o.pose,
+                cell(&o.one_scan),
+                cell(&o.two_scans)
+            );
+        }
+    }
     Ok(())
 }
 

@@ -418,3 +418,18 @@ fn a_left_hand_given_as_a_right_one_is_named() {
         "{e}"
     );
 }
+
+#[test]
+fn the_personal_bench_names_its_poses_when_asked_for_another() {
+    // Refused before any work, with the poses it has.
+    let dir = tempfile::tempdir().unwrap();
+    let bench = |pose: &str| phrit(&["bench", "--personal", "--other-poses", pose], dir.path());
+    crate::common::assert_fails(
+        &bench("nope"),
+        "no pose \"nope\" among the bench's scans; the poses: neutral, open, relaxed, fist, point, pinch, peace, spread, claw, thumbs-up, random-11",
+    );
+    crate::common::assert_fails(
+        &bench("ok"),
+        "no pose \"ok\" among the bench's scans (a held-out pose)",
+    );
+}
