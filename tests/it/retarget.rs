@@ -1,5 +1,5 @@
 //! Retargeting onto rigs nobody here wrote (tests/data/rigs: a VRM 1.0 sample, Blender Rigify's
-//! metarig, and the bundled WebXR hand): the bones found, the clip followed, the file written
+//! metarig, Godot XR Tools' hands, and the bundled WebXR hand): the bones found, the clip followed, the file written
 //! back with only an animation added and read again by the gltf crate, BVH, bad input.
 
 use std::path::PathBuf;
@@ -21,18 +21,25 @@ fn rigs_dir() -> PathBuf {
 
 const VRM: &str = "VRMC_materials_mtoon_UV_Animation_Test.vrm";
 const RIGIFY: &str = "rigify_human_metarig.glb";
+/// Godot XR Tools' hands: OpenXR joint names, JSON glTF with its buffer inline.
+const GODOT_RIGHT: &str = "godot-xr-tools/hand_r.gltf";
+const GODOT_LEFT: &str = "godot-xr-tools/hand_l.gltf";
 
 fn template_rig() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/template/generic-hand-right.glb")
 }
 
-/// The three rigs, each a different convention.
+/// The four rigs, each a different convention.
 fn rigs() -> Vec<(&'static str, Rig)> {
     vec![
         ("VRM", Rig::open(&rigs_dir().join(VRM)).expect("VRM rig")),
         (
             "Rigify",
             Rig::open(&rigs_dir().join(RIGIFY)).expect("Rigify rig"),
+        ),
+        (
+            "Godot XR Tools",
+            Rig::open(&rigs_dir().join(GODOT_RIGHT)).expect("Godot XR Tools rig"),
         ),
         ("WebXR", Rig::open(&template_rig()).expect("template rig")),
     ]
@@ -94,6 +101,39 @@ fn the_bones_of_real_rigs_are_found_by_their_conventions() {
     assert_eq!(m.hands[0].hand, Hand::Right);
     assert_eq!(names(&webxr, m.hands[0].wrist), "wrist");
     assert!(m.hands[0].tips.iter().all(Option::is_some));
+
+    // OpenXR's joint names (Godot XR Tools), one hand a file, each found on its side.
+    for (file, hand, wrist, thumb, little) in [
+        (
+            GODOT_RIGHT,
+            Hand::Right,
+            "Wrist_R",
+            "Thumb_Metacarpal_R",
+            "Little_Distal_R",
+        ),
+        (
+            GODOT_LEFT,
+            Hand::Left,
+            "Wrist_L",
+            "Thumb_Metacarpal_L",
+            "Little_Distal_L",
+        ),
+    ] {
+        let godot = Rig::open(&rigs_dir().join(file)).expect("Godot XR Tools");
+        let m = map::find(&godot).expect("Godot XR Tools map");
+        assert_eq!(m.found_by, "names (humanoid)");
+        assert_eq!(m.hands.len(), 1);
+        let h = &m.hands[0];
+        assert_eq!(h.hand, hand);
+        assert_eq!(map::chirality(&godot, h), Some(hand));
+        assert_eq!(names(&godot, h.wrist), wrist);
+        assert_eq!(names(&godot, h.fingers[0][0]), thumb);
+        assert_eq!(names(&godot, h.fingers[4][2]), little);
+        assert!(
+            h.tips.iter().all(Option::is_some),
+            "{file}: the _Tip joints"
+        );
+    }
 
     // Without names, the hierarchy: the Rigify rig with every bone renamed.
     let mut anonymous = rigify.clone();
