@@ -30,6 +30,17 @@ scene = bpy.context.scene
 actions = [a for a in bpy.data.actions if a.name.startswith("phrit retarget")]
 if not actions:
     sys.exit(f"FAIL {out}: no 'phrit retarget' action after import (have {[a.name for a in bpy.data.actions]})")
+# Blender's importer makes a file's first animation active (a character's own clips come
+# first, phrit's is appended): play phrit's on every object it animates, its other tracks muted.
+for ob in bpy.data.objects:
+    ad = ob.animation_data
+    if ad is None:
+        continue
+    own = [a for a in actions if a.name in ("phrit retarget", f"phrit retarget_{ob.name}")]
+    if own:
+        ad.action = own[0]
+        for track in ad.nla_tracks:
+            track.mute = True
 start, end = actions[0].frame_range
 if end <= start and len(frames) > 1:
     sys.exit(f"FAIL {out}: the action has no frame range ({start}..{end})")

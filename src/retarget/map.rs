@@ -1,7 +1,7 @@
 //! Which of a rig's nodes are the hand's bones: found from the VRM humanoid table, from the
 //! naming conventions people use (see [`crate::template::names`]: Mixamo, Unreal, Rigify,
-//! WebXR, glTF/VRM humanoid names), from the hierarchy where names say nothing, or read from a
-//! map file.
+//! WebXR, glTF/VRM humanoid names, numbered names whose first finger bones may be metacarpals),
+//! from the hierarchy where names say nothing, or read from a map file.
 //!
 //! A map file (`--map`) is JSON: per side, the wrist and each finger's three bones, proximal
 //! first (the thumb's first bone is the one that starts at the CMC joint), with an optional
@@ -287,6 +287,8 @@ fn convention(rig: &Rig, hand: &HandBones) -> &'static str {
 }
 
 fn from_names(rig: &Rig) -> Option<BoneMap> {
+    let world = rig.rest_world();
+    let at = |n: usize| world[n].transform_point3(Vec3::ZERO);
     let classified: Vec<(usize, JointRole, Option<bool>, String)> = rig
         .nodes
         .iter()
@@ -349,9 +351,21 @@ fn from_names(rig: &Rig) -> Option<BoneMap> {
             Some(w) => w,
             None => common_ancestor(rig, &first)?,
         };
-        let tips = std::array::from_fn(|f| {
+        let mut tips: [Option<usize>; 5] = std::array::from_fn(|f| {
             get(JointRole::Tip(Finger::ALL[f])).or_else(|| only_child(rig, fingers[f][2]))
         });
+        // Numbered names (`Index1` … `Index4`) mean phalanges one to three and the tip in
+        // Mixamo's rigs, but the metacarpal and phalanges one to three in others (Quaternius'):
+        // where the first sits by the wrist, it is the metacarpal, and each bone moves up one.
+        for f in 1..5 {
+            if let Some(t) = tips[f] {
+                let chain = [fingers[f][0], fingers[f][1], fingers[f][2], t];
+                if starts_with_metacarpal(&at, wrist, &chain) {
+                    fingers[f] = [chain[1], chain[2], chain[3]];
+                    tips[f] = only_child(rig, chain[3]);
+                }
+            }
+        }
         hands.push(HandBones {
             hand,
             wrist,
@@ -418,10 +432,26 @@ fn chain(rig: &Rig, n: usize) -> Vec<usize> {
     out
 }
 
+/// How near the wrist (as a fraction of the finger chain's length) a chain's first node sits
+/// when it is a metacarpal: a finger's first phalanx starts at the knuckle, about a palm's
+/// length away.
+const METACARPAL_NEAR_WRIST: f32 = 0.35;
+
+/// Whether a finger's chain of nodes (four or more, from its first bone) starts with a
+/// metacarpal: its first node closer to `wrist` than [`METACARPAL_NEAR_WRIST`] of the chain's
+/// length (`at`: a node's rest position).
+fn starts_with_metacarpal(at: &dyn Fn(usize) -> Vec3, wrist: usize, chain: &[usize]) -> bool {
+    let length: f32 = chain
+        .windows(2)
+        .map(|p| (at(p[1]) - at(p[0])).length())
+        .sum();
+    chain.len() >= 4 && (at(chain[0]) - at(wrist)).length() < METACARPAL_NEAR_WRIST * length
+}
+
 /// Fingers by hierarchy: a node with exactly five chains of three or more single-child nodes
-/// starting at its children or grandchildren. A chain of four or more whose first node sits by
-/// the wrist (closer than 35 % of the chain's length) starts with a metacarpal, which is
-/// skipped; a fourth node after the three bones is the fingertip.
+/// starting at its children or grandchildren. A chain that starts with a metacarpal
+/// ([`starts_with_metacarpal`]) skips it; a fourth node after the three bones is the
+/// fingertip.
 fn from_hierarchy(rig: &Rig) -> Option<BoneMap> {
     let world = rig.rest_world();
     let at = |n: usize| world[n].transform_point3(Vec3::ZERO);
@@ -447,8 +477,7 @@ fn from_hierarchy(rig: &Rig) -> Option<BoneMap> {
             .iter()
             .map(|&c| {
                 let mut ch = chain(rig, c);
-                let length: f32 = ch.windows(2).map(|p| (at(p[1]) - at(p[0])).length()).sum();
-                if ch.len() >= 4 && (at(ch[0]) - wp).length() < 0.35 * length {
+                if starts_with_metacarpal(&at, w, &ch) {
                     ch.remove(0);
                 }
                 ch

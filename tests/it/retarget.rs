@@ -1,5 +1,6 @@
 //! Retargeting onto rigs nobody here wrote (tests/data/rigs: a VRM 1.0 sample, Blender Rigify's
-//! metarig, Godot XR Tools' hands, and the bundled WebXR hand): the bones found, the clip followed, the file written
+//! metarig, Godot XR Tools' hands, a Quaternius character, and the bundled WebXR hand): the
+//! bones found, the clip followed, the file written
 //! back with only an animation added and read again by the gltf crate, BVH, bad input.
 
 use std::path::PathBuf;
@@ -24,12 +25,14 @@ const RIGIFY: &str = "rigify_human_metarig.glb";
 /// Godot XR Tools' hands: OpenXR joint names, JSON glTF with its buffer inline.
 const GODOT_RIGHT: &str = "godot-xr-tools/hand_r.gltf";
 const GODOT_LEFT: &str = "godot-xr-tools/hand_l.gltf";
+/// A Quaternius character: numbered names whose first finger bones are metacarpals.
+const QUATERNIUS: &str = "quaternius/Adventurer.gltf";
 
 fn template_rig() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/template/generic-hand-right.glb")
 }
 
-/// The four rigs, each a different convention.
+/// The five rigs, each a different convention.
 fn rigs() -> Vec<(&'static str, Rig)> {
     vec![
         ("VRM", Rig::open(&rigs_dir().join(VRM)).expect("VRM rig")),
@@ -40,6 +43,10 @@ fn rigs() -> Vec<(&'static str, Rig)> {
         (
             "Godot XR Tools",
             Rig::open(&rigs_dir().join(GODOT_RIGHT)).expect("Godot XR Tools rig"),
+        ),
+        (
+            "Quaternius",
+            Rig::open(&rigs_dir().join(QUATERNIUS)).expect("Quaternius rig"),
         ),
         ("WebXR", Rig::open(&template_rig()).expect("template rig")),
     ]
@@ -133,6 +140,33 @@ fn the_bones_of_real_rigs_are_found_by_their_conventions() {
             h.tips.iter().all(Option::is_some),
             "{file}: the _Tip joints"
         );
+    }
+
+    // Quaternius' numbered names: `Index1` is the metacarpal (by the wrist), so each finger
+    // starts at `Index2` and its last bone, `Index4`, has no tip node; the thumb's three
+    // bones start at the CMC, as Mixamo's do.
+    let quaternius = Rig::open(&rigs_dir().join(QUATERNIUS)).expect("Quaternius");
+    let m = map::find(&quaternius).expect("Quaternius map");
+    assert_eq!(m.found_by, "names (generic)");
+    assert_eq!(m.hands.len(), 2);
+    for (hand, s) in [(Hand::Right, "R"), (Hand::Left, "L")] {
+        let h = m.hand(hand).expect("both hands");
+        assert_eq!(map::chirality(&quaternius, h), Some(hand));
+        assert_eq!(names(&quaternius, h.wrist), format!("Wrist.{s}"));
+        let chain = |f: usize| h.fingers[f].map(|n| names(&quaternius, n));
+        assert_eq!(
+            chain(0),
+            ["Thumb1", "Thumb2", "Thumb3"].map(|b| format!("{b}.{s}"))
+        );
+        assert_eq!(
+            chain(1),
+            ["Index2", "Index3", "Index4"].map(|b| format!("{b}.{s}"))
+        );
+        assert_eq!(
+            chain(4),
+            ["Pinky2", "Pinky3", "Pinky4"].map(|b| format!("{b}.{s}"))
+        );
+        assert!(h.tips[1..].iter().all(Option::is_none));
     }
 
     // Without names, the hierarchy: the Rigify rig with every bone renamed.
