@@ -160,6 +160,18 @@ pub fn retarget(
         }
     };
     let mut notes = Vec::new();
+    let own_animations = rig
+        .json
+        .get("animations")
+        .and_then(|a| a.as_array())
+        .map_or(0, Vec::len);
+    if own_animations > 0 {
+        notes.push(format!(
+            "the character has {own_animations} animation(s) of its own; phrit's is written \
+             after them, as \"{}\" (Blender's importer makes the first one active)",
+            write::ANIMATION_NAME
+        ));
+    }
     let mut tracks = Vec::new();
     let mut hands = Vec::new();
     let mut clamped = 0;

@@ -324,6 +324,16 @@ fn every_rig_follows_the_clip_and_its_file_keeps_everything_else() {
             .json
             .get("animations")
             .map_or(0, |a| a.as_array().map_or(0, Vec::len));
+        // A character with clips of its own is told where phrit's goes.
+        assert_eq!(
+            result
+                .notes
+                .iter()
+                .any(|n| n.contains(&format!("{before} animation(s) of its own"))),
+            before > 0,
+            "{convention}: {:?}",
+            result.notes
+        );
         assert_eq!(animations, before + 1, "{convention}: one animation added");
         assert_eq!(worlds.len(), clip.frames.len());
         let errors = direction_errors(&|k| worlds[k].clone(), &result.hands[0].rig, &clip);
