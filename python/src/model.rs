@@ -386,8 +386,8 @@ impl Model {
     /// the hand's own keypoints in any pose (`(21, 3)` metres, MediaPipe order, of a right
     /// hand, or `(keypoints, "left")`; or a list of such pairs, one of each side, each hand
     /// taking its side's and else the other's mirrored), binds the fits' bone lengths and palm
-    /// shape (the pose is found, the depth follows); a personal model gives its own. Returns one dict per
-    /// hand: `detect`'s keys plus `keypoints3d` `(21, 3)` metres (x right, y down, z forward),
+    /// shape (the pose is found, the depth follows); a personal model gives its own. Returns
+    /// one dict per hand: `detect`'s keys plus `keypoints3d` `(21, 3)` metres (x right, y down, z forward),
     /// `bone_lengths`, `reprojection_px`, `mean_reprojection_px` and `posed`.
     #[pyo3(signature = (*args, **kwargs))]
     #[pyo3(

@@ -163,8 +163,8 @@ fn proportions(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<Skeleton>> {
     Ok(Some(skeleton))
 }
 
-/// `Model.fit_image`'s and `track`'s `proportions=`: one hand's (as [`proportions`] reads it) or a list of
-/// `(keypoints, side)` pairs, at most one of each side; empty for `None`.
+/// `Model.fit_image`'s and `track`'s `proportions=`: one hand's (as [`proportions`] reads
+/// it) or a list of `(keypoints, side)` pairs, at most one of each side; empty for `None`.
 fn proportions_by_side(obj: Option<&Bound<'_, PyAny>>) -> Res<Vec<Skeleton>> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
         return Ok(Vec::new());
@@ -247,9 +247,9 @@ fn folder_camera(obj: Option<&Bound<'_, PyAny>>) -> Res<Option<(Camera, String)>
 /// hands the palm detector misses there and follows them. `video` may also be a folder of
 /// per-frame 2D keypoint files (OpenPose's, as `phrit track FOLDER` lifts them): `camera` then
 /// gives the image's `width` and `height` too (else the files must state them), `fps` the rate.
-/// `proportions`, the hand's own keypoints in any pose (as `Model.fit_image` takes them: one
-/// hand's, which binds every frame's fit of either hand, or `(keypoints, side)` pairs, one of
-/// each side, each binding its side's), binds the fits' proportions. Each side's frames are fitted with one shape, the
+/// `proportions`, the hand's own keypoints in any pose as `Model.fit_image` takes them (one
+/// hand's, binding every frame's fit of either hand, or `(keypoints, side)` pairs, one of each
+/// side, each binding its side's frames). Each side's frames are fitted with one shape, the
 /// clip's own; `each_frame_shape=True` keeps each frame's own (`--each-frame-shape`).
 /// `progress`, a callable, is called as `progress(stage, done, total)` after each frame
 /// (`stage` `"frames"`, `total` the video's frame count or `None`) and each batch of the

@@ -120,7 +120,7 @@ pub struct OtherPose {
 
 impl OtherPose {
     /// Each pose's means over the hands' `rows` (each holding the same poses in order).
-    fn means(rows: &[Vec<OtherPose>]) -> Vec<OtherPose> {
+    fn means(rows: &[&[OtherPose]]) -> Vec<OtherPose> {
         let Some(first) = rows.first() else {
             return Vec::new();
         };
@@ -384,7 +384,7 @@ fn check_pose_names<'a>(names: impl IntoIterator<Item = &'a String>) -> Result<(
     let specs = pose_specs(SCANNED_POSES, &mut rng);
     let known: Vec<&str> = specs
         .iter()
-        .filter(|p| p.split == Split::Train || p.index == 0)
+        .filter(|p| p.split == Split::Train)
         .map(|p| p.name.as_str())
         .collect();
     for name in names {
@@ -564,7 +564,7 @@ pub fn run(
     let scores = PoseScores::mean(&rows.iter().map(|r| r.scores).collect::<Vec<_>>());
     let mean = PersonalRowMean {
         personal_b_over_training_b: both(&scores.personal_b) / both(&training_b).max(1e-6),
-        others: OtherPose::means(&rows.iter().map(|r| r.others.clone()).collect::<Vec<_>>()),
+        others: OtherPose::means(&rows.iter().map(|r| r.others.as_slice()).collect::<Vec<_>>()),
         scores,
         one_scan_seconds: rows.iter().map(|r| r.one_scan_seconds).sum::<f32>() / n,
         two_scans_seconds: rows.iter().map(|r| r.two_scans_seconds).sum::<f32>() / n,

@@ -160,11 +160,7 @@ pub fn retarget(
         }
     };
     let mut notes = Vec::new();
-    let own_animations = rig
-        .json
-        .get("animations")
-        .and_then(|a| a.as_array())
-        .map_or(0, Vec::len);
+    let own_animations = rig.animation_count();
     if own_animations > 0 {
         notes.push(format!(
             "the character has {own_animations} animation(s) of its own; phrit's is written \

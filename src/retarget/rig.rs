@@ -204,6 +204,14 @@ impl Rig {
             .collect()
     }
 
+    /// How many animations the file already holds.
+    pub fn animation_count(&self) -> usize {
+        self.json
+            .get("animations")
+            .and_then(|a| a.as_array())
+            .map_or(0, Vec::len)
+    }
+
     /// The node named `name`, if exactly one is.
     pub fn node_named(&self, name: &str) -> Option<usize> {
         let mut found = self

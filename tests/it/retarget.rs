@@ -320,10 +320,7 @@ fn every_rig_follows_the_clip_and_its_file_keeps_everything_else() {
         );
         let bytes = write::with_animation(&rig, &result.tracks, &result.times).expect("write");
         let (animations, worlds) = read_back(&bytes);
-        let before = rig
-            .json
-            .get("animations")
-            .map_or(0, |a| a.as_array().map_or(0, Vec::len));
+        let before = rig.animation_count();
         // A character with clips of its own is told where phrit's goes.
         assert_eq!(
             result
